@@ -1,0 +1,39 @@
+cmake_minimum_required(VERSION 3.25)
+project(Larmor VERSION 0.1.0 LANGUAGES CXX
+        DESCRIPTION "Plugin-based data reduction for spinning sounding-rocket payloads")
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
+endif()
+
+option(LARMOR_BUILD_TESTS "Build the test suite and benchmarks" ON)
+option(LARMOR_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+include(GNUInstallDirs)
+include(LarmorDependencies)
+
+add_compile_options(-Wall -Wextra -Wpedantic -Werror)
+if(LARMOR_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+# Built plugins land in one folder: the host's default plugin path.
+set(LARMOR_BUILD_PLUGIN_DIR ${CMAKE_BINARY_DIR}/plugins)
+set(LARMOR_INSTALL_PLUGIN_DIR ${CMAKE_INSTALL_LIBDIR}/larmor/plugins)
+include(LarmorPlugin)
+
+add_subdirectory(sdk)
+add_subdirectory(framework)
+add_subdirectory(plugins)
+add_subdirectory(tools)
+
+if(LARMOR_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

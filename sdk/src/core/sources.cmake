@@ -1,0 +1,1 @@
+set(LARMOR_SDK_CORE_SOURCES src/core/version.cpp)

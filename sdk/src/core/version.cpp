@@ -1,0 +1,7 @@
+#include "larmor/version.hpp"
+
+namespace larmor {
+
+const char* sdk_version() { return LARMOR_VERSION_STRING; }
+
+}  // namespace larmor

@@ -1,0 +1,4 @@
+include(GoogleTest)
+add_subdirectory(sdk)
+add_subdirectory(geo)
+add_subdirectory(bench)

@@ -1,0 +1,1 @@
+# SDK geodesy and time tests

@@ -1,0 +1,1 @@
+# Developer tools: example-flight generator.
