@@ -1,1 +1,23 @@
-# The host: pipeline parsing and validation, plugin loading, scheduling, run folders, the larmor command.
+# The host: pipeline parsing and validation, plugin loading, scheduling, run folders, the
+# larmor command. It knows no physics.
+
+add_library(larmor_host STATIC
+  src/describe.cpp
+  src/diagnostics.cpp
+  src/pipeline.cpp
+  src/plugin_loader.cpp
+  src/runner.cpp)
+target_include_directories(larmor_host PUBLIC src)
+target_link_libraries(larmor_host PUBLIC larmor_sdk yaml-cpp nlohmann_json::nlohmann_json
+                                         OpenSSL::Crypto ${CMAKE_DL_LIBS})
+file(RELATIVE_PATH LARMOR_INSTALL_PLUGIN_RELDIR ${CMAKE_INSTALL_PREFIX}/${CMAKE_INSTALL_BINDIR}
+     ${CMAKE_INSTALL_PREFIX}/${LARMOR_INSTALL_PLUGIN_DIR})
+target_compile_definitions(larmor_host PRIVATE
+  LARMOR_INSTALL_PLUGIN_RELDIR="${LARMOR_INSTALL_PLUGIN_RELDIR}")
+
+add_executable(larmor src/main.cpp)
+target_link_libraries(larmor PRIVATE larmor_host CLI11::CLI11)
+set_target_properties(larmor PROPERTIES
+  RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin
+  INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
+install(TARGETS larmor RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -1,1 +1,1 @@
-# One shared library per plugin family.
+add_subdirectory(telemetry)

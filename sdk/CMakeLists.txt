@@ -24,6 +24,8 @@ add_library(larmor_sdk_core OBJECT ${LARMOR_SDK_CORE_SOURCES})
 target_include_directories(larmor_sdk_core PUBLIC ${LARMOR_SDK_INCLUDE})
 target_link_libraries(larmor_sdk_core PUBLIC fmt::fmt yaml-cpp)
 target_compile_definitions(larmor_sdk_core PRIVATE LARMOR_VERSION_STRING="${PROJECT_VERSION}")
+target_include_directories(larmor_sdk_core PRIVATE ${GeographicLib_INCLUDE_DIRS})
+target_link_libraries(larmor_sdk_core PRIVATE PkgConfig::ERFA Boost::headers Eigen3::Eigen)
 
 add_library(larmor_sdk SHARED)
 add_library(Larmor::sdk ALIAS larmor_sdk)
@@ -32,6 +34,8 @@ target_sources(larmor_sdk PRIVATE $<TARGET_OBJECTS:larmor_sdk_core>
                                   $<TARGET_OBJECTS:larmor_sdk_geo>)
 target_include_directories(larmor_sdk PUBLIC ${LARMOR_SDK_INCLUDE})
 target_compile_features(larmor_sdk PUBLIC cxx_std_20)
+# Stage parameters are declared with designated initializers that leave fields out.
+target_compile_options(larmor_sdk INTERFACE -Wno-missing-field-initializers)
 target_link_libraries(larmor_sdk
   PUBLIC Eigen3::Eigen fmt::fmt
   PRIVATE yaml-cpp Boost::headers PkgConfig::ERFA ${GeographicLib_LIBRARIES})

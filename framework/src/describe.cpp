@@ -1,0 +1,77 @@
+#include "describe.hpp"
+
+#include <fmt/format.h>
+#include <fmt/ostream.h>
+
+namespace larmor::host {
+
+namespace {
+std::string param_line(const ParamSpec& p) {
+  std::string kind = to_string(p.type);
+  if (!p.unit.empty()) kind += ", " + p.unit;
+  std::string value = p.default_text ? "default " + (p.default_text->empty() ? "''" : *p.default_text)
+                                     : (p.required() ? "required" : "optional");
+  std::string limits;
+  if (p.min || p.max)
+    limits = fmt::format(" [{} .. {}]", p.min ? fmt::format("{}", *p.min) : "",
+                         p.max ? fmt::format("{}", *p.max) : "");
+  if (!p.choices.empty()) limits = fmt::format(" one of {}", fmt::join(p.choices, "|"));
+  return fmt::format("    {:<24} {:<16} {}{}\n      {}\n", p.name, kind, value, limits, p.doc);
+}
+}  // namespace
+
+void print_stage(const LoadedStage& stage, std::ostream& out) {
+  const auto instance = stage.info.create();
+  fmt::print(out, "{}\n  {}\n  plugin: {} {} ({})\n", stage.info.type, stage.info.doc,
+             stage.plugin_name, stage.plugin_version, stage.plugin_file.string());
+  fmt::print(out, "  inputs:\n");
+  if (instance->inputs().empty()) fmt::print(out, "    (none)\n");
+  for (const auto* port : instance->inputs())
+    fmt::print(out, "    {:<24} {:<16} {}{}\n", port->spec().name, port->spec().kind_chain.front(),
+               port->spec().doc, port->spec().optional ? " (optional)" : "");
+  fmt::print(out, "  outputs:\n");
+  for (const auto* port : instance->outputs())
+    fmt::print(out, "    {:<24} {:<16} {}\n", port->spec().name, port->spec().kind_chain.front(),
+               port->spec().doc);
+  fmt::print(out, "  parameters:\n");
+  if (instance->params().empty()) fmt::print(out, "    (none)\n");
+  for (const auto* param : instance->params()) out << param_line(param->spec());
+}
+
+void print_stage_list(const StageRegistry& registry, std::ostream& out) {
+  for (const auto& [name, stage] : registry.stages()) {
+    print_stage(stage, out);
+    out << '\n';
+  }
+  for (const auto& warning : registry.warnings()) fmt::print(out, "warning: {}\n", warning);
+}
+
+void print_resolved(const ResolvedPipeline& pipeline, std::ostream& out) {
+  fmt::print(out, "# resolved configuration of {}\nlarmor: {}\nname: {}\nstages:\n",
+             pipeline.spec.file.string(), pipeline_format_version, pipeline.spec.name);
+  for (const auto& stage : pipeline.stages) {
+    fmt::print(out, "  {}:\n    use: {:<40} # {}\n", stage.id, stage.type, stage.type_source);
+    if (!stage.params.empty()) fmt::print(out, "    with:\n");
+    for (const auto& p : stage.params)
+      fmt::print(out, "      {}: {:<36} # {}\n", p.name, p.value.empty() ? "''" : p.value, p.source);
+    if (!stage.connections.empty()) fmt::print(out, "    in:\n");
+    for (const auto& c : stage.connections)
+      fmt::print(out, "      {}: {}.{}\n", c.input, c.from_stage, c.from_output);
+  }
+  fmt::print(out, "outputs:\n");
+  for (const auto& [stage, output] : pipeline.outputs) fmt::print(out, "  - {}.{}\n", stage, output);
+}
+
+void print_graph(const ResolvedPipeline& pipeline, std::ostream& out) {
+  fmt::print(out, "digraph \"{}\" {{\n  rankdir=LR;\n  node [shape=box, fontname=\"Helvetica\"];\n",
+             pipeline.spec.name);
+  for (const auto& stage : pipeline.stages)
+    fmt::print(out, "  \"{}\" [label=\"{}\\n{}\"];\n", stage.id, stage.id, stage.type);
+  for (const auto& stage : pipeline.stages)
+    for (const auto& c : stage.connections)
+      fmt::print(out, "  \"{}\" -> \"{}\" [label=\"{} -> {}\"];\n", c.from_stage, stage.id,
+                 c.from_output, c.input);
+  fmt::print(out, "}}\n");
+}
+
+}  // namespace larmor::host

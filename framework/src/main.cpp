@@ -1,0 +1,157 @@
+// The larmor command: runs, validates and describes pipelines of plugin stages.
+
+#include <chrono>
+#include <iostream>
+
+#include <CLI/CLI.hpp>
+#include <fmt/chrono.h>
+#include <fmt/format.h>
+
+#include "describe.hpp"
+#include "larmor/version.hpp"
+#include "pipeline.hpp"
+#include "plugin_loader.hpp"
+#include "runner.hpp"
+
+namespace fs = std::filesystem;
+using namespace larmor::host;
+
+namespace {
+
+struct CommonOptions {
+  std::vector<std::string> plugin_paths;
+  bool verbose = false;
+};
+
+void add_common(CLI::App& command, CommonOptions& options) {
+  command.add_option("--plugin-path", options.plugin_paths,
+                     "extra plugin folder, searched after LARMOR_PLUGIN_PATH (repeatable)");
+  command.add_flag("-v,--verbose", options.verbose, "print debug messages and plugin warnings");
+}
+
+StageRegistry load_registry(const CommonOptions& options, bool show_warnings) {
+  StageRegistry registry;
+  std::vector<fs::path> extra(options.plugin_paths.begin(), options.plugin_paths.end());
+  registry.load_path(plugin_path(extra));
+  if (show_warnings || options.verbose)
+    for (const auto& warning : registry.warnings()) std::cerr << "warning: " << warning << '\n';
+  return registry;
+}
+
+// Parses, overrides and validates; prints every problem. Empty when there were problems.
+std::optional<ResolvedPipeline> load_pipeline(const std::string& file,
+                                              const std::vector<std::string>& overrides,
+                                              const StageRegistry& registry) {
+  Diagnostics problems;
+  auto spec = parse_pipeline(file, problems);
+  if (problems.empty()) apply_overrides(spec, overrides, problems);
+  std::optional<ResolvedPipeline> resolved;
+  if (problems.empty()) resolved = resolve_pipeline(std::move(spec), registry, problems);
+  for (const auto& problem : problems) std::cerr << problem.text() << '\n';
+  if (!problems.empty()) {
+    std::cerr << fmt::format("{}: {} problem{} found; nothing was run\n", file, problems.size(),
+                             problems.size() == 1 ? "" : "s");
+    // Plugins that failed to load may explain an unknown stage type.
+    for (const auto& warning : registry.warnings())
+      if (warning.find("does not exist") == std::string::npos)
+        std::cerr << "note: " << warning << '\n';
+  }
+  return resolved;
+}
+
+fs::path default_run_folder(const std::string& name) {
+  const auto now = std::chrono::floor<std::chrono::seconds>(std::chrono::system_clock::now());
+  return fs::path("runs") / fmt::format("{}-{:%Y%m%dT%H%M%S}", name, now);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"larmor: data reduction for spinning sounding-rocket payloads.\n"
+               "Runs pipelines of plugin stages declared in YAML files."};
+  app.set_version_flag("--version", fmt::format("larmor {} (SDK ABI {})", larmor::sdk_version(),
+                                                LARMOR_SDK_ABI_VERSION));
+  app.require_subcommand(1);
+
+  CommonOptions common;
+  std::string pipeline_file;
+  std::vector<std::string> overrides;
+
+  auto* run = app.add_subcommand("run", "validate a pipeline, then run it into a run folder");
+  std::string out_dir;
+  run->add_option("pipeline", pipeline_file, "pipeline YAML file")->required()->check(CLI::ExistingFile);
+  run->add_option("--set", overrides, "override STAGE.PARAM=VALUE or swap STAGE.use=TYPE (repeatable)");
+  run->add_option("--out", out_dir, "run folder (default: runs/NAME-YYYYMMDDTHHMMSS)");
+  add_common(*run, common);
+
+  auto* validate = app.add_subcommand("validate", "check a pipeline without running anything");
+  bool resolved_flag = false;
+  validate->add_option("pipeline", pipeline_file, "pipeline YAML file")->required()->check(CLI::ExistingFile);
+  validate->add_option("--set", overrides, "override STAGE.PARAM=VALUE or swap STAGE.use=TYPE");
+  validate->add_flag("--resolved", resolved_flag,
+                     "print the final configuration and where each value came from");
+  add_common(*validate, common);
+
+  auto* graph = app.add_subcommand("graph", "print a pipeline's stage graph as Graphviz DOT");
+  graph->add_option("pipeline", pipeline_file, "pipeline YAML file")->required()->check(CLI::ExistingFile);
+  graph->add_option("--set", overrides, "override STAGE.PARAM=VALUE or swap STAGE.use=TYPE");
+  add_common(*graph, common);
+
+  auto* plugins = app.add_subcommand("plugins", "list every stage type with its ports and parameters");
+  add_common(*plugins, common);
+
+  auto* describe = app.add_subcommand("describe", "describe one stage type");
+  std::string stage_type;
+  describe->add_option("stage", stage_type, "stage type, e.g. telemetry.flight_folder")->required();
+  add_common(*describe, common);
+
+  CLI11_PARSE(app, argc, argv);
+
+  try {
+    if (plugins->parsed()) {
+      auto registry = load_registry(common, false);
+      print_stage_list(registry, std::cout);
+      return 0;
+    }
+    if (describe->parsed()) {
+      auto registry = load_registry(common, false);
+      if (const auto* stage = registry.find(stage_type)) {
+        print_stage(*stage, std::cout);
+        return 0;
+      }
+      std::cerr << fmt::format("error: unknown stage type '{}'{}\n", stage_type,
+                               closest_hint(stage_type, registry.type_names()));
+      return 2;
+    }
+    auto registry = load_registry(common, false);
+    auto pipeline = load_pipeline(pipeline_file, overrides, registry);
+    if (!pipeline) return 2;
+    if (validate->parsed()) {
+      if (resolved_flag)
+        print_resolved(*pipeline, std::cout);
+      else
+        std::cout << fmt::format("{}: ok ({} stages, {} outputs)\n", pipeline_file,
+                                 pipeline->stages.size(), pipeline->outputs.size());
+      return 0;
+    }
+    if (graph->parsed()) {
+      print_graph(*pipeline, std::cout);
+      return 0;
+    }
+    RunOptions options;
+    options.run_folder = out_dir.empty() ? default_run_folder(pipeline->spec.name) : fs::path(out_dir);
+    options.overrides = overrides;
+    options.verbose = common.verbose;
+    const auto result = run_pipeline(*pipeline, options);
+    if (!result.ok) {
+      std::cerr << fmt::format("error: stage '{}' failed: {}\nrun folder (log only): {}\n",
+                               result.failed_stage, result.message, options.run_folder.string());
+      return 1;
+    }
+    std::cout << fmt::format("run folder: {}\n", fs::absolute(options.run_folder).lexically_normal().string());
+    return 0;
+  } catch (const std::exception& e) {
+    std::cerr << "error: " << e.what() << '\n';
+    return 1;
+  }
+}

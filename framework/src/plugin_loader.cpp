@@ -1,0 +1,109 @@
+#include "plugin_loader.hpp"
+
+#include <dlfcn.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cstdlib>
+#include <system_error>
+
+#include <fmt/format.h>
+
+namespace larmor::host {
+
+namespace fs = std::filesystem;
+
+std::string StageRegistry::load_file(const fs::path& file) {
+  void* handle = dlopen(file.c_str(), RTLD_NOW | RTLD_LOCAL);
+  if (handle == nullptr) return fmt::format("cannot load plugin {}: {}", file.string(), dlerror());
+  auto entry_function =
+      reinterpret_cast<LarmorPluginEntryFunction>(dlsym(handle, LARMOR_PLUGIN_ENTRY_SYMBOL));
+  if (entry_function == nullptr)
+    return fmt::format("{} is not a Larmor plugin: it has no '{}' entry point", file.string(),
+                       LARMOR_PLUGIN_ENTRY_SYMBOL);
+  const LarmorPluginEntry* entry = entry_function();
+  if (entry == nullptr) return fmt::format("{}: its entry point returned nothing", file.string());
+  if (entry->abi_version != LARMOR_SDK_ABI_VERSION)
+    return fmt::format(
+        "plugin {} was built against Larmor SDK ABI version {}, but this larmor uses ABI "
+        "version {}: rebuild the plugin against this SDK",
+        file.string(), entry->abi_version, LARMOR_SDK_ABI_VERSION);
+  for (std::size_t i = 0; i < entry->stage_count; ++i) {
+    const StageInfo& info = entry->stages[i];
+    if (auto existing = stages_.find(info.type); existing != stages_.end()) {
+      warnings_.push_back(fmt::format("stage type '{}' of {} is ignored: {} already provides it",
+                                      info.type, file.string(),
+                                      existing->second.plugin_file.string()));
+      continue;
+    }
+    stages_.emplace(info.type,
+                    LoadedStage{info, file, entry->plugin_name, entry->plugin_version});
+  }
+  return {};
+}
+
+void StageRegistry::load_path(const std::vector<fs::path>& directories) {
+  for (const auto& directory : directories) {
+    searched_.push_back(directory);
+    std::error_code error;
+    if (!fs::is_directory(directory, error)) {
+      warnings_.push_back(fmt::format("plugin folder {} does not exist", directory.string()));
+      continue;
+    }
+    std::vector<fs::path> files;
+    for (const auto& item : fs::directory_iterator(directory, error)) {
+      const auto name = item.path().filename().string();
+      if (item.is_regular_file() && name.starts_with("larmor_") && name.ends_with(".so"))
+        files.push_back(item.path());
+    }
+    std::sort(files.begin(), files.end());
+    for (const auto& file : files)
+      if (auto problem = load_file(file); !problem.empty()) warnings_.push_back(problem);
+  }
+}
+
+const LoadedStage* StageRegistry::find(const std::string& type) const {
+  auto it = stages_.find(type);
+  return it == stages_.end() ? nullptr : &it->second;
+}
+
+std::vector<std::string> StageRegistry::type_names() const {
+  std::vector<std::string> names;
+  for (const auto& [name, stage] : stages_) names.push_back(name);
+  return names;
+}
+
+namespace {
+fs::path executable_directory() {
+  std::error_code error;
+  auto self = fs::read_symlink("/proc/self/exe", error);
+  return error ? fs::path() : self.parent_path();
+}
+}  // namespace
+
+std::vector<fs::path> plugin_path(const std::vector<fs::path>& extra) {
+  std::vector<fs::path> path;
+  // The build tree keeps plugins beside bin/; an installed host under lib/larmor/plugins.
+  const auto bin = executable_directory();
+  for (const auto& candidate : {bin / ".." / "plugins", bin / ".." / LARMOR_INSTALL_PLUGIN_RELDIR}) {
+    std::error_code error;
+    if (fs::is_directory(candidate, error)) {
+      path.push_back(fs::weakly_canonical(candidate, error));
+      break;
+    }
+  }
+  if (const char* env = std::getenv("LARMOR_PLUGIN_PATH")) {
+    std::string_view list(env);
+    while (!list.empty()) {
+      const auto colon = list.find(':');
+      const auto item = list.substr(0, colon);
+      if (!item.empty()) path.emplace_back(std::string(item));
+      if (colon == std::string_view::npos) break;
+      list.remove_prefix(colon + 1);
+    }
+  }
+  path.insert(path.end(), extra.begin(), extra.end());
+  return path;
+}
+
+}  // namespace larmor::host

@@ -1,0 +1,214 @@
+#include "runner.hpp"
+
+#include <openssl/evp.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <set>
+#include <sstream>
+
+#include <fmt/chrono.h>
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "larmor/versions.hpp"
+#include "larmor/version.hpp"
+
+namespace larmor::host {
+
+namespace fs = std::filesystem;
+
+void write_file_atomically(const fs::path& file, const std::string& content) {
+  const fs::path temporary = file.parent_path() / ("." + file.filename().string() + ".partial");
+  {
+    std::ofstream out(temporary, std::ios::binary | std::ios::trunc);
+    if (!out) throw std::runtime_error(fmt::format("cannot write {}", temporary.string()));
+    out << content;
+    out.flush();
+    if (!out) throw std::runtime_error(fmt::format("error while writing {}", temporary.string()));
+  }
+  fs::rename(temporary, file);
+}
+
+std::string sha256_of_file(const fs::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) return {};
+  EVP_MD_CTX* context = EVP_MD_CTX_new();
+  EVP_DigestInit_ex(context, EVP_sha256(), nullptr);
+  std::vector<char> buffer(1 << 16);
+  while (in) {
+    in.read(buffer.data(), static_cast<std::streamsize>(buffer.size()));
+    EVP_DigestUpdate(context, buffer.data(), static_cast<std::size_t>(in.gcount()));
+  }
+  unsigned char digest[EVP_MAX_MD_SIZE];
+  unsigned int length = 0;
+  EVP_DigestFinal_ex(context, digest, &length);
+  EVP_MD_CTX_free(context);
+  std::string hex;
+  for (unsigned int i = 0; i < length; ++i) hex += fmt::format("{:02x}", digest[i]);
+  return hex;
+}
+
+namespace {
+
+std::string utc_now() {
+  return fmt::format("{:%Y-%m-%dT%H:%M:%S}Z",
+                     std::chrono::floor<std::chrono::seconds>(std::chrono::system_clock::now()));
+}
+
+const char* level_name(LogLevel level) {
+  switch (level) {
+    case LogLevel::debug: return "debug";
+    case LogLevel::info: return "info";
+    case LogLevel::warning: return "warning";
+    case LogLevel::error: return "error";
+  }
+  return "?";
+}
+
+class RunLog {
+ public:
+  explicit RunLog(bool verbose) : verbose_(verbose), tty_(isatty(STDERR_FILENO) == 1) {}
+  void write(LogLevel level, const std::string& source, const std::string& message) {
+    clear_progress();
+    const auto line = fmt::format("[{}] {}: {}", source, level_name(level), message);
+    text_ += utc_now() + " " + line + "\n";
+    if (level != LogLevel::debug || verbose_) std::cerr << line << '\n';
+  }
+  void progress(const std::string& source, double fraction) {
+    if (!tty_) return;
+    std::cerr << fmt::format("\r[{}] {:3.0f}%", source, 100.0 * std::clamp(fraction, 0.0, 1.0))
+              << std::flush;
+    progress_shown_ = true;
+  }
+  void clear_progress() {
+    if (progress_shown_) std::cerr << "\r\033[K" << std::flush;
+    progress_shown_ = false;
+  }
+  [[nodiscard]] const std::string& text() const { return text_; }
+
+ private:
+  bool verbose_;
+  bool tty_;
+  bool progress_shown_ = false;
+  std::string text_;
+};
+
+class HostContext final : public StageContext {
+ public:
+  HostContext(std::string id, RunLog& log, std::set<fs::path>& files)
+      : id_(std::move(id)), log_(log), files_(files) {}
+  [[nodiscard]] std::string_view stage_id() const override { return id_; }
+  void log(LogLevel level, std::string message) override { log_.write(level, id_, message); }
+  void progress(double fraction) override { log_.progress(id_, fraction); }
+  void record_input_file(const fs::path& file) override { files_.insert(fs::absolute(file)); }
+
+ private:
+  std::string id_;
+  RunLog& log_;
+  std::set<fs::path>& files_;
+};
+
+nlohmann::json provenance(const ResolvedPipeline& pipeline, const RunOptions& options,
+                          const std::set<fs::path>& input_files, const std::string& started,
+                          const RunResult& result) {
+  nlohmann::json doc;
+  doc["larmor_version"] = sdk_version();
+  doc["sdk_abi_version"] = LARMOR_SDK_ABI_VERSION;
+  doc["pipeline"] = {{"file", fs::absolute(pipeline.spec.file).string()},
+                     {"name", pipeline.spec.name},
+                     {"sha256", sha256_of_file(pipeline.spec.file)}};
+  doc["overrides"] = options.overrides;
+  doc["stages"] = nlohmann::json::array();
+  for (const auto& stage : pipeline.stages) {
+    nlohmann::json params = nlohmann::json::object();
+    for (const auto& p : stage.params) params[p.name] = {{"value", p.value}, {"source", p.source}};
+    doc["stages"].push_back({{"id", stage.id},
+                             {"type", stage.type},
+                             {"plugin", stage.loaded->plugin_name},
+                             {"plugin_version", stage.loaded->plugin_version},
+                             {"plugin_file", stage.loaded->plugin_file.string()},
+                             {"parameters", params}});
+  }
+  doc["input_files"] = nlohmann::json::array();
+  for (const auto& file : input_files)
+    doc["input_files"].push_back({{"path", file.string()}, {"sha256", sha256_of_file(file)}});
+  doc["libraries"] = library_versions();
+  doc["libraries"]["nlohmann_json"] = fmt::format("{}.{}.{}", NLOHMANN_JSON_VERSION_MAJOR,
+                                                  NLOHMANN_JSON_VERSION_MINOR,
+                                                  NLOHMANN_JSON_VERSION_PATCH);
+  doc["time_conventions"] = time_conventions();
+  doc["started_utc"] = started;
+  doc["finished_utc"] = utc_now();
+  doc["status"] = result.ok ? "ok" : "failed";
+  if (!result.ok) doc["error"] = {{"stage", result.failed_stage}, {"message", result.message}};
+  return doc;
+}
+
+}  // namespace
+
+RunResult run_pipeline(ResolvedPipeline& pipeline, const RunOptions& options) {
+  RunResult result;
+  RunLog log(options.verbose);
+  const auto started = utc_now();
+  std::set<fs::path> input_files;
+  std::map<std::pair<std::string, std::string>, std::shared_ptr<const Product>> store;
+
+  log.write(LogLevel::info, "larmor",
+            fmt::format("running {} ({} stages)", pipeline.spec.file.string(),
+                        pipeline.stages.size()));
+  result.ok = true;
+  for (auto& stage : pipeline.stages) {
+    for (const auto& connection : stage.connections)
+      stage.instance->find_input(connection.input)
+          ->bind(store.at({connection.from_stage, connection.from_output}));
+    HostContext context(stage.id, log, input_files);
+    const auto begin = std::chrono::steady_clock::now();
+    try {
+      stage.instance->run(context);
+      for (auto* output : stage.instance->outputs()) {
+        auto product = output->take();
+        if (!product)
+          throw std::logic_error(fmt::format("stage type {} did not produce its output '{}'",
+                                             stage.type, output->spec().name));
+        store[{stage.id, output->spec().name}] = std::move(product);
+      }
+    } catch (const std::exception& e) {
+      log.write(LogLevel::error, stage.id, e.what());
+      result = {false, stage.id, e.what(), {}};
+      break;
+    }
+    log.clear_progress();
+    const double seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - begin).count();
+    log.write(LogLevel::debug, stage.id, fmt::format("done in {:.3f} s", seconds));
+  }
+
+  fs::create_directories(options.run_folder);
+  if (result.ok) {
+    for (const auto& [stage_id, output_name] : pipeline.outputs) {
+      const auto& product = store.at({stage_id, output_name});
+      std::ostringstream text;
+      product->write(text);
+      const auto file = options.run_folder /
+                        fmt::format("{}.{}.{}", stage_id, output_name, product->file_extension());
+      write_file_atomically(file, text.str());
+      result.written.push_back(file);
+    }
+    log.write(LogLevel::info, "larmor",
+              fmt::format("wrote {} products to {}", result.written.size(),
+                          options.run_folder.string()));
+  } else {
+    log.write(LogLevel::error, "larmor",
+              fmt::format("run stopped in stage '{}'; no product was written", result.failed_stage));
+  }
+  write_file_atomically(options.run_folder / "provenance.json",
+                        provenance(pipeline, options, input_files, started, result).dump(2) + "\n");
+  write_file_atomically(options.run_folder / "larmor.log", log.text());
+  return result;
+}
+
+}  // namespace larmor::host

@@ -1,0 +1,47 @@
+#pragma once
+// What the host gives a running stage: logging, progress, provenance hooks.
+
+#include <filesystem>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+
+#include <fmt/format.h>
+
+namespace larmor {
+
+enum class LogLevel { debug, info, warning, error };
+
+class StageContext {
+ public:
+  virtual ~StageContext() = default;
+
+  [[nodiscard]] virtual std::string_view stage_id() const = 0;
+  virtual void log(LogLevel level, std::string message) = 0;
+  // Reports progress as a fraction in [0, 1]; shown on a terminal, silent otherwise.
+  virtual void progress(double fraction) = 0;
+  // Records a file the stage read, so provenance can hash it.
+  virtual void record_input_file(const std::filesystem::path& file) = 0;
+
+  template <class... Args>
+  void info(fmt::format_string<Args...> format, Args&&... args) {
+    log(LogLevel::info, fmt::format(format, std::forward<Args>(args)...));
+  }
+  template <class... Args>
+  void warn(fmt::format_string<Args...> format, Args&&... args) {
+    log(LogLevel::warning, fmt::format(format, std::forward<Args>(args)...));
+  }
+  template <class... Args>
+  void debug(fmt::format_string<Args...> format, Args&&... args) {
+    log(LogLevel::debug, fmt::format(format, std::forward<Args>(args)...));
+  }
+};
+
+// An error in the data a stage was given (not a bug): the host reports it with the stage id
+// and stops the run before anything is written.
+class DataError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+}  // namespace larmor

@@ -1,0 +1,14 @@
+#pragma once
+// Versions of the libraries the SDK was built with and the time conventions it applies,
+// for provenance records.
+
+#include <map>
+#include <string>
+
+namespace larmor {
+
+std::map<std::string, std::string> library_versions();
+// How time scales are realised (leap seconds, UT1-UTC, polar motion).
+std::map<std::string, std::string> time_conventions();
+
+}  // namespace larmor
