@@ -1,1 +1,2 @@
 add_subdirectory(telemetry)
+add_subdirectory(magnetometer)

@@ -204,7 +204,8 @@ std::shared_ptr<Trajectory> read_trajectory(const fs::path& file, StageContext& 
 // ---------------------------------------------------------------------------------------
 // magnetometer_spins.csv
 
-std::size_t flag_running_median_outliers(std::span<const double> values,
+std::size_t flag_running_median_outliers(std::span<const double> position,
+                                         std::span<const double> values,
                                          std::vector<std::uint32_t>& flags, std::uint32_t bit,
                                          const OutlierRule& rule) {
   std::vector<std::size_t> good;
@@ -219,15 +220,27 @@ std::size_t flag_running_median_outliers(std::span<const double> values,
     if (v.size() % 2 == 1) return *mid;
     return 0.5 * (*mid + *std::max_element(v.begin(), mid));
   };
+  // Each row is compared with the running median of its neighbours taken along their own
+  // trend: the median line (Theil-Sen) through the neighbours, so the slow drift of the spin
+  // period and the field, and the sliding window at the ends and at dropouts, do not count
+  // as departures. One bad neighbour cannot move either median.
   std::vector<double> residual(good.size());
-  std::vector<double> window;
+  std::vector<double> slopes, offsets;
+  std::vector<std::size_t> window;
   for (std::size_t k = 0; k < good.size(); ++k) {
-    // The window slides inward at the ends so every row has 2*half neighbours.
     const std::size_t start = std::min(k >= half ? k - half : 0, good.size() - 2 * half - 1);
     window.clear();
     for (std::size_t j = start; j < start + 2 * half + 1; ++j)
-      if (j != k) window.push_back(values[good[j]]);
-    residual[k] = values[good[k]] - median(window);
+      if (j != k) window.push_back(good[j]);
+    slopes.clear();
+    for (std::size_t a = 0; a < window.size(); ++a)
+      for (std::size_t b = a + 1; b < window.size(); ++b)
+        slopes.push_back((values[window[b]] - values[window[a]]) /
+                         (position[window[b]] - position[window[a]]));
+    const double slope = median(slopes);
+    offsets.clear();
+    for (auto j : window) offsets.push_back(values[j] - slope * (position[j] - position[good[k]]));
+    residual[k] = values[good[k]] - median(offsets);
   }
   std::vector<double> absolute(residual.size());
   std::transform(residual.begin(), residual.end(), absolute.begin(),
@@ -312,15 +325,16 @@ std::shared_ptr<SpinCounts> read_spin_counts(const fs::path& file, double f_R_Hz
     }
     if (flag == 0) last_good = i;
   }
-  std::vector<double> cycles(n), oscillator(n);
+  std::vector<double> cycles(n), oscillator(n), spin_number(n);
   for (std::size_t i = 0; i < n; ++i) {
+    spin_number[i] = static_cast<double>(spin[i]);
     cycles[i] = static_cast<double>(C1[i] + C2[i]);
     oscillator[i] = static_cast<double>(R1[i] + R2[i]);
   }
   // Judge both sums against the same set of good rows.
   auto outlier_flags = flags;
-  flag_running_median_outliers(cycles, outlier_flags, spin_flag::count_outlier, rule);
-  flag_running_median_outliers(oscillator, outlier_flags, spin_flag::count_outlier, rule);
+  flag_running_median_outliers(spin_number, cycles, outlier_flags, spin_flag::count_outlier, rule);
+  flag_running_median_outliers(spin_number, oscillator, outlier_flags, spin_flag::count_outlier, rule);
   flags = outlier_flags;
 
   struct Reason {

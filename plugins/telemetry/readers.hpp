@@ -26,10 +26,12 @@ std::shared_ptr<SpinCounts> read_spin_counts(const std::filesystem::path& file, 
                                              double K_Hz_per_nT, const OutlierRule& rule,
                                              StageContext& context);
 
-// Flags rows whose `values` depart from the running median of their neighbours by more
-// than rule.threshold_mad robust deviations; only rows with flag 0 take part. Returns the
-// number of rows flagged.
-std::size_t flag_running_median_outliers(std::span<const double> values,
+// Flags rows whose `values` depart from the running median of their neighbours (along the
+// neighbours' median trend in `position`, e.g. the spin number) by more than
+// rule.threshold_mad robust deviations; only rows with flag 0 take part. Returns the number
+// of rows flagged.
+std::size_t flag_running_median_outliers(std::span<const double> position,
+                                         std::span<const double> values,
                                          std::vector<std::uint32_t>& flags, std::uint32_t bit,
                                          const OutlierRule& rule);
 

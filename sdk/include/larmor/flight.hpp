@@ -74,6 +74,7 @@ inline constexpr std::uint32_t negative = 1u << 3;         // a negative count
 inline constexpr std::uint32_t period_range = 1u << 4;     // (R1+R2)/f_R outside 0.05-10 s
 inline constexpr std::uint32_t field_range = 1u << 5;      // C1+C2 implies |B| outside 1e3-1e5 nT
 inline constexpr std::uint32_t count_outlier = 1u << 6;    // C1+C2 or R1+R2 off its running median
+inline constexpr std::uint32_t no_trajectory = 1u << 7;    // time code outside the trajectory
 }  // namespace spin_flag
 
 // magnetometer_spins.csv: spin, t1_rx_s, R1, R2, C1, C2 (+ quality, passed-through columns).

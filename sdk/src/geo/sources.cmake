@@ -1,2 +1,6 @@
-# Sources of the SDK's geodesy and time part.
-set(LARMOR_SDK_GEO_SOURCES src/geo/time.cpp)
+# Sources of the SDK's geodesy and time part (paths relative to sdk/).
+set(LARMOR_SDK_GEO_SOURCES
+    src/geo/time.cpp
+    src/geo/geodesy.cpp
+    src/geo/celestial.cpp
+    src/geo/earth_rotation.cpp)

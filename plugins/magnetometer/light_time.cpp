@@ -1,0 +1,71 @@
+// magnetometer.light_time: payload times of the telemetry time codes (physics.md sec. 1).
+// t = t' - R(t)/c, with R the distance from the receiving station to the payload; solved by
+// fixed-point iteration (R changes by < 1 km/s, so each step gains a factor ~3e-6).
+
+#include <cmath>
+
+#include "larmor/geo/geodesy.hpp"
+#include "larmor/sdk.hpp"
+
+namespace larmor::magnetometer {
+
+class LightTime final : public Stage {
+ public:
+  Input<SpinCounts> spins{this, "spins", "per-spin counts with receiver time codes t1_rx_s"};
+  Input<FlightMeta> flight{this, "flight", "flight metadata (the receiving station)"};
+  Input<Trajectory> trajectory{this, "trajectory", "payload track"};
+  Output<SpinCounts> corrected{this, "spins",
+                               "the same rows plus t1_s (payload time) and light_time_s"};
+
+  void run(StageContext& context) override {
+    constexpr double speed_of_light_m_per_s = 299'792'458.0;
+    const auto& input = spins.get();
+    const auto& track = trajectory.get();
+    const auto& station = flight->station;
+    const geo::Geodetic station_position{deg(station.lat_deg), deg(station.lon_deg),
+                                         station.height_m};
+    const auto receiver_time = input.doubles("t1_rx_s");
+    std::vector<double> payload_time(receiver_time.size()), light_time(receiver_time.size());
+    std::vector<std::uint32_t> flags(input.flags().begin(), input.flags().end());
+    std::size_t outside = 0;
+    for (std::size_t i = 0; i < receiver_time.size(); ++i) {
+      double t = receiver_time[i];
+      double delay = 0;
+      bool inside = true;
+      for (int iteration = 0; iteration < 4 && inside; ++iteration) {
+        const double clamped = t - delay;
+        if (clamped < track.first_time_s() || clamped > track.last_time_s()) {
+          inside = false;
+          break;
+        }
+        const auto p = track.at(clamped);
+        delay = geo::straight_line_distance(
+                    station_position, {deg(p.lat_deg), deg(p.lon_deg), p.height_m}) /
+                speed_of_light_m_per_s;
+      }
+      if (!inside) {
+        flags[i] |= spin_flag::no_trajectory;
+        ++outside;
+      }
+      light_time[i] = delay;
+      payload_time[i] = t - delay;
+    }
+    if (outside > 0)
+      context.warn("{} spins flagged and excluded: time code outside the trajectory ({} to {} s)",
+                   outside, track.first_time_s(), track.last_time_s());
+
+    auto output = std::make_shared<SpinCounts>(input);
+    output->add_column("t1_s", "s", std::move(payload_time));
+    output->add_column("light_time_s", "s", std::move(light_time));
+    output->set_flags(std::move(flags));
+    corrected.put(std::move(output));
+  }
+
+ private:
+  static double deg(double degrees) { return degrees * M_PI / 180.0; }
+};
+
+}  // namespace larmor::magnetometer
+
+LARMOR_STAGE(larmor::magnetometer::LightTime, "magnetometer.light_time",
+             "Light-time correction of telemetry time codes to payload time");

@@ -1,0 +1,274 @@
+// magnetometer.per_spin_elliptic: field magnitude Bg and angle theta (to the field's tail)
+// per spin from the RLCD counts, by the elliptic inversion of physics.md sec. 4.2, tagged at
+// the spin midpoint and corrected for the field's drift within the spin.
+//
+// Drift correction (first order). The inversion assumes a steady field; a field drifting at
+// dBg/dt, dtheta/dt biases the result. For each spin the rates are estimated from the raw
+// results of the nearest good spins (central difference when both sides exist within
+// `drift_max_gap_spins`, one-sided otherwise; none: flag drift_uncorrected). The bias is then
+// computed with the exact no-coning forward model: RLCD counts (unfloored) are generated for
+// a spin with the same period and duty cycle whose field drifts linearly at those rates through
+// the raw (Bg, theta) at the midpoint, and for the same spin without drift; both are inverted
+// and their difference is subtracted from the raw result.
+
+#include <cmath>
+#include <optional>
+
+#include "larmor/physics/inversion.hpp"
+#include "larmor/physics/rlcd.hpp"
+#include "larmor/sdk.hpp"
+
+namespace larmor::magnetometer {
+
+namespace {
+constexpr double kDeg = M_PI / 180.0;
+}
+
+class PerSpinElliptic final : public Stage {
+ public:
+  Input<SpinCounts> spins{this, "spins", "per-spin counts with payload times t1_s (light_time)"};
+  Input<FlightMeta> flight{this, "flight", "flight metadata (K, f_R, bias calibration)"};
+  Output<PerSpinField> per_spin{this, "per_spin",
+                                "spin, t_max_s, t_mid_s, period_s, Bg_nT, theta_deg, branch, flag"};
+
+  Param<std::string> branch{
+      this, {.name = "branch", .doc = "solution branch: fixed plus or minus, or by continuity",
+             .default_value = "continuity", .choices = {"continuity", "plus", "minus"}}};
+  Param<std::string> initial_branch{
+      this, {.name = "initial_branch", .doc = "branch of the first spin when choosing by continuity",
+             .default_value = "plus", .choices = {"plus", "minus"}}};
+  Param<bool> drift_correction{
+      this, {.name = "drift_correction",
+             .doc = "correct the field's drift within a spin to first order from its neighbours",
+             .default_value = true}};
+  Param<std::int64_t> drift_max_gap{
+      this, {.name = "drift_max_gap_spins", .unit = "spins",
+             .doc = "farthest neighbour (in spin counts) used to estimate the drift rates",
+             .default_value = 3, .min = 1, .max = 50}};
+  Param<double> B0{this, {.name = "B0_nT", .unit = "nT",
+                          .doc = "bias magnitude (default: flight.yaml magnetometer.bias.B0_nT)",
+                          .optional = true, .min = 0.0, .max = 1e5}};
+  Param<double> gamma{this, {.name = "gamma_deg", .unit = "deg",
+                             .doc = "bias elevation (default: flight.yaml magnetometer.bias)",
+                             .optional = true, .min = -89.0, .max = 89.0}};
+
+  void run(StageContext& context) override;
+
+ private:
+  struct Raw {
+    std::int64_t spin;
+    double t1, t_max, t_mid, period;
+    physics::SpinCounts counts;
+    physics::SpinInversion inversion;
+    bool use_plus = true;
+    double Bg = 0, theta = 0;  // chosen branch, raw
+  };
+  void choose_branches(std::vector<Raw>& raw, std::vector<std::uint32_t>& flags) const;
+  static physics::FieldBranch pick(const Raw& r) {
+    return r.use_plus ? r.inversion.plus : r.inversion.minus;
+  }
+};
+
+namespace {
+
+// Unfloored counts of one no-coning spin whose field drifts linearly about the midpoint.
+std::optional<physics::SpinCounts> drifting_spin_counts(double Bg, double theta, double Bg_rate,
+                                                        double theta_rate, double period,
+                                                        double high_fraction,
+                                                        const physics::InversionSetup& setup) {
+  const double K = setup.K_Hz_per_nT, B0 = setup.B0_nT, g = setup.gamma;
+  // Local time tau from the spin midpoint; the peak is at the middle of the high half.
+  const double tau1 = -period / 2, tau_peak = tau1 + high_fraction * period / 2;
+  auto f = [=](double tau) {
+    const double B = Bg + Bg_rate * tau, th = theta + theta_rate * tau;
+    const double psi = -2 * M_PI * (tau - tau_peak) / period;
+    return K * std::sqrt(B * B + B0 * B0 +
+                         2 * B * B0 * (std::sin(th) * std::cos(g) * std::cos(psi) +
+                                       std::cos(th) * std::sin(g)));
+  };
+  // The level that gives this duty cycle in the steady spin.
+  const double X = physics::peak_X_nT2(Bg, theta, {B0, g, 0.0});
+  const double m = physics::modulus_k2(Bg, theta, {B0, g, 0.0});
+  const double s = std::sin(M_PI / 2 * high_fraction);
+  physics::RlcdSettings settings;
+  settings.level_Hz = K * std::sqrt(X * (1 - m * s * s));
+  settings.reference_frequency_Hz = setup.reference_frequency_Hz;
+  settings.search_step_s = period / 128;
+  settings.t_begin_s = tau1 - 0.25 * period;
+  settings.t_end_s = -tau1 + 0.25 * period;
+  const auto spins = physics::count_spins(f, settings);
+  for (const auto& spin : spins)
+    if (std::abs(spin.t1_s - tau1) < 0.1 * period)
+      return physics::SpinCounts{spin.R1_real, spin.R2_real, spin.C1_real, spin.C2_real};
+  return std::nullopt;
+}
+
+}  // namespace
+
+void PerSpinElliptic::choose_branches(std::vector<Raw>& raw,
+                                      std::vector<std::uint32_t>& flags) const {
+  if (branch() != "continuity") {
+    for (auto& r : raw) r.use_plus = branch() == "plus";
+    return;
+  }
+  // Follow theta: pick the branch nearest to the linear extrapolation of the last two.
+  std::optional<std::size_t> previous, before_previous;
+  for (std::size_t i = 0; i < raw.size(); ++i) {
+    auto& r = raw[i];
+    if (r.inversion.status != physics::InversionStatus::ok) continue;
+    if (!previous) {
+      r.use_plus = initial_branch() == "plus";
+    } else {
+      double predicted = pick(raw[*previous]).theta;
+      if (before_previous) {
+        const auto& a = raw[*before_previous];
+        const auto& b = raw[*previous];
+        predicted += (pick(b).theta - pick(a).theta) / (b.t_mid - a.t_mid) * (r.t_mid - b.t_mid);
+      }
+      const double to_plus = std::abs(r.inversion.plus.theta - predicted);
+      const double to_minus = std::abs(r.inversion.minus.theta - predicted);
+      r.use_plus = to_plus <= to_minus;
+      if (std::abs(to_plus - to_minus) < 0.05 * kDeg) flags[i] |= per_spin_flag::branch_jump;
+    }
+    before_previous = previous;
+    previous = i;
+  }
+}
+
+void PerSpinElliptic::run(StageContext& context) {
+  const auto& input = spins.get();
+  const auto& magnetometer = flight->require_magnetometer();
+  if (!input.has_column("t1_s"))
+    throw DataError("input 'spins' has no t1_s column (payload time): feed it through "
+                    "magnetometer.light_time first");
+  const physics::InversionSetup setup{magnetometer.f_R_Hz, magnetometer.K_Hz_per_nT,
+                                      B0.get().value_or(magnetometer.bias.B0_nT),
+                                      gamma.get().value_or(magnetometer.bias.gamma_deg) * kDeg};
+
+  const auto spin = input.integers("spin");
+  const auto t1 = input.doubles("t1_s");
+  const auto R1 = input.integers("R1"), R2 = input.integers("R2");
+  const auto C1 = input.integers("C1"), C2 = input.integers("C2");
+  const auto in_flags = input.flags();
+
+  std::vector<Raw> raw;
+  std::vector<std::uint32_t> flags;
+  std::optional<double> warm;
+  for (std::size_t i = 0; i < input.rows(); ++i) {
+    if (in_flags[i] != 0) continue;
+    Raw r;
+    r.spin = spin[i];
+    r.counts = {double(R1[i]), double(R2[i]), double(C1[i]), double(C2[i])};
+    r.period = (r.counts.R1 + r.counts.R2) / setup.reference_frequency_Hz;
+    r.t1 = t1[i];
+    r.t_max = t1[i] + r.counts.R1 / (2 * setup.reference_frequency_Hz);
+    r.t_mid = t1[i] + r.period / 2;
+    r.inversion = physics::invert_spin(r.counts, setup, warm);
+    if (r.inversion.status == physics::InversionStatus::ok) warm = r.inversion.k2;
+    raw.push_back(r);
+    flags.push_back(r.inversion.status == physics::InversionStatus::ok ? 0u
+                                                                        : per_spin_flag::no_solution);
+  }
+  choose_branches(raw, flags);
+  std::size_t failed = 0;
+  for (auto& r : raw) {
+    if (r.inversion.status != physics::InversionStatus::ok) {
+      ++failed;
+      if (failed <= 5)
+        context.warn("spin {}: no solution ({}); flagged", r.spin, to_string(r.inversion.status));
+      continue;
+    }
+    r.Bg = pick(r).Bg_nT;
+    r.theta = pick(r).theta;
+  }
+
+  std::vector<double> Bg(raw.size()), theta(raw.size());
+  for (std::size_t i = 0; i < raw.size(); ++i) {
+    Bg[i] = raw[i].Bg;
+    theta[i] = raw[i].theta;
+  }
+  if (drift_correction()) {
+    auto usable = [&](std::size_t j) { return flags[j] == 0 || flags[j] == per_spin_flag::branch_jump; };
+    std::size_t uncorrected = 0;
+    for (std::size_t i = 0; i < raw.size(); ++i) {
+      if (!usable(i)) continue;
+      std::optional<std::size_t> before, after;
+      if (i > 0 && usable(i - 1) && raw[i].spin - raw[i - 1].spin <= drift_max_gap()) before = i - 1;
+      if (i + 1 < raw.size() && usable(i + 1) && raw[i + 1].spin - raw[i].spin <= drift_max_gap())
+        after = i + 1;
+      if (!before && !after) {
+        flags[i] |= per_spin_flag::drift_uncorrected;
+        ++uncorrected;
+        continue;
+      }
+      const auto& a = raw[before.value_or(i)];
+      const auto& b = raw[after.value_or(i)];
+      const double dt = b.t_mid - a.t_mid;
+      const double Bg_rate = (b.Bg - a.Bg) / dt, theta_rate = (b.theta - a.theta) / dt;
+      const double high_fraction = raw[i].counts.R1 / (raw[i].counts.R1 + raw[i].counts.R2);
+      const auto drifting = drifting_spin_counts(raw[i].Bg, raw[i].theta, Bg_rate, theta_rate,
+                                                 raw[i].period, high_fraction, setup);
+      const auto steady =
+          drifting_spin_counts(raw[i].Bg, raw[i].theta, 0, 0, raw[i].period, high_fraction, setup);
+      if (!drifting || !steady) {
+        flags[i] |= per_spin_flag::drift_uncorrected;
+        ++uncorrected;
+        continue;
+      }
+      const auto with = physics::invert_spin(*drifting, setup, raw[i].inversion.k2);
+      const auto without = physics::invert_spin(*steady, setup, raw[i].inversion.k2);
+      if (with.status != physics::InversionStatus::ok ||
+          without.status != physics::InversionStatus::ok) {
+        flags[i] |= per_spin_flag::drift_uncorrected;
+        ++uncorrected;
+        continue;
+      }
+      const auto& w = raw[i].use_plus ? with.plus : with.minus;
+      const auto& s = raw[i].use_plus ? without.plus : without.minus;
+      Bg[i] -= w.Bg_nT - s.Bg_nT;
+      theta[i] -= w.theta - s.theta;
+      if (i % 64 == 0) context.progress(double(i) / double(raw.size()));
+    }
+    if (uncorrected > 0)
+      context.warn("{} spins without a usable neighbour: drift not corrected (flag bit {})",
+                   uncorrected, per_spin_flag::drift_uncorrected);
+  }
+
+  // Spins without a solution carry no numbers: they are left out, and counted.
+  std::vector<std::int64_t> out_spin;
+  std::vector<double> out_t_max, out_t_mid, out_period, out_Bg, out_theta;
+  std::vector<std::string> out_branch;
+  std::vector<std::uint32_t> out_flags;
+  for (std::size_t i = 0; i < raw.size(); ++i) {
+    if (flags[i] & per_spin_flag::no_solution) continue;
+    out_spin.push_back(raw[i].spin);
+    out_t_max.push_back(raw[i].t_max);
+    out_t_mid.push_back(raw[i].t_mid);
+    out_period.push_back(raw[i].period);
+    out_Bg.push_back(Bg[i]);
+    out_theta.push_back(theta[i] / kDeg);
+    out_branch.push_back(raw[i].use_plus ? "plus" : "minus");
+    out_flags.push_back(flags[i]);
+  }
+  context.info("{} spins inverted, {} without a solution, drift correction {}", out_spin.size(),
+               failed, drift_correction() ? "on" : "off");
+  auto product = std::make_shared<PerSpinField>();
+  product->add_column("spin", "", std::move(out_spin));
+  product->add_column("t_max_s", "s", std::move(out_t_max));
+  product->add_column("t_mid_s", "s", std::move(out_t_mid));
+  product->add_column("period_s", "s", std::move(out_period));
+  product->add_column("Bg_nT", "nT", std::move(out_Bg));
+  product->add_column("theta_deg", "deg", std::move(out_theta));
+  product->add_column("branch", "", std::move(out_branch));
+  product->set_flags(std::move(out_flags));
+  product->always_write_flags = true;
+  product->metadata["B0_nT"] = fmt::format("{}", setup.B0_nT);
+  product->metadata["gamma_deg"] = fmt::format("{}", setup.gamma / kDeg);
+  product->metadata["drift_correction"] = drift_correction() ? "true" : "false";
+  per_spin.put(std::move(product));
+}
+
+}  // namespace larmor::magnetometer
+
+LARMOR_STAGE(larmor::magnetometer::PerSpinElliptic, "magnetometer.per_spin_elliptic",
+             "Per-spin field magnitude and direction from RLCD counts (elliptic inversion)");
