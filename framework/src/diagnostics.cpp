@@ -39,7 +39,7 @@ std::vector<std::string> closest_names(const std::string& word,
   for (const auto& candidate : candidates) {
     const auto d = edit_distance(word, candidate);
     // A family prefix typed alone ("telemetry") still finds its stages.
-    const bool prefix = candidate.starts_with(word + ".") || word.starts_with(candidate + ".");
+    const bool prefix = candidate.starts_with(word) || word.starts_with(candidate + ".");
     if (d <= limit || prefix) scored.emplace_back(prefix ? std::min(d, limit) : d, candidate);
   }
   std::stable_sort(scored.begin(), scored.end(),

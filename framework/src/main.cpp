@@ -51,6 +51,10 @@ std::optional<ResolvedPipeline> load_pipeline(const std::string& file,
   if (!problems.empty()) {
     std::cerr << fmt::format("{}: {} problem{} found; nothing was run\n", file, problems.size(),
                              problems.size() == 1 ? "" : "s");
+    std::vector<std::string> searched;
+    for (const auto& folder : registry.searched()) searched.push_back(folder.string());
+    std::cerr << fmt::format("note: plugin folders searched: {}\n",
+                             searched.empty() ? std::string("none") : fmt::format("{}", fmt::join(searched, ", ")));
     // Plugins that failed to load may explain an unknown stage type.
     for (const auto& warning : registry.warnings())
       if (warning.find("does not exist") == std::string::npos)

@@ -255,7 +255,8 @@ std::string resolve_path_value(const std::string& value, const Location& where,
 // Orders the stages so each runs after those it reads; reports each cycle once.
 std::vector<std::size_t> dependency_order(const std::vector<ResolvedStage>& stages,
                                           const std::map<std::string, std::size_t>& index_of,
-                                          const Location& where, Diagnostics& problems) {
+                                          const std::vector<StageSpec>& specs,
+                                          Diagnostics& problems) {
   const std::size_t n = stages.size();
   std::vector<int> state(n, 0);  // 0 new, 1 on the stack, 2 done
   std::vector<std::size_t> order, stack;
@@ -273,7 +274,7 @@ std::vector<std::size_t> dependency_order(const std::vector<ResolvedStage>& stag
         auto start = std::find(stack.begin(), stack.end(), j);
         for (auto k = start; k != stack.end(); ++k) ring.push_back(stages[*k].id);
         ring.push_back(stages[j].id);
-        complain(problems, where,
+        complain(problems, specs[j].where,
                  fmt::format("the stages form a cycle: {}", fmt::join(ring, " -> ")));
       } else if (state[j] == 0) {
         visit(j);
@@ -306,13 +307,9 @@ std::optional<ResolvedPipeline> resolve_pipeline(PipelineSpec spec, const StageR
       stage.type_source = stage_spec.use->where.text();
       stage.loaded = registry.find(stage.type);
       if (stage.loaded == nullptr) {
-        std::string message = fmt::format("stage '{}': unknown stage type '{}'{}", stage.id,
-                                          stage.type,
-                                          closest_hint(stage.type, registry.type_names()));
-        std::vector<std::string> searched;
-        for (const auto& p : registry.searched()) searched.push_back(p.string());
-        message += fmt::format("; plugin folders searched: {}",
-                               searched.empty() ? std::string("none") : fmt::format("{}", fmt::join(searched, ", ")));
+        const std::string message =
+            fmt::format("stage '{}': unknown stage type '{}'{}", stage.id, stage.type,
+                        closest_hint(stage.type, registry.type_names()));
         complain(problems, stage_spec.use->where, message);
       } else {
         stage.instance = stage.loaded->info.create();
@@ -333,11 +330,12 @@ std::optional<ResolvedPipeline> resolve_pipeline(PipelineSpec spec, const StageR
         if (param->spec().type == ParamType::path && !text.empty())
           text = resolve_path_value(text, value.where, spec.folder());
         if (auto error = param->assign(text); !error.empty()) {
+          // Type errors say what was expected; show what was given.
+          if (error.starts_with("expected")) error += fmt::format(", got '{}'", value.value);
           complain(problems, value.where,
-                   fmt::format("stage '{}': parameter '{}' ({}{}): {}, got '{}'", stage.id, name,
+                   fmt::format("stage '{}': parameter '{}' ({}{}): {}", stage.id, name,
                                to_string(param->spec().type),
-                               param->spec().unit.empty() ? "" : ", " + param->spec().unit, error,
-                               value.value));
+                               param->spec().unit.empty() ? "" : ", " + param->spec().unit, error));
           continue;
         }
         stage.params.push_back({name, param->text(), value.where.text()});
@@ -429,8 +427,7 @@ std::optional<ResolvedPipeline> resolve_pipeline(PipelineSpec spec, const StageR
   }
 
   // Dependency order.
-  const Location pipeline_where{spec.file.string(), 0, 0};
-  const auto order = dependency_order(stages, index_of, pipeline_where, problems);
+  const auto order = dependency_order(stages, index_of, spec.stages, problems);
 
   // Outputs to write.
   std::vector<std::pair<std::string, std::string>> outputs;

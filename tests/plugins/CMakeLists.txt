@@ -1,0 +1,9 @@
+add_executable(test_telemetry test_telemetry.cpp)
+target_link_libraries(test_telemetry PRIVATE larmor_test_support yaml-cpp GTest::gtest_main)
+add_dependencies(test_telemetry telemetry)
+gtest_discover_tests(test_telemetry)
+
+add_executable(test_magnetometer test_magnetometer.cpp)
+target_link_libraries(test_magnetometer PRIVATE larmor_test_support GTest::gtest_main)
+add_dependencies(test_magnetometer telemetry magnetometer)
+gtest_discover_tests(test_magnetometer)

@@ -1,0 +1,234 @@
+// Magnetometer stages: light time against hand-derived geometry, the per-spin inversion
+// against simulator truth (the example flight) and against exact RLCD counts in a field
+// drifting at 40 nT/s, with and without the drift correction.
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "harness.hpp"
+#include "larmor/geo/geodesy.hpp"
+#include "larmor/physics/rlcd.hpp"
+
+using namespace larmor;
+
+namespace {
+
+constexpr double kDeg = M_PI / 180.0;
+
+struct Errors {
+  double rms_Bg = 0, max_Bg = 0, rms_theta = 0, max_theta = 0;
+  std::size_t n = 0;
+  void add(double dBg, double dtheta) {
+    rms_Bg += dBg * dBg;
+    rms_theta += dtheta * dtheta;
+    max_Bg = std::max(max_Bg, std::abs(dBg));
+    max_theta = std::max(max_theta, std::abs(dtheta));
+    ++n;
+  }
+  Errors finished() const {
+    return {std::sqrt(rms_Bg / n), max_Bg, std::sqrt(rms_theta / n), max_theta, n};
+  }
+};
+
+std::ostream& operator<<(std::ostream& out, const Errors& e) {
+  return out << e.n << " spins: Bg RMS " << e.rms_Bg << " nT, max " << e.max_Bg
+             << " nT; theta RMS " << e.rms_theta << " deg, max " << e.max_theta << " deg";
+}
+
+std::shared_ptr<FlightMeta> flight_meta() {
+  auto meta = std::make_shared<FlightMeta>();
+  meta->name = "test";
+  meta->launch_utc = "1978-03-09T08:13:10Z";
+  meta->station = {65.12, -147.48, 200};
+  meta->magnetometer = FlightMeta::Magnetometer{3.49854, 1e6, std::nullopt, {9957, 7.78, 22.6, 20, 0.29}};
+  return meta;
+}
+
+// --- Light time -------------------------------------------------------------------------
+
+TEST(LightTime, DelayIsTheStationDistanceOverC) {
+  // The payload stands 300 km straight above the station: R = 300 km - 200 m... along the
+  // station's ellipsoid normal, so the distance is exactly the height difference.
+  auto trajectory = std::make_shared<Trajectory>();
+  trajectory->add_column("t_s", "s", std::vector<double>{0, 1000});
+  trajectory->add_column("lat_deg", "deg", std::vector<double>{65.12, 65.12});
+  trajectory->add_column("lon_deg", "deg", std::vector<double>{-147.48, -147.48});
+  trajectory->add_column("height_m", "m", std::vector<double>{300e3, 300e3});
+  auto spins = std::make_shared<SpinCounts>();
+  spins->add_column("spin", "", std::vector<std::int64_t>{0, 1, 2});
+  spins->add_column("t1_rx_s", "s", std::vector<double>{100, 100.4, 2000});
+  for (const auto* name : {"R1", "R2", "C1", "C2"})
+    spins->add_column(name, "", std::vector<std::int64_t>{1, 1, 1});
+  harness::RecordingContext context;
+  const auto out = harness::run_stage("magnetometer.light_time", {},
+                                      {{"spins", spins}, {"flight", flight_meta()}, {"trajectory", trajectory}},
+                                      context);
+  const auto& corrected = harness::product<SpinCounts>(out, "spins");
+  const double expected_delay = (300e3 - 200) / 299'792'458.0;
+  EXPECT_NEAR(corrected.doubles("light_time_s")[0], expected_delay, 1e-12);
+  EXPECT_NEAR(corrected.doubles("t1_s")[1], 100.4 - expected_delay, 1e-12);
+  // Outside the trajectory: flagged, counted.
+  EXPECT_EQ(corrected.flags()[2], spin_flag::no_trajectory);
+  EXPECT_NE(context.text().find("1 spins flagged"), std::string::npos) << context.text();
+}
+
+// --- Per-spin inversion on the example flight --------------------------------------------
+
+Errors example_flight_errors(bool drift_correction) {
+  harness::RecordingContext context;
+  const auto flight = harness::run_stage("telemetry.flight_folder",
+                                         {{"path", LARMOR_EXAMPLE_FLIGHT_DIR}}, {}, context);
+  const auto timed = harness::run_stage(
+      "magnetometer.light_time", {},
+      {{"spins", flight.at("spins")}, {"flight", flight.at("meta")}, {"trajectory", flight.at("trajectory")}},
+      context);
+  const auto field = harness::run_stage(
+      "magnetometer.per_spin_elliptic", {{"drift_correction", drift_correction ? "true" : "false"}},
+      {{"spins", timed.at("spins")}, {"flight", flight.at("meta")}}, context);
+  const auto& per_spin = harness::product<PerSpinField>(field, "per_spin");
+
+  const auto truth = read_csv(std::string(LARMOR_EXAMPLE_FLIGHT_DIR) + "/truth_spins.csv");
+  std::map<std::int64_t, std::pair<double, double>> truth_mid;
+  std::map<std::int64_t, double> truth_t_mid;
+  for (const auto& row : truth.rows) {
+    const auto spin = *parse_csv_integer(row.fields[0]);
+    truth_mid[spin] = {*parse_csv_double(row.fields[truth.require_column("Bg_mid_nT")]),
+                       *parse_csv_double(row.fields[truth.require_column("theta_mid_deg")])};
+    truth_t_mid[spin] = *parse_csv_double(row.fields[truth.require_column("t_mid_s")]);
+  }
+  Errors errors;
+  for (std::size_t i = 0; i < per_spin.rows(); ++i) {
+    const auto spin = per_spin.integers("spin")[i];
+    EXPECT_EQ(per_spin.strings("branch")[i], "plus");
+    EXPECT_NEAR(per_spin.doubles("t_mid_s")[i], truth_t_mid.at(spin), 2e-6);  // count resolution
+    errors.add(per_spin.doubles("Bg_nT")[i] - truth_mid.at(spin).first,
+               per_spin.doubles("theta_deg")[i] - truth_mid.at(spin).second);
+  }
+  return errors.finished();
+}
+
+TEST(PerSpinElliptic, ExampleFlightAgainstMidpointTruth) {
+  const auto corrected = example_flight_errors(true);
+  const auto uncorrected = example_flight_errors(false);
+  std::cout << "example flight, drift correction on:  " << corrected << "\n"
+            << "example flight, drift correction off: " << uncorrected << "\n";
+  EXPECT_EQ(corrected.n, 144u);
+  EXPECT_LE(corrected.rms_Bg, 0.6);
+  EXPECT_LE(corrected.rms_theta, 0.02);
+  EXPECT_LE(corrected.max_Bg, 2.0);
+  EXPECT_LE(corrected.max_theta, 0.07);
+  EXPECT_LT(corrected.rms_Bg, uncorrected.rms_Bg);
+}
+
+// --- A field drifting at 40 nT/s, exact integer counts -----------------------------------
+
+struct DriftCase {
+  std::shared_ptr<SpinCounts> spins;
+  std::vector<double> Bg_mid, theta_mid;
+};
+
+// No coning: the field's tail stays at `theta` from the spin axis while its magnitude changes
+// at `rate` nT/s; the payload spins at 2.48 rev/s. Counts by the exact RLCD model.
+DriftCase drifting_sequence(double Bg0, double theta, double rate, int spins, std::mt19937_64& random) {
+  const double K = 3.49854, B0 = 9957, g = 7.78 * kDeg, period = 1 / 2.48;
+  auto Bg = [&](double t) { return Bg0 + rate * t; };
+  auto f = [&](double t) {
+    const double psi = -2 * M_PI * t / period;
+    const double B = Bg(t);
+    return K * std::sqrt(B * B + B0 * B0 + 2 * B * B0 * (std::sin(theta) * std::cos(g) * std::cos(psi) + std::cos(theta) * std::sin(g)));
+  };
+  // The level mid-way between the lowest maximum and the highest minimum over the sequence.
+  auto extreme = [&](double t, double sign) { return f(t) * sign; };
+  const double T = spins * period;
+  const double max_low = std::min(extreme(0, 1), extreme(T, 1));
+  const double min_high = std::max(f(period / 2), f(T + period / 2));
+  std::uniform_real_distribution<double> unit(0, 1);
+  physics::RlcdSettings settings;
+  settings.level_Hz = 0.5 * (max_low + min_high);
+  settings.reference_frequency_Hz = 1e6;
+  settings.larmor_phase_cycles = unit(random);
+  settings.reference_phase_cycles = unit(random);
+  settings.search_step_s = period / 64;
+  settings.t_begin_s = 0;
+  settings.t_end_s = T;
+  const auto records = physics::count_spins(f, settings);
+  DriftCase c;
+  std::vector<std::int64_t> number, R1, R2, C1, C2;
+  std::vector<double> t1;
+  for (std::size_t n = 0; n < records.size(); ++n) {
+    const auto& r = records[n];
+    number.push_back(std::int64_t(n));
+    t1.push_back(r.t1_s);
+    R1.push_back(r.R1);
+    R2.push_back(r.R2);
+    C1.push_back(r.C1);
+    C2.push_back(r.C2);
+    c.Bg_mid.push_back(Bg(0.5 * (r.t1_s + r.t3_s)));
+    c.theta_mid.push_back(theta / kDeg);
+  }
+  c.spins = std::make_shared<SpinCounts>();
+  c.spins->add_column("spin", "", std::move(number));
+  c.spins->add_column("t1_rx_s", "s", t1);
+  c.spins->add_column("t1_s", "s", std::move(t1));
+  c.spins->add_column("R1", "", std::move(R1));
+  c.spins->add_column("R2", "", std::move(R2));
+  c.spins->add_column("C1", "", std::move(C1));
+  c.spins->add_column("C2", "", std::move(C2));
+  return c;
+}
+
+Errors drifting_errors(bool drift_correction) {
+  std::mt19937_64 random(40);
+  Errors errors;
+  const auto meta = flight_meta();
+  // 81 sequences of 40 spins: fields 20,000-60,000 nT, angles 10-80 deg, rising and falling.
+  for (int i = 0; i < 9; ++i)
+    for (int j = 0; j < 9; ++j) {
+      const double Bg0 = 20000 + 5000 * i, theta = (10 + 70.0 * j / 8) * kDeg;
+      const double rate = (i + j) % 2 == 0 ? 40 : -40;
+      const auto c = drifting_sequence(Bg0, theta, rate, 40, random);
+      harness::RecordingContext context;
+      const auto out = harness::run_stage(
+          "magnetometer.per_spin_elliptic", {{"drift_correction", drift_correction ? "true" : "false"}},
+          {{"spins", c.spins}, {"flight", meta}}, context);
+      const auto& per_spin = harness::product<PerSpinField>(out, "per_spin");
+      EXPECT_EQ(per_spin.rows(), c.Bg_mid.size());
+      for (std::size_t n = 0; n < per_spin.rows(); ++n)
+        errors.add(per_spin.doubles("Bg_nT")[n] - c.Bg_mid[n],
+                   per_spin.doubles("theta_deg")[n] - c.theta_mid[n]);
+    }
+  return errors.finished();
+}
+
+TEST(PerSpinElliptic, FieldDriftingAt40nTPerSecond) {
+  const auto corrected = drifting_errors(true);
+  const auto uncorrected = drifting_errors(false);
+  std::cout << "40 nT/s, drift correction on:  " << corrected << "\n"
+            << "40 nT/s, drift correction off: " << uncorrected << "\n";
+  EXPECT_GE(corrected.n, 3000u);
+  EXPECT_LE(corrected.rms_Bg, 0.6);
+  EXPECT_LE(corrected.rms_theta, 0.02);
+  EXPECT_LE(corrected.max_Bg, 2.0);
+  EXPECT_LE(corrected.max_theta, 0.07);
+}
+
+TEST(PerSpinElliptic, FixedBranchesAndMissingPayloadTime) {
+  std::mt19937_64 random(7);
+  const auto c = drifting_sequence(50000, 45 * kDeg, 0, 10, random);
+  harness::RecordingContext context;
+  const auto minus = harness::run_stage("magnetometer.per_spin_elliptic", {{"branch", "minus"}},
+                                        {{"spins", c.spins}, {"flight", flight_meta()}}, context);
+  const auto& per_spin = harness::product<PerSpinField>(minus, "per_spin");
+  EXPECT_EQ(per_spin.strings("branch")[3], "minus");
+  EXPECT_GT(std::abs(per_spin.doubles("theta_deg")[3] - 45), 20);  // the far branch
+
+  auto no_payload_time = std::make_shared<SpinCounts>();
+  no_payload_time->add_column("spin", "", std::vector<std::int64_t>{0});
+  EXPECT_THROW(harness::run_stage("magnetometer.per_spin_elliptic", {},
+                                  {{"spins", no_payload_time}, {"flight", flight_meta()}}, context),
+               DataError);
+}
+
+}  // namespace

@@ -1,0 +1,153 @@
+// The flight-folder readers: formats.md exactly, bad rows flagged or excluded and counted,
+// clear errors for missing files, columns and fields.
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+#include <yaml-cpp/yaml.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "harness.hpp"
+
+namespace fs = std::filesystem;
+using namespace larmor;
+
+namespace {
+
+const fs::path kExample = LARMOR_EXAMPLE_FLIGHT_DIR;
+
+// A copy of the example flight with some files replaced.
+class FlightCopy {
+ public:
+  explicit FlightCopy(const std::string& name)
+      : dir_(fs::temp_directory_path() / ("larmor-telemetry-" + name + "-" + std::to_string(::getpid()))) {
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+    for (const auto* file : {"flight.yaml", "trajectory.csv", "magnetometer_spins.csv"})
+      fs::copy_file(kExample / file, dir_ / file);
+  }
+  ~FlightCopy() { fs::remove_all(dir_); }
+  void write(const std::string& file, const std::string& text) const {
+    std::ofstream(dir_ / file) << text;
+  }
+  [[nodiscard]] const fs::path& dir() const { return dir_; }
+
+ private:
+  fs::path dir_;
+};
+
+harness::Products read_folder(const fs::path& dir, harness::RecordingContext& context) {
+  return harness::run_stage("telemetry.flight_folder", {{"path", dir.string()}}, {}, context);
+}
+
+std::string error_of(const fs::path& dir) {
+  harness::RecordingContext context;
+  try {
+    read_folder(dir, context);
+  } catch (const DataError& e) {
+    return e.what();
+  }
+  return "no error";
+}
+
+TEST(FlightFolder, FlagsExactlyTheExampleFlightsBadRows) {
+  harness::RecordingContext context;
+  const auto products = read_folder(kExample, context);
+  const auto& spins = harness::product<SpinCounts>(products, "spins");
+  const auto bad = YAML::LoadFile((kExample / "truth_params.yaml").string())["bad_rows"];
+  const auto spin = spins.integers("spin");
+  const auto flags = spins.flags();
+  std::map<std::int64_t, std::uint32_t> flagged;
+  for (std::size_t i = 0; i < spins.rows(); ++i)
+    if (flags[i] != 0) flagged[spin[i]] |= flags[i];
+  const std::map<std::int64_t, std::uint32_t> expected{
+      {bad["duplicate"].as<std::int64_t>(), spin_flag::duplicate},
+      {bad["corrupted_C1"].as<std::int64_t>(), spin_flag::count_outlier}};
+  EXPECT_EQ(flagged, expected);
+  // The unreadable row is excluded and reported with its line; the dropout is just absent.
+  for (auto missing : {bad["unreadable"].as<std::int64_t>(), bad["dropout"][0].as<std::int64_t>()})
+    EXPECT_EQ(std::count(spin.begin(), spin.end(), missing), 0) << missing;
+  EXPECT_NE(context.text().find("1 of 147 rows excluded"), std::string::npos) << context.text();
+  EXPECT_NE(context.text().find("row excluded: C1 is not an integer"), std::string::npos);
+  EXPECT_EQ(harness::product<FlightMeta>(products, "meta").magnetometer->bias.B0_nT, 9957);
+}
+
+TEST(FlightFolder, RowRulesOfTheFormat) {
+  FlightCopy flight("rules");
+  // Rows: good, negative count, period too long, field too weak, duplicate, out of order,
+  // ground quality flag, good.
+  flight.write("magnetometer_spins.csv",
+               "spin,t1_rx_s,R1,R2,C1,C2,quality\n"
+               "0,100.0,225000,178000,44900,29900,0\n"
+               "1,100.4,-5,178000,44900,29900,0\n"
+               "2,100.8,9000000,9000000,44900,29900,0\n"
+               "3,101.2,225000,178000,400,300,0\n"
+               "0,101.6,225000,178000,44900,29900,0\n"
+               "# a comment between rows\n"
+               "\n"
+               "5,101.7,225000,178000,44900,29900,0\n"
+               "6,100.1,225000,178000,44900,29900,0\n"
+               "7,102.4,225000,178000,44900,29900,3\n"
+               "8,102.8,225000,178000,44900,29900,0\n");
+  harness::RecordingContext context;
+  const auto products = read_folder(flight.dir(), context);
+  const auto& spins = harness::product<SpinCounts>(products, "spins");
+  const std::vector<std::uint32_t> expected{0,
+                                            spin_flag::negative | spin_flag::field_range,
+                                            spin_flag::period_range,
+                                            spin_flag::field_range,
+                                            spin_flag::duplicate,
+                                            0,
+                                            spin_flag::out_of_order,
+                                            spin_flag::ground_quality,
+                                            0};
+  EXPECT_EQ(std::vector<std::uint32_t>(spins.flags().begin(), spins.flags().end()), expected);
+  EXPECT_NE(context.text().find("9 spins read, 3 usable, 6 flagged"), std::string::npos)
+      << context.text();
+}
+
+TEST(FlightFolder, MissingColumnNamesFileLineAndColumn) {
+  FlightCopy flight("column");
+  flight.write("magnetometer_spins.csv", "# header on line 2\nspin,t1_rx_s,R1,R2,C1\n0,1,2,3,4\n");
+  EXPECT_EQ(error_of(flight.dir()),
+            (flight.dir() / "magnetometer_spins.csv").string() +
+                ":2: missing required column 'C2' (header has: spin, t1_rx_s, R1, R2, C1)");
+}
+
+TEST(FlightFolder, MissingFileIsNamed) {
+  FlightCopy flight("missing");
+  fs::remove(flight.dir() / "trajectory.csv");
+  EXPECT_EQ(error_of(flight.dir()), (flight.dir() / "trajectory.csv").string() + ": cannot open file");
+}
+
+TEST(FlightFolder, BadMetadataFieldNamesLineAndField) {
+  FlightCopy flight("yaml");
+  flight.write("flight.yaml",
+               "name: x\nlaunch_utc: 1978-03-09T08:13:10Z\nstation: {lat_deg: 65, lon_deg: -147}\n"
+               "magnetometer:\n  K_Hz_per_nT: 3.49854\n  f_R_Hz: 1e6\n  bias:\n    B0_nT: lots\n"
+               "    gamma_deg: 7.78\n    psi0_deg: 22.6\n");
+  EXPECT_EQ(error_of(flight.dir()),
+            (flight.dir() / "flight.yaml").string() +
+                ":8:12: field 'magnetometer.bias.B0_nT' must be a number, got 'lots'");
+  flight.write("flight.yaml", "name: x\nstation: {lat_deg: 65, lon_deg: -147}\n");
+  EXPECT_EQ(error_of(flight.dir()),
+            (flight.dir() / "flight.yaml").string() + ":1:1: missing required field 'launch_utc'");
+}
+
+TEST(FlightFolder, TrajectoryRowsThatDoNotIncreaseAreExcluded) {
+  FlightCopy flight("trajectory");
+  flight.write("trajectory.csv",
+               "t_s,lat_deg,lon_deg,height_m,vu_mps\n90,65.1,-147.5,1000,10\n91,65.1,-147.5,1010,10\n"
+               "91,65.1,-147.5,1010,10\n92,65.1,-147.5,abc,10\n93,65.1,-147.5,1030,10\n");
+  harness::RecordingContext context;
+  const auto products = read_folder(flight.dir(), context);
+  const auto& trajectory = harness::product<Trajectory>(products, "trajectory");
+  EXPECT_EQ(std::vector<double>(trajectory.doubles("t_s").begin(), trajectory.doubles("t_s").end()),
+            (std::vector<double>{90, 91, 93}));
+  EXPECT_TRUE(trajectory.has_column("vu_mps"));  // extra columns pass through
+  EXPECT_NE(context.text().find("2 of 5 rows excluded"), std::string::npos) << context.text();
+  EXPECT_NEAR(trajectory.at(92).height_m, 1020, 1e-9);
+}
+
+}  // namespace

@@ -1,0 +1,42 @@
+#pragma once
+// Test support: the build tree's plugins, a context that records what a stage logs, and a
+// way to run one stage on given inputs exactly as the host does.
+
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "larmor/sdk.hpp"
+#include "plugin_loader.hpp"
+
+namespace larmor::harness {
+
+// The registry of the build tree's plugins (loaded once per test binary).
+const host::StageRegistry& build_registry();
+
+class RecordingContext final : public StageContext {
+ public:
+  std::vector<std::pair<LogLevel, std::string>> messages;
+  std::vector<std::filesystem::path> files;
+  [[nodiscard]] std::string_view stage_id() const override { return "test"; }
+  void log(LogLevel level, std::string message) override { messages.emplace_back(level, message); }
+  void progress(double) override {}
+  void record_input_file(const std::filesystem::path& file) override { files.push_back(file); }
+  // Every message joined by newlines.
+  [[nodiscard]] std::string text() const;
+};
+
+using Products = std::map<std::string, std::shared_ptr<const Product>>;
+
+// Creates a stage of `type`, assigns `params` (YAML scalar text) and binds `inputs`, runs it
+// and returns its outputs by name. Throws on an unknown type, parameter or input.
+Products run_stage(const std::string& type, const std::map<std::string, std::string>& params,
+                   const Products& inputs, RecordingContext& context);
+
+template <class T>
+const T& product(const Products& products, const std::string& name) {
+  return dynamic_cast<const T&>(*products.at(name));
+}
+
+}  // namespace larmor::harness
