@@ -1,1 +1,12 @@
 # SDK physics tests
+add_executable(test_physics
+  test_elliptic.cpp
+  test_attitude.cpp
+  test_magnetometer.cpp
+  test_inversion.cpp
+  test_rlcd.cpp
+  test_round_trip.cpp)
+target_link_libraries(test_physics PRIVATE larmor_sdk_physics GTest::gtest_main)
+target_compile_definitions(test_physics PRIVATE
+  LARMOR_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
+gtest_discover_tests(test_physics DISCOVERY_TIMEOUT 60)

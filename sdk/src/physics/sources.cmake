@@ -1,2 +1,7 @@
 # Sources of the SDK's physics part (attitude, magnetometer model, RLCD, inversion).
-set(LARMOR_SDK_PHYSICS_SOURCES src/physics/attitude.cpp)
+set(LARMOR_SDK_PHYSICS_SOURCES
+    src/physics/attitude.cpp
+    src/physics/elliptic.cpp
+    src/physics/magnetometer.cpp
+    src/physics/rlcd.cpp
+    src/physics/inversion.cpp)
