@@ -43,7 +43,8 @@ set_target_properties(larmor_sdk PROPERTIES
   OUTPUT_NAME LarmorSDK EXPORT_NAME sdk
   VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
 
+# The installed include folder reaches users through LARMOR_SDK_INCLUDE's INSTALL_INTERFACE.
+# The package files for this export are written by cmake/LarmorInstall.cmake.
 install(TARGETS larmor_sdk EXPORT LarmorTargets
-        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
-        INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(DIRECTORY include/larmor DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})

@@ -16,3 +16,25 @@ add_subdirectory(geo)
 add_subdirectory(bench)
 add_subdirectory(sdk_install)
 add_subdirectory(plugin_abi)
+
+# The committed example flight is exactly what the generator makes from the forward model.
+add_test(NAME example_flight_is_reproducible
+  COMMAND sh -c "rm -rf \"$1\" && \"$2\" \"$1\" >/dev/null && diff -r \"$1\" \"$3\""
+          _ ${CMAKE_CURRENT_BINARY_DIR}/example-flight-regenerated
+          $<TARGET_FILE:larmor-make-example-flight> ${CMAKE_CURRENT_SOURCE_DIR}/data/example-flight)
+
+# The command line end to end: the main job runs and says where its run folder is.
+add_test(NAME cli_runs_the_per_spin_pipeline
+  COMMAND $<TARGET_FILE:larmor> run ${PROJECT_SOURCE_DIR}/pipelines/per-spin-field.yaml
+          --out ${CMAKE_CURRENT_BINARY_DIR}/cli-run)
+set_tests_properties(cli_runs_the_per_spin_pipeline PROPERTIES
+  PASS_REGULAR_EXPRESSION "run folder: .*cli-run")
+add_test(NAME cli_validate_resolved_names_sources
+  COMMAND $<TARGET_FILE:larmor> validate --resolved ${PROJECT_SOURCE_DIR}/pipelines/per-spin-field.yaml
+          --set field.B0_nT=9900)
+set_tests_properties(cli_validate_resolved_names_sources PROPERTIES
+  PASS_REGULAR_EXPRESSION "B0_nT: 9900 +# --set field.B0_nT=9900")
+add_test(NAME cli_graph_is_dot
+  COMMAND $<TARGET_FILE:larmor> graph ${PROJECT_SOURCE_DIR}/pipelines/per-spin-field.yaml)
+set_tests_properties(cli_graph_is_dot PROPERTIES
+  PASS_REGULAR_EXPRESSION "\"timing\" -> \"field\" \\[label=\"spins -> spins\"\\]")

@@ -6,14 +6,14 @@
 // The dipole is the degree-1 part of IGRF 1975 (g10, g11, h11); it stands in for a field model
 // until one is loaded from a stage. Truth is written beside the flight (formats.md).
 
+#include <fmt/format.h>
+#include <fmt/os.h>
+
+#include <CLI/CLI.hpp>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <random>
-
-#include <CLI/CLI.hpp>
-#include <fmt/format.h>
-#include <fmt/os.h>
 
 #include "larmor/geo/earth_rotation.hpp"
 #include "larmor/geo/geodesy.hpp"
@@ -93,7 +93,8 @@ void write_file(const fs::path& file, const std::string& text) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"Generate the example flight folder (with simulator truth) from the SDK forward model"};
+  CLI::App app{
+      "Generate the example flight folder (with simulator truth) from the SDK forward model"};
   std::string out_dir;
   unsigned seed = 1978;
   app.add_option("out", out_dir, "flight folder to write")->required();
@@ -156,8 +157,8 @@ int main(int argc, char** argv) {
   std::string trajectory = header + "t_s,lat_deg,lon_deg,height_m\n";
   for (int t = int(s.t_begin_s) - 5; t <= int(s.t_end_s) + 5; ++t) {
     const auto p = position(s, t);
-    trajectory += fmt::format("{},{:.7f},{:.7f},{:.2f}\n", t, p.latitude / kDeg,
-                              p.longitude / kDeg, p.height);
+    trajectory += fmt::format("{},{:.7f},{:.7f},{:.2f}\n", t, p.latitude / kDeg, p.longitude / kDeg,
+                              p.height);
   }
   write_file(dir / "trajectory.csv", trajectory);
 
@@ -172,16 +173,17 @@ int main(int argc, char** argv) {
                       "rho_deg,RA_C_deg,DE_C_deg,Bg_mid_nT,theta_mid_deg\n";
   for (std::size_t n = 0; n < spins.size(); ++n) {
     const auto& spin = spins[n];
-    const double light_time = geo::straight_line_distance(s.site, position(s, spin.t1_s)) /
-                              kSpeedOfLight_m_per_s;
+    const double light_time =
+        geo::straight_line_distance(s.site, position(s, spin.t1_s)) / kSpeedOfLight_m_per_s;
     std::string row = fmt::format("{},{:.7f},{},{},{},{}\n", n, spin.t1_s + light_time, spin.R1,
                                   spin.R2, spin.C1, spin.C2);
     if (n == dropout || n == dropout + 1) continue;
     if (n == corrupted)
       row = fmt::format("{},{:.7f},{},{},{},{}\n", n, spin.t1_s + light_time, spin.R1, spin.R2,
                         spin.C1 + 4096, spin.C2);
-    if (n == unreadable) row = fmt::format("{},{:.7f},{},{},x{},{}\n", n, spin.t1_s + light_time,
-                                           spin.R1, spin.R2, spin.C1, spin.C2);
+    if (n == unreadable)
+      row = fmt::format("{},{:.7f},{},{},x{},{}\n", n, spin.t1_s + light_time, spin.R1, spin.R2,
+                        spin.C1, spin.C2);
     counts += row;
     if (n == duplicate) counts += row;
 
@@ -195,12 +197,12 @@ int main(int argc, char** argv) {
     const auto [Bg_mid, a_mid] = angles_at(t_mid);
     const auto att = attitude.angles(spin.t_peak_s);
     const auto C = attitude.coning_center_ra_de(spin.t_peak_s);
-    truth += fmt::format("{},{:.9f},{:.9f},{:.6f},{:.9f},{:.9f},{:.9f},{:.9f},{:.9f},{:.9f},{:.9f},"
-                         "{:.9f},{:.6f},{:.9f}\n",
-                         n, spin.t_peak_s, t_mid, Bg, a.theta / kDeg, a.theta_c / kDeg,
-                         wrap_degrees(a.phi_c), wrap_degrees(att.spin_rotation),
-                         wrap_degrees(att.coning_rotation), att.coning_angle / kDeg,
-                         C.ra / kDeg, C.de / kDeg, Bg_mid, a_mid.theta / kDeg);
+    truth += fmt::format(
+        "{},{:.9f},{:.9f},{:.6f},{:.9f},{:.9f},{:.9f},{:.9f},{:.9f},{:.9f},{:.9f},"
+        "{:.9f},{:.6f},{:.9f}\n",
+        n, spin.t_peak_s, t_mid, Bg, a.theta / kDeg, a.theta_c / kDeg, wrap_degrees(a.phi_c),
+        wrap_degrees(att.spin_rotation), wrap_degrees(att.coning_rotation), att.coning_angle / kDeg,
+        C.ra / kDeg, C.de / kDeg, Bg_mid, a_mid.theta / kDeg);
   }
   write_file(dir / "magnetometer_spins.csv", counts);
   write_file(dir / "truth_spins.csv", truth);

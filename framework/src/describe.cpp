@@ -9,8 +9,9 @@ namespace {
 std::string param_line(const ParamSpec& p) {
   std::string kind = to_string(p.type);
   if (!p.unit.empty()) kind += ", " + p.unit;
-  std::string value = p.default_text ? "default " + (p.default_text->empty() ? "''" : *p.default_text)
-                                     : (p.required() ? "required" : "optional");
+  std::string value = p.default_text
+                          ? "default " + (p.default_text->empty() ? "''" : *p.default_text)
+                          : (p.required() ? "required" : "optional");
   std::string limits;
   if (p.min || p.max)
     limits = fmt::format(" [{} .. {}]", p.min ? fmt::format("{}", *p.min) : "",
@@ -43,7 +44,6 @@ void print_stage_list(const StageRegistry& registry, std::ostream& out) {
     print_stage(stage, out);
     out << '\n';
   }
-  for (const auto& warning : registry.warnings()) fmt::print(out, "warning: {}\n", warning);
 }
 
 void print_resolved(const ResolvedPipeline& pipeline, std::ostream& out) {
@@ -53,13 +53,15 @@ void print_resolved(const ResolvedPipeline& pipeline, std::ostream& out) {
     fmt::print(out, "  {}:\n    use: {:<40} # {}\n", stage.id, stage.type, stage.type_source);
     if (!stage.params.empty()) fmt::print(out, "    with:\n");
     for (const auto& p : stage.params)
-      fmt::print(out, "      {}: {:<36} # {}\n", p.name, p.value.empty() ? "''" : p.value, p.source);
+      fmt::print(out, "      {}: {:<36} # {}\n", p.name, p.value.empty() ? "''" : p.value,
+                 p.source);
     if (!stage.connections.empty()) fmt::print(out, "    in:\n");
     for (const auto& c : stage.connections)
       fmt::print(out, "      {}: {}.{}\n", c.input, c.from_stage, c.from_output);
   }
   fmt::print(out, "outputs:\n");
-  for (const auto& [stage, output] : pipeline.outputs) fmt::print(out, "  - {}.{}\n", stage, output);
+  for (const auto& [stage, output] : pipeline.outputs)
+    fmt::print(out, "  - {}.{}\n", stage, output);
 }
 
 void print_graph(const ResolvedPipeline& pipeline, std::ostream& out) {

@@ -1,9 +1,9 @@
 #include "diagnostics.hpp"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <numeric>
-
-#include <fmt/format.h>
 
 namespace larmor::host {
 
@@ -12,7 +12,9 @@ std::string Location::text() const {
   return fmt::format("{}:{}:{}", file, line, column);
 }
 
-std::string Diagnostic::text() const { return fmt::format("{}: error: {}", where.text(), message); }
+std::string Diagnostic::text() const {
+  return fmt::format("{}: error: {}", where.text(), message);
+}
 
 namespace {
 std::size_t edit_distance(const std::string& a, const std::string& b) {
@@ -23,7 +25,8 @@ std::size_t edit_distance(const std::string& a, const std::string& b) {
     row[0] = i;
     for (std::size_t j = 1; j <= b.size(); ++j) {
       const std::size_t above = row[j];
-      const std::size_t substitution = diagonal + (std::tolower(a[i - 1]) != std::tolower(b[j - 1]));
+      const std::size_t substitution =
+          diagonal + (std::tolower(a[i - 1]) != std::tolower(b[j - 1]));
       row[j] = std::min({above + 1, row[j - 1] + 1, substitution});
       diagonal = above;
     }

@@ -7,9 +7,9 @@
 namespace larmor::host {
 
 struct Location {
-  std::string file;  // pipeline file, or "--set"
-  int line = 0;      // 1-based; 0 when unknown
-  int column = 0;    // 1-based; 0 when unknown
+  std::string file;                        // pipeline file, or "--set"
+  int line = 0;                            // 1-based; 0 when unknown
+  int column = 0;                          // 1-based; 0 when unknown
   [[nodiscard]] std::string text() const;  // "file:line:column", "--set", ...
 };
 

@@ -1,11 +1,11 @@
 // The larmor command: runs, validates and describes pipelines of plugin stages.
 
-#include <chrono>
-#include <iostream>
-
-#include <CLI/CLI.hpp>
 #include <fmt/chrono.h>
 #include <fmt/format.h>
+
+#include <CLI/CLI.hpp>
+#include <chrono>
+#include <iostream>
 
 #include "describe.hpp"
 #include "larmor/version.hpp"
@@ -53,8 +53,9 @@ std::optional<ResolvedPipeline> load_pipeline(const std::string& file,
                              problems.size() == 1 ? "" : "s");
     std::vector<std::string> searched;
     for (const auto& folder : registry.searched()) searched.push_back(folder.string());
-    std::cerr << fmt::format("note: plugin folders searched: {}\n",
-                             searched.empty() ? std::string("none") : fmt::format("{}", fmt::join(searched, ", ")));
+    std::cerr << fmt::format(
+        "note: plugin folders searched: {}\n",
+        searched.empty() ? std::string("none") : fmt::format("{}", fmt::join(searched, ", ")));
     // Plugins that failed to load may explain an unknown stage type.
     for (const auto& warning : registry.warnings())
       if (warning.find("does not exist") == std::string::npos)
@@ -71,8 +72,9 @@ fs::path default_run_folder(const std::string& name) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"larmor: data reduction for spinning sounding-rocket payloads.\n"
-               "Runs pipelines of plugin stages declared in YAML files."};
+  CLI::App app{
+      "larmor: data reduction for spinning sounding-rocket payloads.\n"
+      "Runs pipelines of plugin stages declared in YAML files."};
   app.set_version_flag("--version", fmt::format("larmor {} (SDK ABI {})", larmor::sdk_version(),
                                                 LARMOR_SDK_ABI_VERSION));
   app.require_subcommand(1);
@@ -83,25 +85,33 @@ int main(int argc, char** argv) {
 
   auto* run = app.add_subcommand("run", "validate a pipeline, then run it into a run folder");
   std::string out_dir;
-  run->add_option("pipeline", pipeline_file, "pipeline YAML file")->required()->check(CLI::ExistingFile);
-  run->add_option("--set", overrides, "override STAGE.PARAM=VALUE or swap STAGE.use=TYPE (repeatable)");
+  run->add_option("pipeline", pipeline_file, "pipeline YAML file")
+      ->required()
+      ->check(CLI::ExistingFile);
+  run->add_option("--set", overrides,
+                  "override STAGE.PARAM=VALUE or swap STAGE.use=TYPE (repeatable)");
   run->add_option("--out", out_dir, "run folder (default: runs/NAME-YYYYMMDDTHHMMSS)");
   add_common(*run, common);
 
   auto* validate = app.add_subcommand("validate", "check a pipeline without running anything");
   bool resolved_flag = false;
-  validate->add_option("pipeline", pipeline_file, "pipeline YAML file")->required()->check(CLI::ExistingFile);
+  validate->add_option("pipeline", pipeline_file, "pipeline YAML file")
+      ->required()
+      ->check(CLI::ExistingFile);
   validate->add_option("--set", overrides, "override STAGE.PARAM=VALUE or swap STAGE.use=TYPE");
   validate->add_flag("--resolved", resolved_flag,
                      "print the final configuration and where each value came from");
   add_common(*validate, common);
 
   auto* graph = app.add_subcommand("graph", "print a pipeline's stage graph as Graphviz DOT");
-  graph->add_option("pipeline", pipeline_file, "pipeline YAML file")->required()->check(CLI::ExistingFile);
+  graph->add_option("pipeline", pipeline_file, "pipeline YAML file")
+      ->required()
+      ->check(CLI::ExistingFile);
   graph->add_option("--set", overrides, "override STAGE.PARAM=VALUE or swap STAGE.use=TYPE");
   add_common(*graph, common);
 
-  auto* plugins = app.add_subcommand("plugins", "list every stage type with its ports and parameters");
+  auto* plugins =
+      app.add_subcommand("plugins", "list every stage type with its ports and parameters");
   add_common(*plugins, common);
 
   auto* describe = app.add_subcommand("describe", "describe one stage type");
@@ -113,7 +123,7 @@ int main(int argc, char** argv) {
 
   try {
     if (plugins->parsed()) {
-      auto registry = load_registry(common, false);
+      auto registry = load_registry(common, true);
       print_stage_list(registry, std::cout);
       return 0;
     }
@@ -143,7 +153,8 @@ int main(int argc, char** argv) {
       return 0;
     }
     RunOptions options;
-    options.run_folder = out_dir.empty() ? default_run_folder(pipeline->spec.name) : fs::path(out_dir);
+    options.run_folder =
+        out_dir.empty() ? default_run_folder(pipeline->spec.name) : fs::path(out_dir);
     options.overrides = overrides;
     options.verbose = common.verbose;
     const auto result = run_pipeline(*pipeline, options);
@@ -152,7 +163,8 @@ int main(int argc, char** argv) {
                                result.failed_stage, result.message, options.run_folder.string());
       return 1;
     }
-    std::cout << fmt::format("run folder: {}\n", fs::absolute(options.run_folder).lexically_normal().string());
+    std::cout << fmt::format("run folder: {}\n",
+                             fs::absolute(options.run_folder).lexically_normal().string());
     return 0;
   } catch (const std::exception& e) {
     std::cerr << "error: " << e.what() << '\n';

@@ -1,11 +1,11 @@
 #include "pipeline.hpp"
 
+#include <fmt/format.h>
+#include <yaml-cpp/yaml.h>
+
 #include <algorithm>
 #include <functional>
 #include <set>
-
-#include <fmt/format.h>
-#include <yaml-cpp/yaml.h>
 
 namespace larmor::host {
 
@@ -26,17 +26,24 @@ void complain(Diagnostics& problems, Location where, std::string message) {
 const std::vector<std::string> top_level_keys{"larmor", "name", "description", "stages", "outputs"};
 const std::vector<std::string> stage_keys{"use", "with", "in", "doc"};
 
-bool check_unique_key(Diagnostics& problems, std::set<std::string>& seen, const std::string& key,
-                      const Location& where, const std::string& what) {
+bool check_unique_key(Diagnostics& problems,
+                      std::set<std::string>& seen,
+                      const std::string& key,
+                      const Location& where,
+                      const std::string& what) {
   if (seen.insert(key).second) return true;
   complain(problems, where, fmt::format("duplicate {} '{}'", what, key));
   return false;
 }
 
 // Reads a `name: scalar` map (with:, in:) in file order.
-void read_scalar_map(const fs::path& file, const YAML::Node& map, const std::string& stage_id,
-                     const std::string& what, std::vector<std::pair<std::string, Sourced>>& out,
-                     std::map<std::string, Location>& name_where, Diagnostics& problems) {
+void read_scalar_map(const fs::path& file,
+                     const YAML::Node& map,
+                     const std::string& stage_id,
+                     const std::string& what,
+                     std::vector<std::pair<std::string, Sourced>>& out,
+                     std::map<std::string, Location>& name_where,
+                     Diagnostics& problems) {
   if (!map.IsMap()) {
     complain(problems, where_of(file, map),
              fmt::format("stage '{}': '{}' must be a map of name: value", stage_id, what));
@@ -127,8 +134,9 @@ PipelineSpec parse_pipeline(const fs::path& file, Diagnostics& problems) {
       }
       const auto& body = item.second;
       if (!body.IsMap()) {
-        complain(problems, where_of(file, body),
-                 fmt::format("stage '{}' must be a map with 'use:' (and 'with:', 'in:')", stage.id));
+        complain(
+            problems, where_of(file, body),
+            fmt::format("stage '{}' must be a map with 'use:' (and 'with:', 'in:')", stage.id));
         continue;
       }
       std::set<std::string> keys;
@@ -148,8 +156,8 @@ PipelineSpec parse_pipeline(const fs::path& file, Diagnostics& problems) {
           read_scalar_map(file, field.second, stage.id, "with", stage.params,
                           stage.param_name_where, problems);
         } else if (key == "in") {
-          read_scalar_map(file, field.second, stage.id, "in", stage.inputs,
-                          stage.input_name_where, problems);
+          read_scalar_map(file, field.second, stage.id, "in", stage.inputs, stage.input_name_where,
+                          problems);
         } else if (key != "doc") {
           complain(problems, where,
                    fmt::format("stage '{}': unknown key '{}' (expected use, with, in, doc){}",
@@ -165,8 +173,7 @@ PipelineSpec parse_pipeline(const fs::path& file, Diagnostics& problems) {
 
   if (const auto outputs = root["outputs"]) {
     if (!outputs.IsSequence()) {
-      complain(problems, where_of(file, outputs),
-               "'outputs' must be a list of stage.output names");
+      complain(problems, where_of(file, outputs), "'outputs' must be a list of stage.output names");
     } else {
       spec.outputs.emplace();
       for (const auto& item : outputs) {
@@ -180,7 +187,8 @@ PipelineSpec parse_pipeline(const fs::path& file, Diagnostics& problems) {
   return spec;
 }
 
-void apply_overrides(PipelineSpec& spec, const std::vector<std::string>& overrides,
+void apply_overrides(PipelineSpec& spec,
+                     const std::vector<std::string>& overrides,
                      Diagnostics& problems) {
   const Location set_where{"--set", 0, 0};
   for (const auto& text : overrides) {
@@ -243,7 +251,8 @@ std::vector<std::string> names_of_params(const Stage& stage) {
   return names;
 }
 
-std::string resolve_path_value(const std::string& value, const Location& where,
+std::string resolve_path_value(const std::string& value,
+                               const Location& where,
                                const fs::path& pipeline_folder) {
   fs::path path(value);
   if (path.is_absolute()) return path.lexically_normal().string();
@@ -291,7 +300,8 @@ std::vector<std::size_t> dependency_order(const std::vector<ResolvedStage>& stag
 
 }  // namespace
 
-std::optional<ResolvedPipeline> resolve_pipeline(PipelineSpec spec, const StageRegistry& registry,
+std::optional<ResolvedPipeline> resolve_pipeline(PipelineSpec spec,
+                                                 const StageRegistry& registry,
                                                  Diagnostics& problems) {
   const std::size_t problems_before = problems.size();
   std::vector<ResolvedStage> stages;
@@ -346,10 +356,10 @@ std::optional<ResolvedPipeline> resolve_pipeline(PipelineSpec spec, const StageR
                                        [&](const auto& r) { return r.name == p.name; });
         if (given) continue;
         if (p.required()) {
-          complain(problems, stage_spec.where,
-                   fmt::format("stage '{}': missing required parameter '{}' ({}{}: {})", stage.id,
-                               p.name, to_string(p.type), p.unit.empty() ? "" : ", " + p.unit,
-                               p.doc));
+          complain(
+              problems, stage_spec.where,
+              fmt::format("stage '{}': missing required parameter '{}' ({}{}: {})", stage.id,
+                          p.name, to_string(p.type), p.unit.empty() ? "" : ", " + p.unit, p.doc));
         } else if (param->has_value()) {
           stage.params.push_back({p.name, param->text(), "default"});
         }
@@ -369,9 +379,10 @@ std::optional<ResolvedPipeline> resolve_pipeline(PipelineSpec spec, const StageR
       const auto name_where = stage_spec.input_name_where.at(port_name);
       InputBase* port = stage.instance->find_input(port_name);
       if (port == nullptr) {
-        complain(problems, name_where,
-                 fmt::format("stage '{}': unknown input '{}' for {}{}", stage.id, port_name,
-                             stage.type, closest_hint(port_name, names_of_inputs(*stage.instance))));
+        complain(
+            problems, name_where,
+            fmt::format("stage '{}': unknown input '{}' for {}{}", stage.id, port_name, stage.type,
+                        closest_hint(port_name, names_of_inputs(*stage.instance))));
         continue;
       }
       const auto dot = reference.value.find('.');
@@ -395,12 +406,12 @@ std::optional<ResolvedPipeline> resolve_pipeline(PipelineSpec spec, const StageR
       if (!source.instance) continue;  // its own problem is reported already
       const OutputBase* output = source.instance->find_output(from_output);
       if (output == nullptr) {
-        complain(problems, reference.where,
-                 fmt::format("stage '{}': input '{}' reads '{}', but stage '{}' ({}) has no "
-                             "output '{}'{}",
-                             stage.id, port_name, reference.value, from_stage, source.type,
-                             from_output,
-                             closest_hint(from_output, names_of_outputs(*source.instance))));
+        complain(
+            problems, reference.where,
+            fmt::format("stage '{}': input '{}' reads '{}', but stage '{}' ({}) has no "
+                        "output '{}'{}",
+                        stage.id, port_name, reference.value, from_stage, source.type, from_output,
+                        closest_hint(from_output, names_of_outputs(*source.instance))));
         continue;
       }
       if (!kind_accepts(port->spec().kind_chain, output->spec().kind_chain)) {
@@ -413,10 +424,12 @@ std::optional<ResolvedPipeline> resolve_pipeline(PipelineSpec spec, const StageR
       stage.connections.push_back({port_name, from_stage, from_output});
     }
     for (const auto* port : stage.instance->inputs()) {
-      const bool connected = std::any_of(stage.connections.begin(), stage.connections.end(),
-                                         [&](const auto& c) { return c.input == port->spec().name; });
-      const bool mentioned = std::any_of(stage_spec.inputs.begin(), stage_spec.inputs.end(),
-                                         [&](const auto& c) { return c.first == port->spec().name; });
+      const bool connected =
+          std::any_of(stage.connections.begin(), stage.connections.end(),
+                      [&](const auto& c) { return c.input == port->spec().name; });
+      const bool mentioned =
+          std::any_of(stage_spec.inputs.begin(), stage_spec.inputs.end(),
+                      [&](const auto& c) { return c.first == port->spec().name; });
       if (!connected && !mentioned && !port->spec().optional)
         complain(problems, stage_spec.where,
                  fmt::format("stage '{}': input '{}' ({}) is not connected: add 'in: {{ {}: "
@@ -443,9 +456,9 @@ std::optional<ResolvedPipeline> resolve_pipeline(PipelineSpec spec, const StageR
         const auto stage_id = item.value.substr(0, dot);
         const bool stage_broken = index_of.count(stage_id) && !stages[index_of[stage_id]].instance;
         if (!stage_broken)
-          complain(problems, item.where,
-                   fmt::format("outputs: no product '{}'{}", item.value,
-                               closest_hint(item.value, all)));
+          complain(
+              problems, item.where,
+              fmt::format("outputs: no product '{}'{}", item.value, closest_hint(item.value, all)));
         continue;
       }
       outputs.emplace_back(item.value.substr(0, dot), item.value.substr(dot + 1));

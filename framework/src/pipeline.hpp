@@ -32,7 +32,7 @@ struct Sourced {
 
 struct StageSpec {
   std::string id;
-  Location where;            // of the id
+  Location where;  // of the id
   std::optional<Sourced> use;
   std::vector<std::pair<std::string, Sourced>> params;  // name -> value, in file order
   std::map<std::string, Location> param_name_where;
@@ -53,7 +53,8 @@ struct PipelineSpec {
 PipelineSpec parse_pipeline(const std::filesystem::path& file, Diagnostics& problems);
 
 // Applies `--set STAGE.PARAM=VALUE` and `--set STAGE.use=TYPE` overrides.
-void apply_overrides(PipelineSpec& spec, const std::vector<std::string>& overrides,
+void apply_overrides(PipelineSpec& spec,
+                     const std::vector<std::string>& overrides,
                      Diagnostics& problems);
 
 struct ResolvedParam {
@@ -63,7 +64,7 @@ struct ResolvedParam {
 };
 
 struct Connection {
-  std::string input;      // port name of this stage
+  std::string input;  // port name of this stage
   std::string from_stage;
   std::string from_output;
 };
@@ -80,12 +81,13 @@ struct ResolvedStage {
 
 struct ResolvedPipeline {
   PipelineSpec spec;
-  std::vector<ResolvedStage> stages;  // in dependency order
+  std::vector<ResolvedStage> stages;                         // in dependency order
   std::vector<std::pair<std::string, std::string>> outputs;  // stage id, output name
 };
 
 // Validates everything; returns the resolved pipeline when there is no problem.
-std::optional<ResolvedPipeline> resolve_pipeline(PipelineSpec spec, const StageRegistry& registry,
+std::optional<ResolvedPipeline> resolve_pipeline(PipelineSpec spec,
+                                                 const StageRegistry& registry,
                                                  Diagnostics& problems);
 
 }  // namespace larmor::host

@@ -1,13 +1,12 @@
 #include "plugin_loader.hpp"
 
 #include <dlfcn.h>
+#include <fmt/format.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <cstdlib>
 #include <system_error>
-
-#include <fmt/format.h>
 
 namespace larmor::host {
 
@@ -36,8 +35,7 @@ std::string StageRegistry::load_file(const fs::path& file) {
                                       existing->second.plugin_file.string()));
       continue;
     }
-    stages_.emplace(info.type,
-                    LoadedStage{info, file, entry->plugin_name, entry->plugin_version});
+    stages_.emplace(info.type, LoadedStage{info, file, entry->plugin_name, entry->plugin_version});
   }
   return {};
 }
@@ -85,7 +83,8 @@ std::vector<fs::path> plugin_path(const std::vector<fs::path>& extra) {
   std::vector<fs::path> path;
   // The build tree keeps plugins beside bin/; an installed host under lib/larmor/plugins.
   const auto bin = executable_directory();
-  for (const auto& candidate : {bin / ".." / "plugins", bin / ".." / LARMOR_INSTALL_PLUGIN_RELDIR}) {
+  for (const auto& candidate :
+       {bin / ".." / "plugins", bin / LARMOR_INSTALL_PLUGIN_RELDIR}) {
     std::error_code error;
     if (fs::is_directory(candidate, error)) {
       path.push_back(fs::weakly_canonical(candidate, error));

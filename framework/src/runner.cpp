@@ -1,5 +1,7 @@
 #include "runner.hpp"
 
+#include <fmt/chrono.h>
+#include <fmt/format.h>
 #include <openssl/evp.h>
 #include <unistd.h>
 
@@ -7,15 +9,12 @@
 #include <fstream>
 #include <iostream>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
 
-#include <fmt/chrono.h>
-#include <fmt/format.h>
-#include <nlohmann/json.hpp>
-
-#include "larmor/versions.hpp"
 #include "larmor/version.hpp"
+#include "larmor/versions.hpp"
 
 namespace larmor::host {
 
@@ -61,10 +60,14 @@ std::string utc_now() {
 
 const char* level_name(LogLevel level) {
   switch (level) {
-    case LogLevel::debug: return "debug";
-    case LogLevel::info: return "info";
-    case LogLevel::warning: return "warning";
-    case LogLevel::error: return "error";
+    case LogLevel::debug:
+      return "debug";
+    case LogLevel::info:
+      return "info";
+    case LogLevel::warning:
+      return "warning";
+    case LogLevel::error:
+      return "error";
   }
   return "?";
 }
@@ -112,8 +115,10 @@ class HostContext final : public StageContext {
   std::set<fs::path>& files_;
 };
 
-nlohmann::json provenance(const ResolvedPipeline& pipeline, const RunOptions& options,
-                          const std::set<fs::path>& input_files, const std::string& started,
+nlohmann::json provenance(const ResolvedPipeline& pipeline,
+                          const RunOptions& options,
+                          const std::set<fs::path>& input_files,
+                          const std::string& started,
                           const RunResult& result) {
   nlohmann::json doc;
   doc["larmor_version"] = sdk_version();
@@ -137,9 +142,9 @@ nlohmann::json provenance(const ResolvedPipeline& pipeline, const RunOptions& op
   for (const auto& file : input_files)
     doc["input_files"].push_back({{"path", file.string()}, {"sha256", sha256_of_file(file)}});
   doc["libraries"] = library_versions();
-  doc["libraries"]["nlohmann_json"] = fmt::format("{}.{}.{}", NLOHMANN_JSON_VERSION_MAJOR,
-                                                  NLOHMANN_JSON_VERSION_MINOR,
-                                                  NLOHMANN_JSON_VERSION_PATCH);
+  doc["libraries"]["nlohmann_json"] =
+      fmt::format("{}.{}.{}", NLOHMANN_JSON_VERSION_MAJOR, NLOHMANN_JSON_VERSION_MINOR,
+                  NLOHMANN_JSON_VERSION_PATCH);
   doc["time_conventions"] = time_conventions();
   doc["started_utc"] = started;
   doc["finished_utc"] = utc_now();
@@ -157,9 +162,9 @@ RunResult run_pipeline(ResolvedPipeline& pipeline, const RunOptions& options) {
   std::set<fs::path> input_files;
   std::map<std::pair<std::string, std::string>, std::shared_ptr<const Product>> store;
 
-  log.write(LogLevel::info, "larmor",
-            fmt::format("running {} ({} stages)", pipeline.spec.file.string(),
-                        pipeline.stages.size()));
+  log.write(
+      LogLevel::info, "larmor",
+      fmt::format("running {} ({} stages)", pipeline.spec.file.string(), pipeline.stages.size()));
   result.ok = true;
   for (auto& stage : pipeline.stages) {
     for (const auto& connection : stage.connections)
@@ -198,12 +203,13 @@ RunResult run_pipeline(ResolvedPipeline& pipeline, const RunOptions& options) {
       write_file_atomically(file, text.str());
       result.written.push_back(file);
     }
-    log.write(LogLevel::info, "larmor",
-              fmt::format("wrote {} products to {}", result.written.size(),
-                          options.run_folder.string()));
+    log.write(
+        LogLevel::info, "larmor",
+        fmt::format("wrote {} products to {}", result.written.size(), options.run_folder.string()));
   } else {
-    log.write(LogLevel::error, "larmor",
-              fmt::format("run stopped in stage '{}'; no product was written", result.failed_stage));
+    log.write(
+        LogLevel::error, "larmor",
+        fmt::format("run stopped in stage '{}'; no product was written", result.failed_stage));
   }
   write_file_atomically(options.run_folder / "provenance.json",
                         provenance(pipeline, options, input_files, started, result).dump(2) + "\n");

@@ -39,8 +39,8 @@ class LightTime final : public Stage {
           break;
         }
         const auto p = track.at(clamped);
-        delay = geo::straight_line_distance(
-                    station_position, {deg(p.lat_deg), deg(p.lon_deg), p.height_m}) /
+        delay = geo::straight_line_distance(station_position,
+                                            {deg(p.lat_deg), deg(p.lon_deg), p.height_m}) /
                 speed_of_light_m_per_s;
       }
       if (!inside) {
@@ -67,5 +67,6 @@ class LightTime final : public Stage {
 
 }  // namespace larmor::magnetometer
 
-LARMOR_STAGE(larmor::magnetometer::LightTime, "magnetometer.light_time",
+LARMOR_STAGE(larmor::magnetometer::LightTime,
+             "magnetometer.light_time",
              "Light-time correction of telemetry time codes to payload time");

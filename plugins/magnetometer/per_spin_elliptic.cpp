@@ -31,26 +31,43 @@ class PerSpinElliptic final : public Stage {
   Output<PerSpinField> per_spin{this, "per_spin",
                                 "spin, t_max_s, t_mid_s, period_s, Bg_nT, theta_deg, branch, flag"};
 
-  Param<std::string> branch{
-      this, {.name = "branch", .doc = "solution branch: fixed plus or minus, or by continuity",
-             .default_value = "continuity", .choices = {"continuity", "plus", "minus"}}};
-  Param<std::string> initial_branch{
-      this, {.name = "initial_branch", .doc = "branch of the first spin when choosing by continuity",
-             .default_value = "plus", .choices = {"plus", "minus"}}};
+  Param<std::string> branch{this,
+                            {.name = "branch",
+                             .doc = "solution branch: fixed plus or minus, or by continuity",
+                             .default_value = "continuity",
+                             .choices = {"continuity", "plus", "minus"}}};
+  Param<std::string> initial_branch{this,
+                                    {.name = "initial_branch",
+                                     .doc = "branch of the first spin when choosing by continuity",
+                                     .default_value = "plus",
+                                     .choices = {"plus", "minus"}}};
   Param<bool> drift_correction{
-      this, {.name = "drift_correction",
-             .doc = "correct the field's drift within a spin to first order from its neighbours",
-             .default_value = true}};
+      this,
+      {.name = "drift_correction",
+       .doc = "correct the field's drift within a spin to first order from its neighbours",
+       .default_value = true}};
   Param<std::int64_t> drift_max_gap{
-      this, {.name = "drift_max_gap_spins", .unit = "spins",
-             .doc = "farthest neighbour (in spin counts) used to estimate the drift rates",
-             .default_value = 3, .min = 1, .max = 50}};
-  Param<double> B0{this, {.name = "B0_nT", .unit = "nT",
-                          .doc = "bias magnitude (default: flight.yaml magnetometer.bias.B0_nT)",
-                          .optional = true, .min = 0.0, .max = 1e5}};
-  Param<double> gamma{this, {.name = "gamma_deg", .unit = "deg",
-                             .doc = "bias elevation (default: flight.yaml magnetometer.bias)",
-                             .optional = true, .min = -89.0, .max = 89.0}};
+      this,
+      {.name = "drift_max_gap_spins",
+       .unit = "spins",
+       .doc = "farthest neighbour (in spin counts) used to estimate the drift rates",
+       .default_value = 3,
+       .min = 1,
+       .max = 50}};
+  Param<double> B0{this,
+                   {.name = "B0_nT",
+                    .unit = "nT",
+                    .doc = "bias magnitude (default: flight.yaml magnetometer.bias.B0_nT)",
+                    .optional = true,
+                    .min = 0.0,
+                    .max = 1e5}};
+  Param<double> gamma{this,
+                      {.name = "gamma_deg",
+                       .unit = "deg",
+                       .doc = "bias elevation (default: flight.yaml magnetometer.bias)",
+                       .optional = true,
+                       .min = -89.0,
+                       .max = 89.0}};
 
   void run(StageContext& context) override;
 
@@ -72,8 +89,11 @@ class PerSpinElliptic final : public Stage {
 namespace {
 
 // Unfloored counts of one no-coning spin whose field drifts linearly about the midpoint.
-std::optional<physics::SpinCounts> drifting_spin_counts(double Bg, double theta, double Bg_rate,
-                                                        double theta_rate, double period,
+std::optional<physics::SpinCounts> drifting_spin_counts(double Bg,
+                                                        double theta,
+                                                        double Bg_rate,
+                                                        double theta_rate,
+                                                        double period,
                                                         double high_fraction,
                                                         const physics::InversionSetup& setup) {
   const double K = setup.K_Hz_per_nT, B0 = setup.B0_nT, g = setup.gamma;
@@ -82,9 +102,10 @@ std::optional<physics::SpinCounts> drifting_spin_counts(double Bg, double theta,
   auto f = [=](double tau) {
     const double B = Bg + Bg_rate * tau, th = theta + theta_rate * tau;
     const double psi = -2 * M_PI * (tau - tau_peak) / period;
-    return K * std::sqrt(B * B + B0 * B0 +
-                         2 * B * B0 * (std::sin(th) * std::cos(g) * std::cos(psi) +
-                                       std::cos(th) * std::sin(g)));
+    return K *
+           std::sqrt(B * B + B0 * B0 +
+                     2 * B * B0 *
+                         (std::sin(th) * std::cos(g) * std::cos(psi) + std::cos(th) * std::sin(g)));
   };
   // The level that gives this duty cycle in the steady spin.
   const double X = physics::peak_X_nT2(Bg, theta, {B0, g, 0.0});
@@ -139,8 +160,9 @@ void PerSpinElliptic::run(StageContext& context) {
   const auto& input = spins.get();
   const auto& magnetometer = flight->require_magnetometer();
   if (!input.has_column("t1_s"))
-    throw DataError("input 'spins' has no t1_s column (payload time): feed it through "
-                    "magnetometer.light_time first");
+    throw DataError(
+        "input 'spins' has no t1_s column (payload time): feed it through "
+        "magnetometer.light_time first");
   const physics::InversionSetup setup{magnetometer.f_R_Hz, magnetometer.K_Hz_per_nT,
                                       B0.get().value_or(magnetometer.bias.B0_nT),
                                       gamma.get().value_or(magnetometer.bias.gamma_deg) * kDeg};
@@ -166,8 +188,8 @@ void PerSpinElliptic::run(StageContext& context) {
     r.inversion = physics::invert_spin(r.counts, setup, warm);
     if (r.inversion.status == physics::InversionStatus::ok) warm = r.inversion.k2;
     raw.push_back(r);
-    flags.push_back(r.inversion.status == physics::InversionStatus::ok ? 0u
-                                                                        : per_spin_flag::no_solution);
+    flags.push_back(
+        r.inversion.status == physics::InversionStatus::ok ? 0u : per_spin_flag::no_solution);
   }
   choose_branches(raw, flags);
   std::size_t failed = 0;
@@ -188,12 +210,15 @@ void PerSpinElliptic::run(StageContext& context) {
     theta[i] = raw[i].theta;
   }
   if (drift_correction()) {
-    auto usable = [&](std::size_t j) { return flags[j] == 0 || flags[j] == per_spin_flag::branch_jump; };
+    auto usable = [&](std::size_t j) {
+      return flags[j] == 0 || flags[j] == per_spin_flag::branch_jump;
+    };
     std::size_t uncorrected = 0;
     for (std::size_t i = 0; i < raw.size(); ++i) {
       if (!usable(i)) continue;
       std::optional<std::size_t> before, after;
-      if (i > 0 && usable(i - 1) && raw[i].spin - raw[i - 1].spin <= drift_max_gap()) before = i - 1;
+      if (i > 0 && usable(i - 1) && raw[i].spin - raw[i - 1].spin <= drift_max_gap())
+        before = i - 1;
       if (i + 1 < raw.size() && usable(i + 1) && raw[i + 1].spin - raw[i].spin <= drift_max_gap())
         after = i + 1;
       if (!before && !after) {
@@ -270,5 +295,6 @@ void PerSpinElliptic::run(StageContext& context) {
 
 }  // namespace larmor::magnetometer
 
-LARMOR_STAGE(larmor::magnetometer::PerSpinElliptic, "magnetometer.per_spin_elliptic",
+LARMOR_STAGE(larmor::magnetometer::PerSpinElliptic,
+             "magnetometer.per_spin_elliptic",
              "Per-spin field magnitude and direction from RLCD counts (elliptic inversion)");

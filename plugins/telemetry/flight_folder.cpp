@@ -9,21 +9,31 @@ namespace larmor::telemetry {
 class FlightFolder final : public Stage {
  public:
   Output<FlightMeta> meta{this, "meta", "flight.yaml: launch, station, magnetometer calibration"};
-  Output<Trajectory> trajectory{this, "trajectory", "trajectory.csv: t_s, lat_deg, lon_deg, height_m"};
+  Output<Trajectory> trajectory{this, "trajectory",
+                                "trajectory.csv: t_s, lat_deg, lon_deg, height_m"};
   Output<SpinCounts> spins{this, "spins",
                            "magnetometer_spins.csv: spin, t1_rx_s, R1, R2, C1, C2, flag"};
 
-  Param<Path> path{this, {.name = "path", .doc = "flight folder (flight.yaml, trajectory.csv, "
-                                                 "magnetometer_spins.csv)"}};
+  Param<Path> path{this,
+                   {.name = "path",
+                    .doc = "flight folder (flight.yaml, trajectory.csv, "
+                           "magnetometer_spins.csv)"}};
   Param<std::int64_t> outlier_window{
-      this, {.name = "outlier_window_spins", .unit = "spins",
-             .doc = "neighbouring spins in the running median of C1+C2 and R1+R2",
-             .default_value = 9, .min = 3, .max = 201}};
+      this,
+      {.name = "outlier_window_spins",
+       .unit = "spins",
+       .doc = "neighbouring spins in the running median of C1+C2 and R1+R2",
+       .default_value = 9,
+       .min = 3,
+       .max = 201}};
   Param<double> outlier_threshold{
-      this, {.name = "outlier_threshold_mad", .unit = "MAD",
-             .doc = "flag a spin whose C1+C2 or R1+R2 departs from the running median by more "
-                    "than this many median absolute deviations",
-             .default_value = 10.0, .min = 1.0}};
+      this,
+      {.name = "outlier_threshold_mad",
+       .unit = "MAD",
+       .doc = "flag a spin whose C1+C2 or R1+R2 departs from the running median by more "
+              "than this many median absolute deviations",
+       .default_value = 10.0,
+       .min = 1.0}};
 
   void run(StageContext& context) override {
     const auto& folder = path().value;
@@ -42,5 +52,6 @@ class FlightFolder final : public Stage {
 
 }  // namespace larmor::telemetry
 
-LARMOR_STAGE(larmor::telemetry::FlightFolder, "telemetry.flight_folder",
+LARMOR_STAGE(larmor::telemetry::FlightFolder,
+             "telemetry.flight_folder",
              "Reads a flight folder: flight.yaml, trajectory.csv, magnetometer_spins.csv");

@@ -1,10 +1,10 @@
 #include "readers.hpp"
 
-#include <algorithm>
-#include <cmath>
-
 #include <fmt/format.h>
 #include <yaml-cpp/yaml.h>
+
+#include <algorithm>
+#include <cmath>
 
 namespace larmor::telemetry {
 
@@ -25,7 +25,9 @@ class YamlFields {
                          : fmt::format("{}:{}:{}", file_.string(), mark.line + 1, mark.column + 1);
   }
 
-  YAML::Node child(const YAML::Node& map, const std::string& key, const std::string& path,
+  YAML::Node child(const YAML::Node& map,
+                   const std::string& key,
+                   const std::string& path,
                    bool required) const {
     YAML::Node node = map[key];
     if (!node && required)
@@ -33,7 +35,9 @@ class YamlFields {
     return node;
   }
 
-  double number(const YAML::Node& map, const std::string& key, const std::string& path,
+  double number(const YAML::Node& map,
+                const std::string& key,
+                const std::string& path,
                 std::optional<double> fallback = std::nullopt) const {
     const auto node = child(map, key, path, !fallback.has_value());
     if (!node) return *fallback;
@@ -46,11 +50,14 @@ class YamlFields {
   std::string text(const YAML::Node& map, const std::string& key, const std::string& path) const {
     const auto node = child(map, key, path, true);
     if (!node.IsScalar())
-      throw DataError(fmt::format("{}: field '{}' must be a single value", where(node), path + key));
+      throw DataError(
+          fmt::format("{}: field '{}' must be a single value", where(node), path + key));
     return node.Scalar();
   }
 
-  YAML::Node block(const YAML::Node& map, const std::string& key, const std::string& path,
+  YAML::Node block(const YAML::Node& map,
+                   const std::string& key,
+                   const std::string& path,
                    bool required) const {
     const auto node = child(map, key, path, required);
     if (node && !node.IsMap())
@@ -71,11 +78,12 @@ std::shared_ptr<FlightMeta> read_flight_yaml(const fs::path& file) {
   } catch (const YAML::BadFile&) {
     throw DataError(fmt::format("{}: cannot open flight metadata file", file.string()));
   } catch (const YAML::ParserException& e) {
-    throw DataError(
-        fmt::format("{}:{}:{}: YAML syntax: {}", file.string(), e.mark.line + 1, e.mark.column + 1, e.msg));
+    throw DataError(fmt::format("{}:{}:{}: YAML syntax: {}", file.string(), e.mark.line + 1,
+                                e.mark.column + 1, e.msg));
   }
   const YamlFields fields(file);
-  if (!root.IsMap()) throw DataError(fmt::format("{}: expected a map of flight metadata", file.string()));
+  if (!root.IsMap())
+    throw DataError(fmt::format("{}: expected a map of flight metadata", file.string()));
 
   auto meta = std::make_shared<FlightMeta>();
   meta->name = fields.text(root, "name", "");
@@ -105,10 +113,13 @@ std::shared_ptr<FlightMeta> read_flight_yaml(const fs::path& file) {
   }
   if (const auto star = fields.block(root, "star_sensor", "", false)) {
     const std::string path = "star_sensor.";
-    meta->star_sensor = FlightMeta::StarSensor{
-        fields.number(star, "eta_deg", path),        fields.number(star, "fov_deg", path),
-        fields.number(star, "slit_width_deg", path), fields.number(star, "sample_rate_Hz", path, 0.0),
-        fields.number(star, "t0_s", path, 0.0),      fields.number(star, "limiting_magnitude", path, 99.0)};
+    meta->star_sensor =
+        FlightMeta::StarSensor{fields.number(star, "eta_deg", path),
+                               fields.number(star, "fov_deg", path),
+                               fields.number(star, "slit_width_deg", path),
+                               fields.number(star, "sample_rate_Hz", path, 0.0),
+                               fields.number(star, "t0_s", path, 0.0),
+                               fields.number(star, "limiting_magnitude", path, 99.0)};
   }
   return meta;
 }
@@ -119,8 +130,8 @@ std::shared_ptr<FlightMeta> read_flight_yaml(const fs::path& file) {
 namespace {
 
 struct ColumnPlan {
-  std::vector<std::size_t> required;      // indices of the required columns, in order
-  std::vector<std::size_t> passthrough;   // every other column
+  std::vector<std::size_t> required;     // indices of the required columns, in order
+  std::vector<std::size_t> passthrough;  // every other column
 };
 
 ColumnPlan plan_columns(const CsvDocument& doc, const std::vector<std::string>& required) {
@@ -206,7 +217,8 @@ std::shared_ptr<Trajectory> read_trajectory(const fs::path& file, StageContext& 
 
 std::size_t flag_running_median_outliers(std::span<const double> position,
                                          std::span<const double> values,
-                                         std::vector<std::uint32_t>& flags, std::uint32_t bit,
+                                         std::vector<std::uint32_t>& flags,
+                                         std::uint32_t bit,
                                          const OutlierRule& rule) {
   std::vector<std::size_t> good;
   for (std::size_t i = 0; i < values.size(); ++i)
@@ -255,8 +267,10 @@ std::size_t flag_running_median_outliers(std::span<const double> position,
   return flagged;
 }
 
-std::shared_ptr<SpinCounts> read_spin_counts(const fs::path& file, double f_R_Hz,
-                                             double K_Hz_per_nT, const OutlierRule& rule,
+std::shared_ptr<SpinCounts> read_spin_counts(const fs::path& file,
+                                             double f_R_Hz,
+                                             double K_Hz_per_nT,
+                                             const OutlierRule& rule,
                                              StageContext& context) {
   const auto doc = read_csv(file);
   context.record_input_file(file);
@@ -277,7 +291,8 @@ std::shared_ptr<SpinCounts> read_spin_counts(const fs::path& file, double f_R_Hz
     }
     std::array<std::int64_t, 6> integer{};
     std::optional<double> time = parse_csv_double(row.fields[plan.required[1]]);
-    std::string problem = time ? "" : fmt::format("t1_rx_s is not a number: '{}'", row.fields[plan.required[1]]);
+    std::string problem =
+        time ? "" : fmt::format("t1_rx_s is not a number: '{}'", row.fields[plan.required[1]]);
     for (std::size_t i : {0, 2, 3, 4, 5}) {
       if (!problem.empty()) break;
       if (auto v = parse_csv_integer(row.fields[plan.required[i]]))
@@ -315,7 +330,8 @@ std::shared_ptr<SpinCounts> read_spin_counts(const fs::path& file, double f_R_Hz
       flag |= spin_flag::negative;
     const double period_s = static_cast<double>(R1[i] + R2[i]) / f_R_Hz;
     if (!(period_s >= 0.05 && period_s <= 10)) flag |= spin_flag::period_range;
-    const double field_nT = period_s > 0 ? static_cast<double>(C1[i] + C2[i]) / period_s / K_Hz_per_nT : 0;
+    const double field_nT =
+        period_s > 0 ? static_cast<double>(C1[i] + C2[i]) / period_s / K_Hz_per_nT : 0;
     if (!(field_nT >= 1e3 && field_nT <= 1e5)) flag |= spin_flag::field_range;
     if (last_good) {
       if (spin[i] == spin[*last_good])
@@ -334,7 +350,8 @@ std::shared_ptr<SpinCounts> read_spin_counts(const fs::path& file, double f_R_Hz
   // Judge both sums against the same set of good rows.
   auto outlier_flags = flags;
   flag_running_median_outliers(spin_number, cycles, outlier_flags, spin_flag::count_outlier, rule);
-  flag_running_median_outliers(spin_number, oscillator, outlier_flags, spin_flag::count_outlier, rule);
+  flag_running_median_outliers(spin_number, oscillator, outlier_flags, spin_flag::count_outlier,
+                               rule);
   flags = outlier_flags;
 
   struct Reason {
@@ -351,8 +368,8 @@ std::shared_ptr<SpinCounts> read_spin_counts(const fs::path& file, double f_R_Hz
   std::size_t total = 0;
   for (auto f : flags) total += f != 0;
   for (const auto& reason : reasons) {
-    const auto count = std::count_if(flags.begin(), flags.end(),
-                                     [&](auto f) { return (f & reason.bit) != 0; });
+    const auto count =
+        std::count_if(flags.begin(), flags.end(), [&](auto f) { return (f & reason.bit) != 0; });
     if (count > 0)
       context.warn("{}: {} rows flagged and excluded: {} (flag bit {})", file.string(), count,
                    reason.text, reason.bit);

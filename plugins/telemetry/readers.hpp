@@ -15,15 +15,17 @@ std::shared_ptr<Trajectory> read_trajectory(const std::filesystem::path& file,
                                             StageContext& context);
 
 struct OutlierRule {
-  std::int64_t window_spins = 9;     // neighbours in the running median (half each side)
-  double threshold_mad = 10;         // flag beyond this many median absolute deviations
-  double minimum_mad_counts = 2;     // floor on the deviation scale (counts are +-1 each)
+  std::int64_t window_spins = 9;  // neighbours in the running median (half each side)
+  double threshold_mad = 10;      // flag beyond this many median absolute deviations
+  double minimum_mad_counts = 2;  // floor on the deviation scale (counts are +-1 each)
 };
 
 // magnetometer_spins.csv. `f_R_Hz` and `K_Hz_per_nT` turn counts into the period and field
 // checks of formats.md.
-std::shared_ptr<SpinCounts> read_spin_counts(const std::filesystem::path& file, double f_R_Hz,
-                                             double K_Hz_per_nT, const OutlierRule& rule,
+std::shared_ptr<SpinCounts> read_spin_counts(const std::filesystem::path& file,
+                                             double f_R_Hz,
+                                             double K_Hz_per_nT,
+                                             const OutlierRule& rule,
                                              StageContext& context);
 
 // Flags rows whose `values` depart from the running median of their neighbours (along the
@@ -32,7 +34,8 @@ std::shared_ptr<SpinCounts> read_spin_counts(const std::filesystem::path& file, 
 // of rows flagged.
 std::size_t flag_running_median_outliers(std::span<const double> position,
                                          std::span<const double> values,
-                                         std::vector<std::uint32_t>& flags, std::uint32_t bit,
+                                         std::vector<std::uint32_t>& flags,
+                                         std::uint32_t bit,
                                          const OutlierRule& rule);
 
 }  // namespace larmor::telemetry

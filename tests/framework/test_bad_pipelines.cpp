@@ -58,14 +58,18 @@ TEST_P(BadPipeline, ReportsExactlyTheExpectedProblems) {
   EXPECT_EQ(actual, lines_of(fs::path(file).replace_extension(".expected")));
 }
 
-INSTANTIATE_TEST_SUITE_P(Files, BadPipeline, ::testing::ValuesIn(bad_pipelines()),
+INSTANTIATE_TEST_SUITE_P(Files,
+                         BadPipeline,
+                         ::testing::ValuesIn(bad_pipelines()),
                          [](const auto& info) {
                            auto name = info.param.stem().string();
                            std::replace(name.begin(), name.end(), '-', '_');
                            return name;
                          });
 
-TEST(BadPipelines, AtLeastFifteenAreShipped) { EXPECT_GE(bad_pipelines().size(), 15u); }
+TEST(BadPipelines, AtLeastFifteenAreShipped) {
+  EXPECT_GE(bad_pipelines().size(), 15u);
+}
 
 TEST(ClosestNames, SuggestsTheUnitSpelling) {
   EXPECT_EQ(host::closest_names("B0_uT", {"B0_nT", "gamma_deg", "psi0_deg"}),

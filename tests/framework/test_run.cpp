@@ -18,7 +18,8 @@ namespace {
 const fs::path kPipeline = fs::path(LARMOR_SOURCE_DIR) / "pipelines" / "per-spin-field.yaml";
 
 fs::path fresh_folder(const std::string& name) {
-  const auto folder = fs::temp_directory_path() / ("larmor-test-" + name + "-" + std::to_string(::getpid()));
+  const auto folder =
+      fs::temp_directory_path() / ("larmor-test-" + name + "-" + std::to_string(::getpid()));
   fs::remove_all(folder);
   return folder;
 }
@@ -33,7 +34,8 @@ host::ResolvedPipeline resolve(const std::vector<std::string>& overrides) {
   return std::move(*resolved);
 }
 
-const host::ResolvedParam& param_of(const host::ResolvedPipeline& p, const std::string& stage,
+const host::ResolvedParam& param_of(const host::ResolvedPipeline& p,
+                                    const std::string& stage,
                                     const std::string& name) {
   for (const auto& s : p.stages)
     if (s.id == stage)
@@ -70,8 +72,7 @@ TEST(Run, WritesProductsProvenanceAndLog) {
 TEST(Run, SourcesOfValuesAreKnown) {
   const auto pipeline = resolve({"field.B0_nT=9900"});
   EXPECT_EQ(param_of(pipeline, "field", "B0_nT").source, "--set field.B0_nT=9900");
-  EXPECT_EQ(param_of(pipeline, "field", "drift_correction").source,
-            kPipeline.string() + ":17:25");
+  EXPECT_EQ(param_of(pipeline, "field", "drift_correction").source, kPipeline.string() + ":17:25");
   EXPECT_EQ(param_of(pipeline, "field", "branch").source, "default");
   // Relative paths are resolved against the pipeline file's folder.
   EXPECT_EQ(fs::path(param_of(pipeline, "flight", "path").value),

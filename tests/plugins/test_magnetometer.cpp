@@ -33,8 +33,8 @@ struct Errors {
 };
 
 std::ostream& operator<<(std::ostream& out, const Errors& e) {
-  return out << e.n << " spins: Bg RMS " << e.rms_Bg << " nT, max " << e.max_Bg
-             << " nT; theta RMS " << e.rms_theta << " deg, max " << e.max_theta << " deg";
+  return out << e.n << " spins: Bg RMS " << e.rms_Bg << " nT, max " << e.max_Bg << " nT; theta RMS "
+             << e.rms_theta << " deg, max " << e.max_theta << " deg";
 }
 
 std::shared_ptr<FlightMeta> flight_meta() {
@@ -42,7 +42,8 @@ std::shared_ptr<FlightMeta> flight_meta() {
   meta->name = "test";
   meta->launch_utc = "1978-03-09T08:13:10Z";
   meta->station = {65.12, -147.48, 200};
-  meta->magnetometer = FlightMeta::Magnetometer{3.49854, 1e6, std::nullopt, {9957, 7.78, 22.6, 20, 0.29}};
+  meta->magnetometer =
+      FlightMeta::Magnetometer{3.49854, 1e6, std::nullopt, {9957, 7.78, 22.6, 20, 0.29}};
   return meta;
 }
 
@@ -62,9 +63,9 @@ TEST(LightTime, DelayIsTheStationDistanceOverC) {
   for (const auto* name : {"R1", "R2", "C1", "C2"})
     spins->add_column(name, "", std::vector<std::int64_t>{1, 1, 1});
   harness::RecordingContext context;
-  const auto out = harness::run_stage("magnetometer.light_time", {},
-                                      {{"spins", spins}, {"flight", flight_meta()}, {"trajectory", trajectory}},
-                                      context);
+  const auto out = harness::run_stage(
+      "magnetometer.light_time", {},
+      {{"spins", spins}, {"flight", flight_meta()}, {"trajectory", trajectory}}, context);
   const auto& corrected = harness::product<SpinCounts>(out, "spins");
   const double expected_delay = (300e3 - 200) / 299'792'458.0;
   EXPECT_NEAR(corrected.doubles("light_time_s")[0], expected_delay, 1e-12);
@@ -80,10 +81,11 @@ Errors example_flight_errors(bool drift_correction) {
   harness::RecordingContext context;
   const auto flight = harness::run_stage("telemetry.flight_folder",
                                          {{"path", LARMOR_EXAMPLE_FLIGHT_DIR}}, {}, context);
-  const auto timed = harness::run_stage(
-      "magnetometer.light_time", {},
-      {{"spins", flight.at("spins")}, {"flight", flight.at("meta")}, {"trajectory", flight.at("trajectory")}},
-      context);
+  const auto timed = harness::run_stage("magnetometer.light_time", {},
+                                        {{"spins", flight.at("spins")},
+                                         {"flight", flight.at("meta")},
+                                         {"trajectory", flight.at("trajectory")}},
+                                        context);
   const auto field = harness::run_stage(
       "magnetometer.per_spin_elliptic", {{"drift_correction", drift_correction ? "true" : "false"}},
       {{"spins", timed.at("spins")}, {"flight", flight.at("meta")}}, context);
@@ -131,13 +133,17 @@ struct DriftCase {
 
 // No coning: the field's tail stays at `theta` from the spin axis while its magnitude changes
 // at `rate` nT/s; the payload spins at 2.48 rev/s. Counts by the exact RLCD model.
-DriftCase drifting_sequence(double Bg0, double theta, double rate, int spins, std::mt19937_64& random) {
+DriftCase drifting_sequence(
+    double Bg0, double theta, double rate, int spins, std::mt19937_64& random) {
   const double K = 3.49854, B0 = 9957, g = 7.78 * kDeg, period = 1 / 2.48;
   auto Bg = [&](double t) { return Bg0 + rate * t; };
   auto f = [&](double t) {
     const double psi = -2 * M_PI * t / period;
     const double B = Bg(t);
-    return K * std::sqrt(B * B + B0 * B0 + 2 * B * B0 * (std::sin(theta) * std::cos(g) * std::cos(psi) + std::cos(theta) * std::sin(g)));
+    return K * std::sqrt(B * B + B0 * B0 +
+                         2 * B * B0 *
+                             (std::sin(theta) * std::cos(g) * std::cos(psi) +
+                              std::cos(theta) * std::sin(g)));
   };
   // The level mid-way between the lowest maximum and the highest minimum over the sequence.
   auto extreme = [&](double t, double sign) { return f(t) * sign; };
@@ -190,9 +196,10 @@ Errors drifting_errors(bool drift_correction) {
       const double rate = (i + j) % 2 == 0 ? 40 : -40;
       const auto c = drifting_sequence(Bg0, theta, rate, 40, random);
       harness::RecordingContext context;
-      const auto out = harness::run_stage(
-          "magnetometer.per_spin_elliptic", {{"drift_correction", drift_correction ? "true" : "false"}},
-          {{"spins", c.spins}, {"flight", meta}}, context);
+      const auto out =
+          harness::run_stage("magnetometer.per_spin_elliptic",
+                             {{"drift_correction", drift_correction ? "true" : "false"}},
+                             {{"spins", c.spins}, {"flight", meta}}, context);
       const auto& per_spin = harness::product<PerSpinField>(out, "per_spin");
       EXPECT_EQ(per_spin.rows(), c.Bg_mid.size());
       for (std::size_t n = 0; n < per_spin.rows(); ++n)

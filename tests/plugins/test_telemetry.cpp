@@ -21,7 +21,8 @@ const fs::path kExample = LARMOR_EXAMPLE_FLIGHT_DIR;
 class FlightCopy {
  public:
   explicit FlightCopy(const std::string& name)
-      : dir_(fs::temp_directory_path() / ("larmor-telemetry-" + name + "-" + std::to_string(::getpid()))) {
+      : dir_(fs::temp_directory_path() /
+             ("larmor-telemetry-" + name + "-" + std::to_string(::getpid()))) {
     fs::remove_all(dir_);
     fs::create_directories(dir_);
     for (const auto* file : {"flight.yaml", "trajectory.csv", "magnetometer_spins.csv"})
@@ -118,7 +119,8 @@ TEST(FlightFolder, MissingColumnNamesFileLineAndColumn) {
 TEST(FlightFolder, MissingFileIsNamed) {
   FlightCopy flight("missing");
   fs::remove(flight.dir() / "trajectory.csv");
-  EXPECT_EQ(error_of(flight.dir()), (flight.dir() / "trajectory.csv").string() + ": cannot open file");
+  EXPECT_EQ(error_of(flight.dir()),
+            (flight.dir() / "trajectory.csv").string() + ": cannot open file");
 }
 
 TEST(FlightFolder, BadMetadataFieldNamesLineAndField) {
@@ -137,9 +139,10 @@ TEST(FlightFolder, BadMetadataFieldNamesLineAndField) {
 
 TEST(FlightFolder, TrajectoryRowsThatDoNotIncreaseAreExcluded) {
   FlightCopy flight("trajectory");
-  flight.write("trajectory.csv",
-               "t_s,lat_deg,lon_deg,height_m,vu_mps\n90,65.1,-147.5,1000,10\n91,65.1,-147.5,1010,10\n"
-               "91,65.1,-147.5,1010,10\n92,65.1,-147.5,abc,10\n93,65.1,-147.5,1030,10\n");
+  flight.write(
+      "trajectory.csv",
+      "t_s,lat_deg,lon_deg,height_m,vu_mps\n90,65.1,-147.5,1000,10\n91,65.1,-147.5,1010,10\n"
+      "91,65.1,-147.5,1010,10\n92,65.1,-147.5,abc,10\n93,65.1,-147.5,1030,10\n");
   harness::RecordingContext context;
   const auto products = read_folder(flight.dir(), context);
   const auto& trajectory = harness::product<Trajectory>(products, "trajectory");

@@ -1,8 +1,8 @@
 #include "harness.hpp"
 
-#include <stdexcept>
-
 #include <fmt/format.h>
+
+#include <stdexcept>
 
 namespace larmor::harness {
 
@@ -21,8 +21,10 @@ std::string RecordingContext::text() const {
   return all;
 }
 
-Products run_stage(const std::string& type, const std::map<std::string, std::string>& params,
-                   const Products& inputs, RecordingContext& context) {
+Products run_stage(const std::string& type,
+                   const std::map<std::string, std::string>& params,
+                   const Products& inputs,
+                   RecordingContext& context) {
   const auto* loaded = build_registry().find(type);
   if (loaded == nullptr) throw std::invalid_argument("no stage type " + type);
   auto stage = loaded->info.create();

@@ -31,8 +31,10 @@ using Products = std::map<std::string, std::shared_ptr<const Product>>;
 
 // Creates a stage of `type`, assigns `params` (YAML scalar text) and binds `inputs`, runs it
 // and returns its outputs by name. Throws on an unknown type, parameter or input.
-Products run_stage(const std::string& type, const std::map<std::string, std::string>& params,
-                   const Products& inputs, RecordingContext& context);
+Products run_stage(const std::string& type,
+                   const std::map<std::string, std::string>& params,
+                   const Products& inputs,
+                   RecordingContext& context);
 
 template <class T>
 const T& product(const Products& products, const std::string& name) {

@@ -1,12 +1,12 @@
 #pragma once
 // What the host gives a running stage: logging, progress, provenance hooks.
 
+#include <fmt/format.h>
+
 #include <filesystem>
 #include <stdexcept>
 #include <string>
 #include <string_view>
-
-#include <fmt/format.h>
 
 namespace larmor {
 

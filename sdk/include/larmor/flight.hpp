@@ -67,14 +67,14 @@ class Trajectory : public Table {
 
 // Flag bits of per-spin count rows (SpinCounts). Any bit set excludes the row from reduction.
 namespace spin_flag {
-inline constexpr std::uint32_t ground_quality = 1u << 0;   // `quality` column non-zero
-inline constexpr std::uint32_t out_of_order = 1u << 1;     // spin or time code not increasing
-inline constexpr std::uint32_t duplicate = 1u << 2;        // same spin number as an earlier row
-inline constexpr std::uint32_t negative = 1u << 3;         // a negative count
-inline constexpr std::uint32_t period_range = 1u << 4;     // (R1+R2)/f_R outside 0.05-10 s
-inline constexpr std::uint32_t field_range = 1u << 5;      // C1+C2 implies |B| outside 1e3-1e5 nT
-inline constexpr std::uint32_t count_outlier = 1u << 6;    // C1+C2 or R1+R2 off its running median
-inline constexpr std::uint32_t no_trajectory = 1u << 7;    // time code outside the trajectory
+inline constexpr std::uint32_t ground_quality = 1u << 0;  // `quality` column non-zero
+inline constexpr std::uint32_t out_of_order = 1u << 1;    // spin or time code not increasing
+inline constexpr std::uint32_t duplicate = 1u << 2;       // same spin number as an earlier row
+inline constexpr std::uint32_t negative = 1u << 3;        // a negative count
+inline constexpr std::uint32_t period_range = 1u << 4;    // (R1+R2)/f_R outside 0.05-10 s
+inline constexpr std::uint32_t field_range = 1u << 5;     // C1+C2 implies |B| outside 1e3-1e5 nT
+inline constexpr std::uint32_t count_outlier = 1u << 6;   // C1+C2 or R1+R2 off its running median
+inline constexpr std::uint32_t no_trajectory = 1u << 7;   // time code outside the trajectory
 }  // namespace spin_flag
 
 // magnetometer_spins.csv: spin, t1_rx_s, R1, R2, C1, C2 (+ quality, passed-through columns).
@@ -88,9 +88,9 @@ class SpinCounts : public Table {
 
 // Flag bits of the per-spin field product.
 namespace per_spin_flag {
-inline constexpr std::uint32_t no_solution = 1u << 0;       // counts admit no (Bg, theta)
-inline constexpr std::uint32_t drift_uncorrected = 1u << 1; // no usable neighbour for the drift
-inline constexpr std::uint32_t branch_jump = 1u << 2;       // continuity could not decide
+inline constexpr std::uint32_t no_solution = 1u << 0;        // counts admit no (Bg, theta)
+inline constexpr std::uint32_t drift_uncorrected = 1u << 1;  // no usable neighbour for the drift
+inline constexpr std::uint32_t branch_jump = 1u << 2;        // continuity could not decide
 }  // namespace per_spin_flag
 
 // The per-spin field: spin, t_max_s, t_mid_s, period_s, Bg_nT, theta_deg, branch, flag.

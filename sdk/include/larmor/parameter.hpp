@@ -35,9 +35,9 @@ struct ParamSpec {
   std::string unit;  // "" for dimensionless
   std::string doc;
   std::optional<std::string> default_text;  // the default, as it would be written in YAML
-  bool optional = false;                     // may stay unset (no default, not required)
-  std::optional<double> min, max;            // inclusive bounds for numbers
-  std::vector<std::string> choices;          // allowed values for text parameters
+  bool optional = false;                    // may stay unset (no default, not required)
+  std::optional<double> min, max;           // inclusive bounds for numbers
+  std::vector<std::string> choices;         // allowed values for text parameters
   [[nodiscard]] bool required() const { return !default_text && !optional; }
 };
 
@@ -79,11 +79,26 @@ struct ParamDecl {
 namespace detail {
 template <class T>
 constexpr ParamType param_type_of();
-template <> constexpr ParamType param_type_of<double>() { return ParamType::real; }
-template <> constexpr ParamType param_type_of<std::int64_t>() { return ParamType::integer; }
-template <> constexpr ParamType param_type_of<bool>() { return ParamType::boolean; }
-template <> constexpr ParamType param_type_of<std::string>() { return ParamType::text; }
-template <> constexpr ParamType param_type_of<Path>() { return ParamType::path; }
+template <>
+constexpr ParamType param_type_of<double>() {
+  return ParamType::real;
+}
+template <>
+constexpr ParamType param_type_of<std::int64_t>() {
+  return ParamType::integer;
+}
+template <>
+constexpr ParamType param_type_of<bool>() {
+  return ParamType::boolean;
+}
+template <>
+constexpr ParamType param_type_of<std::string>() {
+  return ParamType::text;
+}
+template <>
+constexpr ParamType param_type_of<Path>() {
+  return ParamType::path;
+}
 
 // Parsing and printing of the supported parameter types; defined in the SDK library.
 std::optional<double> parse_real(const std::string& text);
@@ -99,7 +114,8 @@ std::string format_value(const Path& value);
 template <class T>
 class Param final : public ParamBase {
  public:
-  Param(Stage* owner, ParamDecl<T> decl) : ParamBase(owner, make_spec(decl)), value_(decl.default_value) {}
+  Param(Stage* owner, ParamDecl<T> decl)
+      : ParamBase(owner, make_spec(decl)), value_(decl.default_value) {}
 
   [[nodiscard]] const T& operator()() const { return value_.value(); }
   [[nodiscard]] const std::optional<T>& get() const { return value_; }

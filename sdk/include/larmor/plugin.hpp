@@ -52,23 +52,23 @@ using LarmorPluginEntryFunction = const LarmorPluginEntry* (*)();
 
 #define LARMOR_DETAIL_CONCAT2(a, b) a##b
 #define LARMOR_DETAIL_CONCAT(a, b) LARMOR_DETAIL_CONCAT2(a, b)
-#define LARMOR_STAGE(Class, type_name, doc_line)                                   \
-  namespace {                                                                      \
-  const ::larmor::detail::StageRegistrar LARMOR_DETAIL_CONCAT(larmor_registrar_, __LINE__){::larmor::StageInfo{ \
-      type_name, doc_line, []() -> std::unique_ptr<::larmor::Stage> {              \
-        return std::make_unique<Class>();                                          \
-      }}};                                                                         \
+#define LARMOR_STAGE(Class, type_name, doc_line)                                            \
+  namespace {                                                                               \
+  const ::larmor::detail::StageRegistrar LARMOR_DETAIL_CONCAT(larmor_registrar_, __LINE__){ \
+      ::larmor::StageInfo{type_name, doc_line, []() -> std::unique_ptr<::larmor::Stage> {   \
+                            return std::make_unique<Class>();                               \
+                          }}};                                                              \
   }
 
 #ifndef LARMOR_PLUGIN_NAME
 #define LARMOR_PLUGIN_NAME "unnamed"
 #endif
 
-#define LARMOR_PLUGIN(version_text)                                                  \
-  extern "C" __attribute__((visibility("default"))) const LarmorPluginEntry*         \
-  larmor_plugin_entry() {                                                            \
-    static const LarmorPluginEntry entry{                                            \
-        LARMOR_SDK_ABI_VERSION, LARMOR_PLUGIN_NAME, version_text,                    \
-        ::larmor::detail::plugin_stages().data(), ::larmor::detail::plugin_stages().size()}; \
-    return &entry;                                                                   \
+#define LARMOR_PLUGIN(version_text)                                                                \
+  extern "C" __attribute__((visibility("default"))) const LarmorPluginEntry*                       \
+  larmor_plugin_entry() {                                                                          \
+    static const LarmorPluginEntry entry{LARMOR_SDK_ABI_VERSION, LARMOR_PLUGIN_NAME, version_text, \
+                                         ::larmor::detail::plugin_stages().data(),                 \
+                                         ::larmor::detail::plugin_stages().size()};                \
+    return &entry;                                                                                 \
   }

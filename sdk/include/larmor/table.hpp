@@ -15,7 +15,8 @@
 namespace larmor {
 
 struct Column {
-  using Data = std::variant<std::vector<double>, std::vector<std::int64_t>, std::vector<std::string>>;
+  using Data =
+      std::variant<std::vector<double>, std::vector<std::int64_t>, std::vector<std::string>>;
   std::string name;
   std::string unit;  // "" for dimensionless numbers, counts and labels
   Data data;

@@ -1,10 +1,10 @@
 #include "larmor/csv.hpp"
 
+#include <fmt/format.h>
+
 #include <charconv>
 #include <cmath>
 #include <fstream>
-
-#include <fmt/format.h>
 
 #include "larmor/context.hpp"
 
@@ -39,8 +39,8 @@ std::optional<std::size_t> CsvDocument::find_column(const std::string& name) con
 
 std::size_t CsvDocument::require_column(const std::string& name) const {
   if (auto index = find_column(name)) return *index;
-  throw DataError(fmt::format("{}:{}: missing required column '{}' (header has: {})",
-                              file.string(), header_line, name, fmt::join(header, ", ")));
+  throw DataError(fmt::format("{}:{}: missing required column '{}' (header has: {})", file.string(),
+                              header_line, name, fmt::join(header, ", ")));
 }
 
 CsvDocument read_csv(const std::filesystem::path& file) {
@@ -62,8 +62,8 @@ CsvDocument read_csv(const std::filesystem::path& file) {
     doc.rows.push_back({number, split_fields(content)});
   }
   if (doc.header.empty())
-    throw DataError(fmt::format("{}: no header row (expected column names on the first line)",
-                                file.string()));
+    throw DataError(
+        fmt::format("{}: no header row (expected column names on the first line)", file.string()));
   return doc;
 }
 

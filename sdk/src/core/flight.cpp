@@ -1,10 +1,10 @@
 #include "larmor/flight.hpp"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <ostream>
 #include <stdexcept>
-
-#include <fmt/format.h>
 
 #include "larmor/context.hpp"
 
@@ -39,8 +39,12 @@ const FlightMeta::Magnetometer& FlightMeta::require_magnetometer() const {
   return *magnetometer;
 }
 
-double Trajectory::first_time_s() const { return doubles("t_s").front(); }
-double Trajectory::last_time_s() const { return doubles("t_s").back(); }
+double Trajectory::first_time_s() const {
+  return doubles("t_s").front();
+}
+double Trajectory::last_time_s() const {
+  return doubles("t_s").back();
+}
 
 Trajectory::Point Trajectory::at(double t_s) const {
   const auto t = doubles("t_s");

@@ -1,9 +1,9 @@
 #include "larmor/parameter.hpp"
 
+#include <fmt/format.h>
+
 #include <charconv>
 #include <cmath>
-
-#include <fmt/format.h>
 
 #include "larmor/csv.hpp"
 
@@ -11,11 +11,16 @@ namespace larmor {
 
 const char* to_string(ParamType type) {
   switch (type) {
-    case ParamType::real: return "number";
-    case ParamType::integer: return "integer";
-    case ParamType::boolean: return "boolean";
-    case ParamType::text: return "text";
-    case ParamType::path: return "path";
+    case ParamType::real:
+      return "number";
+    case ParamType::integer:
+      return "integer";
+    case ParamType::boolean:
+      return "boolean";
+    case ParamType::text:
+      return "text";
+    case ParamType::path:
+      return "path";
   }
   return "?";
 }
@@ -23,9 +28,11 @@ const char* to_string(ParamType type) {
 std::string ParamBase::check_range(double value) const {
   const auto& unit = spec_.unit.empty() ? std::string() : " " + spec_.unit;
   if (spec_.min && value < *spec_.min)
-    return fmt::format("{} is below the minimum {}{}", detail::format_value(value), *spec_.min, unit);
+    return fmt::format("{} is below the minimum {}{}", detail::format_value(value), *spec_.min,
+                       unit);
   if (spec_.max && value > *spec_.max)
-    return fmt::format("{} is above the maximum {}{}", detail::format_value(value), *spec_.max, unit);
+    return fmt::format("{} is above the maximum {}{}", detail::format_value(value), *spec_.max,
+                       unit);
   return {};
 }
 
@@ -38,7 +45,9 @@ std::string ParamBase::check_choice(const std::string& value) const {
 
 namespace detail {
 
-std::optional<double> parse_real(const std::string& text) { return parse_csv_double(text); }
+std::optional<double> parse_real(const std::string& text) {
+  return parse_csv_double(text);
+}
 std::optional<std::int64_t> parse_integer(const std::string& text) {
   return parse_csv_integer(text);
 }
@@ -47,11 +56,21 @@ std::optional<bool> parse_boolean(const std::string& text) {
   if (text == "false" || text == "no" || text == "off") return false;
   return std::nullopt;
 }
-std::string format_value(double value) { return fmt::format("{}", value); }
-std::string format_value(std::int64_t value) { return fmt::format("{}", value); }
-std::string format_value(bool value) { return value ? "true" : "false"; }
-std::string format_value(const std::string& value) { return value; }
-std::string format_value(const Path& value) { return value.value.string(); }
+std::string format_value(double value) {
+  return fmt::format("{}", value);
+}
+std::string format_value(std::int64_t value) {
+  return fmt::format("{}", value);
+}
+std::string format_value(bool value) {
+  return value ? "true" : "false";
+}
+std::string format_value(const std::string& value) {
+  return value;
+}
+std::string format_value(const Path& value) {
+  return value.value.string();
+}
 
 }  // namespace detail
 }  // namespace larmor

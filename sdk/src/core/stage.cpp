@@ -21,8 +21,14 @@ T* find_named(const std::vector<T*>& items, std::string_view name) {
 }
 }  // namespace
 
-InputBase* Stage::find_input(std::string_view name) const { return find_named(inputs_, name); }
-OutputBase* Stage::find_output(std::string_view name) const { return find_named(outputs_, name); }
-ParamBase* Stage::find_param(std::string_view name) const { return find_named(params_, name); }
+InputBase* Stage::find_input(std::string_view name) const {
+  return find_named(inputs_, name);
+}
+OutputBase* Stage::find_output(std::string_view name) const {
+  return find_named(outputs_, name);
+}
+ParamBase* Stage::find_param(std::string_view name) const {
+  return find_named(params_, name);
+}
 
 }  // namespace larmor

@@ -1,9 +1,9 @@
 #include "larmor/table.hpp"
 
+#include <fmt/format.h>
+
 #include <ostream>
 #include <stdexcept>
-
-#include <fmt/format.h>
 
 namespace larmor {
 
@@ -52,8 +52,8 @@ void Table::check_length(const std::string& name, std::size_t n) {
     flags_.assign(n, 0);
     sized_ = true;
   } else if (n != flags_.size()) {
-    throw std::invalid_argument(fmt::format("column '{}' has {} rows, the table has {}", name, n,
-                                            flags_.size()));
+    throw std::invalid_argument(
+        fmt::format("column '{}' has {} rows, the table has {}", name, n, flags_.size()));
   }
 }
 
@@ -104,7 +104,8 @@ void Table::write(std::ostream& out) const {
           },
           columns_[c].data);
     }
-    if (flag_column) fmt::format_to(std::back_inserter(line), "{}{}", columns_.empty() ? "" : ",", flags_[r]);
+    if (flag_column)
+      fmt::format_to(std::back_inserter(line), "{}{}", columns_.empty() ? "" : ",", flags_[r]);
     line += '\n';
     out << line;
   }

@@ -2,6 +2,8 @@
 
 namespace larmor {
 
-const char* sdk_version() { return LARMOR_VERSION_STRING; }
+const char* sdk_version() {
+  return LARMOR_VERSION_STRING;
+}
 
 }  // namespace larmor

@@ -1,19 +1,19 @@
 #include "larmor/versions.hpp"
 
+#include <GeographicLib/Config.h>
 #include <erfa.h>
 #include <erfaextra.h>
+#include <fmt/format.h>
 
 #include <Eigen/Core>
-#include <GeographicLib/Config.h>
 #include <boost/version.hpp>
-#include <fmt/format.h>
 
 namespace larmor {
 
 std::map<std::string, std::string> library_versions() {
   return {
-      {"Eigen", fmt::format("{}.{}.{}", EIGEN_WORLD_VERSION, EIGEN_MAJOR_VERSION,
-                            EIGEN_MINOR_VERSION)},
+      {"Eigen",
+       fmt::format("{}.{}.{}", EIGEN_WORLD_VERSION, EIGEN_MAJOR_VERSION, EIGEN_MINOR_VERSION)},
       {"GeographicLib", GEOGRAPHICLIB_VERSION_STRING},
       {"ERFA", eraVersion()},
       {"Boost", BOOST_LIB_VERSION},
