@@ -43,6 +43,9 @@ larmor_require(OPENSSL_FOUND libssl-dev "OpenSSL libcrypto (SHA-256 file hashes 
 find_package(Ceres QUIET)
 larmor_require(Ceres_FOUND libceres-dev "Ceres Solver (nonlinear least squares)")
 
+find_package(OpenCV QUIET COMPONENTS core imgproc)
+larmor_require(OpenCV_FOUND libopencv-dev "OpenCV (star-camera image processing)")
+
 if(LARMOR_BUILD_TESTS)
   find_package(GTest QUIET)
   larmor_require(GTest_FOUND libgtest-dev "GoogleTest")

@@ -24,6 +24,8 @@ struct CommonOptions {
 };
 
 void add_common(CLI::App& command, CommonOptions& options) {
+  command.set_version_flag("--version", fmt::format("larmor {} (SDK ABI {})", larmor::sdk_version(),
+                                                    LARMOR_SDK_ABI_VERSION));
   command.add_option("--plugin-path", options.plugin_paths,
                      "extra plugin folder, searched after LARMOR_PLUGIN_PATH (repeatable)");
   command.add_flag("-v,--verbose", options.verbose, "print debug messages and plugin warnings");
