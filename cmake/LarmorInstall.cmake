@@ -9,7 +9,7 @@ include(CMakePackageConfigHelpers)
 set(LARMOR_INSTALL_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/Larmor)
 
 # Only larmor_sdk is exported: the object libraries it is assembled from are compiled into it,
-# and its private dependencies (yaml-cpp, ERFA, GeographicLib, Boost headers) stay out of the
+# and its private dependencies (ERFA, GeographicLib, Boost headers) stay out of the
 # link interface of a shared library, so users never need them.
 install(EXPORT LarmorTargets
         NAMESPACE Larmor::

@@ -22,7 +22,7 @@ target_link_libraries(larmor_sdk_geo PUBLIC Eigen3::Eigen PRIVATE PkgConfig::ERF
 
 add_library(larmor_sdk_core OBJECT ${LARMOR_SDK_CORE_SOURCES})
 target_include_directories(larmor_sdk_core PUBLIC ${LARMOR_SDK_INCLUDE})
-target_link_libraries(larmor_sdk_core PUBLIC fmt::fmt yaml-cpp)
+target_link_libraries(larmor_sdk_core PUBLIC fmt::fmt)
 target_compile_definitions(larmor_sdk_core PRIVATE LARMOR_VERSION_STRING="${PROJECT_VERSION}")
 target_include_directories(larmor_sdk_core PRIVATE ${GeographicLib_INCLUDE_DIRS})
 target_link_libraries(larmor_sdk_core PRIVATE PkgConfig::ERFA Boost::headers Eigen3::Eigen)
@@ -38,7 +38,7 @@ target_compile_features(larmor_sdk PUBLIC cxx_std_20)
 target_compile_options(larmor_sdk INTERFACE -Wno-missing-field-initializers)
 target_link_libraries(larmor_sdk
   PUBLIC Eigen3::Eigen fmt::fmt
-  PRIVATE yaml-cpp Boost::headers PkgConfig::ERFA ${GeographicLib_LIBRARIES})
+  PRIVATE Boost::headers PkgConfig::ERFA ${GeographicLib_LIBRARIES})
 set_target_properties(larmor_sdk PROPERTIES
   OUTPUT_NAME LarmorSDK EXPORT_NAME sdk
   VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})

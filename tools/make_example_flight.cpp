@@ -21,27 +21,27 @@
 #include "larmor/physics/attitude.hpp"
 #include "larmor/physics/magnetometer.hpp"
 #include "larmor/physics/rlcd.hpp"
+#include "larmor/units.hpp"
 
 namespace fs = std::filesystem;
 using namespace larmor;
 
 namespace {
 
-constexpr double kDeg = M_PI / 180.0;
-constexpr double kSpeedOfLight_m_per_s = 299'792'458.0;
+using larmor::units::degree;
 
 double wrap_degrees(double angle_rad) {
-  const double d = std::fmod(angle_rad / kDeg, 360.0);
+  const double d = std::fmod(angle_rad / degree, 360.0);
   return d < 0 ? d + 360.0 : d;
 }
 
 struct Scenario {
   std::string launch_utc = "1978-03-09T08:13:10Z";
-  geo::Geodetic site{65.12 * kDeg, -147.48 * kDeg, 200.0};
+  geo::Geodetic site{65.12 * degree, -147.48 * degree, 200.0};
   double t_begin_s = 100, t_end_s = 160;  // telemetry window (payload time)
   double apogee_time_s = 292, apogee_height_m = 310e3;
-  double ground_speed_m_per_s = 469, azimuth = 28 * kDeg;
-  physics::BiasField bias{9957, 7.78 * kDeg, 22.6 * kDeg};
+  double ground_speed_m_per_s = 469, azimuth = 28 * degree;
+  physics::BiasField bias{9957, 7.78 * degree, 22.6 * degree};
   double K_Hz_per_nT = 3.49854, f_R_Hz = 1e6;
 };
 
@@ -67,22 +67,6 @@ Eigen::Vector3d dipole_field_ecef_nT(const Eigen::Vector3d& r) {
   return std::pow(a / rn, 3) * (3 * u.dot(m) * u - m);
 }
 
-physics::ConingAttitude attitude_1978() {
-  physics::ConingAttitude att;
-  att.t_ref_s = 200;
-  att.coning_center_ra_ref = (243.75 - 1.72e-4 * 200) * kDeg;
-  att.coning_center_de_ref = (73.30 - 1.49e-4 * 200) * kDeg;
-  att.coning_center_ra_rate = -1.72e-4 * kDeg;
-  att.coning_center_de_rate = -1.49e-4 * kDeg;
-  att.coning_angle_ref = (0.22 + 0.000074 * 200) * kDeg;
-  att.coning_angle_rate = 0.000074 * kDeg;
-  att.coning_rotation_ref = 348.29 * kDeg;
-  att.coning_rate = 44.32 * kDeg;
-  att.spin_rotation_ref = 135.72 * kDeg;
-  att.spin_rate_coefficients = {847.97 * kDeg, -4.6e-4 * kDeg};
-  return att;
-}
-
 // Writes through a temporary name so an interrupted run leaves no truncated file.
 void write_file(const fs::path& file, const std::string& text) {
   const auto temporary = file.string() + ".partial";
@@ -104,7 +88,7 @@ int main(int argc, char** argv) {
   const Scenario s;
   const geo::FlightClock clock(s.launch_utc);
   const geo::EarthRotation rotation(clock, s.t_begin_s - 5, s.t_end_s + 5, 10.0);
-  const auto attitude = attitude_1978();
+  const auto attitude = physics::star_sensor_attitude_1978();
   const physics::ScalarMagnetometer magnetometer{s.K_Hz_per_nT, s.bias};
 
   auto field_inertial = [&](double t) {
@@ -157,8 +141,8 @@ int main(int argc, char** argv) {
   std::string trajectory = header + "t_s,lat_deg,lon_deg,height_m\n";
   for (int t = int(s.t_begin_s) - 5; t <= int(s.t_end_s) + 5; ++t) {
     const auto p = position(s, t);
-    trajectory += fmt::format("{},{:.7f},{:.7f},{:.2f}\n", t, p.latitude / kDeg, p.longitude / kDeg,
-                              p.height);
+    trajectory += fmt::format("{},{:.7f},{:.7f},{:.2f}\n", t, p.latitude / degree,
+                              p.longitude / degree, p.height);
   }
   write_file(dir / "trajectory.csv", trajectory);
 
@@ -174,7 +158,7 @@ int main(int argc, char** argv) {
   for (std::size_t n = 0; n < spins.size(); ++n) {
     const auto& spin = spins[n];
     const double light_time =
-        geo::straight_line_distance(s.site, position(s, spin.t1_s)) / kSpeedOfLight_m_per_s;
+        geo::straight_line_distance(s.site, position(s, spin.t1_s)) / units::speed_of_light_m_per_s;
     std::string row = fmt::format("{},{:.7f},{},{},{},{}\n", n, spin.t1_s + light_time, spin.R1,
                                   spin.R2, spin.C1, spin.C2);
     if (n == dropout || n == dropout + 1) continue;
@@ -200,9 +184,9 @@ int main(int argc, char** argv) {
     truth += fmt::format(
         "{},{:.9f},{:.9f},{:.6f},{:.9f},{:.9f},{:.9f},{:.9f},{:.9f},{:.9f},{:.9f},"
         "{:.9f},{:.6f},{:.9f}\n",
-        n, spin.t_peak_s, t_mid, Bg, a.theta / kDeg, a.theta_c / kDeg, wrap_degrees(a.phi_c),
-        wrap_degrees(att.spin_rotation), wrap_degrees(att.coning_rotation), att.coning_angle / kDeg,
-        C.ra / kDeg, C.de / kDeg, Bg_mid, a_mid.theta / kDeg);
+        n, spin.t_peak_s, t_mid, Bg, a.theta / degree, a.theta_c / degree, wrap_degrees(a.phi_c),
+        wrap_degrees(att.spin_rotation), wrap_degrees(att.coning_rotation),
+        att.coning_angle / degree, C.ra / degree, C.de / degree, Bg_mid, a_mid.theta / degree);
   }
   write_file(dir / "magnetometer_spins.csv", counts);
   write_file(dir / "truth_spins.csv", truth);

@@ -2,10 +2,12 @@
 // t = t' - R(t)/c, with R the distance from the receiving station to the payload; solved by
 // fixed-point iteration (R changes by < 1 km/s, so each step gains a factor ~3e-6).
 
+#include <Eigen/Core>
 #include <cmath>
 
 #include "larmor/geo/geodesy.hpp"
 #include "larmor/sdk.hpp"
+#include "larmor/units.hpp"
 
 namespace larmor::magnetometer {
 
@@ -18,37 +20,37 @@ class LightTime final : public Stage {
                                "the same rows plus t1_s (payload time) and light_time_s"};
 
   void run(StageContext& context) override {
-    constexpr double speed_of_light_m_per_s = 299'792'458.0;
     const auto& input = spins.get();
     const auto& track = trajectory.get();
     const auto& station = flight->station;
-    const geo::Geodetic station_position{deg(station.lat_deg), deg(station.lon_deg),
-                                         station.height_m};
+    const Eigen::Vector3d station_ecef = geo::geodetic_to_ecef(
+        {station.lat_deg * units::degree, station.lon_deg * units::degree, station.height_m});
+    auto delay_at = [&](double t) {
+      const auto p = track.at(t);
+      return (geo::geodetic_to_ecef(
+                  {p.lat_deg * units::degree, p.lon_deg * units::degree, p.height_m}) -
+              station_ecef)
+                 .norm() /
+             units::speed_of_light_m_per_s;
+    };
+
     const auto receiver_time = input.doubles("t1_rx_s");
     std::vector<double> payload_time(receiver_time.size()), light_time(receiver_time.size());
     std::vector<std::uint32_t> flags(input.flags().begin(), input.flags().end());
     std::size_t outside = 0;
     for (std::size_t i = 0; i < receiver_time.size(); ++i) {
-      double t = receiver_time[i];
       double delay = 0;
-      bool inside = true;
-      for (int iteration = 0; iteration < 4 && inside; ++iteration) {
-        const double clamped = t - delay;
-        if (clamped < track.first_time_s() || clamped > track.last_time_s()) {
-          inside = false;
+      for (int iteration = 0; iteration < 4; ++iteration) {
+        const double t = receiver_time[i] - delay;
+        if (t < track.first_time_s() || t > track.last_time_s()) {
+          flags[i] |= spin_flag::no_trajectory;
+          ++outside;
           break;
         }
-        const auto p = track.at(clamped);
-        delay = geo::straight_line_distance(station_position,
-                                            {deg(p.lat_deg), deg(p.lon_deg), p.height_m}) /
-                speed_of_light_m_per_s;
-      }
-      if (!inside) {
-        flags[i] |= spin_flag::no_trajectory;
-        ++outside;
+        delay = delay_at(t);
       }
       light_time[i] = delay;
-      payload_time[i] = t - delay;
+      payload_time[i] = receiver_time[i] - delay;
     }
     if (outside > 0)
       context.warn("{} spins flagged and excluded: time code outside the trajectory ({} to {} s)",
@@ -60,9 +62,6 @@ class LightTime final : public Stage {
     output->set_flags(std::move(flags));
     corrected.put(std::move(output));
   }
-
- private:
-  static double deg(double degrees) { return degrees * M_PI / 180.0; }
 };
 
 }  // namespace larmor::magnetometer

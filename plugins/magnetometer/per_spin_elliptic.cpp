@@ -8,20 +8,23 @@
 // `drift_max_gap_spins`, one-sided otherwise; none: flag drift_uncorrected). The bias is then
 // computed with the exact no-coning forward model: RLCD counts (unfloored) are generated for
 // a spin with the same period and duty cycle whose field drifts linearly at those rates through
-// the raw (Bg, theta) at the midpoint, and for the same spin without drift; both are inverted
-// and their difference is subtracted from the raw result.
+// the raw (Bg, theta) at the midpoint; their inversion minus the raw result is the bias, which
+// is subtracted. (Without drift the same counts invert back to the raw result to ~1e-10 nT.)
 
 #include <cmath>
+#include <numbers>
 #include <optional>
 
 #include "larmor/physics/inversion.hpp"
+#include "larmor/physics/magnetometer.hpp"
 #include "larmor/physics/rlcd.hpp"
 #include "larmor/sdk.hpp"
+#include "larmor/units.hpp"
 
 namespace larmor::magnetometer {
 
 namespace {
-constexpr double kDeg = M_PI / 180.0;
+using larmor::units::degree;
 }
 
 class PerSpinElliptic final : public Stage {
@@ -96,23 +99,20 @@ std::optional<physics::SpinCounts> drifting_spin_counts(double Bg,
                                                         double period,
                                                         double high_fraction,
                                                         const physics::InversionSetup& setup) {
-  const double K = setup.K_Hz_per_nT, B0 = setup.B0_nT, g = setup.gamma;
+  const physics::BiasField bias{setup.B0_nT, setup.gamma, 0.0};
+  const double K = setup.K_Hz_per_nT;
   // Local time tau from the spin midpoint; the peak is at the middle of the high half.
   const double tau1 = -period / 2, tau_peak = tau1 + high_fraction * period / 2;
   auto f = [=](double tau) {
-    const double B = Bg + Bg_rate * tau, th = theta + theta_rate * tau;
-    const double psi = -2 * M_PI * (tau - tau_peak) / period;
-    return K *
-           std::sqrt(B * B + B0 * B0 +
-                     2 * B * B0 *
-                         (std::sin(th) * std::cos(g) * std::cos(psi) + std::cos(th) * std::sin(g)));
+    const double psi = -2 * std::numbers::pi * (tau - tau_peak) / period;
+    return physics::no_coning_frequency_Hz(Bg + Bg_rate * tau, theta + theta_rate * tau, bias, K,
+                                           psi);
   };
-  // The level that gives this duty cycle in the steady spin.
-  const double X = physics::peak_X_nT2(Bg, theta, {B0, g, 0.0});
-  const double m = physics::modulus_k2(Bg, theta, {B0, g, 0.0});
-  const double s = std::sin(M_PI / 2 * high_fraction);
+  // The level that gives this duty cycle in the steady spin: f at the ends of the high half.
+  const double level_Hz =
+      physics::no_coning_frequency_Hz(Bg, theta, bias, K, std::numbers::pi * high_fraction);
   physics::RlcdSettings settings;
-  settings.level_Hz = K * std::sqrt(X * (1 - m * s * s));
+  settings.level_Hz = level_Hz;
   settings.reference_frequency_Hz = setup.reference_frequency_Hz;
   settings.search_step_s = period / 128;
   settings.t_begin_s = tau1 - 0.25 * period;
@@ -149,7 +149,7 @@ void PerSpinElliptic::choose_branches(std::vector<Raw>& raw,
       const double to_plus = std::abs(r.inversion.plus.theta - predicted);
       const double to_minus = std::abs(r.inversion.minus.theta - predicted);
       r.use_plus = to_plus <= to_minus;
-      if (std::abs(to_plus - to_minus) < 0.05 * kDeg) flags[i] |= per_spin_flag::branch_jump;
+      if (std::abs(to_plus - to_minus) < 0.05 * degree) flags[i] |= per_spin_flag::branch_jump;
     }
     before_previous = previous;
     previous = i;
@@ -163,9 +163,10 @@ void PerSpinElliptic::run(StageContext& context) {
     throw DataError(
         "input 'spins' has no t1_s column (payload time): feed it through "
         "magnetometer.light_time first");
+  const double gamma_deg = gamma.get().value_or(magnetometer.bias.gamma_deg);
   const physics::InversionSetup setup{magnetometer.f_R_Hz, magnetometer.K_Hz_per_nT,
                                       B0.get().value_or(magnetometer.bias.B0_nT),
-                                      gamma.get().value_or(magnetometer.bias.gamma_deg) * kDeg};
+                                      gamma_deg * degree};
 
   const auto spin = input.integers("spin");
   const auto t1 = input.doubles("t1_s");
@@ -226,32 +227,24 @@ void PerSpinElliptic::run(StageContext& context) {
         ++uncorrected;
         continue;
       }
-      const auto& a = raw[before.value_or(i)];
-      const auto& b = raw[after.value_or(i)];
-      const double dt = b.t_mid - a.t_mid;
-      const double Bg_rate = (b.Bg - a.Bg) / dt, theta_rate = (b.theta - a.theta) / dt;
+      const auto& earlier = raw[before.value_or(i)];
+      const auto& later = raw[after.value_or(i)];
+      const double dt = later.t_mid - earlier.t_mid;
+      const double Bg_rate = (later.Bg - earlier.Bg) / dt;
+      const double theta_rate = (later.theta - earlier.theta) / dt;
       const double high_fraction = raw[i].counts.R1 / (raw[i].counts.R1 + raw[i].counts.R2);
       const auto drifting = drifting_spin_counts(raw[i].Bg, raw[i].theta, Bg_rate, theta_rate,
                                                  raw[i].period, high_fraction, setup);
-      const auto steady =
-          drifting_spin_counts(raw[i].Bg, raw[i].theta, 0, 0, raw[i].period, high_fraction, setup);
-      if (!drifting || !steady) {
+      const auto biased = drifting ? physics::invert_spin(*drifting, setup, raw[i].inversion.k2)
+                                   : physics::SpinInversion{};
+      if (biased.status != physics::InversionStatus::ok) {
         flags[i] |= per_spin_flag::drift_uncorrected;
         ++uncorrected;
         continue;
       }
-      const auto with = physics::invert_spin(*drifting, setup, raw[i].inversion.k2);
-      const auto without = physics::invert_spin(*steady, setup, raw[i].inversion.k2);
-      if (with.status != physics::InversionStatus::ok ||
-          without.status != physics::InversionStatus::ok) {
-        flags[i] |= per_spin_flag::drift_uncorrected;
-        ++uncorrected;
-        continue;
-      }
-      const auto& w = raw[i].use_plus ? with.plus : with.minus;
-      const auto& s = raw[i].use_plus ? without.plus : without.minus;
-      Bg[i] -= w.Bg_nT - s.Bg_nT;
-      theta[i] -= w.theta - s.theta;
+      const auto& drifted = raw[i].use_plus ? biased.plus : biased.minus;
+      Bg[i] -= drifted.Bg_nT - raw[i].Bg;
+      theta[i] -= drifted.theta - raw[i].theta;
       if (i % 64 == 0) context.progress(double(i) / double(raw.size()));
     }
     if (uncorrected > 0)
@@ -271,7 +264,7 @@ void PerSpinElliptic::run(StageContext& context) {
     out_t_mid.push_back(raw[i].t_mid);
     out_period.push_back(raw[i].period);
     out_Bg.push_back(Bg[i]);
-    out_theta.push_back(theta[i] / kDeg);
+    out_theta.push_back(theta[i] / degree);
     out_branch.push_back(raw[i].use_plus ? "plus" : "minus");
     out_flags.push_back(flags[i]);
   }
@@ -288,7 +281,7 @@ void PerSpinElliptic::run(StageContext& context) {
   product->set_flags(std::move(out_flags));
   product->always_write_flags = true;
   product->metadata["B0_nT"] = fmt::format("{}", setup.B0_nT);
-  product->metadata["gamma_deg"] = fmt::format("{}", setup.gamma / kDeg);
+  product->metadata["gamma_deg"] = fmt::format("{}", gamma_deg);
   product->metadata["drift_correction"] = drift_correction() ? "true" : "false";
   per_spin.put(std::move(product));
 }

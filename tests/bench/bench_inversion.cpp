@@ -4,17 +4,19 @@
 
 #include <cmath>
 #include <numbers>
+#include <optional>
 #include <vector>
 
 #include "larmor/physics/elliptic.hpp"
 #include "larmor/physics/inversion.hpp"
 #include "larmor/physics/magnetometer.hpp"
+#include "larmor/units.hpp"
 
 namespace larmor::physics {
 namespace {
 
 constexpr double kPi = std::numbers::pi;
-constexpr double kDeg = kPi / 180.0;
+using larmor::units::degree;
 
 struct CountSequence {
   std::vector<SpinCounts> spins;
@@ -33,9 +35,9 @@ CountSequence make_1978_like_sequence(int spin_count) {
   const double period = 1.0 / 2.48;
   CountSequence sequence;
   sequence.setup = {f_R, K, bias.B0_nT, bias.gamma};
-  const double typical_peak = K * std::sqrt(peak_X_nT2(50000.0, 45.0 * kDeg, bias));
+  const double typical_peak = K * std::sqrt(peak_X_nT2(50000.0, 45.0 * degree, bias));
   const double level =
-      0.5 * typical_peak * (1.0 + std::sqrt(1.0 - modulus_k2(50000.0, 45.0 * kDeg, bias)));
+      0.5 * typical_peak * (1.0 + std::sqrt(1.0 - modulus_k2(50000.0, 45.0 * degree, bias)));
   long double larmor_phase = 0.37L;
   long double reference_phase = 0.61L + f_R * 70.0L;
   for (int n = 0; n < spin_count; ++n) {
@@ -43,7 +45,7 @@ CountSequence make_1978_like_sequence(int spin_count) {
     const double Bg = 50000.0 + 2000.0 * std::sin(2.0 * kPi * t / 2000.0);
     const double theta =
         (45.0 + 0.22 * std::sin(2.0 * kPi * t / 8.1) + 0.5 * std::sin(2.0 * kPi * t / 3000.0)) *
-        kDeg;
+        degree;
     const double m = modulus_k2(Bg, theta, bias);
     const double peak = K * std::sqrt(peak_X_nT2(Bg, theta, bias));
     const double phi1 = std::asin(std::sqrt((1.0 - (level / peak) * (level / peak)) / m));
@@ -82,31 +84,24 @@ void report(benchmark::State& state, long long evaluations) {
       static_cast<double>(evaluations) / static_cast<double>(spins);
 }
 
-void BM_InvertSequenceWarmStart(benchmark::State& state) {
-  const CountSequence& s = sequence();
-  long long evaluations = 0;
-  for (auto _ : state) {
-    double previous_k2 = 0.0;
-    for (const SpinCounts& counts : s.spins) {
-      const SpinInversion r = invert_spin(counts, s.setup, previous_k2);
-      previous_k2 = r.k2;
-      evaluations += r.iterations;
-      benchmark::DoNotOptimize(r);
-    }
-  }
-  report(state, evaluations);
-}
-BENCHMARK(BM_InvertSequenceWarmStart);
+// How each spin's Newton iteration starts.
+enum class Start {
+  cold,          // no guess
+  previous,      // m of the previous spin (what magnetometer.per_spin_elliptic does)
+  extrapolated,  // linear extrapolation from the two previous spins (follows the coning)
+};
 
-void BM_InvertSequenceExtrapolatedStart(benchmark::State& state) {
-  // Linear extrapolation from the two previous spins follows the coning modulation.
+void invert_sequence(benchmark::State& state, Start start) {
   const CountSequence& s = sequence();
   long long evaluations = 0;
   for (auto _ : state) {
-    double k2_1 = 0.0;
-    double k2_2 = 0.0;
+    double k2_1 = 0.0;  // m of the previous spin, 0 before the first
+    double k2_2 = 0.0;  // m of the spin before that
     for (const SpinCounts& counts : s.spins) {
-      const SpinInversion r = invert_spin(counts, s.setup, k2_2 > 0.0 ? 2.0 * k2_1 - k2_2 : k2_1);
+      std::optional<double> guess;
+      if (start == Start::previous) guess = k2_1;
+      if (start == Start::extrapolated) guess = k2_2 > 0.0 ? 2.0 * k2_1 - k2_2 : k2_1;
+      const SpinInversion r = invert_spin(counts, s.setup, guess);
       k2_2 = k2_1;
       k2_1 = r.k2;
       evaluations += r.iterations;
@@ -115,19 +110,17 @@ void BM_InvertSequenceExtrapolatedStart(benchmark::State& state) {
   }
   report(state, evaluations);
 }
-BENCHMARK(BM_InvertSequenceExtrapolatedStart);
 
+void BM_InvertSequenceWarmStart(benchmark::State& state) {
+  invert_sequence(state, Start::previous);
+}
+BENCHMARK(BM_InvertSequenceWarmStart);
+void BM_InvertSequenceExtrapolatedStart(benchmark::State& state) {
+  invert_sequence(state, Start::extrapolated);
+}
+BENCHMARK(BM_InvertSequenceExtrapolatedStart);
 void BM_InvertSequenceColdStart(benchmark::State& state) {
-  const CountSequence& s = sequence();
-  long long evaluations = 0;
-  for (auto _ : state) {
-    for (const SpinCounts& counts : s.spins) {
-      const SpinInversion r = invert_spin(counts, s.setup);
-      evaluations += r.iterations;
-      benchmark::DoNotOptimize(r);
-    }
-  }
-  report(state, evaluations);
+  invert_sequence(state, Start::cold);
 }
 BENCHMARK(BM_InvertSequenceColdStart);
 

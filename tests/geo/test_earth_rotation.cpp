@@ -17,12 +17,13 @@
 #include <vector>
 
 #include "larmor/geo/earth_rotation.hpp"
+#include "larmor/units.hpp"
 
 namespace larmor::geo {
 namespace {
 
-constexpr double kDeg = std::numbers::pi / 180.0;
-const Geodetic kPokerFlat{65.12 * kDeg, -147.48 * kDeg, 200.0};
+using larmor::units::degree;
+const Geodetic kPokerFlat{65.12 * degree, -147.48 * degree, 200.0};
 
 struct ReferenceTimes {
   double utc1, utc2, tt1, tt2;
@@ -138,7 +139,7 @@ TEST_F(EarthRotationTest, EarthTurnsEastwardAboutThePoleOfDateAtTheSiderealRate)
   // The pole itself moves ~1e-9 rad in 100 s, which tilts the axis of a 7e-3 rad turn by
   // up to ~1e-7; the J2000 pole would be off by 2e-3.
   EXPECT_LT(turn.axis().cross(pole).norm(), 1e-6);
-  EXPECT_GT(std::acos(pole.z()) / kDeg, 0.05);
+  EXPECT_GT(std::acos(pole.z()) / degree, 0.05);
 }
 
 TEST_F(EarthRotationTest, TruePoleOfDateIsDueNorthAtColatitude) {
@@ -146,8 +147,8 @@ TEST_F(EarthRotationTest, TruePoleOfDateIsDueNorthAtColatitude) {
     // J2000 components of the true celestial pole of date: third row of the NPB matrix.
     const Eigen::Vector3d pole = direct_npb(t).row(2).transpose();
     const LocalDirection local = rotation_.radec_to_local(radec_of(pole), kPokerFlat, t);
-    EXPECT_NEAR(local.zenith_angle / kDeg, 90.0 - 65.12, 1e-6) << "t = " << t;
-    EXPECT_NEAR(azimuth_difference(local.azimuth, 0.0) / kDeg, 0.0, 1e-6) << "t = " << t;
+    EXPECT_NEAR(local.zenith_angle / degree, 90.0 - 65.12, 1e-6) << "t = " << t;
+    EXPECT_NEAR(azimuth_difference(local.azimuth, 0.0) / degree, 0.0, 1e-6) << "t = " << t;
   }
 }
 
@@ -156,16 +157,16 @@ TEST_F(EarthRotationTest, StarAtLocalSiderealTimeAndLatitudeIsAtTheZenith) {
     const RaDec of_date{local_apparent_sidereal_time(t, kPokerFlat.longitude), kPokerFlat.latitude};
     const Eigen::Vector3d j2000 = direct_npb(t).transpose() * unit_vector(of_date);
     const LocalDirection local = rotation_.radec_to_local(radec_of(j2000), kPokerFlat, t);
-    EXPECT_NEAR(local.zenith_angle / kDeg, 0.0, 1e-6) << "t = " << t;
+    EXPECT_NEAR(local.zenith_angle / degree, 0.0, 1e-6) << "t = " << t;
 
     // The same through the library's own of-date conversion.
     const RaDec via_api = rotation_.radec_of_date_to_j2000(of_date, t);
-    EXPECT_NEAR(rotation_.radec_to_local(via_api, kPokerFlat, t).zenith_angle / kDeg, 0.0, 1e-6);
+    EXPECT_NEAR(rotation_.radec_to_local(via_api, kPokerFlat, t).zenith_angle / degree, 0.0, 1e-6);
 
     // And back: the zenith has RA of date = LAST and declination of date = latitude.
     const RaDec zenith = rotation_.local_to_radec_of_date({0.0, 0.0}, kPokerFlat, t);
-    EXPECT_NEAR(zenith.declination / kDeg, 65.12, 1e-6);
-    EXPECT_NEAR(azimuth_difference(zenith.right_ascension, of_date.right_ascension) / kDeg, 0.0,
+    EXPECT_NEAR(zenith.declination / degree, 65.12, 1e-6);
+    EXPECT_NEAR(azimuth_difference(zenith.right_ascension, of_date.right_ascension) / degree, 0.0,
                 1e-6);
   }
 }
@@ -175,27 +176,27 @@ TEST_F(EarthRotationTest, StarsOnTheMeridian) {
   const double last = local_apparent_sidereal_time(t, kPokerFlat.longitude);
   const Eigen::Matrix3d to_j2000 = direct_npb(t).transpose();
   // South of the zenith: declination below the latitude.
-  const RaDec south_of_date{last, 45.12 * kDeg};
+  const RaDec south_of_date{last, 45.12 * degree};
   const LocalDirection south =
       rotation_.radec_to_local(radec_of(to_j2000 * unit_vector(south_of_date)), kPokerFlat, t);
-  EXPECT_NEAR(south.azimuth / kDeg, 180.0, 1e-6);
-  EXPECT_NEAR(south.zenith_angle / kDeg, 20.0, 1e-6);
+  EXPECT_NEAR(south.azimuth / degree, 180.0, 1e-6);
+  EXPECT_NEAR(south.zenith_angle / degree, 20.0, 1e-6);
   // North of the zenith, above the pole.
-  const RaDec north_of_date{last, 80.0 * kDeg};
+  const RaDec north_of_date{last, 80.0 * degree};
   const LocalDirection north =
       rotation_.radec_to_local(radec_of(to_j2000 * unit_vector(north_of_date)), kPokerFlat, t);
-  EXPECT_NEAR(azimuth_difference(north.azimuth, 0.0) / kDeg, 0.0, 1e-6);
-  EXPECT_NEAR(north.zenith_angle / kDeg, 80.0 - 65.12, 1e-6);
+  EXPECT_NEAR(azimuth_difference(north.azimuth, 0.0) / degree, 0.0, 1e-6);
+  EXPECT_NEAR(north.zenith_angle / degree, 80.0 - 65.12, 1e-6);
   // Twelve hours of RA away, below the pole: north, at zenith angle 90 - L + (90 - dec).
-  const RaDec below_of_date{last + std::numbers::pi, 80.0 * kDeg};
+  const RaDec below_of_date{last + std::numbers::pi, 80.0 * degree};
   const LocalDirection below =
       rotation_.radec_to_local(radec_of(to_j2000 * unit_vector(below_of_date)), kPokerFlat, t);
-  EXPECT_NEAR(azimuth_difference(below.azimuth, 0.0) / kDeg, 0.0, 1e-6);
-  EXPECT_NEAR(below.zenith_angle / kDeg, 90.0 - 65.12 + 10.0, 1e-6);
+  EXPECT_NEAR(azimuth_difference(below.azimuth, 0.0) / degree, 0.0, 1e-6);
+  EXPECT_NEAR(below.zenith_angle / degree, 90.0 - 65.12 + 10.0, 1e-6);
 }
 
 TEST_F(EarthRotationTest, LocalAndJ2000RoundTrip) {
-  const LocalDirection local{37.0 * kDeg, 123.0 * kDeg};
+  const LocalDirection local{37.0 * degree, 123.0 * degree};
   const RaDec j2000 = rotation_.local_to_radec_j2000(local, kPokerFlat, 250.0);
   const LocalDirection back = rotation_.radec_to_local(j2000, kPokerFlat, 250.0);
   EXPECT_NEAR(back.zenith_angle, local.zenith_angle, 1e-12);
@@ -204,8 +205,8 @@ TEST_F(EarthRotationTest, LocalAndJ2000RoundTrip) {
   const RaDec of_date = rotation_.radec_j2000_to_of_date(j2000, 250.0);
   const double separation =
       std::acos(std::clamp(unit_vector(j2000).dot(unit_vector(of_date)), -1.0, 1.0));
-  EXPECT_GT(separation / kDeg, 0.1);
-  EXPECT_LT(separation / kDeg, 0.5);
+  EXPECT_GT(separation / degree, 0.1);
+  EXPECT_LT(separation / degree, 0.5);
   const RaDec again = rotation_.radec_of_date_to_j2000(of_date, 250.0);
   EXPECT_NEAR(azimuth_difference(again.right_ascension, j2000.right_ascension), 0.0, 1e-12);
   EXPECT_NEAR(again.declination, j2000.declination, 1e-12);

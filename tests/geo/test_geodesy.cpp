@@ -10,18 +10,19 @@
 #include <string>
 
 #include "larmor/geo/geodesy.hpp"
+#include "larmor/units.hpp"
 
 namespace larmor::geo {
 namespace {
 
-constexpr double kDeg = std::numbers::pi / 180.0;
+using larmor::units::degree;
 // WGS84 defining constants (NIMA TR8350.2).
 constexpr double kA = 6378137.0;
 constexpr double kF = 1.0 / 298.257223563;
 constexpr double kB = kA * (1.0 - kF);  // 6356752.314245 m
 constexpr double kE2 = kF * (2.0 - kF);
 
-const Geodetic kPokerFlat{65.12 * kDeg, -147.48 * kDeg, 200.0};
+const Geodetic kPokerFlat{65.12 * degree, -147.48 * degree, 200.0};
 
 void expect_vector_near(const Eigen::Vector3d& actual,
                         const Eigen::Vector3d& expected,
@@ -38,7 +39,7 @@ TEST(Geodesy, EllipsoidRadii) {
 TEST(Geodesy, EquatorPrimeMeridianIsOnTheXAxis) {
   expect_vector_near(geodetic_to_ecef({0.0, 0.0, 0.0}), {kA, 0.0, 0.0}, 1e-9);
   expect_vector_near(geodetic_to_ecef({0.0, 0.0, 1000.0}), {kA + 1000.0, 0.0, 0.0}, 1e-9);
-  expect_vector_near(geodetic_to_ecef({0.0, 90.0 * kDeg, 0.0}), {0.0, kA, 0.0}, 1e-6);
+  expect_vector_near(geodetic_to_ecef({0.0, 90.0 * degree, 0.0}), {0.0, kA, 0.0}, 1e-6);
 }
 
 TEST(Geodesy, PolesAreOnTheZAxis) {
@@ -59,8 +60,8 @@ TEST(Geodesy, GeneralPointMatchesTheTextbookFormula) {
 }
 
 TEST(Geodesy, EcefToGeodeticRoundTrips) {
-  for (const Geodetic& p : {kPokerFlat, Geodetic{-33.9 * kDeg, 18.4 * kDeg, 250e3},
-                            Geodetic{0.1 * kDeg, 179.9 * kDeg, -50.0}}) {
+  for (const Geodetic& p : {kPokerFlat, Geodetic{-33.9 * degree, 18.4 * degree, 250e3},
+                            Geodetic{0.1 * degree, 179.9 * degree, -50.0}}) {
     const Geodetic q = ecef_to_geodetic(geodetic_to_ecef(p));
     EXPECT_NEAR(q.latitude, p.latitude, 1e-12);
     EXPECT_NEAR(q.longitude, p.longitude, 1e-12);
@@ -91,8 +92,8 @@ TEST(Geodesy, NedBasisAtPokerFlatMatchesHandFormula) {
 }
 
 TEST(Geodesy, StraightLineDistances) {
-  EXPECT_NEAR(straight_line_distance({0.0, 0.0, 0.0}, {0.0, 90.0 * kDeg, 0.0}), kA * std::sqrt(2.0),
-              1e-6);
+  EXPECT_NEAR(straight_line_distance({0.0, 0.0, 0.0}, {0.0, 90.0 * degree, 0.0}),
+              kA * std::sqrt(2.0), 1e-6);
   EXPECT_NEAR(straight_line_distance({0.0, 0.0, 0.0}, {std::numbers::pi / 2, 0.0, 0.0}),
               std::hypot(kA, kB), 1e-6);
   // Along the ellipsoid normal the distance is the height difference.
@@ -106,8 +107,8 @@ TEST(Geodesy, LocalDirectionsAtLatitudeZeroLongitudeZero) {
   const Geodetic origin{0.0, 0.0, 0.0};
   const auto check = [&](const Eigen::Vector3d& d, double zenith_deg, double azimuth_deg) {
     const LocalDirection local = local_direction(origin, d);
-    EXPECT_NEAR(local.zenith_angle / kDeg, zenith_deg, 1e-12) << d.transpose();
-    EXPECT_NEAR(local.azimuth / kDeg, azimuth_deg, 1e-12) << d.transpose();
+    EXPECT_NEAR(local.zenith_angle / degree, zenith_deg, 1e-12) << d.transpose();
+    EXPECT_NEAR(local.azimuth / degree, azimuth_deg, 1e-12) << d.transpose();
   };
   check({1.0, 0.0, 0.0}, 0.0, 0.0);      // up
   check({-3.0, 0.0, 0.0}, 180.0, 0.0);   // down, any length
@@ -122,9 +123,9 @@ TEST(Geodesy, LocalDirectionsAtLatitudeZeroLongitudeZero) {
 TEST(Geodesy, LocalDirectionAtPokerFlatAndInverse) {
   // The ECEF z axis is seen at zenith angle 90 deg - geodetic latitude, due north.
   const LocalDirection pole = local_direction(kPokerFlat, {0.0, 0.0, 1.0});
-  EXPECT_NEAR(pole.zenith_angle, 90.0 * kDeg - kPokerFlat.latitude, 1e-14);
+  EXPECT_NEAR(pole.zenith_angle, 90.0 * degree - kPokerFlat.latitude, 1e-14);
   EXPECT_NEAR(pole.azimuth, 0.0, 1e-14);
-  const LocalDirection d{30.0 * kDeg, 200.0 * kDeg};
+  const LocalDirection d{30.0 * degree, 200.0 * degree};
   const LocalDirection back = local_direction(kPokerFlat, ecef_direction(kPokerFlat, d));
   EXPECT_NEAR(back.zenith_angle, d.zenith_angle, 1e-14);
   EXPECT_NEAR(back.azimuth, d.azimuth, 1e-14);

@@ -9,11 +9,12 @@
 #include <string>
 
 #include "larmor/geo/time.hpp"
+#include "larmor/units.hpp"
 
 namespace larmor::geo {
 namespace {
 
-constexpr double kDeg = std::numbers::pi / 180.0;
+using larmor::units::degree;
 constexpr const char* kLaunch1978 = "1978-03-09T08:13:10Z";
 
 double seconds_between(const JulianDate& later, const JulianDate& earlier) {
@@ -46,7 +47,7 @@ TEST(Time, LaunchJulianDateIsTheHandDerivedOne) {
 
 TEST(Time, GmstAtThe1978LaunchMatchesReferenceAndIau1982Polynomial) {
   const FlightClock clock(kLaunch1978);
-  const double gmst_deg = clock.gmst(0.0) / kDeg;
+  const double gmst_deg = clock.gmst(0.0) / degree;
   EXPECT_NEAR(gmst_deg, 289.96, 0.01);
 
   // IAU 1982 (Aoki et al.): GMST at 0h UT1 in seconds of time, then the sidereal rate.
@@ -72,7 +73,7 @@ TEST(Time, SiderealTimeAndRotationAngleAdvanceAtTheSiderealRate) {
       rate * dt, 1e-9);
   EXPECT_NEAR(std::remainder(clock.gmst(dt) - clock.gmst(0.0), two_pi), rate * dt, 1e-8);
   // Equation of the equinoxes in 1978 is below 1.2 s of time (18 arcsec).
-  EXPECT_LT(std::abs(clock.gast(0.0) - clock.gmst(0.0)), 18.0 / 3600.0 * kDeg);
+  EXPECT_LT(std::abs(clock.gast(0.0) - clock.gmst(0.0)), 18.0 / 3600.0 * degree);
   EXPECT_GT(std::abs(clock.gast(0.0) - clock.gmst(0.0)), 0.0);
 }
 

@@ -5,17 +5,20 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <numbers>
 #include <random>
 
 #include "harness.hpp"
 #include "larmor/geo/geodesy.hpp"
+#include "larmor/physics/magnetometer.hpp"
 #include "larmor/physics/rlcd.hpp"
+#include "larmor/units.hpp"
 
 using namespace larmor;
 
 namespace {
 
-constexpr double kDeg = M_PI / 180.0;
+using larmor::units::degree;
 
 struct Errors {
   double rms_Bg = 0, max_Bg = 0, rms_theta = 0, max_theta = 0;
@@ -35,6 +38,15 @@ struct Errors {
 std::ostream& operator<<(std::ostream& out, const Errors& e) {
   return out << e.n << " spins: Bg RMS " << e.rms_Bg << " nT, max " << e.max_Bg << " nT; theta RMS "
              << e.rms_theta << " deg, max " << e.max_theta << " deg";
+}
+
+// The per-spin accuracy the foundation issue asks for: RMS <= 0.6 nT and 0.02 deg, max <= 2 nT
+// and 0.07 deg.
+void expect_within_issue_bounds(const Errors& e) {
+  EXPECT_LE(e.rms_Bg, 0.6);
+  EXPECT_LE(e.rms_theta, 0.02);
+  EXPECT_LE(e.max_Bg, 2.0);
+  EXPECT_LE(e.max_theta, 0.07);
 }
 
 std::shared_ptr<FlightMeta> flight_meta() {
@@ -77,18 +89,27 @@ TEST(LightTime, DelayIsTheStationDistanceOverC) {
 
 // --- Per-spin inversion on the example flight --------------------------------------------
 
+// The example flight read and light-time corrected once for every test that needs it.
+const harness::Products& example_flight_inputs() {
+  static const harness::Products inputs = [] {
+    harness::RecordingContext context;
+    const auto flight = harness::run_stage("telemetry.flight_folder",
+                                           {{"path", LARMOR_EXAMPLE_FLIGHT_DIR}}, {}, context);
+    const auto timed = harness::run_stage("magnetometer.light_time", {},
+                                          {{"spins", flight.at("spins")},
+                                           {"flight", flight.at("meta")},
+                                           {"trajectory", flight.at("trajectory")}},
+                                          context);
+    return harness::Products{{"spins", timed.at("spins")}, {"flight", flight.at("meta")}};
+  }();
+  return inputs;
+}
+
 Errors example_flight_errors(bool drift_correction) {
   harness::RecordingContext context;
-  const auto flight = harness::run_stage("telemetry.flight_folder",
-                                         {{"path", LARMOR_EXAMPLE_FLIGHT_DIR}}, {}, context);
-  const auto timed = harness::run_stage("magnetometer.light_time", {},
-                                        {{"spins", flight.at("spins")},
-                                         {"flight", flight.at("meta")},
-                                         {"trajectory", flight.at("trajectory")}},
-                                        context);
-  const auto field = harness::run_stage(
-      "magnetometer.per_spin_elliptic", {{"drift_correction", drift_correction ? "true" : "false"}},
-      {{"spins", timed.at("spins")}, {"flight", flight.at("meta")}}, context);
+  const auto field = harness::run_stage("magnetometer.per_spin_elliptic",
+                                        {{"drift_correction", drift_correction ? "true" : "false"}},
+                                        example_flight_inputs(), context);
   const auto& per_spin = harness::product<PerSpinField>(field, "per_spin");
 
   const auto truth = read_csv(std::string(LARMOR_EXAMPLE_FLIGHT_DIR) + "/truth_spins.csv");
@@ -117,10 +138,7 @@ TEST(PerSpinElliptic, ExampleFlightAgainstMidpointTruth) {
   std::cout << "example flight, drift correction on:  " << corrected << "\n"
             << "example flight, drift correction off: " << uncorrected << "\n";
   EXPECT_EQ(corrected.n, 144u);
-  EXPECT_LE(corrected.rms_Bg, 0.6);
-  EXPECT_LE(corrected.rms_theta, 0.02);
-  EXPECT_LE(corrected.max_Bg, 2.0);
-  EXPECT_LE(corrected.max_theta, 0.07);
+  expect_within_issue_bounds(corrected);
   EXPECT_LT(corrected.rms_Bg, uncorrected.rms_Bg);
 }
 
@@ -135,20 +153,17 @@ struct DriftCase {
 // at `rate` nT/s; the payload spins at 2.48 rev/s. Counts by the exact RLCD model.
 DriftCase drifting_sequence(
     double Bg0, double theta, double rate, int spins, std::mt19937_64& random) {
-  const double K = 3.49854, B0 = 9957, g = 7.78 * kDeg, period = 1 / 2.48;
+  const physics::BiasField bias{9957, 7.78 * degree, 22.6 * degree};
+  const double K = 3.49854, period = 1 / 2.48;
   auto Bg = [&](double t) { return Bg0 + rate * t; };
   auto f = [&](double t) {
-    const double psi = -2 * M_PI * t / period;
-    const double B = Bg(t);
-    return K * std::sqrt(B * B + B0 * B0 +
-                         2 * B * B0 *
-                             (std::sin(theta) * std::cos(g) * std::cos(psi) +
-                              std::cos(theta) * std::sin(g)));
+    return physics::no_coning_frequency_Hz(Bg(t), theta, bias, K,
+                                           -2 * std::numbers::pi * t / period);
   };
-  // The level mid-way between the lowest maximum and the highest minimum over the sequence.
-  auto extreme = [&](double t, double sign) { return f(t) * sign; };
+  // The level mid-way between the lowest maximum (at either end, psi = 0) and the highest
+  // minimum (half a spin after either end) of the sequence.
   const double T = spins * period;
-  const double max_low = std::min(extreme(0, 1), extreme(T, 1));
+  const double max_low = std::min(f(0), f(T));
   const double min_high = std::max(f(period / 2), f(T + period / 2));
   std::uniform_real_distribution<double> unit(0, 1);
   physics::RlcdSettings settings;
@@ -172,7 +187,7 @@ DriftCase drifting_sequence(
     C1.push_back(r.C1);
     C2.push_back(r.C2);
     c.Bg_mid.push_back(Bg(0.5 * (r.t1_s + r.t3_s)));
-    c.theta_mid.push_back(theta / kDeg);
+    c.theta_mid.push_back(theta / degree);
   }
   c.spins = std::make_shared<SpinCounts>();
   c.spins->add_column("spin", "", std::move(number));
@@ -192,7 +207,7 @@ Errors drifting_errors(bool drift_correction) {
   // 81 sequences of 40 spins: fields 20,000-60,000 nT, angles 10-80 deg, rising and falling.
   for (int i = 0; i < 9; ++i)
     for (int j = 0; j < 9; ++j) {
-      const double Bg0 = 20000 + 5000 * i, theta = (10 + 70.0 * j / 8) * kDeg;
+      const double Bg0 = 20000 + 5000 * i, theta = (10 + 70.0 * j / 8) * degree;
       const double rate = (i + j) % 2 == 0 ? 40 : -40;
       const auto c = drifting_sequence(Bg0, theta, rate, 40, random);
       harness::RecordingContext context;
@@ -215,15 +230,12 @@ TEST(PerSpinElliptic, FieldDriftingAt40nTPerSecond) {
   std::cout << "40 nT/s, drift correction on:  " << corrected << "\n"
             << "40 nT/s, drift correction off: " << uncorrected << "\n";
   EXPECT_GE(corrected.n, 3000u);
-  EXPECT_LE(corrected.rms_Bg, 0.6);
-  EXPECT_LE(corrected.rms_theta, 0.02);
-  EXPECT_LE(corrected.max_Bg, 2.0);
-  EXPECT_LE(corrected.max_theta, 0.07);
+  expect_within_issue_bounds(corrected);
 }
 
 TEST(PerSpinElliptic, FixedBranchesAndMissingPayloadTime) {
   std::mt19937_64 random(7);
-  const auto c = drifting_sequence(50000, 45 * kDeg, 0, 10, random);
+  const auto c = drifting_sequence(50000, 45 * degree, 0, 10, random);
   harness::RecordingContext context;
   const auto minus = harness::run_stage("magnetometer.per_spin_elliptic", {{"branch", "minus"}},
                                         {{"spins", c.spins}, {"flight", flight_meta()}}, context);

@@ -8,12 +8,13 @@
 #include <stdexcept>
 
 #include "larmor/physics/attitude.hpp"
+#include "larmor/units.hpp"
 
 namespace larmor::physics {
 namespace {
 
 constexpr double kPi = std::numbers::pi;
-constexpr double kDeg = kPi / 180.0;
+using larmor::units::degree;
 
 void expect_vector_near(const Eigen::Vector3d& actual,
                         const Eigen::Vector3d& expected,
@@ -66,7 +67,7 @@ TEST(Attitude, ConingFrameAtDeclinationSixty) {
   // (0,0,1) - (sqrt3/2) C = (0, -sqrt3/4, 1/4), normalised y_K = (0, -sqrt3/2, 1/2);
   // x_K = y_K x z_K = ((-sqrt3/2)(sqrt3/2) - (1/2)(1/2), 0, 0) = (-1, 0, 0).
   const double r3 = std::sqrt(3.0);
-  const Eigen::Matrix3d r_ik = coning_frame(unit_vector_from_ra_de(90 * kDeg, 60 * kDeg));
+  const Eigen::Matrix3d r_ik = coning_frame(unit_vector_from_ra_de(90 * degree, 60 * degree));
   expect_vector_near(r_ik.col(0), Eigen::Vector3d(-1, 0, 0), 1e-15);
   expect_vector_near(r_ik.col(1), Eigen::Vector3d(0, -r3 / 2, 0.5), 1e-15);
   expect_vector_near(r_ik.col(2), Eigen::Vector3d(0, 0.5, r3 / 2), 1e-15);
@@ -82,15 +83,15 @@ TEST(Attitude, ConingFrameRejectsThePole) {
 TEST(Attitude, SpinAxisForConingRotationNinety) {
   // R_KB z_B = Rz(CRA - 180) Rx(rho) z = Rz(-90) (0, -sin rho, cos rho); Rz(-90) maps
   // (x, y) to (y, -x), so z_B^K = (-sin rho, 0, cos rho) = (-sin 10, 0, cos 10).
-  const Eigen::Vector3d expected(-std::sin(10 * kDeg), 0.0, std::cos(10 * kDeg));
-  expect_vector_near(spin_axis_in_coning_frame(10 * kDeg, 90 * kDeg), expected, 1e-15);
-  const AttitudeAngles angles{90 * kDeg, 10 * kDeg, 0.77};
+  const Eigen::Vector3d expected(-std::sin(10 * degree), 0.0, std::cos(10 * degree));
+  expect_vector_near(spin_axis_in_coning_frame(10 * degree, 90 * degree), expected, 1e-15);
+  const AttitudeAngles angles{90 * degree, 10 * degree, 0.77};
   expect_vector_near(body_to_coning(angles).col(2), expected, 1e-15);
 }
 
 TEST(Attitude, BodyXToConingYForCra180Sra90) {
   // CRA = 180, rho = 0: R_KB = Rz(0) Rx(0) Rz(90) = Rz(90), which takes x to y.
-  const Eigen::Matrix3d r_kb = body_to_coning({180 * kDeg, 0.0, 90 * kDeg});
+  const Eigen::Matrix3d r_kb = body_to_coning({180 * degree, 0.0, 90 * degree});
   expect_vector_near(r_kb * Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitY(), 1e-15);
 }
 
@@ -99,49 +100,33 @@ TEST(Attitude, FieldAnglesHandCases) {
   const Eigen::Matrix3d r_ik = coning_frame({1.0, 0.0, 0.0});
   const Eigen::Matrix3d r_ib = r_ik * body_to_coning({kPi, 0.0, 0.0});
   // Tail 30 deg from C towards x_K: u^I = cos30 x_I + sin30 y_I, field B = -25000 u.
-  const Eigen::Vector3d tail(std::cos(30 * kDeg), std::sin(30 * kDeg), 0.0);
+  const Eigen::Vector3d tail(std::cos(30 * degree), std::sin(30 * degree), 0.0);
   const FieldAngles a = field_angles(-25000.0 * tail, r_ik, r_ib);
-  EXPECT_NEAR(a.theta, 30 * kDeg, 1e-15);
-  EXPECT_NEAR(a.theta_c, 30 * kDeg, 1e-15);
+  EXPECT_NEAR(a.theta, 30 * degree, 1e-15);
+  EXPECT_NEAR(a.theta_c, 30 * degree, 1e-15);
   EXPECT_NEAR(a.phi_c, 0.0, 1e-15);
   // Tail 30 deg from C towards y_K = z_I: phi_c = +90 deg.
-  const Eigen::Vector3d tail_north(std::cos(30 * kDeg), 0.0, std::sin(30 * kDeg));
-  EXPECT_NEAR(field_angles(-1.0 * tail_north, r_ik, r_ib).phi_c, 90 * kDeg, 1e-15);
-}
-
-ConingAttitude coning_1978_like() {
-  ConingAttitude attitude;
-  attitude.t_ref_s = 200.0;
-  attitude.coning_center_ra_ref = (243.75 - 1.72e-4 * 200.0) * kDeg;
-  attitude.coning_center_de_ref = (73.30 - 1.49e-4 * 200.0) * kDeg;
-  attitude.coning_center_ra_rate = -1.72e-4 * kDeg;
-  attitude.coning_center_de_rate = -1.49e-4 * kDeg;
-  attitude.coning_angle_ref = (0.22 + 0.000074 * 200.0) * kDeg;
-  attitude.coning_angle_rate = 0.000074 * kDeg;
-  attitude.coning_rotation_ref = 348.29 * kDeg;
-  attitude.coning_rate = 44.32 * kDeg;
-  attitude.spin_rotation_ref = 135.72 * kDeg;
-  attitude.spin_rate_coefficients = {847.97 * kDeg, -4.6e-4 * kDeg};
-  return attitude;
+  const Eigen::Vector3d tail_north(std::cos(30 * degree), 0.0, std::sin(30 * degree));
+  EXPECT_NEAR(field_angles(-1.0 * tail_north, r_ik, r_ib).phi_c, 90 * degree, 1e-15);
 }
 
 TEST(ConingAttitude, AnglesFollowTheirPolynomials) {
-  const ConingAttitude attitude = coning_1978_like();
+  const ConingAttitude attitude = star_sensor_attitude_1978();
   const double t = 350.0;
   const double dt = t - 200.0;
   const AttitudeAngles a = attitude.angles(t);
   // SRA = SRA_ref + 847.97 dt - 4.6e-4 dt^2 / 2 (deg), integrated by hand.
-  EXPECT_NEAR(a.spin_rotation, (135.72 + 847.97 * dt - 4.6e-4 * dt * dt / 2.0) * kDeg, 1e-10);
-  EXPECT_NEAR(a.coning_rotation, (348.29 + 44.32 * dt) * kDeg, 1e-12);
-  EXPECT_NEAR(a.coning_angle, (0.22 + 0.000074 * t) * kDeg, 1e-15);
-  EXPECT_NEAR(attitude.spin_rate(t), (847.97 - 4.6e-4 * dt) * kDeg, 1e-14);
+  EXPECT_NEAR(a.spin_rotation, (135.72 + 847.97 * dt - 4.6e-4 * dt * dt / 2.0) * degree, 1e-10);
+  EXPECT_NEAR(a.coning_rotation, (348.29 + 44.32 * dt) * degree, 1e-12);
+  EXPECT_NEAR(a.coning_angle, (0.22 + 0.000074 * t) * degree, 1e-15);
+  EXPECT_NEAR(attitude.spin_rate(t), (847.97 - 4.6e-4 * dt) * degree, 1e-14);
   const RaDe c = attitude.coning_center_ra_de(t);
-  EXPECT_NEAR(c.ra, (243.75 - 1.72e-4 * t) * kDeg, 1e-14);
-  EXPECT_NEAR(c.de, (73.30 - 1.49e-4 * t) * kDeg, 1e-14);
+  EXPECT_NEAR(c.ra, (243.75 - 1.72e-4 * t) * degree, 1e-14);
+  EXPECT_NEAR(c.de, (73.30 - 1.49e-4 * t) * degree, 1e-14);
 }
 
 TEST(ConingAttitude, SpinAxisConesAboutTheCenter) {
-  const ConingAttitude attitude = coning_1978_like();
+  const ConingAttitude attitude = star_sensor_attitude_1978();
   for (double t = 70.0; t < 520.0; t += 37.3) {
     const Eigen::Matrix3d r_ib = attitude.body_to_inertial(t);
     EXPECT_NEAR((r_ib.transpose() * r_ib - Eigen::Matrix3d::Identity()).norm(), 0.0, 1e-14);
@@ -158,8 +143,8 @@ TEST(ConingAttitude, ThetaObeysTheSphericalCosineRule) {
   // z_B^K = (sin rho cos(CRA + 90), sin rho sin(CRA + 90), cos rho): azimuth CRA + 90 deg. The
   // spherical law of cosines in the triangle (C, u, z_B) then gives
   // cos theta = cos theta_c cos rho + sin theta_c sin rho cos(CRA + 90 deg - phi_c).
-  ConingAttitude attitude = coning_1978_like();
-  attitude.coning_angle_ref = 3.0 * kDeg;  // large, so a sign error would show
+  ConingAttitude attitude = star_sensor_attitude_1978();
+  attitude.coning_angle_ref = 3.0 * degree;  // large, so a sign error would show
   const Eigen::Vector3d field_inertial = -50000.0 * unit_vector_from_ra_de(1.1, 0.4);
   for (double t = 100.0; t < 110.0; t += 0.37) {
     const FieldAngles f =

@@ -11,12 +11,13 @@
 
 #include "larmor/physics/inversion.hpp"
 #include "larmor/physics/magnetometer.hpp"
+#include "larmor/units.hpp"
 
 namespace larmor::physics {
 namespace {
 
 constexpr double kPi = std::numbers::pi;
-constexpr double kDeg = kPi / 180.0;
+using larmor::units::degree;
 
 struct VectorRow {
   SpinCounts counts;
@@ -42,7 +43,7 @@ std::vector<VectorRow> read_vectors() {
     while (std::getline(fields, cell, ',')) v.push_back(std::stod(cell));
     if (v.size() != 14) continue;
     rows.push_back({{v[0], v[1], v[2], v[3]},
-                    {v[4], v[5], v[6], v[7] * kDeg},
+                    {v[4], v[5], v[6], v[7] * degree},
                     v[8],
                     v[9],
                     v[10],
@@ -62,9 +63,9 @@ TEST(Inversion, ReproducesIndependentVectors) {
     EXPECT_NEAR(r.k2, row.k2, 1e-11);
     EXPECT_NEAR(r.X_nT2, row.X_nT2, 1e-10 * row.X_nT2);
     EXPECT_NEAR(r.plus.Bg_nT, row.Bg_plus_nT, 1e-3);
-    EXPECT_NEAR(r.plus.theta / kDeg, row.theta_plus_deg, 1e-6);
+    EXPECT_NEAR(r.plus.theta / degree, row.theta_plus_deg, 1e-6);
     EXPECT_NEAR(r.minus.Bg_nT, row.Bg_minus_nT, 1e-3);
-    EXPECT_NEAR(r.minus.theta / kDeg, row.theta_minus_deg, 1e-6);
+    EXPECT_NEAR(r.minus.theta / degree, row.theta_minus_deg, 1e-6);
     EXPECT_GT(r.iterations, 0);
   }
 }
@@ -106,13 +107,13 @@ TEST(Inversion, ExactOnClosedFormCounts) {
   for (double Bg : {20000.0, 41000.0, 60000.0}) {
     for (double theta_deg : {0.5, 10.0, 45.0, 80.0, 89.0}) {
       for (double phi1 : {0.3, 0.9, 1.3}) {
-        const SpinCounts counts = closed_form_counts(Bg, theta_deg * kDeg, bias, phi1, 1.0 / 2.48,
+        const SpinCounts counts = closed_form_counts(Bg, theta_deg * degree, bias, phi1, 1.0 / 2.48,
                                                      setup.K_Hz_per_nT, 1e6);
         const SpinInversion r = invert_spin(counts, setup);
         ASSERT_EQ(r.status, InversionStatus::ok) << Bg << " " << theta_deg << " " << phi1;
         EXPECT_NEAR(r.plus.Bg_nT, Bg, 1e-6);
-        EXPECT_NEAR(r.plus.theta / kDeg, theta_deg, 1e-8);
-        EXPECT_NEAR(r.k2, modulus_k2(Bg, theta_deg * kDeg, bias), 1e-13);
+        EXPECT_NEAR(r.plus.theta / degree, theta_deg, 1e-8);
+        EXPECT_NEAR(r.k2, modulus_k2(Bg, theta_deg * degree, bias), 1e-13);
       }
     }
   }
@@ -121,7 +122,7 @@ TEST(Inversion, ExactOnClosedFormCounts) {
 TEST(Inversion, FieldAlongTheSpinAxisGivesZeroParameter) {
   // theta = 0: no modulation (m = 0), the high half's share of counts equals its share of time.
   const SpinInversion r = invert_spin({200000.0, 200000.0, 39000.0, 39000.0},
-                                      {1e6, kCesiumScaleFactor_Hz_per_nT, 9957.0, 7.78 * kDeg});
+                                      {1e6, kCesiumScaleFactor_Hz_per_nT, 9957.0, 7.78 * degree});
   ASSERT_EQ(r.status, InversionStatus::ok);
   EXPECT_EQ(r.k2, 0.0);
   EXPECT_EQ(r.plus.theta, 0.0);
@@ -130,7 +131,7 @@ TEST(Inversion, FieldAlongTheSpinAxisGivesZeroParameter) {
 }
 
 TEST(Inversion, ReportsImpossibleCountsWithoutNaNSurprises) {
-  const InversionSetup setup{1e6, kCesiumScaleFactor_Hz_per_nT, 9957.0, 7.78 * kDeg};
+  const InversionSetup setup{1e6, kCesiumScaleFactor_Hz_per_nT, 9957.0, 7.78 * degree};
   // High half has a smaller share of Larmor cycles than of time: f would peak in the low half.
   const SpinInversion low = invert_spin({236485, 167012, 40000, 38000}, setup);
   EXPECT_EQ(low.status, InversionStatus::ratio_out_of_range);
@@ -149,7 +150,7 @@ TEST(Inversion, NegativeDiscriminantIsReported) {
   // A deep modulation (m = 0.9) needs Bg sin(theta) ~ B0; a peak field 10 times B0 cannot have
   // it: (S + B0 cos g)^2 = (0.9 * 100 B0^2 / (4 B0 cos g) + B0 cos g)^2 > X = 100 B0^2.
   const double b0 = 9957.0;
-  const double gamma = 7.78 * kDeg;
+  const double gamma = 7.78 * degree;
   const double m = 0.9;
   const double sqrt_x = 10.0 * b0;
   const double period = 0.4;

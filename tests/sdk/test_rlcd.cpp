@@ -9,12 +9,13 @@
 #include "larmor/physics/attitude.hpp"
 #include "larmor/physics/magnetometer.hpp"
 #include "larmor/physics/rlcd.hpp"
+#include "larmor/units.hpp"
 
 namespace larmor::physics {
 namespace {
 
 constexpr double kPi = std::numbers::pi;
-constexpr double kDeg = kPi / 180.0;
+using larmor::units::degree;
 constexpr double kSpinPeriod_s = 1.0 / 2.48;
 
 struct SteadyCase {
@@ -24,7 +25,7 @@ struct SteadyCase {
 
 SteadyCase steady_case(double Bg, double theta_deg, double t_end, double phase, double ref_phase) {
   SteadyCase c;
-  c.f = steady_no_coning_frequency(Bg, theta_deg * kDeg, bias_1978_preflight(),
+  c.f = steady_no_coning_frequency(Bg, theta_deg * degree, bias_1978_preflight(),
                                    kCesiumScaleFactor_Hz_per_nT, kSpinPeriod_s, 1.234);
   c.settings.level_Hz = 0.5 * (c.f.peak_frequency_Hz + c.f.min_frequency_Hz());
   c.settings.reference_frequency_Hz = 1e6;
@@ -102,16 +103,16 @@ TEST(Rlcd, ChainsAndCountsWithConing) {
   // A strongly coning payload (rho = 3 deg, omega_s / omega_c = 19): f is no longer the closed
   // form, so the phase check integrates f with a fixed-panel Gauss rule of its own.
   ConingAttitude attitude;
-  attitude.coning_center_ra_ref = 243.75 * kDeg;
-  attitude.coning_center_de_ref = 73.30 * kDeg;
-  attitude.coning_angle_ref = 3.0 * kDeg;
-  attitude.coning_rotation_ref = 348.29 * kDeg;
-  attitude.coning_rate = 44.32 * kDeg;
-  attitude.spin_rotation_ref = 135.72 * kDeg;
-  attitude.spin_rate_coefficients = {847.97 * kDeg};
+  attitude.coning_center_ra_ref = 243.75 * degree;
+  attitude.coning_center_de_ref = 73.30 * degree;
+  attitude.coning_angle_ref = 3.0 * degree;
+  attitude.coning_rotation_ref = 348.29 * degree;
+  attitude.coning_rate = 44.32 * degree;
+  attitude.spin_rotation_ref = 135.72 * degree;
+  attitude.spin_rate_coefficients = {847.97 * degree};
   const ScalarMagnetometer sensor{kCesiumScaleFactor_Hz_per_nT, bias_1978_preflight()};
   const Eigen::Vector3d field_inertial =
-      -52000.0 * unit_vector_from_ra_de(200.0 * kDeg, 50.0 * kDeg);
+      -52000.0 * unit_vector_from_ra_de(200.0 * degree, 50.0 * degree);
   const auto f = [&](double t) {
     return sensor.frequency_Hz(attitude.body_to_inertial(t).transpose() * field_inertial);
   };

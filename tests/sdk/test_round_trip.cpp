@@ -13,12 +13,13 @@
 #include "larmor/physics/inversion.hpp"
 #include "larmor/physics/magnetometer.hpp"
 #include "larmor/physics/rlcd.hpp"
+#include "larmor/units.hpp"
 
 namespace larmor::physics {
 namespace {
 
 constexpr double kPi = std::numbers::pi;
-constexpr double kDeg = kPi / 180.0;
+using larmor::units::degree;
 constexpr double kSpinRate_rev_per_s = 2.48;
 constexpr double kSpinPeriod_s = 1.0 / kSpinRate_rev_per_s;
 constexpr double kReferenceFrequency_Hz = 1e6;
@@ -31,9 +32,9 @@ struct SteadyPayload {
   Eigen::Vector3d field_inertial_nT;
 
   SteadyPayload(double Bg_nT, double theta, double tail_azimuth_in_K, double spin_rotation_ref) {
-    attitude.coning_center_ra_ref = 243.75 * kDeg;
-    attitude.coning_center_de_ref = 73.30 * kDeg;
-    attitude.coning_rotation_ref = 348.29 * kDeg;
+    attitude.coning_center_ra_ref = 243.75 * degree;
+    attitude.coning_center_de_ref = 73.30 * degree;
+    attitude.coning_rotation_ref = 348.29 * degree;
     attitude.spin_rotation_ref = spin_rotation_ref;
     attitude.spin_rate_coefficients = {2.0 * kPi * kSpinRate_rev_per_s};
     const Eigen::Vector3d tail_in_K(std::sin(theta) * std::cos(tail_azimuth_in_K),
@@ -74,7 +75,7 @@ TEST(RoundTrip, RealValuedCountsInvertExactly) {
   int spins_checked = 0;
   for (double Bg = 20000.0; Bg <= 60000.0; Bg += 10000.0) {
     for (double theta_deg = 10.0; theta_deg <= 80.0; theta_deg += 10.0) {
-      const double theta = theta_deg * kDeg;
+      const double theta = theta_deg * degree;
       const SteadyPayload payload(Bg, theta, 0.3 + theta, 1.0 + 0.01 * Bg / 1000.0);
       const auto spins = count_spins([&](double t) { return payload.frequency_Hz(t); },
                                      settings_for(Bg, theta, 0.0, 0.0, 2.2 * kSpinPeriod_s));
@@ -84,7 +85,7 @@ TEST(RoundTrip, RealValuedCountsInvertExactly) {
             invert_spin({s.R1_real, s.R2_real, s.C1_real, s.C2_real}, setup_1978());
         ASSERT_EQ(r.status, InversionStatus::ok);
         worst_Bg = std::max(worst_Bg, std::abs(r.plus.Bg_nT - Bg));
-        worst_theta_deg = std::max(worst_theta_deg, std::abs(r.plus.theta / kDeg - theta_deg));
+        worst_theta_deg = std::max(worst_theta_deg, std::abs(r.plus.theta / degree - theta_deg));
         // T_n = t1 + R1/(2 f_R) must be where the field head's body azimuth meets the bias's.
         const double t_n = s.t1_s + s.R1_real / (2.0 * kReferenceFrequency_Hz);
         const Eigen::Vector3d body =
@@ -126,10 +127,10 @@ TEST(RoundTrip, IntegerCountsErrorBudget) {
     const double spin_rotation = 2.0 * kPi * unit(random);
     const double larmor_phase = unit(random);
     const double reference_phase = unit(random);
-    const SteadyPayload payload(Bg, theta_deg * kDeg, tail_azimuth, spin_rotation);
+    const SteadyPayload payload(Bg, theta_deg * degree, tail_azimuth, spin_rotation);
     const auto spins = count_spins(
         [&](double t) { return payload.frequency_Hz(t); },
-        settings_for(Bg, theta_deg * kDeg, larmor_phase, reference_phase, 2.05 * kSpinPeriod_s));
+        settings_for(Bg, theta_deg * degree, larmor_phase, reference_phase, 2.05 * kSpinPeriod_s));
     if (spins.empty()) {
       ++failures;
       continue;
@@ -143,7 +144,7 @@ TEST(RoundTrip, IntegerCountsErrorBudget) {
       continue;
     }
     const double error_Bg = r.plus.Bg_nT - Bg;
-    const double error_theta = r.plus.theta / kDeg - theta_deg;
+    const double error_theta = r.plus.theta / degree - theta_deg;
     sum_Bg2 += error_Bg * error_Bg;
     sum_theta2 += error_theta * error_theta;
     max_Bg = std::max(max_Bg, std::abs(error_Bg));

@@ -55,10 +55,10 @@ Trajectory::Point Trajectory::at(double t_s) const {
   const auto lat = doubles("lat_deg");
   const auto lon = doubles("lon_deg");
   const auto h = doubles("height_m");
-  auto upper = std::upper_bound(t.begin(), t.end(), t_s);
-  std::size_t i = upper == t.end() ? t.size() - 1 : static_cast<std::size_t>(upper - t.begin());
-  if (i == 0) i = 1;
   if (t.size() == 1) return {lat[0], lon[0], h[0]};
+  // The interval [t[i-1], t[i]] holding t_s; the last one for t_s == t.back().
+  const auto upper = std::upper_bound(t.begin(), t.end() - 1, t_s);
+  const auto i = static_cast<std::size_t>(upper - t.begin());
   const double w = (t_s - t[i - 1]) / (t[i] - t[i - 1]);
   // Longitude is interpolated across the antimeridian by its shortest way round.
   double dlon = lon[i] - lon[i - 1];

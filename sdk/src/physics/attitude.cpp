@@ -131,4 +131,22 @@ Eigen::Matrix3d ConingAttitude::body_to_inertial(double t) const {
   return coning_to_inertial(t) * body_to_coning(angles(t));
 }
 
+ConingAttitude star_sensor_attitude_1978() {
+  constexpr double degree = std::numbers::pi / 180.0;
+  constexpr double t_ref = 200.0;
+  ConingAttitude attitude;
+  attitude.t_ref_s = t_ref;
+  attitude.coning_center_ra_ref = (243.75 - 1.72e-4 * t_ref) * degree;
+  attitude.coning_center_de_ref = (73.30 - 1.49e-4 * t_ref) * degree;
+  attitude.coning_center_ra_rate = -1.72e-4 * degree;
+  attitude.coning_center_de_rate = -1.49e-4 * degree;
+  attitude.coning_angle_ref = (0.22 + 0.000074 * t_ref) * degree;
+  attitude.coning_angle_rate = 0.000074 * degree;
+  attitude.coning_rotation_ref = 348.29 * degree;
+  attitude.coning_rate = 44.32 * degree;
+  attitude.spin_rotation_ref = 135.72 * degree;
+  attitude.spin_rate_coefficients = {847.97 * degree, -4.6e-4 * degree};
+  return attitude;
+}
+
 }  // namespace larmor::physics

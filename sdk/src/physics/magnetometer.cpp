@@ -3,6 +3,8 @@
 #include <cmath>
 #include <numbers>
 
+#include "larmor/units.hpp"
+
 namespace larmor::physics {
 
 Eigen::Vector3d BiasField::body_vector_nT() const {
@@ -15,8 +17,8 @@ double BiasField::azimuth() const {
 }
 
 BiasField bias_1978_preflight() {
-  constexpr double kDeg = std::numbers::pi / 180.0;
-  return {9957.0, 7.78 * kDeg, 22.6 * kDeg};
+  using larmor::units::degree;
+  return {9957.0, 7.78 * degree, 22.6 * degree};
 }
 
 double ScalarMagnetometer::frequency_Hz(const Eigen::Vector3d& field_body_nT) const {

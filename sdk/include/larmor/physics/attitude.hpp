@@ -108,4 +108,10 @@ struct ConingAttitude {
   Eigen::Matrix3d body_to_inertial(double t) const;    // R_IB(t) = R_IK(t) R_KB(t)
 };
 
+// The 1978 flight's attitude from the star sensor (physics.md sec. 5; RA/DE taken as J2000):
+// DE = 73.30 - 1.49e-4 t deg, RA = 243.75 - 1.72e-4 t deg, rho = 0.22 + 7.4e-5 t deg,
+// omega_c = 44.32 deg/s, omega_s = 847.97 - 4.6e-4 (t - 200) deg/s, CRA(200 s) = 348.29 deg,
+// SRA(200 s) = 135.72 deg.
+ConingAttitude star_sensor_attitude_1978();
+
 }  // namespace larmor::physics
