@@ -26,14 +26,28 @@ void complain(Diagnostics& problems, Location where, std::string message) {
 const std::vector<std::string> top_level_keys{"larmor", "name", "description", "stages", "outputs"};
 const std::vector<std::string> stage_keys{"use", "with", "in", "doc"};
 
-bool check_unique_key(Diagnostics& problems,
-                      std::set<std::string>& seen,
-                      const std::string& key,
-                      const Location& where,
-                      const std::string& what) {
-  if (seen.insert(key).second) return true;
-  complain(problems, where, fmt::format("duplicate {} '{}'", what, key));
-  return false;
+// Calls visit(key, key_location, value) for each entry of a YAML map in file order; a
+// duplicated or non-text key is reported instead of visited.
+template <class Visit>
+void for_each_entry(const fs::path& file,
+                    const YAML::Node& map,
+                    const std::string& what,
+                    Diagnostics& problems,
+                    Visit visit) {
+  std::set<std::string> seen;
+  for (const auto& item : map) {
+    const auto where = where_of(file, item.first);
+    if (!item.first.IsScalar()) {
+      complain(problems, where, fmt::format("each {} must be a plain name", what));
+      continue;
+    }
+    const auto& key = item.first.Scalar();
+    if (!seen.insert(key).second) {
+      complain(problems, where, fmt::format("duplicate {} '{}'", what, key));
+      continue;
+    }
+    visit(key, where, item.second);
+  }
 }
 
 // Reads a `name: scalar` map (with:, in:) in file order.
@@ -49,22 +63,57 @@ void read_scalar_map(const fs::path& file,
              fmt::format("stage '{}': '{}' must be a map of name: value", stage_id, what));
     return;
   }
-  std::set<std::string> seen;
-  for (const auto& item : map) {
-    const auto key = item.first.as<std::string>();
-    const auto key_where = where_of(file, item.first);
-    if (!check_unique_key(problems, seen, key, key_where,
-                          fmt::format("key in stage '{}' {}:", stage_id, what)))
-      continue;
-    if (!item.second.IsScalar()) {
-      complain(problems, where_of(file, item.second),
-               fmt::format("stage '{}': {} '{}' must be a single value", stage_id,
-                           what == "with" ? "parameter" : "input", key));
-      continue;
-    }
-    out.emplace_back(key, Sourced{item.second.Scalar(), where_of(file, item.second)});
-    name_where[key] = key_where;
+  for_each_entry(file, map, fmt::format("key in stage '{}' {}:", stage_id, what), problems,
+                 [&](const std::string& key, const Location& key_where, const YAML::Node& value) {
+                   if (!value.IsScalar()) {
+                     complain(problems, where_of(file, value),
+                              fmt::format("stage '{}': {} '{}' must be a single value", stage_id,
+                                          what == "with" ? "parameter" : "input", key));
+                     return;
+                   }
+                   out.emplace_back(key, Sourced{value.Scalar(), where_of(file, value)});
+                   name_where[key] = key_where;
+                 });
+}
+
+StageSpec parse_stage(const fs::path& file,
+                      const std::string& id,
+                      const Location& where,
+                      const YAML::Node& body,
+                      Diagnostics& problems) {
+  StageSpec stage;
+  stage.id = id;
+  stage.where = where;
+  if (id.find('.') != std::string::npos || id.empty())
+    complain(problems, where,
+             fmt::format("stage id '{}' must be a non-empty name without '.'", id));
+  if (!body.IsMap()) {
+    complain(problems, where_of(file, body),
+             fmt::format("stage '{}' must be a map with 'use:' (and 'with:', 'in:')", id));
+    return stage;
   }
+  for_each_entry(
+      file, body, fmt::format("key in stage '{}':", id), problems,
+      [&](const std::string& key, const Location& key_where, const YAML::Node& value) {
+        if (key == "use") {
+          if (value.IsScalar())
+            stage.use = Sourced{value.Scalar(), where_of(file, value)};
+          else
+            complain(problems, where_of(file, value),
+                     fmt::format("stage '{}': 'use' must be a stage type name", id));
+        } else if (key == "with") {
+          read_scalar_map(file, value, id, "with", stage.params, stage.param_name_where, problems);
+        } else if (key == "in") {
+          read_scalar_map(file, value, id, "in", stage.inputs, stage.input_name_where, problems);
+        } else if (key != "doc") {
+          complain(problems, key_where,
+                   fmt::format("stage '{}': unknown key '{}' (expected use, with, in, doc){}", id,
+                               key, closest_hint(key, stage_keys)));
+        }
+      });
+  if (!stage.use)
+    complain(problems, where, fmt::format("stage '{}' has no 'use:' naming its stage type", id));
+  return stage;
 }
 
 }  // namespace
@@ -94,15 +143,14 @@ PipelineSpec parse_pipeline(const fs::path& file, Diagnostics& problems) {
     complain(problems, file_start, "a pipeline file must be a map with 'larmor:' and 'stages:'");
     return spec;
   }
-  std::set<std::string> seen;
-  for (const auto& item : root) {
-    const auto key = item.first.as<std::string>();
-    const auto where = where_of(file, item.first);
-    check_unique_key(problems, seen, key, where, "top-level key");
-    if (std::find(top_level_keys.begin(), top_level_keys.end(), key) == top_level_keys.end())
-      complain(problems, where,
-               fmt::format("unknown top-level key '{}'{}", key, closest_hint(key, top_level_keys)));
-  }
+  for_each_entry(
+      file, root, "top-level key", problems,
+      [&](const std::string& key, const Location& where, const YAML::Node&) {
+        if (std::find(top_level_keys.begin(), top_level_keys.end(), key) == top_level_keys.end())
+          complain(
+              problems, where,
+              fmt::format("unknown top-level key '{}'{}", key, closest_hint(key, top_level_keys)));
+      });
 
   if (const auto version = root["larmor"]; !version) {
     complain(problems, file_start,
@@ -122,53 +170,10 @@ PipelineSpec parse_pipeline(const fs::path& file, Diagnostics& problems) {
   } else if (!stages.IsMap()) {
     complain(problems, where_of(file, stages), "'stages' must be a map of stage id to stage");
   } else {
-    std::set<std::string> ids;
-    for (const auto& item : stages) {
-      StageSpec stage;
-      stage.id = item.first.as<std::string>();
-      stage.where = where_of(file, item.first);
-      if (!check_unique_key(problems, ids, stage.id, stage.where, "stage id")) continue;
-      if (stage.id.find('.') != std::string::npos || stage.id.empty()) {
-        complain(problems, stage.where,
-                 fmt::format("stage id '{}' must be a non-empty name without '.'", stage.id));
-      }
-      const auto& body = item.second;
-      if (!body.IsMap()) {
-        complain(
-            problems, where_of(file, body),
-            fmt::format("stage '{}' must be a map with 'use:' (and 'with:', 'in:')", stage.id));
-        continue;
-      }
-      std::set<std::string> keys;
-      for (const auto& field : body) {
-        const auto key = field.first.as<std::string>();
-        const auto where = where_of(file, field.first);
-        if (!check_unique_key(problems, keys, key, where,
-                              fmt::format("key in stage '{}':", stage.id)))
-          continue;
-        if (key == "use") {
-          if (field.second.IsScalar())
-            stage.use = Sourced{field.second.Scalar(), where_of(file, field.second)};
-          else
-            complain(problems, where_of(file, field.second),
-                     fmt::format("stage '{}': 'use' must be a stage type name", stage.id));
-        } else if (key == "with") {
-          read_scalar_map(file, field.second, stage.id, "with", stage.params,
-                          stage.param_name_where, problems);
-        } else if (key == "in") {
-          read_scalar_map(file, field.second, stage.id, "in", stage.inputs, stage.input_name_where,
-                          problems);
-        } else if (key != "doc") {
-          complain(problems, where,
-                   fmt::format("stage '{}': unknown key '{}' (expected use, with, in, doc){}",
-                               stage.id, key, closest_hint(key, stage_keys)));
-        }
-      }
-      if (!stage.use)
-        complain(problems, stage.where,
-                 fmt::format("stage '{}' has no 'use:' naming its stage type", stage.id));
-      spec.stages.push_back(std::move(stage));
-    }
+    for_each_entry(file, stages, "stage id", problems,
+                   [&](const std::string& id, const Location& where, const YAML::Node& body) {
+                     spec.stages.push_back(parse_stage(file, id, where, body, problems));
+                   });
   }
 
   if (const auto outputs = root["outputs"]) {
