@@ -149,8 +149,24 @@ nlohmann::json provenance(const ResolvedPipeline& pipeline,
   doc["started_utc"] = started;
   doc["finished_utc"] = utc_now();
   doc["status"] = result.ok ? "ok" : "failed";
+  doc["products"] = nlohmann::json::array();
+  for (const auto& file : result.written) doc["products"].push_back(file.filename().string());
   if (!result.ok) doc["error"] = {{"stage", result.failed_stage}, {"message", result.message}};
   return doc;
+}
+
+// A rerun into the same folder must not leave the previous run's products beside its own
+// provenance: remove the products the previous provenance.json lists (and nothing else).
+void remove_previous_products(const fs::path& run_folder) {
+  std::ifstream in(run_folder / "provenance.json");
+  if (!in) return;
+  const auto previous = nlohmann::json::parse(in, nullptr, false);
+  if (previous.is_discarded() || !previous.contains("products")) return;
+  for (const auto& name : previous["products"]) {
+    const fs::path file = run_folder / fs::path(name.get<std::string>()).filename();
+    std::error_code ignored;
+    fs::remove(file, ignored);
+  }
 }
 
 }  // namespace
@@ -193,6 +209,7 @@ RunResult run_pipeline(ResolvedPipeline& pipeline, const RunOptions& options) {
   }
 
   fs::create_directories(options.run_folder);
+  remove_previous_products(options.run_folder);
   if (result.ok) {
     for (const auto& [stage_id, output_name] : pipeline.outputs) {
       const auto& product = store.at({stage_id, output_name});

@@ -94,6 +94,20 @@ TEST(Run, AFailingStageStopsTheRunAndWritesNoProduct) {
   fs::remove_all(folder);
 }
 
+TEST(Run, AFailedRerunRemovesThePreviousRunsProducts) {
+  const auto folder = fresh_folder("rerun");
+  auto good = resolve({});
+  ASSERT_TRUE(host::run_pipeline(good, {folder, {}, false}).ok);
+  ASSERT_TRUE(fs::exists(folder / "field.per_spin.csv"));
+  std::ofstream(folder / "notes.txt") << "the user's own file\n";
+  auto bad = resolve({"flight.path=/nonexistent/flight"});
+  EXPECT_FALSE(host::run_pipeline(bad, {folder, {}, false}).ok);
+  EXPECT_FALSE(fs::exists(folder / "field.per_spin.csv"));
+  EXPECT_FALSE(fs::exists(folder / "timing.spins.csv"));
+  EXPECT_TRUE(fs::exists(folder / "notes.txt"));
+  fs::remove_all(folder);
+}
+
 TEST(Run, StagesRunInDependencyOrder) {
   const auto pipeline = resolve({});
   std::vector<std::string> order;
