@@ -1,2 +1,3 @@
 add_subdirectory(telemetry)
 add_subdirectory(magnetometer)
+add_subdirectory(fieldmodels)

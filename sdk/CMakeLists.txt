@@ -18,7 +18,7 @@ target_link_libraries(larmor_sdk_physics PUBLIC Eigen3::Eigen Boost::headers)
 add_library(larmor_sdk_geo OBJECT ${LARMOR_SDK_GEO_SOURCES})
 target_include_directories(larmor_sdk_geo PUBLIC ${LARMOR_SDK_INCLUDE})
 target_include_directories(larmor_sdk_geo PRIVATE ${GeographicLib_INCLUDE_DIRS})
-target_link_libraries(larmor_sdk_geo PUBLIC Eigen3::Eigen PRIVATE PkgConfig::ERFA)
+target_link_libraries(larmor_sdk_geo PUBLIC Eigen3::Eigen fmt::fmt PRIVATE PkgConfig::ERFA)
 
 add_library(larmor_sdk_core OBJECT ${LARMOR_SDK_CORE_SOURCES})
 target_include_directories(larmor_sdk_core PUBLIC ${LARMOR_SDK_INCLUDE})

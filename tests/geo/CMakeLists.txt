@@ -5,5 +5,5 @@ add_executable(test_geo
   test_earth_rotation.cpp)
 target_include_directories(test_geo PRIVATE ${GeographicLib_INCLUDE_DIRS})
 target_link_libraries(test_geo PRIVATE
-  larmor_sdk_geo PkgConfig::ERFA ${GeographicLib_LIBRARIES} GTest::gtest_main)
+  larmor_sdk PkgConfig::ERFA ${GeographicLib_LIBRARIES} GTest::gtest_main)
 gtest_discover_tests(test_geo)

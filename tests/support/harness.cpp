@@ -25,6 +25,15 @@ Products run_stage(const std::string& type,
                    const std::map<std::string, std::string>& params,
                    const Products& inputs,
                    RecordingContext& context) {
+  ProductLists lists;
+  for (const auto& [name, value] : inputs) lists[name].push_back(value);
+  return run_stage_with_lists(type, params, lists, context);
+}
+
+Products run_stage_with_lists(const std::string& type,
+                              const std::map<std::string, std::string>& params,
+                              const ProductLists& inputs,
+                              RecordingContext& context) {
   const auto* loaded = build_registry().find(type);
   if (loaded == nullptr) throw std::invalid_argument("no stage type " + type);
   auto stage = loaded->info.create();
@@ -34,10 +43,11 @@ Products run_stage(const std::string& type,
     if (auto error = param->assign(value); !error.empty())
       throw std::invalid_argument(fmt::format("parameter {}: {}", name, error));
   }
-  for (const auto& [name, value] : inputs) {
+  for (const auto& [name, list] : inputs) {
     auto* input = stage->find_input(name);
     if (input == nullptr) throw std::invalid_argument("no input " + name);
-    input->bind(value);
+    for (std::size_t i = 0; i < list.size(); ++i)
+      input->bind(list[i], fmt::format("{}[{}]", name, i));
   }
   stage->run(context);
   Products outputs;

@@ -36,6 +36,14 @@ Products run_stage(const std::string& type,
                    const Products& inputs,
                    RecordingContext& context);
 
+// The same for a stage with list inputs: each named input is bound to every product of its
+// list, in order, with sources "input[0]", "input[1]", ...
+using ProductLists = std::map<std::string, std::vector<std::shared_ptr<const Product>>>;
+Products run_stage_with_lists(const std::string& type,
+                              const std::map<std::string, std::string>& params,
+                              const ProductLists& inputs,
+                              RecordingContext& context);
+
 template <class T>
 const T& product(const Products& products, const std::string& name) {
   return dynamic_cast<const T&>(*products.at(name));

@@ -7,9 +7,11 @@
 // Inputs are read-only views of products the host owns; outputs are handed to the host,
 // which owns them, immutable, from then on.
 
+#include <cstddef>
 #include <memory>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "larmor/product.hpp"
@@ -23,6 +25,7 @@ struct PortSpec {
   std::string doc;
   std::vector<std::string> kind_chain;  // the product kind, then its bases
   bool optional = false;                // inputs only: may stay unconnected
+  bool list = false;                    // inputs only: takes a list of products
 };
 
 class InputBase {
@@ -31,14 +34,28 @@ class InputBase {
   virtual ~InputBase() = default;
   InputBase(const InputBase&) = delete;
   InputBase& operator=(const InputBase&) = delete;
+
   [[nodiscard]] const PortSpec& spec() const { return spec_; }
-  [[nodiscard]] bool connected() const { return product_ != nullptr; }
-  // Called by the host; the kind was checked during validation.
-  void bind(std::shared_ptr<const Product> product) { product_ = std::move(product); }
+  [[nodiscard]] bool connected() const { return !products_.empty(); }
+  // Called by the host; the kind was checked during validation. `source` names where the
+  // product came from ("stage.output"). A single input keeps the last product bound; a list
+  // input appends, in the pipeline file's order.
+  void bind(std::shared_ptr<const Product> product, std::string source = {});
 
  protected:
+  // Product `index` as a T; throws std::logic_error if it is missing or of another kind.
+  template <class T>
+  [[nodiscard]] const T& typed(std::size_t index) const {
+    const auto* product = dynamic_cast<const T*>(&product_at(index));
+    if (product == nullptr) throw_wrong_kind(index, T::kind);
+    return *product;
+  }
+  [[nodiscard]] const Product& product_at(std::size_t index) const;
+  [[noreturn]] void throw_wrong_kind(std::size_t index, std::string_view kind) const;
+
   PortSpec spec_;
-  std::shared_ptr<const Product> product_;
+  std::vector<std::shared_ptr<const Product>> products_;
+  std::vector<std::string> sources_;
 };
 
 template <class T>
@@ -48,16 +65,25 @@ class Input final : public InputBase {
       : InputBase(owner, {std::move(name), std::move(doc), product_kind_chain<T>(), optional}) {}
 
   // The product; throws std::logic_error if an optional input is not connected.
-  [[nodiscard]] const T& get() const {
-    if (!product_) throw std::logic_error("input '" + spec_.name + "' is not connected");
-    const auto* typed = dynamic_cast<const T*>(product_.get());
-    if (typed == nullptr)
-      throw std::logic_error("input '" + spec_.name + "' holds a " +
-                             std::string(product_->product_kind()) + ", not a " +
-                             std::string(T::kind));
-    return *typed;
-  }
+  [[nodiscard]] const T& get() const { return typed<T>(0); }
   [[nodiscard]] const T* operator->() const { return &get(); }
+};
+
+// An input that takes a list of products of one kind, written in a pipeline file as
+// `in: { models: [igrf.model, wmm.model] }`.
+template <class T>
+class InputList final : public InputBase {
+ public:
+  InputList(Stage* owner, std::string name, std::string doc, bool optional = false)
+      : InputBase(owner,
+                  {std::move(name), std::move(doc), product_kind_chain<T>(), optional, true}) {}
+
+  [[nodiscard]] std::size_t size() const { return products_.size(); }
+  [[nodiscard]] const T& operator[](std::size_t index) const {
+    return typed<T>(index);
+  }
+  // Where product `index` came from, "stage.output" (as the pipeline file names it).
+  [[nodiscard]] const std::string& source(std::size_t index) const { return sources_.at(index); }
 };
 
 class OutputBase {

@@ -2,6 +2,7 @@
 // Everything a plugin author needs.
 #include "larmor/context.hpp"
 #include "larmor/csv.hpp"
+#include "larmor/fieldmodel.hpp"
 #include "larmor/flight.hpp"
 #include "larmor/parameter.hpp"
 #include "larmor/plugin.hpp"

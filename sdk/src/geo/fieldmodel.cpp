@@ -1,0 +1,101 @@
+#include "larmor/fieldmodel.hpp"
+
+#include <fmt/format.h>
+
+#include <cmath>
+#include <ostream>
+#include <stdexcept>
+
+namespace larmor {
+
+FieldElements field_elements(const Eigen::Vector3d& ned_nT) {
+  FieldElements e;
+  e.X_nT = ned_nT.x();
+  e.Y_nT = ned_nT.y();
+  e.Z_nT = ned_nT.z();
+  e.H_nT = std::hypot(e.X_nT, e.Y_nT);
+  e.F_nT = std::hypot(e.H_nT, e.Z_nT);
+  e.I_rad = std::atan2(e.Z_nT, e.H_nT);
+  e.D_rad = std::atan2(e.Y_nT, e.X_nT);
+  return e;
+}
+
+FieldElements field_element_rates(const Eigen::Vector3d& ned_nT,
+                                  const Eigen::Vector3d& ned_rate_nT) {
+  const auto e = field_elements(ned_nT);
+  FieldElements rate;
+  rate.X_nT = ned_rate_nT.x();
+  rate.Y_nT = ned_rate_nT.y();
+  rate.Z_nT = ned_rate_nT.z();
+  if (e.H_nT > 0) {
+    rate.H_nT = (e.X_nT * rate.X_nT + e.Y_nT * rate.Y_nT) / e.H_nT;
+    rate.D_rad = (e.X_nT * rate.Y_nT - e.Y_nT * rate.X_nT) / (e.H_nT * e.H_nT);
+  }
+  if (e.F_nT > 0) {
+    rate.F_nT = (e.X_nT * rate.X_nT + e.Y_nT * rate.Y_nT + e.Z_nT * rate.Z_nT) / e.F_nT;
+    rate.I_rad = (e.H_nT * rate.Z_nT - e.Z_nT * rate.H_nT) / (e.F_nT * e.F_nT);
+  }
+  return rate;
+}
+
+FieldModel::FieldModel(FieldModelInfo info) : info_(std::move(info)) {}
+
+void FieldModel::write(std::ostream& out) const {
+  out << "model: " << info_.name << "\n"
+      << "source: " << info_.source << "\n"
+      << fmt::format("valid_years: [{:.4f}, {:.4f}]\n", info_.first_year, info_.last_year)
+      << "degree: " << info_.degree << "\n"
+      << "secular_variation: " << (info_.has_secular_variation ? "true" : "false") << "\n"
+      << "strict: " << (info_.strict ? "true" : "false") << "\n";
+  for (const auto& [key, value] : metadata) out << key << ": " << value << "\n";
+}
+
+std::string FieldModel::validity_problem(double first_year, double last_year) const {
+  if (first_year >= info_.first_year && last_year <= info_.last_year) return {};
+  const auto asked = first_year == last_year
+                         ? fmt::format("{:.4f}", first_year)
+                         : fmt::format("{:.4f} to {:.4f}", first_year, last_year);
+  return fmt::format("field model '{}' ({}) is valid from {:.4f} to {:.4f}; asked for {}",
+                     info_.name, info_.source, info_.first_year, info_.last_year, asked);
+}
+
+void FieldModel::check_years(double first_year, double last_year, StageContext& context) const {
+  const auto problem = validity_problem(first_year, last_year);
+  if (problem.empty()) return;
+  if (info_.strict) throw DataError(problem + " (strict: true)");
+  context.warn("{} (results are extrapolated; set strict: true to make this an error)", problem);
+}
+
+void FieldPerturbation::write(std::ostream& out) const {
+  out << "perturbation: " << description_ << "\n";
+  for (const auto& [key, value] : metadata) out << key << ": " << value << "\n";
+}
+
+FlightField::FlightField(const FieldModel& model,
+                         const geo::FlightClock& clock,
+                         double t_begin_s,
+                         double t_end_s,
+                         StageContext& context)
+    : model_(model), rotation_(clock, t_begin_s, t_end_s) {
+  year_begin_ = clock.decimal_year_utc(t_begin_s);
+  const double year_end = clock.decimal_year_utc(t_end_s);
+  // A zero-length span still needs a rate: one Julian year of SI seconds.
+  years_per_second_ = t_end_s > t_begin_s ? (year_end - year_begin_) / (t_end_s - t_begin_s)
+                                          : 1.0 / (365.25 * 86400.0);
+  model_.check_years(year_begin_, year_end, context);
+}
+
+double FlightField::decimal_year(double t_s) const {
+  return year_begin_ + (t_s - rotation_.t_begin()) * years_per_second_;
+}
+
+FlightField::Sample FlightField::at(double t_s, const geo::Geodetic& position) const {
+  Sample sample;
+  // ecef_to_inertial validates t against the span.
+  const Eigen::Matrix3d to_inertial = rotation_.ecef_to_inertial(t_s);
+  sample.field = model_.field(decimal_year(t_s), position);
+  sample.inertial_nT = to_inertial * sample.field.ecef_nT;
+  return sample;
+}
+
+}  // namespace larmor

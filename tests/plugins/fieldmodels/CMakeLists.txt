@@ -1,0 +1,3 @@
+# Field-model plugin tests, one executable per group (see plugins/fieldmodels/CMakeLists.txt).
+include(models.cmake OPTIONAL)
+include(perturbations.cmake OPTIONAL)
