@@ -4,6 +4,7 @@
 add_library(larmor_host STATIC
   src/describe.cpp
   src/diagnostics.cpp
+  src/field_command.cpp
   src/pipeline.cpp
   src/plugin_loader.cpp
   src/runner.cpp)

@@ -6,7 +6,7 @@ packages=(
   libeigen3-dev libgeographiclib-dev libceres-dev libopencv-dev libyaml-cpp-dev liberfa-dev
   libboost-dev libfmt-dev libcli11-dev nlohmann-json3-dev libssl-dev
   libgtest-dev libbenchmark-dev
-  casacore-dev casacore-data-igrf
+  casacore-dev casacore-data-igrf morse-simulator-data acm
 )
 missing=()
 for p in "${packages[@]}"; do

@@ -28,7 +28,9 @@ void print_stage(const LoadedStage& stage, std::ostream& out) {
   fmt::print(out, "  inputs:\n");
   if (instance->inputs().empty()) fmt::print(out, "    (none)\n");
   for (const auto* port : instance->inputs())
-    fmt::print(out, "    {:<24} {:<16} {}{}\n", port->spec().name, port->spec().kind_chain.front(),
+    fmt::print(out, "    {:<24} {:<16} {}{}\n", port->spec().name,
+               port->spec().list ? "[" + port->spec().kind_chain.front() + ", ...]"
+                                 : port->spec().kind_chain.front(),
                port->spec().doc, port->spec().optional ? " (optional)" : "");
   fmt::print(out, "  outputs:\n");
   for (const auto* port : instance->outputs())

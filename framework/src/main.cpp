@@ -8,6 +8,7 @@
 #include <iostream>
 
 #include "describe.hpp"
+#include "field_command.hpp"
 #include "larmor/version.hpp"
 #include "pipeline.hpp"
 #include "plugin_loader.hpp"
@@ -121,6 +122,24 @@ int main(int argc, char** argv) {
   describe->add_option("stage", stage_type, "stage type, e.g. telemetry.flight_folder")->required();
   add_common(*describe, common);
 
+  auto* field = app.add_subcommand(
+      "field",
+      "evaluate a field model at points: reads year,lat_deg,lon_deg,height_m rows (decimal\n"
+      "year UTC; WGS84 geodetic degrees; metres above the ellipsoid), writes\n"
+      "X_nT,Y_nT,Z_nT,H_nT,F_nT,I_deg,D_deg (north, east, down; dip; declination)");
+  FieldCommandOptions field_options;
+  field->add_option("input", field_options.input, "CSV file of points, or - for standard input")
+      ->capture_default_str();
+  field
+      ->add_option("--model", field_options.model_type,
+                   "field-model stage type (see `larmor plugins`)")
+      ->capture_default_str();
+  field->add_option("--set", field_options.settings,
+                    "set a parameter of the model stage, PARAM=VALUE (repeatable)");
+  field->add_flag("--rates", field_options.rates,
+                  "add the secular variation: nT/yr and deg/yr of each element");
+  add_common(*field, common);
+
   CLI11_PARSE(app, argc, argv);
 
   try {
@@ -138,6 +157,10 @@ int main(int argc, char** argv) {
       std::cerr << fmt::format("error: unknown stage type '{}'{}\n", stage_type,
                                closest_hint(stage_type, registry.type_names()));
       return 2;
+    }
+    if (field->parsed()) {
+      auto registry = load_registry(common, false);
+      return run_field_command(field_options, registry, std::cout, std::cerr);
     }
     auto registry = load_registry(common, false);
     auto pipeline = load_pipeline(pipeline_file, overrides, registry);

@@ -50,14 +50,16 @@ void for_each_entry(const fs::path& file,
   }
 }
 
-// Reads a `name: scalar` map (with:, in:) in file order.
+// Reads a `name: scalar` map (with:, in:) in file order; under in:, a value may also be a
+// list of `stage.output` (recorded in `listed`), each becoming an entry of its own.
 void read_scalar_map(const fs::path& file,
                      const YAML::Node& map,
                      const std::string& stage_id,
                      const std::string& what,
                      std::vector<std::pair<std::string, Sourced>>& out,
                      std::map<std::string, Location>& name_where,
-                     Diagnostics& problems) {
+                     Diagnostics& problems,
+                     std::set<std::string>* listed = nullptr) {
   if (!map.IsMap()) {
     complain(problems, where_of(file, map),
              fmt::format("stage '{}': '{}' must be a map of name: value", stage_id, what));
@@ -65,6 +67,21 @@ void read_scalar_map(const fs::path& file,
   }
   for_each_entry(file, map, fmt::format("key in stage '{}' {}:", stage_id, what), problems,
                  [&](const std::string& key, const Location& key_where, const YAML::Node& value) {
+                   if (what == "in" && value.IsSequence()) {
+                     for (const auto& item : value) {
+                       if (!item.IsScalar()) {
+                         complain(problems, where_of(file, item),
+                                  fmt::format("stage '{}': each item of input '{}' must be one "
+                                              "'stage.output'",
+                                              stage_id, key));
+                         continue;
+                       }
+                       out.emplace_back(key, Sourced{item.Scalar(), where_of(file, item)});
+                     }
+                     listed->insert(key);
+                     name_where[key] = key_where;
+                     return;
+                   }
                    if (!value.IsScalar()) {
                      complain(problems, where_of(file, value),
                               fmt::format("stage '{}': {} '{}' must be a single value", stage_id,
@@ -104,7 +121,8 @@ StageSpec parse_stage(const fs::path& file,
         } else if (key == "with") {
           read_scalar_map(file, value, id, "with", stage.params, stage.param_name_where, problems);
         } else if (key == "in") {
-          read_scalar_map(file, value, id, "in", stage.inputs, stage.input_name_where, problems);
+          read_scalar_map(file, value, id, "in", stage.inputs, stage.input_name_where, problems,
+                          &stage.listed_inputs);
         } else if (key != "doc") {
           complain(problems, key_where,
                    fmt::format("stage '{}': unknown key '{}' (expected use, with, in, doc){}", id,
@@ -380,6 +398,7 @@ std::optional<ResolvedPipeline> resolve_pipeline(PipelineSpec spec,
     auto& stage = stages[i];
     const auto& stage_spec = spec.stages[i];
     if (!stage.instance) continue;
+    std::set<std::string> not_lists;  // single inputs written as lists, reported once each
     for (const auto& [port_name, reference] : stage_spec.inputs) {
       const auto name_where = stage_spec.input_name_where.at(port_name);
       InputBase* port = stage.instance->find_input(port_name);
@@ -388,6 +407,14 @@ std::optional<ResolvedPipeline> resolve_pipeline(PipelineSpec spec,
             problems, name_where,
             fmt::format("stage '{}': unknown input '{}' for {}{}", stage.id, port_name, stage.type,
                         closest_hint(port_name, names_of_inputs(*stage.instance))));
+        continue;
+      }
+      if (stage_spec.listed_inputs.count(port_name) > 0 && !port->spec().list) {
+        if (not_lists.insert(port_name).second)
+          complain(problems, name_where,
+                   fmt::format("stage '{}': input '{}' takes one {}, not a list: write a single "
+                               "'stage.output'",
+                               stage.id, port_name, port->spec().kind_chain.front()));
         continue;
       }
       const auto dot = reference.value.find('.');

@@ -14,6 +14,7 @@
 #include <map>
 #include <memory>
 #include <optional>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -38,6 +39,7 @@ struct StageSpec {
   std::map<std::string, Location> param_name_where;
   std::vector<std::pair<std::string, Sourced>> inputs;  // port -> "stage.output"
   std::map<std::string, Location> input_name_where;
+  std::set<std::string> listed_inputs;  // inputs written as a YAML list
 };
 
 struct PipelineSpec {

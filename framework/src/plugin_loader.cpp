@@ -83,8 +83,7 @@ std::vector<fs::path> plugin_path(const std::vector<fs::path>& extra) {
   std::vector<fs::path> path;
   // The build tree keeps plugins beside bin/; an installed host under lib/larmor/plugins.
   const auto bin = executable_directory();
-  for (const auto& candidate :
-       {bin / ".." / "plugins", bin / LARMOR_INSTALL_PLUGIN_RELDIR}) {
+  for (const auto& candidate : {bin / ".." / "plugins", bin / LARMOR_INSTALL_PLUGIN_RELDIR}) {
     std::error_code error;
     if (fs::is_directory(candidate, error)) {
       path.push_back(fs::weakly_canonical(candidate, error));

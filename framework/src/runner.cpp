@@ -185,7 +185,8 @@ RunResult run_pipeline(ResolvedPipeline& pipeline, const RunOptions& options) {
   for (auto& stage : pipeline.stages) {
     for (const auto& connection : stage.connections)
       stage.instance->find_input(connection.input)
-          ->bind(store.at({connection.from_stage, connection.from_output}));
+          ->bind(store.at({connection.from_stage, connection.from_output}),
+                 connection.from_stage + "." + connection.from_output);
     HostContext context(stage.id, log, input_files);
     const auto begin = std::chrono::steady_clock::now();
     try {

@@ -53,8 +53,8 @@ FieldElements field_element_rates(const Eigen::Vector3d& ned_nT,
 
 /// What a model is, for messages, provenance and `larmor field`.
 struct FieldModelInfo {
-  std::string name;    ///< e.g. "IGRF-14", "WMM-2015", "IGRF 1975 (IGRF-2)"
-  std::string source;  ///< the file, folder or package it came from
+  std::string name;       ///< e.g. "IGRF-14", "WMM-2015", "IGRF 1975 (IGRF-2)"
+  std::string source;     ///< the file, folder or package it came from
   double first_year = 0;  ///< validity, decimal years UTC (inclusive)
   double last_year = 0;
   int degree = 0;  ///< highest spherical-harmonic degree of the main field (0: not harmonic)

@@ -79,9 +79,7 @@ class InputList final : public InputBase {
                   {std::move(name), std::move(doc), product_kind_chain<T>(), optional, true}) {}
 
   [[nodiscard]] std::size_t size() const { return products_.size(); }
-  [[nodiscard]] const T& operator[](std::size_t index) const {
-    return typed<T>(index);
-  }
+  [[nodiscard]] const T& operator[](std::size_t index) const { return typed<T>(index); }
   // Where product `index` came from, "stage.output" (as the pipeline file names it).
   [[nodiscard]] const std::string& source(std::size_t index) const { return sources_.at(index); }
 };
