@@ -50,6 +50,12 @@ class InputBase {
     if (product == nullptr) throw_wrong_kind(index, T::kind);
     return *product;
   }
+  // The same, sharing ownership: for an output that keeps referring to its input.
+  template <class T>
+  [[nodiscard]] std::shared_ptr<const T> typed_shared(std::size_t index) const {
+    (void)typed<T>(index);
+    return std::static_pointer_cast<const T>(products_[index]);
+  }
   [[nodiscard]] const Product& product_at(std::size_t index) const;
   [[noreturn]] void throw_wrong_kind(std::size_t index, std::string_view kind) const;
 
@@ -67,6 +73,9 @@ class Input final : public InputBase {
   // The product; throws std::logic_error if an optional input is not connected.
   [[nodiscard]] const T& get() const { return typed<T>(0); }
   [[nodiscard]] const T* operator->() const { return &get(); }
+  // Shared ownership of the product, for an output product that refers to it (e.g. a
+  // composite field model holding its main field) and so must keep it alive.
+  [[nodiscard]] std::shared_ptr<const T> shared() const { return typed_shared<T>(0); }
 };
 
 // An input that takes a list of products of one kind, written in a pipeline file as
@@ -82,6 +91,9 @@ class InputList final : public InputBase {
   [[nodiscard]] const T& operator[](std::size_t index) const { return typed<T>(index); }
   // Where product `index` came from, "stage.output" (as the pipeline file names it).
   [[nodiscard]] const std::string& source(std::size_t index) const { return sources_.at(index); }
+  [[nodiscard]] std::shared_ptr<const T> shared(std::size_t index) const {
+    return typed_shared<T>(index);
+  }
 };
 
 class OutputBase {
