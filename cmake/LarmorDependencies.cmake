@@ -22,6 +22,10 @@ larmor_require(PKG_CONFIG_FOUND pkg-config "pkg-config")
 pkg_check_modules(ERFA QUIET IMPORTED_TARGET erfa)
 larmor_require(ERFA_FOUND liberfa-dev "ERFA (time scales, Earth rotation)")
 
+# casacore's table library reads Debian's IGRF-12 table (casacore-data-igrf).
+pkg_check_modules(CASA QUIET IMPORTED_TARGET casacore)
+larmor_require(CASA_FOUND casacore-dev "casacore tables (Debian's IGRF-12 field-model table)")
+
 find_package(Boost 1.74 QUIET)
 larmor_require(Boost_FOUND libboost-dev "Boost.Math (quadrature, root finding)")
 

@@ -2,3 +2,11 @@
 add_executable(bench_inversion bench_inversion.cpp)
 target_link_libraries(bench_inversion PRIVATE
   larmor_sdk_physics benchmark::benchmark benchmark::benchmark_main)
+
+# Spherical-harmonic field models: the fieldmodels stages against GeographicLib
+add_executable(bench_fieldmodels bench_fieldmodels.cpp)
+target_include_directories(bench_fieldmodels PRIVATE
+  ${PROJECT_SOURCE_DIR}/tests/plugins/fieldmodels ${GeographicLib_INCLUDE_DIRS})
+target_link_libraries(bench_fieldmodels PRIVATE
+  larmor_test_support ${GeographicLib_LIBRARIES} benchmark::benchmark benchmark::benchmark_main)
+add_dependencies(bench_fieldmodels fieldmodels)

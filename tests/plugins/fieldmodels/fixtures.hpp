@@ -1,0 +1,64 @@
+#pragma once
+// Shared by the field-model tests: a dipole model from the stage, the 1978 flight's metadata
+// and a smooth 1978-like trajectory (physics.md sec. 7).
+
+#include <cmath>
+#include <functional>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "harness.hpp"
+#include "larmor/fieldmodel.hpp"
+#include "larmor/flight.hpp"
+#include "larmor/units.hpp"
+
+namespace larmor::fieldmodels_test {
+
+inline std::shared_ptr<const FieldModel> dipole(
+    const std::map<std::string, std::string>& params = {}) {
+  harness::RecordingContext context;
+  auto out = harness::run_stage("fieldmodels.dipole", params, {}, context);
+  return std::dynamic_pointer_cast<const FieldModel>(out.at("model"));
+}
+
+inline std::shared_ptr<FlightMeta> flight_1978() {
+  auto meta = std::make_shared<FlightMeta>();
+  meta->name = "test-1978";
+  meta->launch_utc = "1978-03-09T08:13:10Z";
+  meta->station = {65.12, -147.48, 200};
+  return meta;
+}
+
+// The built-in 1978 flight's shape: parabolic climb to 310 km at 292 s, ground track at
+// azimuth 28 deg from Poker Flat, 469 m/s.
+inline geo::Geodetic smooth_1978_position(double t) {
+  using units::degree;
+  const double lat0 = 65.12 * degree, lon0 = -147.48 * degree;
+  const double range = 469.0 * t / 6.371e6;
+  return {lat0 + range * std::cos(28 * degree),
+          lon0 + range * std::sin(28 * degree) / std::cos(lat0),
+          200 + 310e3 / (292.0 * 292.0) * t * (2 * 292.0 - t)};
+}
+
+// 1 Hz fixes of `position` from first_s to last_s.
+inline std::shared_ptr<Trajectory> trajectory_of(
+    const std::function<geo::Geodetic(double)>& position, int first_s, int last_s) {
+  std::vector<double> t, lat, lon, height;
+  for (int k = first_s; k <= last_s; ++k) {
+    const auto p = position(k);
+    t.push_back(k);
+    lat.push_back(p.latitude / units::degree);
+    lon.push_back(p.longitude / units::degree);
+    height.push_back(p.height);
+  }
+  auto track = std::make_shared<Trajectory>();
+  track->add_column("t_s", "s", t)
+      .add_column("lat_deg", "deg", lat)
+      .add_column("lon_deg", "deg", lon)
+      .add_column("height_m", "m", height);
+  return track;
+}
+
+}  // namespace larmor::fieldmodels_test
