@@ -130,12 +130,12 @@ TEST(FieldCommand, BadRowsNameTheLineAndTheField) {
 
 TEST(FieldCommand, BadOptionsSayWhatIsExpected) {
   EXPECT_EQ(evaluate("2016,45,10,0\n", {"pth=/x"}).errors,
-            "error: --set pth=/x: fieldmodels.cof has no parameter 'pth' (did you mean 'path'?)\n");
+            "error: --set pth=/x: fieldmodels.cof has no parameter 'pth' (closest: path)\n");
   EXPECT_EQ(evaluate("2016,45,10,0\n", {"path"}).errors,
             "error: --set 'path': expected PARAM=VALUE\n");
   EXPECT_NE(
       evaluate("2016,45,10,0\n", {}, false, "fieldmodels.cofx")
-          .errors.find("unknown stage type 'fieldmodels.cofx' (did you mean 'fieldmodels.cof'?)"),
+          .errors.find("unknown stage type 'fieldmodels.cofx' (closest: fieldmodels.cof"),
       std::string::npos);
 }
 
@@ -148,7 +148,11 @@ TEST(FieldCommand, OutsideTheValidityWarnsOnceOrFailsWhenStrict) {
                                 "2016.0000"),
             std::string::npos)
       << lenient.errors;
-  EXPECT_EQ(std::count(lenient.errors.begin(), lenient.errors.end(), '\n'), 1) << lenient.errors;
+  std::size_t warnings = 0;
+  for (auto at = lenient.errors.find("warning:"); at != std::string::npos;
+       at = lenient.errors.find("warning:", at + 1))
+    ++warnings;
+  EXPECT_EQ(warnings, 1U) << lenient.errors;
 
   const auto strict = evaluate(rows, {"path=" + kWmm2015, "strict=true"});
   EXPECT_EQ(strict.code, 2);
