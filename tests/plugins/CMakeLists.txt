@@ -8,3 +8,5 @@ target_link_libraries(test_magnetometer PRIVATE larmor_test_support GTest::gtest
 add_dependencies(test_magnetometer telemetry magnetometer)
 gtest_discover_tests(test_magnetometer)
 add_subdirectory(fieldmodels)
+add_subdirectory(magnetometer)
+add_subdirectory(simulation)
