@@ -1,10 +1,12 @@
 // telemetry.flight_folder: reads a flight folder (docs/formats.md) into flight metadata,
-// the trajectory and the per-spin magnetometer counts.
+// the trajectory, the per-spin magnetometer counts and, beside a simulated flight, its truth.
 
 #include "larmor/sdk.hpp"
 #include "readers.hpp"
 
 namespace larmor::telemetry {
+
+namespace fs = std::filesystem;
 
 class FlightFolder final : public Stage {
  public:
@@ -13,6 +15,9 @@ class FlightFolder final : public Stage {
                                 "trajectory.csv: t_s, lat_deg, lon_deg, height_m"};
   Output<SpinCounts> spins{this, "spins",
                            "magnetometer_spins.csv: spin, t1_rx_s, R1, R2, C1, C2, flag"};
+  Output<Table> truth_spins{this, "truth_spins",
+                            "truth_spins.csv of a simulated flight (formats.md); an empty table "
+                            "with metadata truth: none when the folder has none"};
 
   Param<Path> path{this,
                    {.name = "path",
@@ -44,7 +49,16 @@ class FlightFolder final : public Stage {
     const OutlierRule rule{.window_spins = outlier_window(), .threshold_mad = outlier_threshold()};
     auto counts = read_spin_counts(folder / "magnetometer_spins.csv", magnetometer.f_R_Hz,
                                    magnetometer.K_Hz_per_nT, rule, context);
+    auto truth = std::make_shared<Table>();
+    if (fs::exists(folder / "truth_spins.csv")) {
+      truth = read_truth_spins(folder / "truth_spins.csv", context);
+      context.info("{}: simulator truth for {} spins", (folder / "truth_spins.csv").string(),
+                   truth->rows());
+    } else {
+      truth->metadata["truth"] = "none";
+    }
     meta.put(std::move(flight));
+    truth_spins.put(std::move(truth));
     trajectory.put(std::move(track));
     spins.put(std::move(counts));
   }

@@ -213,6 +213,60 @@ std::shared_ptr<Trajectory> read_trajectory(const fs::path& file, StageContext& 
 }
 
 // ---------------------------------------------------------------------------------------
+// truth_spins.csv
+
+namespace {
+
+// The unit a column name carries after its last underscore ("t_mid_s" -> "s").
+std::string unit_of(const std::string& name) {
+  const auto underscore = name.rfind('_');
+  if (underscore == std::string::npos) return {};
+  const auto suffix = name.substr(underscore + 1);
+  for (const char* unit : {"s", "nT", "deg", "m", "Hz"})
+    if (suffix == unit) return suffix;
+  return {};
+}
+
+}  // namespace
+
+std::shared_ptr<Table> read_truth_spins(const fs::path& file, StageContext& context) {
+  const auto doc = read_csv(file);
+  context.record_input_file(file);
+  for (const auto* required : {"spin", "t_mid_s", "Bg_mid_nT", "theta_mid_deg"})
+    (void)doc.require_column(required);
+  const auto spin_column = *doc.find_column("spin");
+  std::vector<std::vector<double>> values(doc.header.size());
+  std::vector<std::int64_t> spins;
+  for (const auto& row : doc.rows) {
+    if (row.fields.size() != doc.header.size())
+      throw DataError(fmt::format("{}:{}: {} fields, the header has {}", file.string(), row.line,
+                                  row.fields.size(), doc.header.size()));
+    for (std::size_t c = 0; c < doc.header.size(); ++c) {
+      if (c == spin_column) {
+        const auto spin = parse_csv_integer(row.fields[c]);
+        if (!spin)
+          throw DataError(fmt::format("{}:{}: spin must be an integer, got '{}'", file.string(),
+                                      row.line, row.fields[c]));
+        spins.push_back(*spin);
+        continue;
+      }
+      const auto value = parse_csv_double(row.fields[c]);
+      if (!value)
+        throw DataError(fmt::format("{}:{}: field '{}' is not a number: '{}'", file.string(),
+                                    row.line, doc.header[c], row.fields[c]));
+      values[c].push_back(*value);
+    }
+  }
+  auto truth = std::make_shared<Table>();
+  truth->add_column("spin", "", std::move(spins));
+  for (std::size_t c = 0; c < doc.header.size(); ++c)
+    if (c != spin_column)
+      truth->add_column(doc.header[c], unit_of(doc.header[c]), std::move(values[c]));
+  truth->metadata["source"] = file.string();
+  return truth;
+}
+
+// ---------------------------------------------------------------------------------------
 // magnetometer_spins.csv
 
 std::size_t flag_running_median_outliers(std::span<const double> position,

@@ -22,6 +22,10 @@ struct OutlierRule {
 
 // magnetometer_spins.csv. `f_R_Hz` and `K_Hz_per_nT` turn counts into the period and field
 // checks of formats.md.
+// truth_spins.csv beside a simulated flight (formats.md "Simulator truth files"): every column
+// numeric, `spin` an integer. Truth is the simulator's own output, so any bad row is an error.
+std::shared_ptr<Table> read_truth_spins(const std::filesystem::path& file, StageContext& context);
+
 std::shared_ptr<SpinCounts> read_spin_counts(const std::filesystem::path& file,
                                              double f_R_Hz,
                                              double K_Hz_per_nT,

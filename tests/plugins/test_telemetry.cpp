@@ -154,3 +154,28 @@ TEST(FlightFolder, TrajectoryRowsThatDoNotIncreaseAreExcluded) {
 }
 
 }  // namespace
+
+TEST(FlightFolder, SimulatorTruthIsReadWhenPresentAndEmptyOtherwise) {
+  harness::RecordingContext context;
+  const auto products = read_folder(kExample, context);
+  const auto& truth = harness::product<Table>(products, "truth_spins");
+  // 146 spins, counted independently of the reader as the data lines of the file.
+  std::ifstream file(kExample / "truth_spins.csv");
+  std::size_t data_lines = 0;
+  for (std::string line; std::getline(file, line);)
+    if (!line.empty() && line[0] != '#' && line[0] != 's') ++data_lines;
+  EXPECT_EQ(truth.rows(), data_lines);
+  EXPECT_EQ(truth.integers("spin")[1], 1);
+  EXPECT_NEAR(truth.doubles("Bg_mid_nT")[0], 53219.127004, 1e-9);
+  EXPECT_EQ(truth.column("theta_mid_deg").unit, "deg");
+
+  const FlightCopy without("no-truth");  // copies only the three telemetry files
+  const auto none = read_folder(without.dir(), context);
+  EXPECT_EQ(harness::product<Table>(none, "truth_spins").rows(), 0U);
+  EXPECT_EQ(harness::product<Table>(none, "truth_spins").metadata.at("truth"), "none");
+
+  const FlightCopy bad("bad-truth");
+  bad.write("truth_spins.csv", "spin,t_mid_s,Bg_mid_nT,theta_mid_deg\n0,1.5,x,45\n");
+  EXPECT_EQ(error_of(bad.dir()), (bad.dir() / "truth_spins.csv").string() +
+                                     ":2: field 'Bg_mid_nT' is not a number: 'x'");
+}
