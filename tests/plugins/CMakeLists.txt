@@ -10,3 +10,8 @@ gtest_discover_tests(test_magnetometer)
 add_subdirectory(fieldmodels)
 add_subdirectory(magnetometer)
 add_subdirectory(simulation)
+
+add_executable(test_report test_report.cpp)
+target_link_libraries(test_report PRIVATE larmor_test_support GTest::gtest_main)
+add_dependencies(test_report telemetry report)
+gtest_discover_tests(test_report)

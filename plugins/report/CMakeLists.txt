@@ -1,0 +1,2 @@
+larmor_add_plugin(report SOURCES plugin.cpp summary.cpp)
+install(TARGETS report LIBRARY DESTINATION ${LARMOR_INSTALL_PLUGIN_DIR})
