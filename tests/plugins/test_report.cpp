@@ -69,7 +69,7 @@ TEST(Summary, TruthComesFromTheSimulatorTableAndDifferencesAreReducedMinusTruth)
   EXPECT_NEAR(number(rows.by_quantity.at("rho(0 s)")[0]), 0.22, 1e-4);
   EXPECT_NEAR(number(rows.by_quantity.at("rho rate")[0]), 7.4e-5, 2e-6);
   EXPECT_NEAR(number(rows.by_quantity.at("omega_s(200 s)")[0]), 847.97, 1e-3);
-  EXPECT_LT(number(rows.by_quantity.at("max |omega_s fit - truth|, 100-450 s")[1]), 1e-3);
+  EXPECT_LT(number(rows.by_quantity.at("max |omega_s fit - truth| over 100-450 s")[1]), 1e-3);
   EXPECT_NEAR(number(rows.by_quantity.at("CRA(200 s)")[0]), 348.29, 1e-3);
   EXPECT_NEAR(number(rows.by_quantity.at("SRA(200 s)")[0]), 135.72, 1e-3);
   EXPECT_NEAR(number(rows.by_quantity.at("RA of C (200 s)")[0]), 243.75 - 1.72e-4 * t_ref, 1e-4);

@@ -1,0 +1,594 @@
+// magnetometer.spin_phase: the spin rotation angle SRA at each magnetometer maximum, the
+// Euler spin rate omega_s, its polynomial fit, the residual spin phase attributed to
+// Delta phi_c, and CRA/SRA at a reference time, from the magnetometer alone (physics.md
+// sec. 4.5; thesis eqs. 3-8, 3-16, 3-24 to 3-26).
+//
+// Attitude without the spin. C(t) comes from the coning-center table (RA/DE in J2000, with
+// optional linear drifts), rho(t) = rho_deg + rho_rate t and CRA(t) = CRA(t_0) + omega_c
+// (t - t_0) from the coning table. CRA(t_0) follows from the geometry (spin_phase.hpp): t_0 is
+// a maximum of theta, where the spin axis is farthest from the field's tail u, on the far side
+// of C, so CRA(t_0) = phi_c(t_0) + 90 deg with phi_c the model tail's azimuth about C in K.
+//
+// Spin angle. lambda(T_n) is the azimuth of the model field's head about z_B in the precessing
+// frame P = R_IK Rz(CRA - 180 deg) Rx(rho); SRA(T_n) = lambda(T_n) - alpha_bias + 2 pi n,
+// alpha_bias = 90 deg + psi0, with n from the spin counter. lambda turns at about -omega_c (P
+// follows CRA), so the Euler spin advances by 2 pi - omega_c T per magnetometer spin: this is
+// what separates omega_s (2.36 rev/s in 1978) from the apparent rate (2.48 rev/s).
+//
+// Timing correction (t_max_model). The relation holds at the exact azimuth match, but the
+// field's change within a spin (coning turns it in P; the payload climbs through the gradient)
+// moves the peak of f = K|B^B + b^B| off it, by about 0.04 deg in 1978, and the data's t_max_s
+// is the middle of the high half above f_ref, which drift makes asymmetric (tens of us off the
+// peak). With the attitude so far, the exact forward model f(t) near T_n (field linear in time
+// and scaled to the measured Bg_nT, coning exact, spin at the local rate) gives the model's
+// own T_n: the peak, or the middle of its high half. Moving SRA by the apparent rate times
+// (model T_n - data T_n) puts the model's T_n on the data's; two iterations (the second moves
+// SRA by < 1e-6 deg).
+//
+// Spin rate and fit. omega_s on each interval between good maxima is the SRA difference over
+// the time difference, tagged at the interval's midpoint; a least-squares polynomial in flight
+// time t (thesis eq. 3-8: omega_s = a0 + a1 t + a2 t^2) fits them. Sigmas are the formal
+// standard errors from the residual scatter (treating intervals as independent: real
+// residuals are correlated by currents and by the coning-rate ripple, so they are lower
+// bounds).
+//
+// Delta phi_c. The residual spin phase r_n = integral(omega_s,p) + c - SRA(T_n) (c by least
+// squares) is what the fitted smooth spin leaves: the field's azimuth about C departs from the
+// model's by r_n, since lambda is the head's azimuth about z_B ~ C in a frame turning with CRA,
+// so a change in phi_c moves lambda, hence the measured SRA, one for one. Because lambda
+// already follows the model field along the trajectory, r_n is free of the model's normal
+// (trajectory-driven) phi_c change (thesis eq. 3-24): delta_phi_c_corrected_deg = r_n -
+// r(t_ref); delta_phi_c_deg adds the model's own change back, model_phi_c(T_n) -
+// model_phi_c(t_ref), so it is the total azimuth change the magnetometer implies (the thesis's
+// Fig. 3-11 form). Slow, large-scale current effects are absorbed by the polynomial and lost,
+// as in the thesis.
+
+#include "spin_phase.hpp"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "larmor/geo/time.hpp"
+#include "larmor/physics/attitude.hpp"
+#include "larmor/physics/magnetometer.hpp"
+#include "larmor/sdk.hpp"
+#include "larmor/units.hpp"
+
+namespace larmor::magnetometer {
+
+namespace {
+using larmor::units::degree;
+constexpr double pi = std::numbers::pi;
+}  // namespace
+
+class SpinPhase final : public Stage {
+ public:
+  Input<PerSpinField> per_spin{
+      this, "per_spin",
+      "per-spin field (magnetometer.per_spin_elliptic): spin, t_max_s (peak of f), period_s"};
+  Input<Table> coning{this, "coning",
+                      "coning parameters, one row: omega_c_deg_per_s, rho_deg (at t = 0), "
+                      "rho_rate_deg_per_s, t0_s (a maximum of theta)"};
+  Input<Table> center{this, "center",
+                      "coning center, one row: RA_deg, DE_deg (J2000); optional "
+                      "RA_rate_deg_per_s, DE_rate_deg_per_s and their epoch t_s (default 0)"};
+  Input<FieldModel> model{this, "model", "geomagnetic field model"};
+  Input<Trajectory> trajectory{this, "trajectory", "payload track"};
+  Input<FlightMeta> flight{this, "flight", "flight metadata (launch_utc, magnetometer K and bias)"};
+
+  Output<Table> spin_phase{this, "spin_phase",
+                           "per spin: spin, t_max_s, lambda_deg, SRA_deg, CRA_deg, "
+                           "omega_s_deg_per_s, timing_correction_deg, delta_phi_c_deg, "
+                           "model_phi_c_deg, delta_phi_c_corrected_deg"};
+  Output<Table> spin_fit{this, "spin_fit",
+                         "one row: omega_s polynomial coefficients in t with sigmas, "
+                         "residual RMS, fit span"};
+  Output<Table> rotation_angles{this, "rotation_angles",
+                                "one row: CRA and SRA (0-360 deg) at t_ref_s, with t0_s, "
+                                "CRA(t0) and phi_c(t0)"};
+
+  Param<std::int64_t> fit_degree{this,
+                                 {.name = "omega_s_degree",
+                                  .doc = "degree of the omega_s polynomial in flight time",
+                                  .default_value = 2,
+                                  .min = 0,
+                                  .max = 6}};
+  Param<double> t_ref{this,
+                      {.name = "t_ref_s",
+                       .unit = "s",
+                       .doc = "reference time of CRA, SRA and of Delta phi_c = 0",
+                       .default_value = 200.0}};
+  Param<double> fit_begin{this,
+                          {.name = "fit_begin_s",
+                           .unit = "s",
+                           .doc = "first time used by the fit (default: the first spin)",
+                           .optional = true}};
+  Param<double> fit_end{this,
+                        {.name = "fit_end_s",
+                         .unit = "s",
+                         .doc = "last time used by the fit (default: the last spin)",
+                         .optional = true}};
+  Param<double> psi0{this,
+                     {.name = "psi0_deg",
+                      .unit = "deg",
+                      .doc = "bias azimuth from +y_B (default: flight.yaml magnetometer.bias)",
+                      .optional = true,
+                      .min = -360.0,
+                      .max = 360.0}};
+  Param<std::string> t_max_model{
+      this,
+      {.name = "t_max_model",
+       .doc = "what t_max_s is, modelled with the forward model: the middle of the high half "
+              "above f_ref (as magnetometer.per_spin_elliptic gives it), the peak of f, or "
+              "none (SRA = lambda - alpha_bias exactly at t_max_s)",
+       .default_value = "high_half_middle",
+       .choices = {"high_half_middle", "f_peak", "none"}}};
+  Param<double> f_ref{this,
+                      {.name = "f_ref_Hz",
+                       .unit = "Hz",
+                       .doc = "RLCD reference level (default: flight.yaml magnetometer.f_ref_Hz)",
+                       .optional = true,
+                       .min = 0.0}};
+
+  void run(StageContext& context) override;
+
+ private:
+  struct Spin {
+    std::size_t row = 0;  // in the input
+    std::int64_t number = 0;
+    double t_max = 0, period = 0;
+    Eigen::Vector3d field_I = Eigen::Vector3d::Zero();       // nT
+    Eigen::Vector3d field_rate_I = Eigen::Vector3d::Zero();  // nT/s
+    Eigen::Matrix3d R_IK = Eigen::Matrix3d::Identity();
+    double cra = 0, rho = 0;
+    double lambda = 0;             // rad, unwrapped along the spins
+    double sra = 0;                // rad, unwrapped
+    double model_phi_c = 0;        // rad, unwrapped
+    double timing_correction = 0;  // rad
+  };
+};
+
+namespace {
+
+double required_value(const Table& table, const char* input, const std::string& name) {
+  if (!table.has_column(name))
+    throw DataError(fmt::format("input '{}' has no column {}", input, name));
+  const auto& column = table.column(name);
+  if (const auto* values = std::get_if<std::vector<double>>(&column.data)) return values->at(0);
+  if (const auto* values = std::get_if<std::vector<std::int64_t>>(&column.data))
+    return double(values->at(0));
+  throw DataError(fmt::format("input '{}': column {} is not numeric", input, name));
+}
+
+std::optional<double> optional_value(const Table& table,
+                                     const char* input,
+                                     const std::string& name) {
+  if (!table.has_column(name)) return std::nullopt;
+  return required_value(table, input, name);
+}
+
+// Bisection for a sign change of g on [a, b]; nullopt when g(a), g(b) have the same sign.
+template <class G>
+std::optional<double> bisect(G g, double a, double b, int iterations) {
+  double ga = g(a);
+  const double gb = g(b);
+  if (ga * gb > 0) return std::nullopt;
+  for (int i = 0; i < iterations; ++i) {
+    const double m = 0.5 * (a + b);
+    const double gm = g(m);
+    if ((gm > 0) == (ga > 0)) {
+      a = m;
+      ga = gm;
+    } else {
+      b = m;
+    }
+  }
+  return 0.5 * (a + b);
+}
+
+// Least-squares polynomial sum_i a_i t^i with formal covariance. Solved in x = t / scale to
+// keep the columns comparable, then converted back.
+struct PolynomialFit {
+  std::vector<double> coefficients, sigmas;
+  double rms = 0;
+};
+
+PolynomialFit fit_polynomial(const std::vector<double>& t,
+                             const std::vector<double>& y,
+                             int degree) {
+  const auto n = Eigen::Index(t.size()), m = Eigen::Index(degree + 1);
+  double scale = 0;
+  for (double v : t) scale = std::max(scale, std::abs(v));
+  if (scale == 0) scale = 1;
+  Eigen::MatrixXd A(n, m);
+  Eigen::VectorXd b(n);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    const double x = t[std::size_t(i)] / scale;
+    double p = 1;
+    for (Eigen::Index j = 0; j < m; ++j, p *= x) A(i, j) = p;
+    b(i) = y[std::size_t(i)];
+  }
+  const Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(A);
+  const Eigen::VectorXd c = qr.solve(b);
+  const Eigen::VectorXd residual = A * c - b;
+  const double variance = residual.squaredNorm() / double(n - m);
+  const Eigen::MatrixXd covariance = variance * (A.transpose() * A).inverse();
+  PolynomialFit fit;
+  fit.rms = std::sqrt(residual.squaredNorm() / double(n));
+  for (Eigen::Index j = 0; j < m; ++j) {
+    const double unscale = std::pow(scale, -double(j));
+    fit.coefficients.push_back(c(j) * unscale);
+    fit.sigmas.push_back(std::sqrt(covariance(j, j)) * unscale);
+  }
+  return fit;
+}
+
+double polynomial(const std::vector<double>& a, double t) {
+  double v = 0;
+  for (auto it = a.rbegin(); it != a.rend(); ++it) v = v * t + *it;
+  return v;
+}
+
+// The integral of the polynomial from 0 to t.
+double polynomial_integral(const std::vector<double>& a, double t) {
+  double v = 0;
+  for (std::size_t i = a.size(); i-- > 0;) v = v * t + a[i] / double(i + 1);
+  return v * t;
+}
+
+// Linear interpolation of y(t) at t_at over increasing t, clamped to the ends.
+double interpolate(const std::vector<double>& t, const std::vector<double>& y, double t_at) {
+  if (t_at <= t.front()) return y.front();
+  if (t_at >= t.back()) return y.back();
+  const auto k = std::size_t(std::upper_bound(t.begin(), t.end(), t_at) - t.begin());
+  const double s = (t_at - t[k - 1]) / (t[k] - t[k - 1]);
+  return y[k - 1] + s * (y[k] - y[k - 1]);
+}
+
+std::string coefficient_unit_suffix(int power) {
+  return power == 0 ? "deg_per_s" : fmt::format("deg_per_s{}", power + 1);
+}
+std::string coefficient_unit(int power) {
+  return power == 0 ? "deg/s" : fmt::format("deg/s^{}", power + 1);
+}
+
+}  // namespace
+
+void SpinPhase::run(StageContext& context) {
+  const auto& input = per_spin.get();
+  const auto& track = trajectory.get();
+  const auto& magnetometer_block = flight->require_magnetometer();
+  const int degree_of_fit = int(fit_degree());
+
+  // --- Inputs ---------------------------------------------------------------------------
+  for (const char* name : {"spin", "t_max_s", "period_s"})
+    if (!input.has_column(name))
+      throw DataError(fmt::format("input 'per_spin' has no column {}", name));
+  const auto& coning_table = coning.get();
+  const auto& center_table = center.get();
+  if (coning_table.rows() == 0) throw DataError("input 'coning' has no rows");
+  if (center_table.rows() == 0) throw DataError("input 'center' has no rows");
+  if (center_table.rows() > 1)
+    context.warn("input 'center' has {} rows; using the first", center_table.rows());
+  const double omega_c = required_value(coning_table, "coning", "omega_c_deg_per_s") * degree;
+  const double rho_0 = required_value(coning_table, "coning", "rho_deg") * degree;
+  const double rho_rate = required_value(coning_table, "coning", "rho_rate_deg_per_s") * degree;
+  const double t0 = required_value(coning_table, "coning", "t0_s");
+  const double ra = required_value(center_table, "center", "RA_deg") * degree;
+  const double de = required_value(center_table, "center", "DE_deg") * degree;
+  const double ra_rate =
+      optional_value(center_table, "center", "RA_rate_deg_per_s").value_or(0) * degree;
+  const double de_rate =
+      optional_value(center_table, "center", "DE_rate_deg_per_s").value_or(0) * degree;
+  const double center_epoch = optional_value(center_table, "center", "t_s").value_or(0);
+  for (double v : {omega_c, rho_0, rho_rate, t0, ra, de, ra_rate, de_rate, center_epoch})
+    if (!std::isfinite(v)) throw DataError("inputs 'coning' and 'center' must be finite");
+
+  const double alpha_bias = pi / 2 + psi0.get().value_or(magnetometer_block.bias.psi0_deg) * degree;
+  const physics::BiasField bias{magnetometer_block.bias.B0_nT,
+                                magnetometer_block.bias.gamma_deg * degree, alpha_bias - pi / 2};
+
+  // Good maxima: every row but those without a solution (T_n does not need one, but such
+  // rows are dropped upstream), inside the trajectory with a margin for the field's rate.
+  const auto numbers = input.integers("spin");
+  const auto t_max = input.doubles("t_max_s");
+  const auto periods = input.doubles("period_s");
+  const auto flags = input.flags();
+  const double margin_s = 0.05;
+  std::vector<Spin> spins;
+  std::size_t outside = 0;
+  for (std::size_t i = 0; i < input.rows(); ++i) {
+    if ((flags[i] & per_spin_flag::no_solution) != 0) continue;
+    if (!std::isfinite(t_max[i]) || !(periods[i] > 0))
+      throw DataError(
+          fmt::format("per_spin row {} (spin {}): t_max_s or period_s is not a "
+                      "finite positive time",
+                      i, numbers[i]));
+    if (t_max[i] < track.first_time_s() + margin_s || t_max[i] > track.last_time_s() - margin_s) {
+      ++outside;
+      continue;
+    }
+    if (!spins.empty() && (numbers[i] <= spins.back().number || t_max[i] <= spins.back().t_max))
+      throw DataError(
+          fmt::format("per_spin row {} (spin {}): spin and t_max_s must increase", i, numbers[i]));
+    Spin s{};
+    s.row = i;
+    s.number = numbers[i];
+    s.t_max = t_max[i];
+    s.period = periods[i];
+    spins.push_back(s);
+  }
+  if (outside > 0)
+    context.warn("{} spins outside the trajectory ({} to {} s) left out", outside,
+                 track.first_time_s(), track.last_time_s());
+  // degree + 1 coefficients need degree + 2 rate intervals for a residual, so degree + 3 spins.
+  const auto needed = std::size_t(degree_of_fit + 3);
+  if (spins.size() < needed)
+    throw DataError(
+        fmt::format("{} usable spins: an omega_s polynomial of degree {} needs at "
+                    "least {}",
+                    spins.size(), degree_of_fit, needed));
+  // The spin counter must count magnetometer maxima: each step about the elapsed time over
+  // the apparent period.
+  for (std::size_t k = 1; k < spins.size(); ++k) {
+    const double expected =
+        (spins[k].t_max - spins[k - 1].t_max) / (0.5 * (spins[k].period + spins[k - 1].period));
+    if (std::abs(double(spins[k].number - spins[k - 1].number) - expected) > 0.5)
+      throw DataError(fmt::format(
+          "spin {} follows spin {} after {:.4f} s, {:.2f} periods: the "
+          "spin counter does not count the maxima",
+          spins[k].number, spins[k - 1].number, spins[k].t_max - spins[k - 1].t_max, expected));
+  }
+  if (t0 < track.first_time_s() || t0 > track.last_time_s())
+    throw DataError(fmt::format("t0_s = {} s lies outside the trajectory ({} to {} s)", t0,
+                                track.first_time_s(), track.last_time_s()));
+
+  // --- Model field and attitude without the spin ------------------------------------------
+  geo::FlightClock clock = [&] {
+    try {
+      return geo::FlightClock(flight->launch_utc);
+    } catch (const std::invalid_argument& error) {
+      throw DataError(fmt::format("flight '{}': launch_utc: {}", flight->name, error.what()));
+    }
+  }();
+  const double span_begin =
+      std::max(track.first_time_s(), std::min(spins.front().t_max, t0) - 2 * margin_s);
+  const double span_end =
+      std::min(track.last_time_s(), std::max(spins.back().t_max, t0) + 2 * margin_s);
+  const FlightField field(model.get(), clock, span_begin, span_end, context);
+  auto field_at = [&](double t) {
+    const auto p = track.at(t);
+    return field.at(t, {p.lat_deg * degree, p.lon_deg * degree, p.height_m}).inertial_nT;
+  };
+  auto coning_to_inertial = [&](double t) {
+    return physics::coning_frame(physics::unit_vector_from_ra_de(
+        ra + ra_rate * (t - center_epoch), de + de_rate * (t - center_epoch)));
+  };
+  const double phi_c_t0 = spin::tail_azimuth_in_coning_frame(field_at(t0), coning_to_inertial(t0));
+  const double cra_t0 = spin::coning_rotation_at_theta_maximum(phi_c_t0);
+  auto cra_at = [&](double t) { return cra_t0 + omega_c * (t - t0); };
+  auto rho_at = [&](double t) { return rho_0 + rho_rate * t; };
+
+  // --- lambda and SRA at each maximum -----------------------------------------------------
+  for (std::size_t k = 0; k < spins.size(); ++k) {
+    auto& s = spins[k];
+    s.field_I = field_at(s.t_max);
+    s.field_rate_I = (field_at(s.t_max + margin_s) - field_at(s.t_max - margin_s)) / (2 * margin_s);
+    s.R_IK = coning_to_inertial(s.t_max);
+    s.cra = cra_at(s.t_max);
+    s.rho = rho_at(s.t_max);
+    const double lambda = spin::field_azimuth_in_precessing_frame(
+        s.field_I, spin::precessing_to_inertial(s.R_IK, s.cra, s.rho));
+    const double phi_c = spin::tail_azimuth_in_coning_frame(s.field_I, s.R_IK);
+    if (k == 0) {
+      s.lambda = lambda;
+      s.model_phi_c = phi_c;
+      // The spin counter's constant: SRA of the first maximum in [0, 2 pi).
+      s.sra = spin::wrap_2pi(lambda - alpha_bias);
+      continue;
+    }
+    const auto& previous = spins[k - 1];
+    // P turns with CRA, so lambda falls at about omega_c: unwrap about that prediction.
+    const double predicted = previous.lambda - omega_c * (s.t_max - previous.t_max);
+    s.lambda = predicted + spin::wrap_pi(lambda - predicted);
+    s.model_phi_c = previous.model_phi_c + spin::wrap_pi(phi_c - previous.model_phi_c);
+    s.sra = spins.front().sra + (s.lambda - spins.front().lambda) +
+            2 * pi * double(s.number - spins.front().number);
+  }
+
+  auto local_rate = [&](std::size_t k) {  // rad/s, central where possible
+    const std::size_t a = k == 0 ? 0 : k - 1, b = std::min(k + 1, spins.size() - 1);
+    return (spins[b].sra - spins[a].sra) / (spins[b].t_max - spins[a].t_max);
+  };
+
+  // --- Timing correction: what T_n measures, by the forward model ----------------------------
+  std::string timing = t_max_model();
+  std::optional<double> level_Hz = f_ref.get();
+  if (!level_Hz) level_Hz = magnetometer_block.f_ref_Hz;
+  if (timing == "high_half_middle" && !level_Hz) {
+    context.warn(
+        "t_max_model high_half_middle needs the RLCD level (f_ref_Hz: flight.yaml or the "
+        "parameter); modelling T_n as the peak of f instead");
+    timing = "f_peak";
+  }
+  const bool have_Bg = input.has_column("Bg_nT");
+  std::size_t uncorrected = 0;
+  if (timing != "none") {
+    const Eigen::Vector3d bias_B = bias.body_vector_nT();
+    const double K = magnetometer_block.K_Hz_per_nT;
+    std::vector<double> rates(spins.size());
+    for (std::size_t k = 0; k < spins.size(); ++k) rates[k] = local_rate(k);
+    for (std::size_t k = 0; k < spins.size(); ++k) {
+      auto& s = spins[k];
+      const double apparent_rate = 2 * pi / s.period;
+      // The crossings depend on |B| itself: use the measured magnitude where there is one.
+      double scale = 1;
+      if (timing == "high_half_middle" && have_Bg) {
+        const double Bg = input.doubles("Bg_nT")[s.row];
+        if (Bg > 0 && std::isfinite(Bg)) scale = Bg / s.field_I.norm();
+      }
+      for (int iteration = 0; iteration < 2; ++iteration) {
+        // f near T_n with the field linear in time and the spin at the local rate; C's drift
+        // within a spin is negligible (1e-4 deg/s).
+        auto frequency = [&](double tau) {
+          const double t = s.t_max + tau;
+          const Eigen::Matrix3d R_IB = s.R_IK * physics::rot_z(cra_at(t) - pi) *
+                                       physics::rot_x(rho_at(t)) *
+                                       physics::rot_z(s.sra + rates[k] * tau);
+          return K *
+                 (R_IB.transpose() * (scale * (s.field_I + s.field_rate_I * tau)) + bias_B).norm();
+        };
+        const double h = 1e-5 * s.period;
+        auto slope = [&](double tau) { return frequency(tau + h) - frequency(tau - h); };
+        const double reach = 0.02 * s.period;  // 7 deg of spin; the peak moves ~0.05 deg
+        const auto peak = bisect(slope, -reach, reach, 40);
+        std::optional<double> measured = peak;  // the model's T_n, relative to the data's
+        if (peak && timing == "high_half_middle") {
+          auto above = [&](double tau) { return frequency(tau) - *level_Hz; };
+          const auto up = bisect(above, *peak - 0.5 * s.period, *peak, 50);
+          const auto down = bisect(above, *peak, *peak + 0.5 * s.period, 50);
+          measured = up && down ? std::optional<double>(0.5 * (*up + *down)) : std::nullopt;
+        }
+        if (!measured) {
+          ++uncorrected;
+          break;
+        }
+        // Turning the body ahead by eps moves the whole pattern earlier by eps / apparent rate.
+        s.sra += apparent_rate * *measured;
+        s.timing_correction += apparent_rate * *measured;
+      }
+    }
+    if (uncorrected > 0)
+      context.warn(
+          "{} spins: the forward model has no peak within 2% of a spin of T_n or does not cross "
+          "f_ref; left uncorrected",
+          uncorrected);
+  }
+
+  // --- omega_s per interval and its polynomial ----------------------------------------------
+  const double begin_s = fit_begin.get().value_or(spins.front().t_max);
+  const double end_s = fit_end.get().value_or(spins.back().t_max);
+  std::vector<double> t_rate, rate;
+  for (std::size_t k = 1; k < spins.size(); ++k) {
+    if (spins[k - 1].t_max < begin_s || spins[k].t_max > end_s) continue;
+    t_rate.push_back(0.5 * (spins[k].t_max + spins[k - 1].t_max));
+    rate.push_back((spins[k].sra - spins[k - 1].sra) / (spins[k].t_max - spins[k - 1].t_max) /
+                   degree);
+  }
+  if (t_rate.size() < std::size_t(degree_of_fit + 2))
+    throw DataError(
+        fmt::format("{} spin intervals in the fit span {} to {} s: an omega_s "
+                    "polynomial of degree {} needs at least {}",
+                    t_rate.size(), begin_s, end_s, degree_of_fit, degree_of_fit + 2));
+  const auto fit = fit_polynomial(t_rate, rate, degree_of_fit);  // deg/s, t in s
+
+  // Residual spin phase, with the integration constant by least squares over the span.
+  std::vector<double> t_all, residual, model_phi_c;
+  double constant = 0;
+  std::size_t in_span = 0;
+  for (const auto& s : spins) {
+    if (s.t_max < begin_s || s.t_max > end_s) continue;
+    constant += s.sra / degree - polynomial_integral(fit.coefficients, s.t_max);
+    ++in_span;
+  }
+  constant /= double(in_span);
+  double phase_rms = 0;
+  for (const auto& s : spins) {
+    t_all.push_back(s.t_max);
+    residual.push_back(polynomial_integral(fit.coefficients, s.t_max) + constant - s.sra / degree);
+    model_phi_c.push_back(s.model_phi_c / degree);
+    if (s.t_max >= begin_s && s.t_max <= end_s) phase_rms += residual.back() * residual.back();
+  }
+  phase_rms = std::sqrt(phase_rms / double(in_span));
+  const double residual_ref = interpolate(t_all, residual, t_ref());
+  const double model_phi_c_ref = interpolate(t_all, model_phi_c, t_ref());
+
+  // --- Products ----------------------------------------------------------------------------
+  {
+    std::vector<std::int64_t> number;
+    std::vector<double> t, lambda, sra, cra, omega, correction, raw, model_abs, corrected;
+    for (std::size_t k = 0; k < spins.size(); ++k) {
+      const auto& s = spins[k];
+      number.push_back(s.number);
+      t.push_back(s.t_max);
+      lambda.push_back(spin::wrap_2pi(s.lambda) / degree);
+      sra.push_back(s.sra / degree);
+      cra.push_back(spin::wrap_2pi(s.cra) / degree);
+      omega.push_back(local_rate(k) / degree);
+      correction.push_back(s.timing_correction / degree);
+      corrected.push_back(residual[k] - residual_ref);
+      raw.push_back(corrected.back() + model_phi_c[k] - model_phi_c_ref);
+      model_abs.push_back(spin::wrap_2pi(s.model_phi_c) / degree);
+    }
+    auto table = std::make_shared<Table>();
+    table->add_column("spin", "", std::move(number))
+        .add_column("t_max_s", "s", std::move(t))
+        .add_column("lambda_deg", "deg", std::move(lambda))
+        .add_column("SRA_deg", "deg", std::move(sra))
+        .add_column("CRA_deg", "deg", std::move(cra))
+        .add_column("omega_s_deg_per_s", "deg/s", std::move(omega))
+        .add_column("timing_correction_deg", "deg", std::move(correction))
+        .add_column("delta_phi_c_deg", "deg", std::move(raw))
+        .add_column("model_phi_c_deg", "deg", std::move(model_abs))
+        .add_column("delta_phi_c_corrected_deg", "deg", std::move(corrected));
+    spin_phase.put(std::move(table));
+  }
+  {
+    auto table = std::make_shared<Table>();
+    table->add_column("degree", "", std::vector<std::int64_t>{degree_of_fit});
+    for (int i = 0; i <= degree_of_fit; ++i)
+      table->add_column(fmt::format("omega_s_a{}_{}", i, coefficient_unit_suffix(i)),
+                        coefficient_unit(i), std::vector<double>{fit.coefficients[std::size_t(i)]});
+    for (int i = 0; i <= degree_of_fit; ++i)
+      table->add_column(fmt::format("sigma_omega_s_a{}_{}", i, coefficient_unit_suffix(i)),
+                        coefficient_unit(i), std::vector<double>{fit.sigmas[std::size_t(i)]});
+    table->add_column("residual_rms_deg_per_s", "deg/s", std::vector<double>{fit.rms})
+        .add_column("phase_residual_rms_deg", "deg", std::vector<double>{phase_rms})
+        .add_column("fit_begin_s", "s", std::vector<double>{t_rate.front()})
+        .add_column("fit_end_s", "s", std::vector<double>{t_rate.back()})
+        .add_column("intervals", "", std::vector<std::int64_t>{std::int64_t(t_rate.size())})
+        .add_column("uncorrected_spins", "", std::vector<std::int64_t>{std::int64_t(uncorrected)});
+    spin_fit.put(std::move(table));
+  }
+  // SRA at t_ref from the nearest maximum and the fitted spin (as thesis eq. 3-25 does).
+  std::size_t nearest = 0;
+  for (std::size_t k = 1; k < spins.size(); ++k)
+    if (std::abs(spins[k].t_max - t_ref()) < std::abs(spins[nearest].t_max - t_ref())) nearest = k;
+  const double sra_ref =
+      spins[nearest].sra + (polynomial_integral(fit.coefficients, t_ref()) -
+                            polynomial_integral(fit.coefficients, spins[nearest].t_max)) *
+                               degree;
+  const double cra_ref = spin::wrap_2pi(cra_at(t_ref())) / degree;
+  const double sra_ref_deg = spin::wrap_2pi(sra_ref) / degree;
+  {
+    auto table = std::make_shared<Table>();
+    table->add_column("t_ref_s", "s", std::vector<double>{t_ref()})
+        .add_column("CRA_deg", "deg", std::vector<double>{cra_ref})
+        .add_column("SRA_deg", "deg", std::vector<double>{sra_ref_deg})
+        .add_column("omega_s_deg_per_s", "deg/s",
+                    std::vector<double>{polynomial(fit.coefficients, t_ref())})
+        .add_column("omega_c_deg_per_s", "deg/s", std::vector<double>{omega_c / degree})
+        .add_column("t0_s", "s", std::vector<double>{t0})
+        .add_column("CRA_t0_deg", "deg", std::vector<double>{cra_t0 / degree})
+        .add_column("phi_c_t0_deg", "deg", std::vector<double>{spin::wrap_2pi(phi_c_t0) / degree})
+        .add_column("SRA_from_spin", "", std::vector<std::int64_t>{spins[nearest].number});
+    rotation_angles.put(std::move(table));
+  }
+  context.info(
+      "omega_s = {:.4f} {:+.5e} t ... deg/s ({} intervals, RMS {:.4f} deg/s); phase "
+      "residual RMS {:.4f} deg; t_ref {} s: CRA {:.3f} deg, SRA {:.3f} deg",
+      fit.coefficients[0], fit.coefficients.size() > 1 ? fit.coefficients[1] : 0.0, t_rate.size(),
+      fit.rms, phase_rms, t_ref(), cra_ref, sra_ref_deg);
+}
+
+}  // namespace larmor::magnetometer
+
+LARMOR_STAGE(larmor::magnetometer::SpinPhase,
+             "magnetometer.spin_phase",
+             "Spin phase SRA, Euler spin rate omega_s and Delta phi_c from the magnetometer "
+             "maxima; CRA and SRA at a reference time");
