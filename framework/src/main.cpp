@@ -122,6 +122,24 @@ int main(int argc, char** argv) {
   describe->add_option("stage", stage_type, "stage type, e.g. telemetry.flight_folder")->required();
   add_common(*describe, common);
 
+  auto* simulate = app.add_subcommand(
+      "simulate",
+      "simulate a flight: runs the simulation pipeline (simulate-1978.yaml: field model,\n"
+      "trajectory, current sheets, magnetometer counts) on a scenario and writes the flight\n"
+      "folder (formats.md) with its truth files");
+  std::string scenario_file = "scenarios/poker-flat-1978.yaml";
+  std::string simulation_pipeline = "simulate-1978.yaml";
+  std::string flight_folder;
+  simulate->add_option("scenario", scenario_file,
+                       "scenario YAML (relative names are looked up in the pipeline folder too)")
+      ->capture_default_str();
+  simulate->add_option("--out", flight_folder, "flight folder to write")->required();
+  simulate->add_option("--pipeline", simulation_pipeline,
+                       "simulation pipeline; its stages 'flight' and 'sim' read the scenario")
+      ->capture_default_str();
+  simulate->add_option("--set", overrides, "override STAGE.PARAM=VALUE of the pipeline");
+  add_common(*simulate, common);
+
   auto* field = app.add_subcommand(
       "field",
       "evaluate a field model at points: reads year,lat_deg,lon_deg,height_m rows (decimal\n"
@@ -162,6 +180,26 @@ int main(int argc, char** argv) {
       auto registry = load_registry(common, false);
       return run_field_command(field_options, registry, std::cout, std::cerr);
     }
+    if (simulate->parsed()) {
+      // Names are tried as given, then in the project's pipeline folder.
+      const auto locate = [](const std::string& name) {
+        const auto in_folder = pipeline_folder() / name;
+        return fs::exists(name) || !fs::exists(in_folder) ? fs::absolute(name) : in_folder;
+      };
+      pipeline_file = locate(simulation_pipeline).string();
+      const auto scenario = locate(scenario_file).string();
+      if (!fs::exists(pipeline_file) || !fs::exists(scenario)) {
+        std::cerr << fmt::format("error: {} does not exist\n",
+                                 fs::exists(pipeline_file) ? scenario : pipeline_file);
+        return 2;
+      }
+      overrides.insert(overrides.begin(),
+                       {"flight.scenario=" + scenario, "sim.scenario=" + scenario,
+                        "sim.output_folder=" + fs::absolute(flight_folder).string()});
+      out_dir = (fs::absolute(flight_folder).parent_path() /
+                 (fs::path(flight_folder).filename().string() + ".run"))
+                    .string();
+    }
     auto registry = load_registry(common, false);
     auto pipeline = load_pipeline(pipeline_file, overrides, registry);
     if (!pipeline) return 2;
@@ -188,6 +226,9 @@ int main(int argc, char** argv) {
                                result.failed_stage, result.message, options.run_folder.string());
       return 1;
     }
+    if (simulate->parsed())
+      std::cout << fmt::format("flight folder: {}\n",
+                               fs::absolute(flight_folder).lexically_normal().string());
     std::cout << fmt::format("run folder: {}\n",
                              fs::absolute(options.run_folder).lexically_normal().string());
     return 0;

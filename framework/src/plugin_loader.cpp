@@ -79,6 +79,14 @@ fs::path executable_directory() {
 }
 }  // namespace
 
+fs::path pipeline_folder() {
+  std::error_code error;
+  for (const auto& candidate : {executable_directory() / LARMOR_INSTALL_PIPELINE_RELDIR,
+                                fs::path(LARMOR_SOURCE_PIPELINE_DIR)})
+    if (fs::is_directory(candidate, error)) return fs::weakly_canonical(candidate, error);
+  return {};
+}
+
 std::vector<fs::path> plugin_path(const std::vector<fs::path>& extra) {
   std::vector<fs::path> path;
   // The build tree keeps plugins beside bin/; an installed host under lib/larmor/plugins.

@@ -41,6 +41,10 @@ class StageRegistry {
   std::vector<std::filesystem::path> searched_;
 };
 
+// The folder of the project's pipelines: share/larmor/pipelines of an installation, else the
+// source tree's pipelines/ (a build tree). Empty when neither exists.
+std::filesystem::path pipeline_folder();
+
 // The default plugin path: the host's own folder, then LARMOR_PLUGIN_PATH, then `extra`.
 std::vector<std::filesystem::path> plugin_path(const std::vector<std::filesystem::path>& extra);
 

@@ -273,8 +273,11 @@ void SpinPhase::run(StageContext& context) {
   const auto& center_table = center.get();
   if (coning_table.rows() == 0) throw DataError("input 'coning' has no rows");
   if (center_table.rows() == 0) throw DataError("input 'center' has no rows");
+  // magnetometer.coning_center puts its least-squares estimate first, then the alternatives.
   if (center_table.rows() > 1)
-    context.warn("input 'center' has {} rows; using the first", center_table.rows());
+    context.info("input 'center' has {} rows; using the first ({})", center_table.rows(),
+                 center_table.has_column("method") ? center_table.strings("method")[0]
+                                                   : std::string("unnamed"));
   const double omega_c = required_value(coning_table, "coning", "omega_c_deg_per_s") * degree;
   const double rho_0 = required_value(coning_table, "coning", "rho_deg") * degree;
   const double rho_rate = required_value(coning_table, "coning", "rho_rate_deg_per_s") * degree;

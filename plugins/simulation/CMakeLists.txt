@@ -1,5 +1,6 @@
-set(SIMULATION_SOURCES plugin.cpp)
-set(SIMULATION_LIBRARIES)
-include(sources.cmake OPTIONAL)
-larmor_add_plugin(simulation SOURCES ${SIMULATION_SOURCES} LIBRARIES ${SIMULATION_LIBRARIES})
+# The simulation plugin: scenario reader, forward model, and the stages simulation.trajectory
+# and simulation.flight.
+larmor_add_plugin(simulation
+  SOURCES plugin.cpp scenario.cpp simulator.cpp stages.cpp
+  LIBRARIES yaml-cpp ${GeographicLib_LIBRARIES})
 install(TARGETS simulation LIBRARY DESTINATION ${LARMOR_INSTALL_PLUGIN_DIR})

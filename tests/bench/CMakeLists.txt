@@ -10,3 +10,10 @@ target_include_directories(bench_fieldmodels PRIVATE
 target_link_libraries(bench_fieldmodels PRIVATE
   larmor_test_support ${GeographicLib_LIBRARIES} benchmark::benchmark benchmark::benchmark_main)
 add_dependencies(bench_fieldmodels fieldmodels)
+
+# The simulation plugin's exact-count generator: simulated spins per second
+add_executable(bench_simulation bench_simulation.cpp)
+target_compile_definitions(bench_simulation PRIVATE LARMOR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_link_libraries(bench_simulation PRIVATE
+  larmor_test_support benchmark::benchmark benchmark::benchmark_main)
+add_dependencies(bench_simulation simulation fieldmodels)

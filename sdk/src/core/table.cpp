@@ -80,6 +80,20 @@ void Table::set_flags(std::vector<std::uint32_t> flags) {
   sized_ = true;
 }
 
+namespace {
+// Text with a separator, quote or line break is quoted as RFC 4180 says, so a label can never
+// shift the columns after it.
+void append_text_field(std::string& line, const std::string& text) {
+  if (text.find_first_of(",\"\n\r") == std::string::npos) {
+    line += text;
+    return;
+  }
+  line += '"';
+  for (char c : text) line += c == '"' ? std::string("\"\"") : std::string(1, c);
+  line += '"';
+}
+}  // namespace
+
 void Table::write(std::ostream& out) const {
   for (const auto& [key, value] : metadata) out << "# " << key << ": " << value << '\n';
   bool any_flag = always_write_flags;
@@ -98,7 +112,7 @@ void Table::write(std::ostream& out) const {
           [&](const auto& values) {
             using V = std::decay_t<decltype(values[0])>;
             if constexpr (std::is_same_v<V, std::string>)
-              line += values[r];
+              append_text_field(line, values[r]);
             else
               fmt::format_to(std::back_inserter(line), "{}", values[r]);
           },

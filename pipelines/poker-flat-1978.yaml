@@ -1,0 +1,69 @@
+# The 1978 Poker Flat flight end to end (the README's main job): simulate the flight with the
+# star sensor's attitude as truth (pipelines/scenarios/poker-flat-1978.yaml, Debian's IGRF-12
+# and the two field-aligned sheets of physics.md sec. 7), then reduce its magnetometer
+# telemetry as the thesis did (physics.md sec. 4-4.6) and score every result against truth
+# and against the thesis.
+#   larmor run pipelines/poker-flat-1978.yaml
+#   larmor run pipelines/poker-flat-1978.yaml --set igrf.use=fieldmodels.single_epoch_table \
+#     --set igrf.path=/data/igrf1975_IGRF2_epoch1975_n8.txt     # IGRF 1975 instead
+larmor: 1
+name: poker-flat-1978
+stages:
+  # The main field: one stage, swapped with --set igrf.use=... (the simulation and the
+  # reduction share it; the reduction does not know the sheets).
+  igrf:
+    use: fieldmodels.igrf
+
+  # --- The simulated flight -------------------------------------------------------------
+  scenario:
+    use: simulation.trajectory
+    with: { scenario: scenarios/poker-flat-1978.yaml }
+  sheet_down:  # 95-170 s, about 5e-6 A/m^2 into the ionosphere
+    use: fieldmodels.sheet_current
+    with: { t_enter_s: 95, t_exit_s: 170, J_A_per_m2: -5e-6 }
+    in: { main: igrf.model, trajectory: scenario.trajectory, flight: scenario.meta }
+  sheet_up:  # 170-220 s, about 4e-6 A/m^2 out of it
+    use: fieldmodels.sheet_current
+    with: { t_enter_s: 170, t_exit_s: 220, J_A_per_m2: 4e-6 }
+    in: { main: igrf.model, trajectory: scenario.trajectory, flight: scenario.meta }
+  field:
+    use: fieldmodels.composite
+    in: { main: igrf.model, perturbations: [sheet_down.perturbation, sheet_up.perturbation] }
+  flight:
+    use: simulation.flight
+    with: { scenario: scenarios/poker-flat-1978.yaml }
+    in: { field: field.model, trajectory: scenario.trajectory, flight: scenario.meta }
+
+  # --- The reduction (the same stages as reduce-flight.yaml) ------------------------------
+  timing:
+    use: magnetometer.light_time
+    in: { spins: flight.spins, flight: flight.meta, trajectory: flight.trajectory }
+  per_spin:
+    use: magnetometer.per_spin_elliptic
+    in: { spins: timing.spins, flight: flight.meta }
+  extrema:  # the thesis's extremum-polynomial method, for comparison
+    use: magnetometer.coning_extrema
+    in: { per_spin: per_spin.per_spin }
+  coning:
+    use: magnetometer.coning_fit
+    in: { per_spin: per_spin.per_spin }
+  theta_c:
+    use: magnetometer.theta_c
+    in: { per_spin: per_spin.per_spin, parameters: coning.parameters }
+  center:
+    use: magnetometer.coning_center
+    in: { theta_c: theta_c.theta_c, fit: theta_c.fit, model: igrf.model,
+          trajectory: flight.trajectory, flight: flight.meta }
+  spin:
+    use: magnetometer.spin_phase
+    in: { per_spin: per_spin.per_spin, coning: coning.parameters, center: center.center,
+          model: igrf.model, trajectory: flight.trajectory, flight: flight.meta }
+  approximation:
+    use: magnetometer.approximation_error
+  bias:
+    use: magnetometer.bias_sensitivity
+  summary:
+    use: report.summary
+    in: { per_spin: per_spin.per_spin, truth_spins: flight.truth_spins, coning: coning.parameters,
+          theta_c_fit: theta_c.fit, spin_fit: spin.spin_fit,
+          rotation_angles: spin.rotation_angles, center: center.center }

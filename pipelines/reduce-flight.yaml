@@ -1,0 +1,48 @@
+# A flight folder in the formats.md layout, reduced as the thesis did (physics.md sec. 4-4.6).
+# When the folder holds a simulator's truth_spins.csv, the summary scores every result against
+# it. The field model is Debian's IGRF-12 unless swapped.
+#   larmor run pipelines/reduce-flight.yaml --set flight.path=/data/my-flight
+#   larmor run pipelines/reduce-flight.yaml --set flight.path=/data/my-flight \
+#     --set igrf.use=fieldmodels.single_epoch_table --set igrf.path=/data/igrf1975.txt
+larmor: 1
+name: reduce-flight
+stages:
+  igrf:
+    use: fieldmodels.igrf
+  flight:  # the flight folder; the same id as poker-flat-1978.yaml's simulated flight
+    use: telemetry.flight_folder
+    with: { path: ../tests/data/example-flight }
+
+  # --- The reduction (the same stages as poker-flat-1978.yaml) ---------------------------
+  timing:
+    use: magnetometer.light_time
+    in: { spins: flight.spins, flight: flight.meta, trajectory: flight.trajectory }
+  per_spin:
+    use: magnetometer.per_spin_elliptic
+    in: { spins: timing.spins, flight: flight.meta }
+  extrema:  # the thesis's extremum-polynomial method, for comparison
+    use: magnetometer.coning_extrema
+    in: { per_spin: per_spin.per_spin }
+  coning:
+    use: magnetometer.coning_fit
+    in: { per_spin: per_spin.per_spin }
+  theta_c:
+    use: magnetometer.theta_c
+    in: { per_spin: per_spin.per_spin, parameters: coning.parameters }
+  center:
+    use: magnetometer.coning_center
+    in: { theta_c: theta_c.theta_c, fit: theta_c.fit, model: igrf.model,
+          trajectory: flight.trajectory, flight: flight.meta }
+  spin:
+    use: magnetometer.spin_phase
+    in: { per_spin: per_spin.per_spin, coning: coning.parameters, center: center.center,
+          model: igrf.model, trajectory: flight.trajectory, flight: flight.meta }
+  approximation:
+    use: magnetometer.approximation_error
+  bias:
+    use: magnetometer.bias_sensitivity
+  summary:
+    use: report.summary
+    in: { per_spin: per_spin.per_spin, truth_spins: flight.truth_spins, coning: coning.parameters,
+          theta_c_fit: theta_c.fit, spin_fit: spin.spin_fit,
+          rotation_angles: spin.rotation_angles, center: center.center }

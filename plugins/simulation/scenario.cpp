@@ -1,0 +1,305 @@
+#include "scenario.hpp"
+
+#include <fmt/format.h>
+#include <fmt/ranges.h>
+#include <yaml-cpp/yaml.h>
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include "larmor/context.hpp"
+#include "larmor/geo/time.hpp"
+#include "larmor/units.hpp"
+
+namespace larmor::simulation {
+
+namespace {
+
+using units::degree;
+
+// Reads one scenario file; keeps the file name so every message points at file:line:column.
+class Reader {
+ public:
+  explicit Reader(std::filesystem::path file) : file_(std::move(file)) {}
+
+  [[nodiscard]] std::string where(const YAML::Node& node) const {
+    const auto mark = node.Mark();
+    return mark.line < 0 ? file_.string()
+                         : fmt::format("{}:{}:{}", file_.string(), mark.line + 1, mark.column + 1);
+  }
+  [[noreturn]] void fail(const YAML::Node& node, const std::string& message) const {
+    throw DataError(fmt::format("{}: {}", where(node), message));
+  }
+
+  // A map whose keys must all be in `allowed`: a misspelt key is an error, not ignored.
+  YAML::Node map(const YAML::Node& parent,
+                 const std::string& key,
+                 const std::string& path,
+                 const std::vector<std::string>& allowed,
+                 bool required = true) const {
+    const YAML::Node node = parent[key];
+    if (!node) {
+      if (required) fail(parent, fmt::format("missing required map '{}{}'", path, key));
+      return node;
+    }
+    if (!node.IsMap()) fail(node, fmt::format("'{}{}' must be a map", path, key));
+    check_keys(node, path + key + ".", allowed);
+    return node;
+  }
+
+  void check_keys(const YAML::Node& node,
+                  const std::string& path,
+                  const std::vector<std::string>& allowed) const {
+    for (const auto& entry : node) {
+      const auto key = entry.first.as<std::string>();
+      if (std::find(allowed.begin(), allowed.end(), key) == allowed.end())
+        fail(entry.first, fmt::format("unknown key '{}{}': expected one of {}", path, key,
+                                      fmt::join(allowed, ", ")));
+    }
+  }
+
+  double number(const YAML::Node& parent,
+                const std::string& key,
+                const std::string& path,
+                std::optional<double> fallback = std::nullopt) const {
+    const YAML::Node node = parent[key];
+    if (!node) {
+      if (fallback) return *fallback;
+      fail(parent, fmt::format("missing required number '{}{}'", path, key));
+    }
+    return scalar_number(node, path + key);
+  }
+
+  double scalar_number(const YAML::Node& node, const std::string& name) const {
+    if (!node.IsScalar()) fail(node, fmt::format("'{}' must be a number", name));
+    double value = 0;
+    try {
+      value = node.as<double>();
+    } catch (const YAML::BadConversion&) {
+      fail(node, fmt::format("'{}' must be a number, got '{}'", name, node.Scalar()));
+    }
+    if (!std::isfinite(value))
+      fail(node, fmt::format("'{}' must be a finite number, got '{}'", name, node.Scalar()));
+    return value;
+  }
+
+  // A number with bounds (inclusive unless open), for the message "expected ...".
+  double bounded(const YAML::Node& parent,
+                 const std::string& key,
+                 const std::string& path,
+                 double low,
+                 double high,
+                 bool open_low = false,
+                 std::optional<double> fallback = std::nullopt) const {
+    const double value = number(parent, key, path, fallback);
+    const bool ok = (open_low ? value > low : value >= low) && value <= high;
+    if (!ok)
+      fail(parent[key] ? parent[key] : parent,
+           fmt::format("'{}{}' = {} is out of range: expected {}{}, {}]", path, key, value,
+                       open_low ? "(" : "[", low, high));
+    return value;
+  }
+
+  std::string text(const YAML::Node& parent, const std::string& key) const {
+    const YAML::Node node = parent[key];
+    if (!node) fail(parent, fmt::format("missing required text '{}'", key));
+    if (!node.IsScalar()) fail(node, fmt::format("'{}' must be a single value", key));
+    return node.Scalar();
+  }
+
+  // A polynomial written as a list of coefficients (or one number for a constant).
+  std::vector<double> polynomial(const YAML::Node& parent,
+                                 const std::string& key,
+                                 const std::string& path,
+                                 std::size_t max_terms) const {
+    const YAML::Node node = parent[key];
+    if (!node) fail(parent, fmt::format("missing required '{}{}'", path, key));
+    std::vector<double> terms;
+    if (node.IsScalar()) {
+      terms.push_back(scalar_number(node, path + key));
+    } else if (node.IsSequence() && node.size() > 0) {
+      for (std::size_t i = 0; i < node.size(); ++i)
+        terms.push_back(scalar_number(node[i], fmt::format("{}{}[{}]", path, key, i)));
+    } else {
+      fail(node, fmt::format("'{}{}' must be a number or a non-empty list of coefficients "
+                             "[c0, c1, ...]",
+                             path, key));
+    }
+    if (terms.size() > max_terms)
+      fail(node, fmt::format("'{}{}' has {} coefficients: expected at most {} (the attitude "
+                             "model is {} in time)",
+                             path, key, terms.size(), max_terms,
+                             max_terms == 2 ? "linear" : "polynomial"));
+    return terms;
+  }
+
+  FlightMeta::Station position(const YAML::Node& parent, const std::string& key) const {
+    const auto node = map(parent, key, "", {"lat_deg", "lon_deg", "height_m"});
+    return {bounded(node, "lat_deg", key + ".", -90, 90),
+            bounded(node, "lon_deg", key + ".", -360, 360),
+            bounded(node, "height_m", key + ".", -1e4, 1e5)};
+  }
+
+ private:
+  std::filesystem::path file_;
+};
+
+}  // namespace
+
+double Scenario::trajectory_first_s() const {
+  return std::max(0.0, std::floor(data_begin_rx_s - margin_s));
+}
+double Scenario::trajectory_last_s() const {
+  return std::ceil(data_end_rx_s + margin_s);
+}
+
+Scenario read_scenario(const std::filesystem::path& file) {
+  Scenario s;
+  s.file = file;
+  {
+    std::ifstream in(file);
+    if (!in) throw DataError(fmt::format("{}: cannot open scenario file", file.string()));
+    std::ostringstream buffer;
+    buffer << in.rdbuf();
+    s.text = buffer.str();
+  }
+  YAML::Node root;
+  try {
+    root = YAML::Load(s.text);
+  } catch (const YAML::ParserException& e) {
+    throw DataError(fmt::format("{}:{}:{}: YAML syntax: {}", file.string(), e.mark.line + 1,
+                                e.mark.column + 1, e.msg));
+  }
+  const Reader r(file);
+  if (!root.IsMap())
+    throw DataError(fmt::format("{}: expected a map of scenario keys", file.string()));
+  if (root["sheets"])
+    r.fail(root["sheets"],
+           "'sheets' is not a scenario key: current sheets belong to the field model, so add "
+           "fieldmodels.sheet_current stages on simulation.trajectory's outputs and a "
+           "fieldmodels.composite, and feed its model to simulation.flight's 'field' input "
+           "(pipelines/simulate-1978.yaml)");
+  r.check_keys(root, "",
+               {"name", "launch_utc", "site", "station", "trajectory", "attitude", "magnetometer",
+                "telemetry", "seed", "numerics"});
+
+  s.name = r.text(root, "name");
+  s.launch_utc = r.text(root, "launch_utc");
+  try {
+    (void)geo::FlightClock(s.launch_utc);
+  } catch (const std::invalid_argument& error) {
+    r.fail(root["launch_utc"], fmt::format("launch_utc: {}", error.what()));
+  }
+  const auto site = r.position(root, "site");
+  s.site = {site.lat_deg * degree, site.lon_deg * degree, site.height_m};
+  s.station = r.position(root, "station");
+
+  // Trajectory (physics.md sec. 7).
+  const auto tr = r.map(root, "trajectory", "",
+                        {"apogee_time_s", "apogee_height_m", "azimuth_deg",
+                         "horizontal_speed_m_per_s", "margin_s", "row_interval_s"});
+  s.apogee_time_s = r.bounded(tr, "apogee_time_s", "trajectory.", 0, 1e5, true);
+  s.apogee_height_m = r.bounded(tr, "apogee_height_m", "trajectory.", site.height_m, 1e8, true);
+  s.azimuth = r.bounded(tr, "azimuth_deg", "trajectory.", -360, 360) * degree;
+  s.horizontal_speed_m_per_s = r.bounded(tr, "horizontal_speed_m_per_s", "trajectory.", 0, 1e4);
+  s.margin_s = r.bounded(tr, "margin_s", "trajectory.", 0, 1e4, false, 10.0);
+  s.row_interval_s = r.bounded(tr, "row_interval_s", "trajectory.", 0, 60, true, 1.0);
+
+  // Attitude (physics.md sec. 3): RA/DE of C and rho linear in t, omega_c constant,
+  // omega_s a polynomial in (t - t_ref), CRA and SRA at t_ref.
+  const auto at = r.map(root, "attitude", "",
+                        {"t_ref_s", "RA_C_deg", "DE_C_deg", "rho_deg", "omega_c_deg_per_s",
+                         "omega_s_deg_per_s", "CRA_ref_deg", "SRA_ref_deg"});
+  auto& a = s.attitude;
+  a.t_ref_s = r.number(at, "t_ref_s", "attitude.");
+  auto linear = [&](const std::string& key, double& value_ref, double& rate) {
+    auto c = r.polynomial(at, key, "attitude.", 2);
+    c.resize(2, 0.0);
+    value_ref = (c[0] + c[1] * a.t_ref_s) * degree;
+    rate = c[1] * degree;
+  };
+  linear("RA_C_deg", a.coning_center_ra_ref, a.coning_center_ra_rate);
+  linear("DE_C_deg", a.coning_center_de_ref, a.coning_center_de_rate);
+  linear("rho_deg", a.coning_angle_ref, a.coning_angle_rate);
+  a.coning_rate = r.number(at, "omega_c_deg_per_s", "attitude.") * degree;
+  for (double c : r.polynomial(at, "omega_s_deg_per_s", "attitude.", 8))
+    a.spin_rate_coefficients.push_back(c * degree);
+  a.coning_rotation_ref = r.number(at, "CRA_ref_deg", "attitude.") * degree;
+  a.spin_rotation_ref = r.number(at, "SRA_ref_deg", "attitude.") * degree;
+
+  // Magnetometer (sec. 4, 4.1).
+  const auto mag = r.map(root, "magnetometer", "", {"K_Hz_per_nT", "f_R_Hz", "f_ref_Hz", "bias"});
+  auto& m = s.magnetometer;
+  m.K_Hz_per_nT = r.bounded(mag, "K_Hz_per_nT", "magnetometer.", 0, 1e3, true);
+  m.f_R_Hz = r.bounded(mag, "f_R_Hz", "magnetometer.", 0, 1e12, true);
+  const auto f_ref = mag["f_ref_Hz"];
+  if (!f_ref)
+    r.fail(mag, "missing required 'magnetometer.f_ref_Hz': expected a level in Hz or 'midway'");
+  s.f_ref_where = r.where(f_ref);
+  if (!(f_ref.IsScalar() && f_ref.Scalar() == "midway"))
+    m.f_ref_Hz = r.bounded(mag, "f_ref_Hz", "magnetometer.", 0, 1e9, true);
+  const auto bias = r.map(mag, "bias", "magnetometer.",
+                          {"B0_nT", "gamma_deg", "psi0_deg", "sigma_B0_nT", "sigma_gamma_deg"});
+  const std::string bp = "magnetometer.bias.";
+  m.bias = {r.bounded(bias, "B0_nT", bp, 0, 1e6), r.bounded(bias, "gamma_deg", bp, -90, 90),
+            r.bounded(bias, "psi0_deg", bp, -360, 360),
+            r.bounded(bias, "sigma_B0_nT", bp, 0, 1e6, false, 0.0),
+            r.bounded(bias, "sigma_gamma_deg", bp, 0, 90, false, 0.0)};
+
+  // Telemetry: data window and dropouts, in receiver time.
+  const auto tel = r.map(root, "telemetry", "", {"data_window_rx_s", "dropouts"});
+  const auto window = tel["data_window_rx_s"];
+  if (!window || !window.IsSequence() || window.size() != 2)
+    r.fail(window ? window : tel,
+           "'telemetry.data_window_rx_s' must be a list [begin, end] of receiver times in s");
+  s.data_begin_rx_s = r.scalar_number(window[0], "telemetry.data_window_rx_s[0]");
+  s.data_end_rx_s = r.scalar_number(window[1], "telemetry.data_window_rx_s[1]");
+  if (!(s.data_begin_rx_s > 0 && s.data_end_rx_s > s.data_begin_rx_s))
+    r.fail(window, fmt::format("'telemetry.data_window_rx_s' = [{}, {}]: expected 0 < begin < end",
+                               s.data_begin_rx_s, s.data_end_rx_s));
+  if (s.data_end_rx_s + s.margin_s >= 2 * s.apogee_time_s)
+    r.fail(window, fmt::format("'telemetry.data_window_rx_s' ends at {} s: the trajectory (with "
+                               "margin_s {} s) must end before the payload falls back to the "
+                               "site height at {} s",
+                               s.data_end_rx_s, s.margin_s, 2 * s.apogee_time_s));
+  // `dropouts:` left empty means none.
+  if (const auto drops = tel["dropouts"]; drops && !drops.IsNull()) {
+    if (!drops.IsSequence()) r.fail(drops, "'telemetry.dropouts' must be a list of maps");
+    for (std::size_t i = 0; i < drops.size(); ++i) {
+      const auto d = drops[i];
+      const std::string path = fmt::format("telemetry.dropouts[{}].", i);
+      if (!d.IsMap()) r.fail(d, fmt::format("'{}' must be a map", path));
+      r.check_keys(d, path, {"start_rx_s", "duration_s", "duration_spins"});
+      Scenario::Dropout drop;
+      drop.where = r.where(d);
+      drop.start_rx_s = r.bounded(d, "start_rx_s", path, s.data_begin_rx_s, s.data_end_rx_s);
+      if (d["duration_s"].IsDefined() == d["duration_spins"].IsDefined())
+        r.fail(d, fmt::format("'{}' needs exactly one of duration_s and duration_spins", path));
+      if (d["duration_s"]) drop.duration_s = r.bounded(d, "duration_s", path, 0, 1e4, true);
+      if (d["duration_spins"])
+        drop.duration_spins = r.bounded(d, "duration_spins", path, 0, 1e5, true);
+      s.dropouts.push_back(drop);
+    }
+  }
+
+  const auto seed = root["seed"];
+  if (!seed) r.fail(root, "missing required 'seed' (a non-negative integer)");
+  try {
+    s.seed = seed.as<std::uint64_t>();
+  } catch (const YAML::BadConversion&) {
+    r.fail(seed, fmt::format("'seed' must be a non-negative integer, got '{}'",
+                             seed.IsScalar() ? seed.Scalar() : "a map or list"));
+  }
+
+  if (const auto num =
+          r.map(root, "numerics", "", {"field_step_s", "search_steps_per_spin"}, false)) {
+    s.field_step_s = r.bounded(num, "field_step_s", "numerics.", 0, 1, false, s.field_step_s);
+    s.search_steps_per_spin = static_cast<std::int64_t>(
+        r.bounded(num, "search_steps_per_spin", "numerics.", 16, 4096, false, 64.0));
+  }
+  return s;
+}
+
+}  // namespace larmor::simulation

@@ -1,0 +1,133 @@
+// simulation.trajectory and simulation.flight: a simulated flight from a scenario file.
+//
+// The split keeps current sheets in the pipeline: simulation.trajectory makes the scenario's
+// flight metadata and trajectory, fieldmodels.sheet_current places sheets on that trajectory,
+// fieldmodels.composite adds them to the main field, and simulation.flight runs the forward
+// model in that field (pipelines/simulate-1978.yaml). simulation.flight checks that a connected
+// trajectory and flight came from the same scenario, so the sheets sit where the payload flies.
+
+#include <chrono>
+#include <cmath>
+
+#include "larmor/sdk.hpp"
+#include "scenario.hpp"
+#include "simulator.hpp"
+
+namespace larmor::simulation {
+
+namespace {
+
+Scenario load(const Param<Path>& scenario, StageContext& context) {
+  auto s = read_scenario(scenario().value);
+  context.record_input_file(scenario().value);
+  return s;
+}
+
+}  // namespace
+
+class SimulatedTrajectory final : public Stage {
+ public:
+  Output<FlightMeta> meta{
+      this, "meta", "flight metadata of the scenario (f_ref_Hz only if the scenario fixes it)"};
+  Output<Trajectory> trajectory{this, "trajectory",
+                                "t_s, lat_deg, lon_deg, height_m at the scenario's row interval"};
+  Param<Path> scenario{this, {.name = "scenario", .doc = "scenario YAML file"}};
+
+  void run(StageContext& context) override {
+    const auto s = load(scenario, context);
+    auto track = make_trajectory(s);
+    context.info("scenario '{}': trajectory {}-{} s, {} rows", s.name, track->first_time_s(),
+                 track->last_time_s(), track->rows());
+    meta.put(make_meta(s, s.magnetometer.f_ref_Hz));
+    trajectory.put(std::move(track));
+  }
+};
+
+class SimulatedFlightStage final : public Stage {
+ public:
+  Input<FieldModel> field{this, "field",
+                          "the field the payload flies through (main field, "
+                          "possibly a composite with sheets)"};
+  Input<Trajectory> trajectory_in{
+      this, "trajectory",
+      "simulation.trajectory's trajectory of the same scenario (optional; checked)", true};
+  Input<FlightMeta> flight_in{
+      this, "flight",
+      "simulation.trajectory's flight metadata of the same scenario (optional; "
+      "checked)",
+      true};
+  Output<FlightMeta> meta{this, "meta", "flight.yaml of the simulated flight (with f_ref_Hz)"};
+  Output<Trajectory> trajectory{this, "trajectory", "trajectory.csv of the simulated flight"};
+  Output<SpinCounts> spins{this, "spins",
+                           "magnetometer_spins.csv as telemetry.flight_folder reads it: spin, "
+                           "t1_rx_s, R1, R2, C1, C2"};
+  Output<Table> truth_spins{this, "truth_spins",
+                            "truth per spin (formats.md): spin, t_max_s, t_mid_s, Bg_nT, "
+                            "theta_deg, theta_c_deg, phi_c_deg, SRA_deg, CRA_deg, rho_deg, "
+                            "RA_C_deg, DE_C_deg, Bg_mid_nT, theta_mid_deg"};
+  Param<Path> scenario{this, {.name = "scenario", .doc = "scenario YAML file"}};
+  Param<Path> output_folder{
+      this,
+      {.name = "output_folder",
+       .doc = "also write the flight folder (formats.md) with truth_spins.csv and "
+              "truth_params.yaml here; complete or absent, never half-written",
+       .optional = true}};
+
+  void run(StageContext& context) override {
+    const auto start = std::chrono::steady_clock::now();
+    const auto s = load(scenario, context);
+    const auto expected = make_trajectory(s);
+    if (trajectory_in.connected()) check_same_trajectory(trajectory_in.get(), *expected, s);
+    if (flight_in.connected() &&
+        (flight_in->launch_utc != s.launch_utc || flight_in->name != s.name))
+      throw DataError(fmt::format(
+          "input 'flight' is flight '{}' launched {}, but scenario {} is '{}' launched {}: "
+          "expected simulation.trajectory's meta of the same scenario",
+          flight_in->name, flight_in->launch_utc, s.file.string(), s.name, s.launch_utc));
+
+    auto result = simulate(s, field.get(), context);
+    if (output_folder.get()) {
+      const auto folder = output_folder().value;
+      result.spins->metadata["source"] = (folder / "magnetometer_spins.csv").string();
+      result.trajectory->metadata["source"] = (folder / "trajectory.csv").string();
+      write_flight_folder(result, folder);
+      context.info("wrote flight folder {}", folder.string());
+    }
+    context.info("simulation.flight of scenario '{}' took {:.3f} s", s.name,
+                 std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+    meta.put(result.meta);
+    trajectory.put(result.trajectory);
+    spins.put(result.spins);
+    truth_spins.put(result.truth);
+  }
+
+ private:
+  static void check_same_trajectory(const Trajectory& given,
+                                    const Trajectory& expected,
+                                    const Scenario& s) {
+    bool same = given.rows() == expected.rows();
+    for (const char* name : {"t_s", "lat_deg", "lon_deg", "height_m"}) {
+      if (!same) break;
+      const auto a = given.doubles(name), b = expected.doubles(name);
+      for (std::size_t i = 0; i < a.size() && same; ++i)
+        same = std::abs(a[i] - b[i]) <= 1e-9 * std::max(1.0, std::abs(b[i]));
+    }
+    if (!same)
+      throw DataError(fmt::format(
+          "input 'trajectory' ({} rows, {}-{} s) is not scenario {}'s trajectory ({} rows, "
+          "{}-{} s): expected simulation.trajectory's output for the same scenario, so that "
+          "sheets placed on it sit where the simulated payload flies",
+          given.rows(), given.rows() ? given.first_time_s() : 0.0,
+          given.rows() ? given.last_time_s() : 0.0, s.file.string(), expected.rows(),
+          expected.first_time_s(), expected.last_time_s()));
+  }
+};
+
+}  // namespace larmor::simulation
+
+LARMOR_STAGE(larmor::simulation::SimulatedTrajectory,
+             "simulation.trajectory",
+             "Flight metadata and trajectory of a simulation scenario (physics.md sec. 7)");
+LARMOR_STAGE(larmor::simulation::SimulatedFlightStage,
+             "simulation.flight",
+             "Simulated flight from a scenario: exact RLCD counts, light time, dropouts, truth");
