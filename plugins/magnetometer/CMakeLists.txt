@@ -12,5 +12,6 @@ larmor_add_plugin(magnetometer
     spin_phase.cpp
     approximation_error.cpp
     bias_sensitivity.cpp
+    coned_spin.cpp
   LIBRARIES Ceres::ceres)
 install(TARGETS magnetometer LIBRARY DESTINATION ${LARMOR_INSTALL_PLUGIN_DIR})

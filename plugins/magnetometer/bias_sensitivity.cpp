@@ -24,6 +24,9 @@
 // Closed form: the first-order numbers follow from the sec. 4.2 equations alone (rho = 0):
 // (X, k^2) of the true bias solved for (Bg, theta) with the perturbed bias; reported beside the
 // simulated ones.
+//
+// The exact coned-spin model (payload, f_ref, one spin per coning phase, branch choice) is
+// coned_spin.hpp, shared with magnetometer.approximation_error.
 
 #include <Eigen/Dense>
 #include <algorithm>
@@ -34,122 +37,22 @@
 #include <string>
 #include <vector>
 
-#include "larmor/physics/attitude.hpp"
+#include "coned_spin.hpp"
 #include "larmor/physics/inversion.hpp"
 #include "larmor/physics/magnetometer.hpp"
-#include "larmor/physics/rlcd.hpp"
 #include "larmor/sdk.hpp"
 #include "larmor/units.hpp"
 
 namespace larmor::magnetometer {
 
+using coned::coned_spin;
+using coned::ConedPayload;
+using coned::nearest_branch;
+using coned::reference_level_Hz;
+
 namespace {
 
 using larmor::units::degree;
-
-// --- Exact model of one spin of a coning payload in a steady field --------------------------
-// (The same helper is in approximation_error.cpp: each stage file stands alone.)
-
-struct ConedPayload {
-  double Bg_nT = 0;
-  double theta_c = 0;  // angle(field tail, C), rad
-  double rho = 0;      // coning half-angle, rad
-  double omega_c = 0;  // coning rate, rad/s (> 0)
-  double omega_s = 0;  // Euler spin rate, rad/s (> 0)
-  physics::ScalarMagnetometer magnetometer;
-  double f_R_Hz = 1e6;
-  double level_Hz = 0;  // f_ref
-
-  // The field's tail in K at phi_c = 0. With CRA(t) = 90 deg + omega_c t,
-  // cos theta = cos theta_c cos rho - sin theta_c sin rho cos(omega_c t): theta is at its
-  // maximum at t = 0, so the coning phase of time t is omega_c t.
-  [[nodiscard]] Eigen::Vector3d tail_K() const {
-    return {std::sin(theta_c), 0.0, std::cos(theta_c)};
-  }
-  [[nodiscard]] double coning_rotation(double t) const {
-    return std::numbers::pi / 2 + omega_c * t;
-  }
-  [[nodiscard]] double theta_at(double t) const {
-    return physics::angle_between(tail_K(),
-                                  physics::spin_axis_in_coning_frame(rho, coning_rotation(t)));
-  }
-  // The magnetometer's apparent spin period (physics.md sec. 4.1).
-  [[nodiscard]] double apparent_period_s() const {
-    return 2 * std::numbers::pi / (omega_s + omega_c * std::cos(rho));
-  }
-};
-
-// f_ref = lo + fraction (hi - lo), lo the largest per-spin minimum and hi the smallest per-spin
-// maximum of f over the coning cycle, from the no-coning closed form at theta in
-// [theta_c - rho, theta_c + rho] (the per-spin extremes of the exact model differ from it by
-// far less than hi - lo).
-double reference_level_Hz(const ConedPayload& p, double fraction) {
-  double lo = 0, hi = 1e300;
-  const int n = 200;
-  for (int i = 0; i <= n; ++i) {
-    const double theta = p.theta_c - p.rho + 2 * p.rho * i / n;
-    const double X = physics::peak_X_nT2(p.Bg_nT, theta, p.magnetometer.bias);
-    const double m = physics::modulus_k2(p.Bg_nT, theta, p.magnetometer.bias);
-    hi = std::min(hi, p.magnetometer.K_Hz_per_nT * std::sqrt(X));
-    lo = std::max(lo, p.magnetometer.K_Hz_per_nT * std::sqrt(X * (1 - m)));
-  }
-  if (!(lo < hi))
-    throw DataError(fmt::format(
-        "no fixed f_ref is crossed by every spin: largest minimum {} Hz >= smallest maximum {} Hz",
-        lo, hi));
-  return lo + fraction * (hi - lo);
-}
-
-struct ConedSpin {
-  physics::SpinCounts counts;  // unfloored
-  double t1_s = 0, t2_s = 0, t3_s = 0;
-  double t_peak_s = 0;  // true time of the maximum of f
-  double t_max_s = 0;   // the middle of the high half, t1 + R1 / (2 f_R), as a reduction measures
-};
-
-// One spin placed so that f peaks (to first order) at the given coning phase (rad): the spin
-// rotation angle at that time is set so that the field head's body azimuth meets the bias
-// azimuth (physics.md sec. 4.5), then the exact f(t) is counted around it.
-ConedSpin coned_spin(const ConedPayload& p, double coning_phase) {
-  const double t_target = coning_phase / p.omega_c;
-  const Eigen::Vector3d B_K = -p.Bg_nT * p.tail_K();
-  const physics::AttitudeAngles at_target{p.coning_rotation(t_target), p.rho, 0.0};
-  const Eigen::Vector3d B_P = physics::precessing_to_coning(at_target).transpose() * B_K;
-  const double sra_target = physics::azimuth(B_P) - p.magnetometer.bias.azimuth();
-  auto f = [&](double t) {
-    const physics::AttitudeAngles angles{p.coning_rotation(t), p.rho,
-                                         sra_target + p.omega_s * (t - t_target)};
-    return p.magnetometer.frequency_Hz(physics::body_to_coning(angles).transpose() * B_K);
-  };
-  const double T = p.apparent_period_s();
-  physics::RlcdSettings settings;
-  settings.level_Hz = p.level_Hz;
-  settings.reference_frequency_Hz = p.f_R_Hz;
-  settings.search_step_s = T / 128;
-  settings.t_begin_s = t_target - 0.75 * T;
-  settings.t_end_s = t_target + 1.25 * T;
-  for (const auto& spin : physics::count_spins(f, settings)) {
-    if (spin.t1_s <= t_target && t_target <= spin.t2_s) {
-      ConedSpin out;
-      out.counts = {spin.R1_real, spin.R2_real, spin.C1_real, spin.C2_real};
-      out.t1_s = spin.t1_s;
-      out.t2_s = spin.t2_s;
-      out.t3_s = spin.t3_s;
-      out.t_peak_s = spin.t_peak_s;
-      out.t_max_s = spin.t1_s + spin.R1_real / (2 * p.f_R_Hz);
-      return out;
-    }
-  }
-  throw DataError(fmt::format("no complete spin around coning phase {} deg (f_ref {} Hz)",
-                              coning_phase / degree, p.level_Hz));
-}
-
-// The branch nearest the expected theta (the plus branch for the 1978 geometry).
-physics::FieldBranch nearest_branch(const physics::SpinInversion& inversion, double theta) {
-  return std::abs(inversion.plus.theta - theta) <= std::abs(inversion.minus.theta - theta)
-             ? inversion.plus
-             : inversion.minus;
-}
 
 // --- One coning cycle of spins, inverted with a trial bias ----------------------------------
 

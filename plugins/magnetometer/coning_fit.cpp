@@ -362,17 +362,16 @@ void ConingFit::run(StageContext& context) {
   p.sigma_theta_c_rate = std::sqrt(reported(5, 5));
 
   // Residuals against the per-window model (the one-line theta_c in `p` differs from the
-  // windows' lines when there are several).
-  std::vector<double> out_t, out_theta, out_model, out_residual;
-  for (std::size_t i = 0; i < n; ++i) {
-    const std::size_t k = window_of[i];
-    const double model = coning::theta_of(theta_c[k][0] + theta_c[k][1] * (s.t[i] - t_window[k]),
-                                          p.rho(s.t[i]), omega * (s.t[i] - p.t0));
-    out_t.push_back(s.t[i]);
-    out_theta.push_back(s.theta[i] / degree);
-    out_model.push_back(model / degree);
-    out_residual.push_back((s.theta[i] - model) / degree);
-  }
+  // windows' lines when there are several). The reported RMS is the fit's own, from sum_sq.
+  double table_rms = 0;
+  auto residual_table = coning::residuals_table(
+      s,
+      [&](std::size_t i) {
+        const std::size_t k = window_of[i];
+        return coning::theta_of(theta_c[k][0] + theta_c[k][1] * (s.t[i] - t_window[k]),
+                                p.rho(s.t[i]), omega * (s.t[i] - p.t0));
+      },
+      table_rms);
   const double rms = std::sqrt(sum_sq / double(n));
   context.info(
       "{} spins, {} theta_c window(s), {} iterations: omega_c = {:.4f} +- {:.4f} deg/s, rho = "
@@ -390,12 +389,6 @@ void ConingFit::run(StageContext& context) {
   table->metadata["iterations"] = fmt::format("{}", summary.iterations.size());
   parameters.put(std::move(table));
 
-  auto residual_table = std::make_shared<Table>();
-  residual_table->add_column("spin", "", std::vector<std::int64_t>(s.spin));
-  residual_table->add_column("t_mid_s", "s", std::move(out_t));
-  residual_table->add_column("theta_deg", "deg", std::move(out_theta));
-  residual_table->add_column("theta_model_deg", "deg", std::move(out_model));
-  residual_table->add_column("residual_deg", "deg", std::move(out_residual));
   residuals.put(std::move(residual_table));
 
   auto window_table = std::make_shared<Table>();

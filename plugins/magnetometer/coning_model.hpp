@@ -202,13 +202,15 @@ inline Parameters read_parameters(const Table& table) {
   return p;
 }
 
-// Per-spin residuals of theta against a parameter set (t_mid_s, theta_deg, theta_model_deg,
-// residual_deg = theta - model). Returns the table; `rms` receives the RMS residual (rad).
-inline std::shared_ptr<Table> residuals_table(const Series& s, const Parameters& p, double& rms) {
+// Per-spin residuals of theta against a model (spin, t_mid_s, theta_deg, theta_model_deg,
+// residual_deg = theta - model), `model_theta(i)` being the model's theta (rad) for row i of
+// the series. Returns the table; `rms` receives the RMS residual (rad).
+template <class Model>
+std::shared_ptr<Table> residuals_table(const Series& s, const Model& model_theta, double& rms) {
   std::vector<double> t, theta, model, residual;
   double sum = 0;
   for (std::size_t i = 0; i < s.size(); ++i) {
-    const double m = p.theta(s.t[i]);
+    const double m = model_theta(i);
     t.push_back(s.t[i]);
     theta.push_back(s.theta[i] / degree);
     model.push_back(m / degree);
@@ -223,6 +225,12 @@ inline std::shared_ptr<Table> residuals_table(const Series& s, const Parameters&
   table->add_column("theta_model_deg", "deg", std::move(model));
   table->add_column("residual_deg", "deg", std::move(residual));
   return table;
+}
+
+// The same against a parameter set.
+inline std::shared_ptr<Table> residuals_table(const Series& s, const Parameters& p, double& rms) {
+  return residuals_table(
+      s, [&](std::size_t i) { return p.theta(s.t[i]); }, rms);
 }
 
 }  // namespace larmor::magnetometer::coning
