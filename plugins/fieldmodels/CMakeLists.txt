@@ -20,6 +20,7 @@ larmor_add_plugin(fieldmodels
     cof.cpp
     geographiclib_model.cpp
     casacore_igrf.cpp
+    model_file.cpp
     dipole.cpp
     sheet_current.cpp
     uniform_perturbation.cpp

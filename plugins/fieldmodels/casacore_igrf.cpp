@@ -10,12 +10,11 @@
 #include "casacore_igrf_table.hpp"
 #include "coefficient_text.hpp"
 #include "larmor/sdk.hpp"
+#include "readers.hpp"
 #include "spherical_harmonic_model.hpp"
 
 namespace larmor::fieldmodels {
 namespace {
-
-std::shared_ptr<FieldModel> read_casacore_igrf(const std::filesystem::path& table, bool strict);
 
 class CasacoreIgrf final : public Stage {
  public:
@@ -61,6 +60,8 @@ int degree_of_count(std::size_t count) {
   const int n = static_cast<int>(std::lround(std::sqrt(static_cast<double>(count) + 1.0))) - 1;
   return n >= 1 && static_cast<std::size_t>(n * (n + 2)) == count ? n : -1;
 }
+
+}  // namespace
 
 std::shared_ptr<FieldModel> read_casacore_igrf(const std::filesystem::path& table, bool strict) {
   casacore_igrf::Table contents;
@@ -114,7 +115,6 @@ std::shared_ptr<FieldModel> read_casacore_igrf(const std::filesystem::path& tabl
       std::move(info), 6371.2e3, piecewise_linear_segments(epochs, fields, secular_variation));
 }
 
-}  // namespace
 }  // namespace larmor::fieldmodels
 
 LARMOR_STAGE(larmor::fieldmodels::CasacoreIgrf,

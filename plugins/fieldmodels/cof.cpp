@@ -6,12 +6,11 @@
 
 #include "coefficient_text.hpp"
 #include "larmor/sdk.hpp"
+#include "readers.hpp"
 #include "spherical_harmonic_model.hpp"
 
 namespace larmor::fieldmodels {
 namespace {
-
-std::shared_ptr<FieldModel> read_cof(const std::filesystem::path& file, bool strict);
 
 class Cof final : public Stage {
  public:
@@ -36,6 +35,8 @@ class Cof final : public Stage {
 };
 
 constexpr std::size_t kColumns = 6;  // n m g h gdot hdot
+
+}  // namespace
 
 std::shared_ptr<FieldModel> read_cof(const std::filesystem::path& file, bool strict) {
   const auto lines = read_lines(file);
@@ -99,7 +100,6 @@ std::shared_ptr<FieldModel> read_cof(const std::filesystem::path& file, bool str
       std::vector<TimeSegment>{{*epoch, {main_field, secular_variation}}});
 }
 
-}  // namespace
 }  // namespace larmor::fieldmodels
 
 LARMOR_STAGE(larmor::fieldmodels::Cof,

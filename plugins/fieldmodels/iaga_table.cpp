@@ -11,12 +11,11 @@
 
 #include "coefficient_text.hpp"
 #include "larmor/sdk.hpp"
+#include "readers.hpp"
 #include "spherical_harmonic_model.hpp"
 
 namespace larmor::fieldmodels {
 namespace {
-
-std::shared_ptr<FieldModel> read_iaga_table(const std::filesystem::path& file, bool strict);
 
 class IagaTable final : public Stage {
  public:
@@ -62,6 +61,8 @@ std::string model_name(const std::filesystem::path& file) {
   if (std::regex_match(name, match, generation)) return "IGRF-" + match[1].str();
   return file.stem().string();
 }
+
+}  // namespace
 
 std::shared_ptr<FieldModel> read_iaga_table(const std::filesystem::path& file, bool strict) {
   const auto lines = read_lines(file);
@@ -178,7 +179,6 @@ std::shared_ptr<FieldModel> read_iaga_table(const std::filesystem::path& file, b
       std::move(info), 6371.2e3, piecewise_linear_segments(epochs, fields, secular_variation));
 }
 
-}  // namespace
 }  // namespace larmor::fieldmodels
 
 LARMOR_STAGE(larmor::fieldmodels::IagaTable,

@@ -9,17 +9,11 @@
 
 #include "coefficient_text.hpp"
 #include "larmor/sdk.hpp"
+#include "readers.hpp"
 #include "spherical_harmonic_model.hpp"
 
 namespace larmor::fieldmodels {
 namespace {
-
-struct ValidityYears {
-  std::optional<double> from, to;
-};
-std::shared_ptr<FieldModel> read_single_epoch_table(const std::filesystem::path& file,
-                                                    ValidityYears validity,
-                                                    bool strict);
 
 class SingleEpochTable final : public Stage {
  public:
@@ -59,6 +53,8 @@ const std::vector<std::vector<std::string_view>> kColumnSets = {
     {"n", "m", "g", "h"},
     {"n", "m", "g", "h", "gdot", "hdot"},
     {"n", "m", "g", "h", "gdot", "hdot", "gddot", "hddot"}};
+
+}  // namespace
 
 std::shared_ptr<FieldModel> read_single_epoch_table(const std::filesystem::path& file,
                                                     ValidityYears validity,
@@ -184,7 +180,6 @@ std::shared_ptr<FieldModel> read_single_epoch_table(const std::filesystem::path&
                                                   std::vector<TimeSegment>{std::move(segment)});
 }
 
-}  // namespace
 }  // namespace larmor::fieldmodels
 
 LARMOR_STAGE(larmor::fieldmodels::SingleEpochTable,

@@ -133,10 +133,9 @@ TEST(FieldCommand, BadOptionsSayWhatIsExpected) {
             "error: --set pth=/x: fieldmodels.cof has no parameter 'pth' (closest: path)\n");
   EXPECT_EQ(evaluate("2016,45,10,0\n", {"path"}).errors,
             "error: --set 'path': expected PARAM=VALUE\n");
-  EXPECT_NE(
-      evaluate("2016,45,10,0\n", {}, false, "fieldmodels.cofx")
-          .errors.find("unknown stage type 'fieldmodels.cofx' (closest: fieldmodels.cof"),
-      std::string::npos);
+  EXPECT_NE(evaluate("2016,45,10,0\n", {}, false, "fieldmodels.cofx")
+                .errors.find("unknown stage type 'fieldmodels.cofx' (closest: fieldmodels.cof"),
+            std::string::npos);
 }
 
 TEST(FieldCommand, OutsideTheValidityWarnsOnceOrFailsWhenStrict) {
@@ -158,6 +157,31 @@ TEST(FieldCommand, OutsideTheValidityWarnsOnceOrFailsWhenStrict) {
   EXPECT_EQ(strict.code, 2);
   EXPECT_TRUE(strict.out.empty());
   EXPECT_NE(strict.errors.find("FILE:1: field model"), std::string::npos) << strict.errors;
+}
+
+}  // namespace
+
+namespace {
+
+// fieldmodels.file recognises each format and evaluates exactly as the format's own stage.
+TEST(FieldCommand, ModelFileRecognisesEveryFormat) {
+  const std::string data = std::string(LARMOR_SHARED_DATA_DIR) + "/fieldmodels/";
+  const std::string points = "1978.2,65.12,-147.48,0\n2016.5,-30,20,100000\n";
+  const std::vector<std::pair<std::string, std::string>> cases{
+      {"fieldmodels.cof", kWmm2015},
+      {"fieldmodels.iaga_table", data + "igrf14coeffs.txt"},
+      {"fieldmodels.single_epoch_table", data + "igrf1975_IGRF2_epoch1975_n8.txt"},
+      {"fieldmodels.igrf", "/usr/share/casacore/data/geodetic/IGRF"}};
+  for (const auto& [stage, file] : cases) {
+    const auto own = evaluate(points, {"path=" + file}, false, stage);
+    const auto recognised = evaluate(points, {"path=" + file}, false, "fieldmodels.file");
+    EXPECT_EQ(own.code, 0) << own.errors;
+    EXPECT_EQ(recognised.out, own.out) << stage;
+  }
+  const auto unknown = evaluate(points, {"path=" + kOfficialValues}, false, "fieldmodels.file");
+  EXPECT_EQ(unknown.code, 2);
+  EXPECT_NE(unknown.errors.find("not a field-model file this stage knows"), std::string::npos)
+      << unknown.errors;
 }
 
 }  // namespace
