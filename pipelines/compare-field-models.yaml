@@ -1,61 +1,46 @@
-# Field models side by side along a flight, in the form of the thesis's Table 3-1 (F, D, I and
-# the dip rate at given flight times), with each model's differences from the first.
-#   larmor run pipelines/compare-field-models.yaml
-#   larmor run pipelines/compare-field-models.yaml --set flight.path=/data/my-flight
-#   larmor run pipelines/compare-field-models.yaml --set igrf1975.path=/data/my-coefficients.txt
-#
-# The example flight's trajectory covers 95-165 s only (its telemetry window is 100-160 s), so
-# the 1978 sheets are cut to it: the downward sheet of 95-170 s ends at 165 s here, and the
-# upward sheet of 170-220 s lies wholly beyond the trajectory (a sheet's window must lie inside
-# it). On a full flight set sheet_down.t_exit_s=170 and un-comment sheet_up below.
+# Field models side by side along the 1978 flight, in the form of the thesis's Table 3-1:
+# F, D, I and the dip-angle rate at 90 s and 490 s, with each model's differences from the
+# first (Debian's IGRF-12). The trajectory is the built-in 1978 flight's
+# (pipelines/scenarios/poker-flat-1978.yaml).
+#   larmor run pipelines/compare-field-models.yaml --print compare.comparison
+#   larmor run pipelines/compare-field-models.yaml --set igrf1975.path=/data/igrf1975.txt \
+#     --set igrf14.path=/data/igrf14coeffs.txt
+# IGRF 1975 and IGRF-14 are tables given as paths: the defaults below are the copies beside the
+# repository in ../shared/data (a user's machine gives its own); IGRF-12 comes from Debian.
 larmor: 1
 name: compare-field-models
 stages:
   flight:
-    use: telemetry.flight_folder
-    with:
-      path: ../tests/data/example-flight
-  # Debian's IGRF-12 (casacore-data-igrf): the default IGRF, first in the list, so every
-  # difference is from it.
+    use: simulation.trajectory
+    with: { scenario: scenarios/poker-flat-1978.yaml }
   igrf:
     use: fieldmodels.igrf
-  # IGRF 1975 (IGRF-2, degree 8 with secular variation), the thesis's model. The file is the
-  # project's copy; give your own coefficients' path.
+  # IGRF 1975 (IGRF-2, degree 8 with secular variation): the model of the thesis.
   igrf1975:
     use: fieldmodels.single_epoch_table
-    with:
-      path: ../../shared/data/fieldmodels/igrf1975_IGRF2_epoch1975_n8.txt
-  # The IGRF 1975 dipole (its g10, g11, h11 are the stage's defaults): how much of the field
-  # along the flight is the dipole.
-  dipole:
-    use: fieldmodels.dipole
-  # The 1978 field-aligned sheets (physics.md sec. 6) on IGRF 1975, so their effect on D and I
-  # shows in the differences.
+    with: { path: ../../shared/data/fieldmodels/igrf1975_IGRF2_epoch1975_n8.txt }
+  # IGRF-14: its 1975 and 1980 models are definitive (DGRF).
+  igrf14:
+    use: fieldmodels.iaga_table
+    with: { path: ../../shared/data/fieldmodels/igrf14coeffs.txt }
+  # The 1978 field-aligned sheets (physics.md sec. 6, 7) on IGRF-12, so their effect on D and
+  # I shows beside the differences between models.
   sheet_down:
     use: fieldmodels.sheet_current
-    with:
-      t_enter_s: 95
-      t_exit_s: 165      # 170 s in 1978; the example trajectory ends at 165 s
-      J_A_per_m2: -5e-6  # downward, into the ionosphere
-    in: { main: igrf1975.model, trajectory: flight.trajectory, flight: flight.meta }
-  # sheet_up:
-  #   use: fieldmodels.sheet_current
-  #   with:
-  #     t_enter_s: 170
-  #     t_exit_s: 220
-  #     J_A_per_m2: 4e-6   # upward, out of the ionosphere
-  #   in: { main: igrf1975.model, trajectory: flight.trajectory, flight: flight.meta }
+    with: { t_enter_s: 95, t_exit_s: 170, J_A_per_m2: -5e-6 }  # into the ionosphere
+    in: { main: igrf.model, trajectory: flight.trajectory, flight: flight.meta }
+  sheet_up:
+    use: fieldmodels.sheet_current
+    with: { t_enter_s: 170, t_exit_s: 220, J_A_per_m2: 4e-6 }  # out of it
+    in: { main: igrf.model, trajectory: flight.trajectory, flight: flight.meta }
   with_sheets:
     use: fieldmodels.composite
-    in:
-      main: igrf1975.model
-      perturbations: [sheet_down.perturbation]  # on a full flight: add sheet_up.perturbation
+    in: { main: igrf.model, perturbations: [sheet_down.perturbation, sheet_up.perturbation] }
   compare:
     use: fieldmodels.compare
-    with:
-      step_s: 5
+    with: { t_begin_s: 90, t_end_s: 490, step_s: 400 }
     in:
-      models: [igrf.model, igrf1975.model, dipole.model, with_sheets.model]
+      models: [igrf.model, igrf1975.model, igrf14.model, with_sheets.model]
       trajectory: flight.trajectory
       flight: flight.meta
 outputs: [compare.comparison, compare.differences]

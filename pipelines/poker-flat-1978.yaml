@@ -4,15 +4,15 @@
 # telemetry as the thesis did (physics.md sec. 4-4.6) and score every result against truth
 # and against the thesis.
 #   larmor run pipelines/poker-flat-1978.yaml
-#   larmor run pipelines/poker-flat-1978.yaml --set igrf.use=fieldmodels.single_epoch_table \
-#     --set igrf.path=/data/igrf1975_IGRF2_epoch1975_n8.txt     # IGRF 1975 instead
+#   larmor run pipelines/poker-flat-1978.yaml --print summary.summary
+#   larmor run pipelines/poker-flat-1978.yaml --set igrf.path=/data/igrf1975.txt  # IGRF 1975
 larmor: 1
 name: poker-flat-1978
 stages:
   # The main field: one stage, swapped with --set igrf.use=... (the simulation and the
   # reduction share it; the reduction does not know the sheets).
-  igrf:
-    use: fieldmodels.igrf
+  igrf:  # Debian's IGRF-12 by default; --set igrf.path=FILE loads any coefficient file instead
+    use: fieldmodels.file
 
   # --- The simulated flight -------------------------------------------------------------
   scenario:

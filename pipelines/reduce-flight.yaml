@@ -3,12 +3,12 @@
 # it. The field model is Debian's IGRF-12 unless swapped.
 #   larmor run pipelines/reduce-flight.yaml --set flight.path=/data/my-flight
 #   larmor run pipelines/reduce-flight.yaml --set flight.path=/data/my-flight \
-#     --set igrf.use=fieldmodels.single_epoch_table --set igrf.path=/data/igrf1975.txt
+#     --set igrf.path=/data/igrf1975.txt      # any coefficient file: IAGA, single epoch, .COF
 larmor: 1
 name: reduce-flight
 stages:
-  igrf:
-    use: fieldmodels.igrf
+  igrf:  # Debian's IGRF-12 by default; --set igrf.path=FILE loads any coefficient file instead
+    use: fieldmodels.file
   flight:  # the flight folder; the same id as poker-flat-1978.yaml's simulated flight
     use: telemetry.flight_folder
     with: { path: ../tests/data/example-flight }

@@ -4,7 +4,9 @@
 #include <fmt/format.h>
 
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <chrono>
+#include <fstream>
 #include <iostream>
 
 #include "describe.hpp"
@@ -67,6 +69,49 @@ std::optional<ResolvedPipeline> load_pipeline(const std::string& file,
   return resolved;
 }
 
+// Splits one CSV line, honouring RFC 4180 quotes (as Table::write produces them).
+std::vector<std::string> csv_fields(const std::string& line) {
+  std::vector<std::string> fields(1);
+  bool quoted = false;
+  for (std::size_t i = 0; i < line.size(); ++i) {
+    const char c = line[i];
+    if (quoted && c == '"' && i + 1 < line.size() && line[i + 1] == '"') {
+      fields.back() += '"';
+      ++i;
+    } else if (c == '"') {
+      quoted = !quoted;
+    } else if (c == ',' && !quoted) {
+      fields.emplace_back();
+    } else {
+      fields.back() += c;
+    }
+  }
+  return fields;
+}
+
+// Prints a CSV table of a run folder with aligned columns; false when the file is missing.
+bool print_table(const fs::path& file, std::ostream& out) {
+  std::ifstream in(file);
+  if (!in) return false;
+  std::vector<std::vector<std::string>> rows;
+  std::vector<std::size_t> widths;
+  for (std::string line; std::getline(in, line);) {
+    if (line.empty() || line[0] == '#') continue;
+    rows.push_back(csv_fields(line));
+    widths.resize(std::max(widths.size(), rows.back().size()));
+    for (std::size_t c = 0; c < rows.back().size(); ++c)
+      widths[c] = std::max(widths[c], rows.back()[c].size());
+  }
+  out << file.filename().string() << ":\n";
+  for (const auto& row : rows) {
+    std::string text;
+    for (std::size_t c = 0; c < row.size(); ++c)
+      text += fmt::format("{:<{}}{}", row[c], widths[c], c + 1 < row.size() ? "  " : "");
+    out << "  " << text << '\n';
+  }
+  return true;
+}
+
 fs::path default_run_folder(const std::string& name) {
   const auto now = std::chrono::floor<std::chrono::seconds>(std::chrono::system_clock::now());
   return fs::path("runs") / fmt::format("{}-{:%Y%m%dT%H%M%S}", name, now);
@@ -94,6 +139,9 @@ int main(int argc, char** argv) {
   run->add_option("--set", overrides,
                   "override STAGE.PARAM=VALUE or swap STAGE.use=TYPE (repeatable)");
   run->add_option("--out", out_dir, "run folder (default: runs/NAME-YYYYMMDDTHHMMSS)");
+  std::vector<std::string> printed;
+  run->add_option("--print", printed,
+                  "print an output table after the run, as STAGE.OUTPUT (e.g. summary.summary)");
   add_common(*run, common);
 
   auto* validate = app.add_subcommand("validate", "check a pipeline without running anything");
@@ -130,12 +178,14 @@ int main(int argc, char** argv) {
   std::string scenario_file = "scenarios/poker-flat-1978.yaml";
   std::string simulation_pipeline = "simulate-1978.yaml";
   std::string flight_folder;
-  simulate->add_option("scenario", scenario_file,
-                       "scenario YAML (relative names are looked up in the pipeline folder too)")
+  simulate
+      ->add_option("scenario", scenario_file,
+                   "scenario YAML (relative names are looked up in the pipeline folder too)")
       ->capture_default_str();
   simulate->add_option("--out", flight_folder, "flight folder to write")->required();
-  simulate->add_option("--pipeline", simulation_pipeline,
-                       "simulation pipeline; its stages 'flight' and 'sim' read the scenario")
+  simulate
+      ->add_option("--pipeline", simulation_pipeline,
+                   "simulation pipeline; its stages 'flight' and 'sim' read the scenario")
       ->capture_default_str();
   simulate->add_option("--set", overrides, "override STAGE.PARAM=VALUE of the pipeline");
   add_common(*simulate, common);
@@ -231,6 +281,12 @@ int main(int argc, char** argv) {
                                fs::absolute(flight_folder).lexically_normal().string());
     std::cout << fmt::format("run folder: {}\n",
                              fs::absolute(options.run_folder).lexically_normal().string());
+    for (const auto& product : printed)
+      if (!print_table(options.run_folder / (product + ".csv"), std::cout)) {
+        std::cerr << fmt::format("error: --print {}: the run wrote no table {}.csv\n", product,
+                                 product);
+        return 2;
+      }
     return 0;
   } catch (const std::exception& e) {
     std::cerr << "error: " << e.what() << '\n';

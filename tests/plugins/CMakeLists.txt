@@ -15,3 +15,10 @@ add_executable(test_report test_report.cpp)
 target_link_libraries(test_report PRIVATE larmor_test_support GTest::gtest_main)
 add_dependencies(test_report telemetry report)
 gtest_discover_tests(test_report)
+
+# The 1978 flight end to end and the rho = 3 deg scenario, through the pipelines.
+add_executable(test_poker_flat test_poker_flat.cpp)
+target_link_libraries(test_poker_flat PRIVATE larmor_test_support GTest::gtest_main)
+target_compile_definitions(test_poker_flat PRIVATE LARMOR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(test_poker_flat telemetry magnetometer fieldmodels simulation report)
+gtest_discover_tests(test_poker_flat DISCOVERY_TIMEOUT 60)

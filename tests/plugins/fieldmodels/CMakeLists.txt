@@ -8,9 +8,9 @@ foreach(test_name test_models test_perturbations test_compare)
 endforeach()
 target_compile_definitions(test_models PRIVATE LARMOR_SOURCE_TEST_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 
-# The comparison pipeline end to end on the example flight.
+# The comparison pipeline end to end on the 1978 trajectory.
 add_test(NAME cli_runs_the_field_model_comparison
   COMMAND $<TARGET_FILE:larmor> run ${PROJECT_SOURCE_DIR}/pipelines/compare-field-models.yaml
           --out ${CMAKE_CURRENT_BINARY_DIR}/compare-run)
 set_tests_properties(cli_runs_the_field_model_comparison PROPERTIES
-  PASS_REGULAR_EXPRESSION "with_sheets.model \\(IGRF 1975 \\(IGRF-2\\) \\+ 1 perturbation\\).*run folder: .*compare-run")
+  PASS_REGULAR_EXPRESSION "with_sheets.model \\(IGRF-12 \\(casacore\\) \\+ 2 perturbations\\).*run folder: .*compare-run")

@@ -1,0 +1,167 @@
+// The 1978 flight end to end (pipelines/poker-flat-1978.yaml): the simulated flight carries
+// the star sensor's attitude as truth, and the magnetometer reduction must recover it to the
+// acceptance bounds of the issue; the same pipeline on the rho = 3 deg scenario checks the
+// Ceres coning fit where coning is large and slow; reduce-flight.yaml reduces a flight folder
+// with bad telemetry rows.
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <numbers>
+
+#include "harness.hpp"
+#include "larmor/csv.hpp"
+#include "pipeline.hpp"
+#include "runner.hpp"
+
+namespace fs = std::filesystem;
+using namespace larmor;
+
+namespace {
+
+const fs::path kPipelines = fs::path(LARMOR_SOURCE_DIR) / "pipelines";
+
+// Runs a pipeline with overrides into a fresh folder and returns that folder.
+fs::path run(const std::string& pipeline,
+             const std::vector<std::string>& overrides,
+             const std::string& name) {
+  host::Diagnostics problems;
+  auto spec = host::parse_pipeline(kPipelines / pipeline, problems);
+  host::apply_overrides(spec, overrides, problems);
+  auto resolved = host::resolve_pipeline(std::move(spec), harness::build_registry(), problems);
+  for (const auto& p : problems) ADD_FAILURE() << p.text();
+  if (!resolved) throw std::runtime_error("pipeline did not resolve");
+  host::RunOptions options;
+  options.run_folder =
+      fs::temp_directory_path() / ("larmor-" + name + "-" + std::to_string(::getpid()));
+  fs::remove_all(options.run_folder);
+  const auto result = host::run_pipeline(*resolved, options);
+  EXPECT_TRUE(result.ok) << result.failed_stage << ": " << result.message;
+  return options.run_folder;
+}
+
+// summary.summary.csv: quantity -> {truth, reduced, thesis, reduced - truth}.
+std::map<std::string, std::array<double, 4>> summary_of(const fs::path& folder) {
+  const auto doc = read_csv(folder / "summary.summary.csv");
+  std::map<std::string, std::array<double, 4>> rows;
+  const auto number = [](const std::string& text) {
+    return text.empty() ? std::nan("") : std::stod(text);
+  };
+  for (const auto& row : doc.rows)
+    rows[row.fields[0]] = {number(row.fields[2]), number(row.fields[3]), number(row.fields[4]),
+                           number(row.fields[5])};
+  return rows;
+}
+
+class PokerFlat1978 : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    folder_ = new fs::path(run("poker-flat-1978.yaml", {}, "poker-flat"));
+    summary_ = new std::map<std::string, std::array<double, 4>>(summary_of(*folder_));
+    for (const auto& [quantity, values] : *summary_)
+      std::cout << quantity << ": truth " << values[0] << ", reduced " << values[1]
+                << ", reduced - truth " << values[3] << "\n";
+  }
+  static void TearDownTestSuite() {
+    fs::remove_all(*folder_);
+    delete folder_;
+    delete summary_;
+  }
+  static const std::array<double, 4>& row(const std::string& quantity) {
+    return summary_->at(quantity);
+  }
+  static fs::path* folder_;
+  static std::map<std::string, std::array<double, 4>>* summary_;
+};
+fs::path* PokerFlat1978::folder_ = nullptr;
+std::map<std::string, std::array<double, 4>>* PokerFlat1978::summary_ = nullptr;
+
+TEST_F(PokerFlat1978, ConingRateAndAngleWithinTheIssueBounds) {
+  EXPECT_NEAR(row("omega_c")[0], 44.32, 1e-6);  // truth is the star sensor's value
+  EXPECT_LE(std::abs(row("omega_c")[3]), 0.01);
+  EXPECT_LE(std::abs(row("rho(0 s)")[3]), 0.01);
+}
+
+TEST_F(PokerFlat1978, PerSpinFieldWithinTheIssueBounds) {
+  EXPECT_LE(row("per-spin Bg RMS error vs midpoint truth")[1], 2.0);
+  EXPECT_LE(row("per-spin theta RMS error vs midpoint truth")[1], 0.03);
+}
+
+TEST_F(PokerFlat1978, SpinRateFitWithinTheIssueBound) {
+  EXPECT_LE(row("max |omega_s fit - truth| over 100-450 s")[1], 0.02);
+}
+
+TEST_F(PokerFlat1978, ConingCenterWithinTheThesissMagnetometerError) {
+  // The thesis's magnetometer-only C was about 3 deg from the star sensor's; ours must do
+  // no worse (the figure itself is reported in the closing note).
+  const double ra = row("RA of C (200 s)")[1] * std::numbers::pi / 180,
+               de = row("DE of C (200 s)")[1] * std::numbers::pi / 180;
+  const double ra0 = row("RA of C (200 s)")[0] * std::numbers::pi / 180,
+               de0 = row("DE of C (200 s)")[0] * std::numbers::pi / 180;
+  const double cosine =
+      std::sin(de) * std::sin(de0) + std::cos(de) * std::cos(de0) * std::cos(ra - ra0);
+  const double error_deg = std::acos(std::min(1.0, cosine)) * 180 / std::numbers::pi;
+  std::cout << "coning center error vs truth: " << error_deg << " deg\n";
+  EXPECT_LT(error_deg, 3.0);
+}
+
+TEST_F(PokerFlat1978, SheetsShowInDeltaPhiCWithTheirSigns) {
+  // 95-170 s: current into the ionosphere (J < 0); 170-220 s: out of it. In the conventions
+  // of physics.md the first lowers phi_c and the second raises it (the exact forward model's
+  // truth changes by -0.54 and +0.24 deg); the polynomial spin fit absorbs part of each.
+  const auto doc = read_csv(*folder_ / "spin.spin_phase.csv");
+  const auto t_col = doc.require_column("t_max_s");
+  const auto phi_col = doc.require_column("delta_phi_c_corrected_deg");
+  const auto at = [&](double t) {
+    double best = 1e9, value = 0;
+    for (const auto& r : doc.rows)
+      if (std::abs(std::stod(r.fields[t_col]) - t) < best) {
+        best = std::abs(std::stod(r.fields[t_col]) - t);
+        value = std::stod(r.fields[phi_col]);
+      }
+    return value;
+  };
+  const double first = at(170) - at(95), second = at(220) - at(170);
+  std::cout << "Delta phi_c over 95-170 s: " << first << " deg; over 170-220 s: " << second
+            << " deg\n";
+  EXPECT_LT(first, -0.1);
+  EXPECT_GT(second, 0.1);
+}
+
+TEST(Rice1984Scenario, CeresConingFitRecoversLargeSlowConing) {
+  const auto folder =
+      run("poker-flat-1978.yaml",
+          {"scenario.scenario=" + (kPipelines / "scenarios/rice-rho3.yaml").string(),
+           "flight.scenario=" + (kPipelines / "scenarios/rice-rho3.yaml").string()},
+          "rice");
+  const auto summary = summary_of(folder);
+  std::cout << "rho = 3 deg scenario: omega_c error " << summary.at("omega_c")[3]
+            << " deg/s, rho error " << summary.at("rho(0 s)")[3] << " deg\n";
+  EXPECT_NEAR(summary.at("omega_c")[0], 9.0, 1e-6);
+  EXPECT_NEAR(summary.at("rho(0 s)")[0], 3.0, 1e-6);
+  EXPECT_LE(std::abs(summary.at("omega_c")[3]), 0.1);
+  EXPECT_LE(std::abs(summary.at("rho(0 s)")[3]), 0.05);
+  fs::remove_all(folder);
+}
+
+TEST(ReduceFlight, BadTelemetryRowsAreExcludedAndTheFlightStillReduces) {
+  // The example flight holds a dropout, a duplicated row, a corrupted count and an
+  // unreadable row (tests/data/example-flight/truth_params.yaml lists them).
+  const auto folder = run("reduce-flight.yaml", {}, "reduce-flight");
+  std::ifstream log(folder / "larmor.log");
+  const std::string text((std::istreambuf_iterator<char>(log)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("146 spins read, 144 usable, 2 flagged"), std::string::npos) << text;
+  EXPECT_NE(text.find("duplicated spin"), std::string::npos);
+  const auto summary = summary_of(folder);
+  EXPECT_LE(summary.at("per-spin Bg RMS error vs midpoint truth")[1], 2.0);
+  EXPECT_LE(std::abs(summary.at("omega_c")[3]), 0.05);
+  fs::remove_all(folder);
+}
+
+}  // namespace
