@@ -204,7 +204,8 @@ void Summary::run(StageContext& context) {
   add(fmt::format("omega_s({:g} s)", t0), "deg/s", true_omega_s, reduced_omega_s,
       polyval(paper_spin, t0));
   if (worst_spin_rate_error)
-    add(fmt::format("max |omega_s fit - truth| over {:g}-{:g} s", spin_check_from(), spin_check_to()),
+    add(fmt::format("max |omega_s fit - truth| over {:g}-{:g} s", spin_check_from(),
+                    spin_check_to()),
         "deg/s", 0.0, worst_spin_rate_error, std::nullopt);
   add(fmt::format("CRA({:g} s)", t0), "deg", true_CRA, cell(rotation_angles, "CRA_deg"),
       paper.CRA_200_deg);
