@@ -38,3 +38,10 @@ add_test(NAME cli_graph_is_dot
   COMMAND $<TARGET_FILE:larmor> graph ${PROJECT_SOURCE_DIR}/pipelines/per-spin-field.yaml)
 set_tests_properties(cli_graph_is_dot PROPERTIES
   PASS_REGULAR_EXPRESSION "\"timing\" -> \"field\" \\[label=\"spins -> spins\"\\]")
+# `larmor simulate` writes a complete flight folder that the reduction pipeline then reads.
+add_test(NAME cli_simulates_and_reduces_a_flight_folder
+  COMMAND sh -c "rm -rf \"$2\" && \"$1\" simulate --out \"$2\" >/dev/null && \"$1\" run \"$3\" --set flight.path=\"$2\" --out \"$2.reduced\" --print summary.summary"
+          _ $<TARGET_FILE:larmor> ${CMAKE_CURRENT_BINARY_DIR}/simulated-flight
+          ${PROJECT_SOURCE_DIR}/pipelines/reduce-flight.yaml)
+set_tests_properties(cli_simulates_and_reduces_a_flight_folder PROPERTIES
+  PASS_REGULAR_EXPRESSION "per-spin Bg RMS error vs midpoint truth +nT +0 +0\\.[0-9]")

@@ -8,6 +8,7 @@
 #include <numbers>
 #include <random>
 
+#include "flight_fixtures.hpp"
 #include "harness.hpp"
 #include "larmor/geo/geodesy.hpp"
 #include "larmor/physics/magnetometer.hpp"
@@ -49,16 +50,6 @@ void expect_within_issue_bounds(const Errors& e) {
   EXPECT_LE(e.max_theta, 0.07);
 }
 
-std::shared_ptr<FlightMeta> flight_meta() {
-  auto meta = std::make_shared<FlightMeta>();
-  meta->name = "test";
-  meta->launch_utc = "1978-03-09T08:13:10Z";
-  meta->station = {65.12, -147.48, 200};
-  meta->magnetometer =
-      FlightMeta::Magnetometer{3.49854, 1e6, std::nullopt, {9957, 7.78, 22.6, 20, 0.29}};
-  return meta;
-}
-
 // --- Light time -------------------------------------------------------------------------
 
 TEST(LightTime, DelayIsTheStationDistanceOverC) {
@@ -75,9 +66,11 @@ TEST(LightTime, DelayIsTheStationDistanceOverC) {
   for (const auto* name : {"R1", "R2", "C1", "C2"})
     spins->add_column(name, "", std::vector<std::int64_t>{1, 1, 1});
   harness::RecordingContext context;
-  const auto out = harness::run_stage(
-      "magnetometer.light_time", {},
-      {{"spins", spins}, {"flight", flight_meta()}, {"trajectory", trajectory}}, context);
+  const auto out = harness::run_stage("magnetometer.light_time", {},
+                                      {{"spins", spins},
+                                       {"flight", test_fixtures::flight_1978_with_magnetometer()},
+                                       {"trajectory", trajectory}},
+                                      context);
   const auto& corrected = harness::product<SpinCounts>(out, "spins");
   const double expected_delay = (300e3 - 200) / 299'792'458.0;
   EXPECT_NEAR(corrected.doubles("light_time_s")[0], expected_delay, 1e-12);
@@ -203,7 +196,7 @@ DriftCase drifting_sequence(
 Errors drifting_errors(bool drift_correction) {
   std::mt19937_64 random(40);
   Errors errors;
-  const auto meta = flight_meta();
+  const auto meta = test_fixtures::flight_1978_with_magnetometer();
   // 81 sequences of 40 spins: fields 20,000-60,000 nT, angles 10-80 deg, rising and falling.
   for (int i = 0; i < 9; ++i)
     for (int j = 0; j < 9; ++j) {
@@ -237,8 +230,9 @@ TEST(PerSpinElliptic, FixedBranchesAndMissingPayloadTime) {
   std::mt19937_64 random(7);
   const auto c = drifting_sequence(50000, 45 * degree, 0, 10, random);
   harness::RecordingContext context;
-  const auto minus = harness::run_stage("magnetometer.per_spin_elliptic", {{"branch", "minus"}},
-                                        {{"spins", c.spins}, {"flight", flight_meta()}}, context);
+  const auto minus = harness::run_stage(
+      "magnetometer.per_spin_elliptic", {{"branch", "minus"}},
+      {{"spins", c.spins}, {"flight", test_fixtures::flight_1978_with_magnetometer()}}, context);
   const auto& per_spin = harness::product<PerSpinField>(minus, "per_spin");
   EXPECT_EQ(per_spin.strings("branch")[3], "minus");
   EXPECT_GT(std::abs(per_spin.doubles("theta_deg")[3] - 45), 20);  // the far branch
@@ -246,7 +240,9 @@ TEST(PerSpinElliptic, FixedBranchesAndMissingPayloadTime) {
   auto no_payload_time = std::make_shared<SpinCounts>();
   no_payload_time->add_column("spin", "", std::vector<std::int64_t>{0});
   EXPECT_THROW(harness::run_stage("magnetometer.per_spin_elliptic", {},
-                                  {{"spins", no_payload_time}, {"flight", flight_meta()}}, context),
+                                  {{"spins", no_payload_time},
+                                   {"flight", test_fixtures::flight_1978_with_magnetometer()}},
+                                  context),
                DataError);
 }
 

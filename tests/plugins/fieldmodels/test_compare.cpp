@@ -10,13 +10,13 @@
 #include <functional>
 #include <numbers>
 
-#include "fixtures.hpp"
+#include "flight_fixtures.hpp"
 #include "harness.hpp"
 #include "larmor/geo/geodesy.hpp"
 #include "larmor/units.hpp"
 
 using namespace larmor;
-using namespace larmor::fieldmodels_test;
+using namespace larmor::test_fixtures;
 
 namespace {
 
@@ -63,7 +63,7 @@ std::vector<std::size_t> rows_of(const Table& table, const std::string& source) 
 }  // namespace
 
 TEST(Compare, TableHoldsTheClosedFormDipoleAlongTheTrajectory) {
-  const auto track = trajectory_of(smooth_1978_position, 90, 230);
+  const auto track = smooth_1978_trajectory(90, 230);
   harness::RecordingContext context;
   const auto out = compare({dipole()}, track, {{"step_s", "10"}}, context);
   const auto& table = harness::product<Table>(out, "comparison");
@@ -94,7 +94,7 @@ TEST(Compare, TableHoldsTheClosedFormDipoleAlongTheTrajectory) {
 }
 
 TEST(Compare, DipRateIsTheTotalDerivativeAlongTheMovingPayload) {
-  const auto track = trajectory_of(smooth_1978_position, 90, 230);
+  const auto track = smooth_1978_trajectory(90, 230);
   harness::RecordingContext context;
   const auto out = compare({dipole()}, track, {{"step_s", "5"}, {"t_begin_s", "90"}}, context);
   const auto& table = harness::product<Table>(out, "comparison");
@@ -160,7 +160,7 @@ TEST(Compare, DipRateIncludesSecularVariationAtARestingPayload) {
 }
 
 TEST(Compare, DifferencesOfDipolesWhoseDifferenceIsKnown) {
-  const auto track = trajectory_of(smooth_1978_position, 90, 230);
+  const auto track = smooth_1978_trajectory(90, 230);
   // Scaling every coefficient by 1.01 scales F by 1.01 and leaves D, I and dI/dt unchanged.
   const auto reference = dipole();
   const auto scaled =
@@ -197,7 +197,7 @@ TEST(Compare, DifferencesOfDipolesWhoseDifferenceIsKnown) {
 }
 
 TEST(Compare, SwappingTheModelsNegatesTheDifferences) {
-  const auto track = trajectory_of(smooth_1978_position, 90, 230);
+  const auto track = smooth_1978_trajectory(90, 230);
   const auto a = dipole();
   const auto b = dipole({{"offset_x_km", "-400"}, {"offset_z_km", "300"}});
   harness::RecordingContext context;
@@ -216,7 +216,7 @@ TEST(Compare, SwappingTheModelsNegatesTheDifferences) {
 }
 
 TEST(Compare, ASheetShowsOnlyAfterThePayloadEntersIt) {
-  const auto track = trajectory_of(smooth_1978_position, 90, 230);
+  const auto track = smooth_1978_trajectory(90, 230);
   const auto main = dipole();
   harness::RecordingContext context;
   auto sheet = harness::run_stage(
@@ -251,7 +251,7 @@ TEST(Compare, ASheetShowsOnlyAfterThePayloadEntersIt) {
 }
 
 TEST(Compare, WarnsOncePerModelOutsideItsValidityAndChecksItsSpan) {
-  const auto track = trajectory_of(smooth_1978_position, 90, 230);
+  const auto track = smooth_1978_trajectory(90, 230);
   harness::RecordingContext context;
   compare({dipole({{"first_year", "1980"}}), dipole(), dipole({{"last_year", "1970"}})}, track, {},
           context);

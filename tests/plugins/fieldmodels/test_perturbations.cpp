@@ -8,13 +8,13 @@
 #include <cmath>
 #include <numbers>
 
-#include "fixtures.hpp"
+#include "flight_fixtures.hpp"
 #include "harness.hpp"
 #include "larmor/geo/geodesy.hpp"
 #include "larmor/units.hpp"
 
 using namespace larmor;
-using namespace larmor::fieldmodels_test;
+using namespace larmor::test_fixtures;
 
 namespace {
 
@@ -185,10 +185,6 @@ TEST(Dipole, ValidityIsAWarningOrWithStrictAnError) {
 
 namespace {
 
-std::shared_ptr<Trajectory> trajectory_1978() {
-  return trajectory_of(smooth_1978_position, 90, 230);
-}
-
 Eigen::Vector3d ecef_at(const Trajectory& track, double t) {
   const auto p = track.at(t);
   return geo::geodetic_to_ecef({p.lat_deg * degree, p.lon_deg * degree, p.height_m});
@@ -202,7 +198,7 @@ struct Sheet {
 };
 
 Sheet make_sheet(double t_enter, double t_exit, double J, double orientation_deg = 0) {
-  Sheet sheet{dipole(), trajectory_1978(), nullptr, {}};
+  Sheet sheet{dipole(), smooth_1978_trajectory(90, 230), nullptr, {}};
   harness::RecordingContext context;
   auto out = harness::run_stage(
       "fieldmodels.sheet_current",
@@ -360,7 +356,7 @@ TEST(SheetCurrent, BadWindowsAreDataErrorsNamingTheParameter) {
     return std::string("no error");
   };
   const auto main = dipole();
-  const auto track = trajectory_1978();
+  const auto track = smooth_1978_trajectory(90, 230);
   const auto window = [](std::string enter, std::string exit) {
     return std::map<std::string, std::string>{
         {"t_enter_s", enter}, {"t_exit_s", exit}, {"J_A_per_m2", "1e-6"}};

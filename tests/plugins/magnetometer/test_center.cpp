@@ -18,6 +18,7 @@
 #include <numbers>
 #include <random>
 
+#include "flight_fixtures.hpp"
 #include "harness.hpp"
 #include "larmor/geo/celestial.hpp"
 #include "larmor/geo/earth_rotation.hpp"
@@ -40,14 +41,6 @@ Eigen::Vector3d unit_radec_deg(double ra_deg, double de_deg) {
   return geo::unit_vector({ra_deg * degree, de_deg * degree});
 }
 
-std::shared_ptr<FlightMeta> flight_meta() {
-  auto meta = std::make_shared<FlightMeta>();
-  meta->name = "test-center";
-  meta->launch_utc = launch_1978;
-  meta->station = {65.12, -147.48, 200};
-  return meta;
-}
-
 // A field pointing straight down (geodetic) everywhere: its tail is the local up.
 class VerticalField final : public FieldModel {
  public:
@@ -61,26 +54,6 @@ class VerticalField final : public FieldModel {
     return {field(year, position), {}};
   }
 };
-
-// 1 Hz fixes of `position` over [first_s, last_s].
-std::shared_ptr<Trajectory> trajectory_of(const std::function<geo::Geodetic(double)>& position,
-                                          int first_s,
-                                          int last_s) {
-  std::vector<double> t, lat, lon, height;
-  for (int k = first_s; k <= last_s; ++k) {
-    const auto p = position(k);
-    t.push_back(k);
-    lat.push_back(p.latitude / degree);
-    lon.push_back(p.longitude / degree);
-    height.push_back(p.height);
-  }
-  auto track = std::make_shared<Trajectory>();
-  track->add_column("t_s", "s", t)
-      .add_column("lat_deg", "deg", lat)
-      .add_column("lon_deg", "deg", lon)
-      .add_column("height_m", "m", height);
-  return track;
-}
 
 // The hand-made track: due north from 50 to 80 deg latitude in 600 s at 100 km, linear in time
 // so the 1 Hz fixes interpolate it exactly.
@@ -182,7 +155,7 @@ harness::Products run_center(const std::map<std::string, std::string>& params,
   harness::Products inputs{{"theta_c", std::move(theta_c)},
                            {"model", std::move(model)},
                            {"trajectory", std::move(track)},
-                           {"flight", flight_meta()}};
+                           {"flight", test_fixtures::flight_1978()}};
   if (fit) inputs["fit"] = std::move(fit);
   return harness::run_stage("magnetometer.coning_center", params, inputs, context);
 }
@@ -206,7 +179,7 @@ std::vector<double> times_between(double first, double last, double step) {
 
 TEST(ConingCenter, IntersectionsContainTheTruthAndItsMirrorImage) {
   const auto model = std::make_shared<VerticalField>();
-  const auto track = trajectory_of(hand_made_position, 0, 600);
+  const auto track = test_fixtures::trajectory_of(hand_made_position, 0, 600);
   const Tails tails(*model, hand_made_position, 600);
   const double t1 = 100, t2 = 400;
   const Eigen::Vector3d u1 = tails(t1), u2 = tails(t2);
@@ -257,7 +230,7 @@ TEST(ConingCenter, ThetaCFromTheSeriesWithoutAFit) {
   // No fit input: theta_c at t1, t2 from a local line through the spins; the exact series is
   // curved, so the cones are slightly off, but far less than the 20 s window's curvature bound.
   const auto model = std::make_shared<VerticalField>();
-  const auto track = trajectory_of(hand_made_position, 0, 600);
+  const auto track = test_fixtures::trajectory_of(hand_made_position, 0, 600);
   const Tails tails(*model, hand_made_position, 600);
   const Eigen::Vector3d c_true = unit_radec_deg(150.0, 40.0);
   harness::RecordingContext context;
@@ -280,7 +253,7 @@ void check_missing_cones(double theta1_deg,
                          double expected_change_deg,
                          const char* name) {
   const auto model = std::make_shared<VerticalField>();
-  const auto track = trajectory_of(hand_made_position, 0, 600);
+  const auto track = test_fixtures::trajectory_of(hand_made_position, 0, 600);
   const Tails tails(*model, hand_made_position, 600);
   const double t1 = 100, t2 = 400;
   const Eigen::Vector3d u1 = tails(t1), u2 = tails(t2);
@@ -352,7 +325,7 @@ LeastSquaresRun run_1978(unsigned seed,
                          const Eigen::Vector3d* c_fixed,
                          harness::RecordingContext& context,
                          std::shared_ptr<const Table>* out_table = nullptr) {
-  static const auto track = trajectory_of(position_1978, 0, 560);
+  static const auto track = test_fixtures::trajectory_of(position_1978, 0, 560);
   static const Tails tails(*igrf(), position_1978, 560);
   std::mt19937 random(seed);
   std::normal_distribution<double> noise(0.0, 0.01);
@@ -482,7 +455,7 @@ TEST(ConingCenter, LocalDirectionAndOfDateAgainstAFrameBuiltByHand) {
 std::string data_error(const std::map<std::string, std::string>& params,
                        std::shared_ptr<Table> series) {
   const auto model = std::make_shared<VerticalField>();
-  const auto track = trajectory_of(hand_made_position, 0, 600);
+  const auto track = test_fixtures::trajectory_of(hand_made_position, 0, 600);
   harness::RecordingContext context;
   try {
     run_center(params, std::move(series), model, track, nullptr, context);
@@ -521,7 +494,7 @@ namespace {
 // along the 1978-like track, for the record: what the cones do and where the trajectory-plane
 // assumption puts C, next to the thesis (zenith 31.85, azimuth 28.09, DE 75.11, RA 251.84 deg).
 TEST(ConingCenter, ThesisThetaCFitInIgrf) {
-  const auto track = trajectory_of(position_1978, 0, 560);
+  const auto track = test_fixtures::trajectory_of(position_1978, 0, 560);
   std::vector<double> t = times_between(70, 520, 0.4), theta;
   for (double s : t) theta.push_back(45.206 - 0.00801 * s);
   auto fit = std::make_shared<Table>();

@@ -11,6 +11,7 @@
 #include <iostream>
 #include <numbers>
 
+#include "flight_fixtures.hpp"
 #include "harness.hpp"
 #include "larmor/geo/geodesy.hpp"
 #include "larmor/geo/time.hpp"
@@ -20,6 +21,7 @@
 #include "spin_phase.hpp"
 
 using namespace larmor;
+using namespace larmor::test_fixtures;
 
 namespace {
 
@@ -30,51 +32,8 @@ double wrap_deg(double a) {
   return std::remainder(a, 360.0);
 }
 
-// physics.md sec. 7: parabolic climb to 310 km at 292 s, ground track at azimuth 28 deg from
-// Poker Flat at 469 m/s.
-geo::Geodetic position_1978(double t) {
-  const double lat0 = 65.12 * degree, lon0 = -147.48 * degree;
-  const double range = 469.0 * t / 6.371e6;
-  return {lat0 + range * std::cos(28 * degree),
-          lon0 + range * std::sin(28 * degree) / std::cos(lat0),
-          200 + 310e3 / (292.0 * 292.0) * t * (2 * 292.0 - t)};
-}
-
-std::shared_ptr<Trajectory> trajectory_1978() {
-  std::vector<double> t, lat, lon, height;
-  for (int k = 0; k <= 600; ++k) {
-    const auto p = position_1978(k);
-    t.push_back(k);
-    lat.push_back(p.latitude / degree);
-    lon.push_back(p.longitude / degree);
-    height.push_back(p.height);
-  }
-  auto track = std::make_shared<Trajectory>();
-  track->add_column("t_s", "s", t)
-      .add_column("lat_deg", "deg", lat)
-      .add_column("lon_deg", "deg", lon)
-      .add_column("height_m", "m", height);
-  return track;
-}
-
-std::shared_ptr<FlightMeta> flight_1978() {
-  auto meta = std::make_shared<FlightMeta>();
-  meta->name = "test-1978";
-  meta->launch_utc = "1978-03-09T08:13:10Z";
-  meta->station = {65.12, -147.48, 200};
-  meta->magnetometer =
-      FlightMeta::Magnetometer{3.49854, 1e6, std::nullopt, {9957, 7.78, 22.6, 20, 0.29}};
-  return meta;
-}
-
-std::shared_ptr<const FieldModel> dipole() {
-  harness::RecordingContext context;
-  auto out = harness::run_stage("fieldmodels.dipole", {}, {}, context);
-  return std::dynamic_pointer_cast<const FieldModel>(out.at("model"));
-}
-
 const std::shared_ptr<Trajectory>& track() {
-  static const auto t = trajectory_1978();
+  static const auto t = smooth_1978_trajectory(0, 600);
   return t;
 }
 
@@ -244,7 +203,7 @@ harness::Products run_spin_phase(const Flight& flight,
                                  {"center", center_table(center_drift)},
                                  {"model", model},
                                  {"trajectory", track()},
-                                 {"flight", flight_1978()}},
+                                 {"flight", flight_1978_with_magnetometer()}},
                                 context);
   std::cout << "  stage log: " << context.text() << "\n";
   return out;
@@ -403,7 +362,7 @@ TEST(SpinPhase, ConstantCenterAndShiftedT0) {
                                      {"center", center_table(true)},
                                      {"model", flight.truth_model},
                                      {"trajectory", track()},
-                                     {"flight", flight_1978()}},
+                                     {"flight", flight_1978_with_magnetometer()}},
                                     context);
   const double cra_shifted =
       harness::product<Table>(shifted, "rotation_angles").doubles("CRA_deg")[0];
@@ -424,7 +383,8 @@ TEST(SpinPhase, SheetCurrentStepInDeltaPhiC) {
        {"t_exit_s", fmt::format("{}", t_exit)},
        {"J_A_per_m2", fmt::format("{}", J)},
        {"orientation_deg", "0"}},
-      {{"main", main_model}, {"trajectory", track()}, {"flight", flight_1978()}}, context);
+      {{"main", main_model}, {"trajectory", track()}, {"flight", flight_1978_with_magnetometer()}},
+      context);
   const auto composite = harness::run_stage_with_lists(
       "fieldmodels.composite", {},
       {{"main", {main_model}}, {"perturbations", {sheet.at("perturbation")}}}, context);
@@ -471,7 +431,7 @@ TEST(SpinPhase, SheetCurrentStepInDeltaPhiC) {
   // eastward change of B moves the tail westward. So Delta phi_c = -Delta B_east / (B cos(I -
   // alpha_c)). Ampere: an upward sheet crossed northward turns B westward (up x north = west),
   // so phi_c increases (as the thesis says: positive dphi_c/dt, current out of the ionosphere).
-  const auto p_after = position_1978(t_exit + 10);
+  const auto p_after = smooth_1978_position(t_exit + 10);
   const auto& ff = main_forward.flight_field();
   const auto main_ned = ff.at(t_exit + 10, p_after).field.ned_nT;
   const auto total_ned = flight.forward->flight_field().at(t_exit + 10, p_after).field.ned_nT;
@@ -480,7 +440,7 @@ TEST(SpinPhase, SheetCurrentStepInDeltaPhiC) {
   const double dB_east = (total_ned - main_ned).dot(magnetic_east);
   const Eigen::Vector3d C_ecef =
       ff.rotation().inertial_to_ecef(middle) * flight.forward->attitude.coning_center(middle);
-  const double alpha_c = geo::local_direction(position_1978(middle), C_ecef).zenith_angle;
+  const double alpha_c = geo::local_direction(smooth_1978_position(middle), C_ecef).zenith_angle;
   const double formula = -dB_east / (elements.F_nT * std::cos(elements.I_rad - alpha_c)) / degree;
 
   std::cout << "sheet " << t_enter << "-" << t_exit << " s, J = " << J
@@ -579,7 +539,7 @@ std::string stage_error(std::shared_ptr<PerSpinField> per_spin,
                         {"center", center},
                         {"model", dipole()},
                         {"trajectory", track()},
-                        {"flight", flight_1978()}},
+                        {"flight", flight_1978_with_magnetometer()}},
                        context);
   } catch (const DataError& e) {
     return e.what();

@@ -1,11 +1,13 @@
 #pragma once
-// Shared by the field-model tests: a dipole model from the stage, the 1978 flight's metadata
-// and a smooth 1978-like trajectory (physics.md sec. 7).
+// Shared by the plugin tests: a dipole model from the stage, the 1978 flight's metadata (with
+// or without its magnetometer), and a smooth 1978-like trajectory (physics.md sec. 7) sampled
+// at 1 Hz.
 
 #include <cmath>
 #include <functional>
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -14,7 +16,7 @@
 #include "larmor/flight.hpp"
 #include "larmor/units.hpp"
 
-namespace larmor::fieldmodels_test {
+namespace larmor::test_fixtures {
 
 inline std::shared_ptr<const FieldModel> dipole(
     const std::map<std::string, std::string>& params = {}) {
@@ -23,11 +25,20 @@ inline std::shared_ptr<const FieldModel> dipole(
   return std::dynamic_pointer_cast<const FieldModel>(out.at("model"));
 }
 
+// The 1978 flight: launch time and the Poker Flat station, no magnetometer.
 inline std::shared_ptr<FlightMeta> flight_1978() {
   auto meta = std::make_shared<FlightMeta>();
   meta->name = "test-1978";
   meta->launch_utc = "1978-03-09T08:13:10Z";
   meta->station = {65.12, -147.48, 200};
+  return meta;
+}
+
+// The 1978 flight with its magnetometer: the RLCD clock and the 1978 bias coil.
+inline std::shared_ptr<FlightMeta> flight_1978_with_magnetometer() {
+  auto meta = flight_1978();
+  meta->magnetometer =
+      FlightMeta::Magnetometer{3.49854, 1e6, std::nullopt, {9957, 7.78, 22.6, 20, 0.29}};
   return meta;
 }
 
@@ -61,4 +72,9 @@ inline std::shared_ptr<Trajectory> trajectory_of(
   return track;
 }
 
-}  // namespace larmor::fieldmodels_test
+// 1 Hz fixes of smooth_1978_position from first_s to last_s.
+inline std::shared_ptr<Trajectory> smooth_1978_trajectory(int first_s, int last_s) {
+  return trajectory_of(smooth_1978_position, first_s, last_s);
+}
+
+}  // namespace larmor::test_fixtures
