@@ -59,63 +59,38 @@ std::map<std::string, std::array<double, 4>> summary_of(const fs::path& folder) 
   return rows;
 }
 
-class PokerFlat1978 : public ::testing::Test {
- protected:
-  static void SetUpTestSuite() {
-    folder_ = new fs::path(run("poker-flat-1978.yaml", {}, "poker-flat"));
-    summary_ = new std::map<std::string, std::array<double, 4>>(summary_of(*folder_));
-    for (const auto& [quantity, values] : *summary_)
-      std::cout << quantity << ": truth " << values[0] << ", reduced " << values[1]
-                << ", reduced - truth " << values[3] << "\n";
-  }
-  static void TearDownTestSuite() {
-    fs::remove_all(*folder_);
-    delete folder_;
-    delete summary_;
-  }
-  static const std::array<double, 4>& row(const std::string& quantity) {
-    return summary_->at(quantity);
-  }
-  static fs::path* folder_;
-  static std::map<std::string, std::array<double, 4>>* summary_;
-};
-fs::path* PokerFlat1978::folder_ = nullptr;
-std::map<std::string, std::array<double, 4>>* PokerFlat1978::summary_ = nullptr;
+// One test, so the pipeline runs once per process (ctest runs each test in a process of its
+// own, and the sanitizer build is slow); each bound is its own assertion with its message.
+TEST(PokerFlat1978, ReductionRecoversTheStarSensorAttitudeWithinTheIssueBounds) {
+  const auto folder = run("poker-flat-1978.yaml", {}, "poker-flat");
+  const auto summary = summary_of(folder);
+  for (const auto& [quantity, values] : summary)
+    std::cout << quantity << ": truth " << values[0] << ", reduced " << values[1]
+              << ", reduced - truth " << values[3] << "\n";
+  const auto row = [&](const std::string& quantity) { return summary.at(quantity); };
 
-TEST_F(PokerFlat1978, ConingRateAndAngleWithinTheIssueBounds) {
   EXPECT_NEAR(row("omega_c")[0], 44.32, 1e-6);  // truth is the star sensor's value
-  EXPECT_LE(std::abs(row("omega_c")[3]), 0.01);
-  EXPECT_LE(std::abs(row("rho(0 s)")[3]), 0.01);
-}
-
-TEST_F(PokerFlat1978, PerSpinFieldWithinTheIssueBounds) {
+  EXPECT_LE(std::abs(row("omega_c")[3]), 0.01) << "omega_c";
+  EXPECT_LE(std::abs(row("rho(0 s)")[3]), 0.01) << "rho";
   EXPECT_LE(row("per-spin Bg RMS error vs midpoint truth")[1], 2.0);
   EXPECT_LE(row("per-spin theta RMS error vs midpoint truth")[1], 0.03);
-}
-
-TEST_F(PokerFlat1978, SpinRateFitWithinTheIssueBound) {
   EXPECT_LE(row("max |omega_s fit - truth| over 100-450 s")[1], 0.02);
-}
 
-TEST_F(PokerFlat1978, ConingCenterWithinTheThesissMagnetometerError) {
   // The thesis's magnetometer-only C was about 3 deg from the star sensor's; ours must do
   // no worse (the figure itself is reported in the closing note).
-  const double ra = row("RA of C (200 s)")[1] * std::numbers::pi / 180,
-               de = row("DE of C (200 s)")[1] * std::numbers::pi / 180;
-  const double ra0 = row("RA of C (200 s)")[0] * std::numbers::pi / 180,
-               de0 = row("DE of C (200 s)")[0] * std::numbers::pi / 180;
+  constexpr double degree = std::numbers::pi / 180;
+  const double ra = row("RA of C (200 s)")[1] * degree, de = row("DE of C (200 s)")[1] * degree;
+  const double ra0 = row("RA of C (200 s)")[0] * degree, de0 = row("DE of C (200 s)")[0] * degree;
   const double cosine =
       std::sin(de) * std::sin(de0) + std::cos(de) * std::cos(de0) * std::cos(ra - ra0);
-  const double error_deg = std::acos(std::min(1.0, cosine)) * 180 / std::numbers::pi;
-  std::cout << "coning center error vs truth: " << error_deg << " deg\n";
-  EXPECT_LT(error_deg, 3.0);
-}
+  const double center_error_deg = std::acos(std::min(1.0, cosine)) / degree;
+  std::cout << "coning center error vs truth: " << center_error_deg << " deg\n";
+  EXPECT_LT(center_error_deg, 3.0);
 
-TEST_F(PokerFlat1978, SheetsShowInDeltaPhiCWithTheirSigns) {
   // 95-170 s: current into the ionosphere (J < 0); 170-220 s: out of it. In the conventions
   // of physics.md the first lowers phi_c and the second raises it (the exact forward model's
   // truth changes by -0.54 and +0.24 deg); the polynomial spin fit absorbs part of each.
-  const auto doc = read_csv(*folder_ / "spin.spin_phase.csv");
+  const auto doc = read_csv(folder / "spin.spin_phase.csv");
   const auto t_col = doc.require_column("t_max_s");
   const auto phi_col = doc.require_column("delta_phi_c_corrected_deg");
   const auto at = [&](double t) {
@@ -132,6 +107,7 @@ TEST_F(PokerFlat1978, SheetsShowInDeltaPhiCWithTheirSigns) {
             << " deg\n";
   EXPECT_LT(first, -0.1);
   EXPECT_GT(second, 0.1);
+  fs::remove_all(folder);
 }
 
 TEST(Rice1984Scenario, CeresConingFitRecoversLargeSlowConing) {
