@@ -10,6 +10,7 @@
 #include <numbers>
 
 #include "larmor/sdk.hpp"
+#include "larmor/units.hpp"
 
 namespace larmor::fieldmodels {
 namespace {
@@ -46,8 +47,6 @@ class GeographicLibModelStage final : public Stage {
   }
 };
 
-constexpr double kDegree = std::numbers::pi / 180.0;
-
 class GeographicLibMagneticModel final : public FieldModel {
  public:
   GeographicLibMagneticModel(FieldModelInfo info,
@@ -56,16 +55,16 @@ class GeographicLibMagneticModel final : public FieldModel {
 
   [[nodiscard]] FieldVector field(double year, const geo::Geodetic& position) const override {
     double east = 0, north = 0, up = 0;
-    (*model_)(year, position.latitude / kDegree, position.longitude / kDegree, position.height,
-              east, north, up);
+    (*model_)(year, position.latitude / units::degree, position.longitude / units::degree,
+              position.height, east, north, up);
     return to_vector(position, north, east, up);
   }
 
   [[nodiscard]] FieldWithRate field_with_rate(double year,
                                               const geo::Geodetic& position) const override {
     double east = 0, north = 0, up = 0, east_rate = 0, north_rate = 0, up_rate = 0;
-    (*model_)(year, position.latitude / kDegree, position.longitude / kDegree, position.height,
-              east, north, up, east_rate, north_rate, up_rate);
+    (*model_)(year, position.latitude / units::degree, position.longitude / units::degree,
+              position.height, east, north, up, east_rate, north_rate, up_rate);
     return {to_vector(position, north, east, up),
             to_vector(position, north_rate, east_rate, up_rate)};
   }

@@ -12,6 +12,8 @@
 #include <optional>
 #include <stdexcept>
 
+#include "larmor/units.hpp"
+
 namespace larmor::fieldmodels {
 
 using GeographicLib::SphericalEngine;
@@ -72,8 +74,6 @@ std::vector<TimeSegment> piecewise_linear_segments(
 
 namespace {
 
-constexpr double kDegree = std::numbers::pi / 180.0;
-
 // Geocentric::Forward hands out its rotation only into a std::vector of 9; one per thread,
 // allocated once, keeps the const evaluation thread-safe and free of per-call allocation.
 thread_local std::vector<double> rotation_buffer(9);
@@ -85,9 +85,9 @@ struct Site {
 
 Site locate(const geo::Geodetic& position) {
   Site site;
-  GeographicLib::Geocentric::WGS84().Forward(position.latitude / kDegree,
-                                             position.longitude / kDegree, position.height, site.X,
-                                             site.Y, site.Z, rotation_buffer);
+  GeographicLib::Geocentric::WGS84().Forward(position.latitude / units::degree,
+                                             position.longitude / units::degree, position.height,
+                                             site.X, site.Y, site.Z, rotation_buffer);
   site.M = rotation_buffer.data();
   return site;
 }

@@ -56,6 +56,7 @@
 #include "larmor/geo/time.hpp"
 #include "larmor/physics/attitude.hpp"
 #include "larmor/physics/magnetometer.hpp"
+#include "larmor/physics/polynomial.hpp"
 #include "larmor/sdk.hpp"
 #include "larmor/units.hpp"
 
@@ -189,49 +190,6 @@ std::optional<double> bisect(G g, double a, double b, int iterations) {
     }
   }
   return 0.5 * (a + b);
-}
-
-// Least-squares polynomial sum_i a_i t^i with formal covariance. Solved in x = t / scale to
-// keep the columns comparable, then converted back.
-struct PolynomialFit {
-  std::vector<double> coefficients, sigmas;
-  double rms = 0;
-};
-
-PolynomialFit fit_polynomial(const std::vector<double>& t,
-                             const std::vector<double>& y,
-                             int degree) {
-  const auto n = Eigen::Index(t.size()), m = Eigen::Index(degree + 1);
-  double scale = 0;
-  for (double v : t) scale = std::max(scale, std::abs(v));
-  if (scale == 0) scale = 1;
-  Eigen::MatrixXd A(n, m);
-  Eigen::VectorXd b(n);
-  for (Eigen::Index i = 0; i < n; ++i) {
-    const double x = t[std::size_t(i)] / scale;
-    double p = 1;
-    for (Eigen::Index j = 0; j < m; ++j, p *= x) A(i, j) = p;
-    b(i) = y[std::size_t(i)];
-  }
-  const Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(A);
-  const Eigen::VectorXd c = qr.solve(b);
-  const Eigen::VectorXd residual = A * c - b;
-  const double variance = residual.squaredNorm() / double(n - m);
-  const Eigen::MatrixXd covariance = variance * (A.transpose() * A).inverse();
-  PolynomialFit fit;
-  fit.rms = std::sqrt(residual.squaredNorm() / double(n));
-  for (Eigen::Index j = 0; j < m; ++j) {
-    const double unscale = std::pow(scale, -double(j));
-    fit.coefficients.push_back(c(j) * unscale);
-    fit.sigmas.push_back(std::sqrt(covariance(j, j)) * unscale);
-  }
-  return fit;
-}
-
-double polynomial(const std::vector<double>& a, double t) {
-  double v = 0;
-  for (auto it = a.rbegin(); it != a.rend(); ++it) v = v * t + *it;
-  return v;
 }
 
 // The integral of the polynomial from 0 to t.
@@ -488,7 +446,7 @@ void SpinPhase::run(StageContext& context) {
         fmt::format("{} spin intervals in the fit span {} to {} s: an omega_s "
                     "polynomial of degree {} needs at least {}",
                     t_rate.size(), begin_s, end_s, degree_of_fit, degree_of_fit + 2));
-  const auto fit = fit_polynomial(t_rate, rate, degree_of_fit);  // deg/s, t in s
+  const auto fit = physics::fit_polynomial(t_rate, rate, degree_of_fit);  // deg/s, t in s
 
   // Residual spin phase, with the integration constant by least squares over the span.
   std::vector<double> t_all, residual, model_phi_c;
@@ -574,7 +532,7 @@ void SpinPhase::run(StageContext& context) {
         .add_column("CRA_deg", "deg", std::vector<double>{cra_ref})
         .add_column("SRA_deg", "deg", std::vector<double>{sra_ref_deg})
         .add_column("omega_s_deg_per_s", "deg/s",
-                    std::vector<double>{polynomial(fit.coefficients, t_ref())})
+                    std::vector<double>{physics::polynomial_value(fit.coefficients, t_ref())})
         .add_column("omega_c_deg_per_s", "deg/s", std::vector<double>{omega_c / degree})
         .add_column("t0_s", "s", std::vector<double>{t0})
         .add_column("CRA_t0_deg", "deg", std::vector<double>{cra_t0 / degree})

@@ -3,12 +3,12 @@
 // values), with the differences. Truth comes from the simulator's per-spin truth table; a
 // real flight has none, and its rows then carry only the reduced and thesis values.
 
-#include <Eigen/Dense>
 #include <cmath>
 #include <map>
 #include <optional>
 #include <span>
 
+#include "larmor/physics/polynomial.hpp"
 #include "larmor/sdk.hpp"
 
 namespace larmor::report {
@@ -83,32 +83,12 @@ namespace {
 
 constexpr double full_turn_deg = 360.0;
 
-// Least-squares polynomial coefficients c0 + c1 t + ... (Householder QR, scaled time).
+// Least-squares polynomial coefficients of a truth series; too few rows is a data error.
 std::vector<double> polyfit(std::span<const double> t, std::span<const double> y, int degree) {
-  if (t.size() < static_cast<std::size_t>(degree + 1))
+  if (t.size() < static_cast<std::size_t>(degree + 2))
     throw DataError(fmt::format("report.summary: {} truth rows cannot fix a degree-{} polynomial",
                                 t.size(), degree));
-  Eigen::MatrixXd A(t.size(), degree + 1);
-  Eigen::VectorXd b(t.size());
-  for (std::size_t i = 0; i < t.size(); ++i) {
-    double power = 1;
-    for (int k = 0; k <= degree; ++k, power *= t[i]) A(i, k) = power;
-    b(i) = y[i];
-  }
-  const Eigen::VectorXd c = A.householderQr().solve(b);
-  return {c.data(), c.data() + c.size()};
-}
-
-double polyval(const std::vector<double>& c, double t) {
-  double value = 0;
-  for (std::size_t k = c.size(); k-- > 0;) value = value * t + c[k];
-  return value;
-}
-
-std::vector<double> derivative(const std::vector<double>& c) {
-  std::vector<double> d;
-  for (std::size_t k = 1; k < c.size(); ++k) d.push_back(static_cast<double>(k) * c[k]);
-  return d;
+  return physics::fit_polynomial(t, y, degree).coefficients;
 }
 
 std::vector<double> unwrapped_deg(std::span<const double> angles) {
@@ -161,8 +141,8 @@ void Summary::run(StageContext& context) {
                std::remainder(sra_raw[i] - sra_raw[i - 1] - expected, full_turn_deg);
     }
     const auto cra_fit = polyfit(t, cra, 2);
-    true_omega_c = derivative(cra_fit)[0] + 2 * cra_fit[2] * t0;
-    true_CRA = wrapped_deg(polyval(cra_fit, t0));
+    true_omega_c = physics::polynomial_derivative(cra_fit)[0] + 2 * cra_fit[2] * t0;
+    true_CRA = wrapped_deg(physics::polynomial_value(cra_fit, t0));
     const auto rho_fit = polyfit(t, truth.doubles("rho_deg"), 1);
     true_rho0 = rho_fit[0];
     true_rho_rate = rho_fit[1];
@@ -171,11 +151,11 @@ void Summary::run(StageContext& context) {
     true_theta_c_rate = theta_c_fit_truth[1];
     // omega_s of the simulated flight is a low-order polynomial: a cubic in SRA is exact.
     const auto sra_fit = polyfit(t, sra, 3);
-    true_SRA = wrapped_deg(polyval(sra_fit, t0));
-    true_spin_rate = derivative(sra_fit);
-    true_omega_s = polyval(true_spin_rate, t0);
-    true_RA = polyval(polyfit(t, truth.doubles("RA_C_deg"), 1), t0);
-    true_DE = polyval(polyfit(t, truth.doubles("DE_C_deg"), 1), t0);
+    true_SRA = wrapped_deg(physics::polynomial_value(sra_fit, t0));
+    true_spin_rate = physics::polynomial_derivative(sra_fit);
+    true_omega_s = physics::polynomial_value(true_spin_rate, t0);
+    true_RA = physics::polynomial_value(polyfit(t, truth.doubles("RA_C_deg"), 1), t0);
+    true_DE = physics::polynomial_value(polyfit(t, truth.doubles("DE_C_deg"), 1), t0);
   }
 
   add("omega_c", "deg/s", true_omega_c, cell(coning, "omega_c_deg_per_s"), paper.omega_c_deg_per_s);
@@ -192,17 +172,18 @@ void Summary::run(StageContext& context) {
     const std::vector<double> c{*cell(spin_fit, "omega_s_a0_deg_per_s"),
                                 cell(spin_fit, "omega_s_a1_deg_per_s2").value_or(0.0),
                                 cell(spin_fit, "omega_s_a2_deg_per_s3").value_or(0.0)};
-    reduced_omega_s = polyval(c, t0);
+    reduced_omega_s = physics::polynomial_value(c, t0);
     if (has_truth) {
       double worst = 0;
       for (double t = spin_check_from(); t <= spin_check_to(); t += 1.0)
-        worst = std::max(worst, std::abs(polyval(c, t) - polyval(true_spin_rate, t)));
+        worst = std::max(worst, std::abs(physics::polynomial_value(c, t) -
+                                         physics::polynomial_value(true_spin_rate, t)));
       worst_spin_rate_error = worst;
     }
   }
   const std::vector<double> paper_spin{paper.omega_s_a0, paper.omega_s_a1, paper.omega_s_a2};
   add(fmt::format("omega_s({:g} s)", t0), "deg/s", true_omega_s, reduced_omega_s,
-      polyval(paper_spin, t0));
+      physics::polynomial_value(paper_spin, t0));
   if (worst_spin_rate_error)
     add(fmt::format("max |omega_s fit - truth| over {:g}-{:g} s", spin_check_from(),
                     spin_check_to()),

@@ -17,6 +17,7 @@
 
 #include "harness.hpp"
 #include "larmor/csv.hpp"
+#include "larmor/units.hpp"
 #include "pipeline.hpp"
 #include "runner.hpp"
 
@@ -78,7 +79,7 @@ TEST(PokerFlat1978, ReductionRecoversTheStarSensorAttitudeWithinTheIssueBounds) 
 
   // The thesis's magnetometer-only C was about 3 deg from the star sensor's; ours must do
   // no worse (the figure itself is reported in the closing note).
-  constexpr double degree = std::numbers::pi / 180;
+  using units::degree;
   const double ra = row("RA of C (200 s)")[1] * degree, de = row("DE of C (200 s)")[1] * degree;
   const double ra0 = row("RA of C (200 s)")[0] * degree, de0 = row("DE of C (200 s)")[0] * degree;
   const double cosine =

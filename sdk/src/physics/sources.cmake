@@ -4,4 +4,5 @@ set(LARMOR_SDK_PHYSICS_SOURCES
     src/physics/elliptic.cpp
     src/physics/magnetometer.cpp
     src/physics/rlcd.cpp
-    src/physics/inversion.cpp)
+    src/physics/inversion.cpp
+    src/physics/polynomial.cpp)
