@@ -55,16 +55,10 @@ std::string trim(const std::string& text) {
 
 // Fields separated by commas, or by white space when a line has no comma.
 std::vector<std::string> split_fields(const std::string& line) {
+  if (line.find(',') != std::string::npos) return split_csv_fields(line);
   std::vector<std::string> fields;
-  if (line.find(',') != std::string::npos) {
-    std::stringstream stream(line);
-    std::string field;
-    while (std::getline(stream, field, ',')) fields.push_back(trim(field));
-  } else {
-    std::stringstream stream(line);
-    std::string field;
-    while (stream >> field) fields.push_back(field);
-  }
+  std::stringstream stream(line);
+  for (std::string field; stream >> field;) fields.push_back(field);
   return fields;
 }
 

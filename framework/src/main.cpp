@@ -11,6 +11,7 @@
 
 #include "describe.hpp"
 #include "field_command.hpp"
+#include "larmor/csv.hpp"
 #include "larmor/version.hpp"
 #include "pipeline.hpp"
 #include "plugin_loader.hpp"
@@ -69,26 +70,6 @@ std::optional<ResolvedPipeline> load_pipeline(const std::string& file,
   return resolved;
 }
 
-// Splits one CSV line, honouring RFC 4180 quotes (as Table::write produces them).
-std::vector<std::string> csv_fields(const std::string& line) {
-  std::vector<std::string> fields(1);
-  bool quoted = false;
-  for (std::size_t i = 0; i < line.size(); ++i) {
-    const char c = line[i];
-    if (quoted && c == '"' && i + 1 < line.size() && line[i + 1] == '"') {
-      fields.back() += '"';
-      ++i;
-    } else if (c == '"') {
-      quoted = !quoted;
-    } else if (c == ',' && !quoted) {
-      fields.emplace_back();
-    } else {
-      fields.back() += c;
-    }
-  }
-  return fields;
-}
-
 // Prints a CSV table of a run folder with aligned columns; false when the file is missing.
 bool print_table(const fs::path& file, std::ostream& out) {
   std::ifstream in(file);
@@ -97,7 +78,7 @@ bool print_table(const fs::path& file, std::ostream& out) {
   std::vector<std::size_t> widths;
   for (std::string line; std::getline(in, line);) {
     if (line.empty() || line[0] == '#') continue;
-    rows.push_back(csv_fields(line));
+    rows.push_back(larmor::split_csv_fields(line));
     widths.resize(std::max(widths.size(), rows.back().size()));
     for (std::size_t c = 0; c < rows.back().size(); ++c)
       widths[c] = std::max(widths[c], rows.back()[c].size());

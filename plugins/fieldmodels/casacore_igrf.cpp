@@ -112,7 +112,8 @@ std::shared_ptr<FieldModel> read_casacore_igrf(const std::filesystem::path& tabl
   info.has_secular_variation = true;
   info.strict = strict;
   return std::make_shared<SphericalHarmonicModel>(
-      std::move(info), 6371.2e3, piecewise_linear_segments(epochs, fields, secular_variation));
+      std::move(info), igrf_reference_radius_m,
+      piecewise_linear_segments(epochs, fields, secular_variation));
 }
 
 }  // namespace larmor::fieldmodels

@@ -96,7 +96,7 @@ std::shared_ptr<FieldModel> read_cof(const std::filesystem::path& file, bool str
   info.has_secular_variation = true;
   info.strict = strict;
   return std::make_shared<SphericalHarmonicModel>(
-      std::move(info), 6371.2e3,
+      std::move(info), igrf_reference_radius_m,
       std::vector<TimeSegment>{{*epoch, {main_field, secular_variation}}});
 }
 

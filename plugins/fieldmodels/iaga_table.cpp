@@ -176,7 +176,8 @@ std::shared_ptr<FieldModel> read_iaga_table(const std::filesystem::path& file, b
   info.has_secular_variation = sv_end_year || epochs.size() > 1;
   info.strict = strict;
   return std::make_shared<SphericalHarmonicModel>(
-      std::move(info), 6371.2e3, piecewise_linear_segments(epochs, fields, secular_variation));
+      std::move(info), igrf_reference_radius_m,
+      piecewise_linear_segments(epochs, fields, secular_variation));
 }
 
 }  // namespace larmor::fieldmodels

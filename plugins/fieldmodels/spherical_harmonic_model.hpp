@@ -54,6 +54,9 @@ std::vector<TimeSegment> piecewise_linear_segments(
     const std::vector<GaussCoefficients>& fields,
     const std::optional<GaussCoefficients>& secular_variation);
 
+// The reference radius of IGRF and WMM expansions, metres.
+inline constexpr double igrf_reference_radius_m = 6371.2e3;
+
 class SphericalHarmonicModel final : public FieldModel {
  public:
   /// `segments` sorted by start_year, each with 1 to 3 terms. `reference_radius_m` is

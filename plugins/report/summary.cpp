@@ -169,9 +169,16 @@ void Summary::run(StageContext& context) {
   std::optional<double> reduced_omega_s;
   std::optional<double> worst_spin_rate_error;
   if (spin_fit.connected() && spin_fit.get().rows() > 0) {
-    const std::vector<double> c{*cell(spin_fit, "omega_s_a0_deg_per_s"),
-                                cell(spin_fit, "omega_s_a1_deg_per_s2").value_or(0.0),
-                                cell(spin_fit, "omega_s_a2_deg_per_s3").value_or(0.0)};
+    // Every coefficient the fit wrote: omega_s_a0_deg_per_s, omega_s_a1_deg_per_s2, ...
+    std::vector<double> c;
+    for (int k = 0;; ++k) {
+      const auto coefficient =
+          cell(spin_fit, k == 0 ? std::string("omega_s_a0_deg_per_s")
+                                : fmt::format("omega_s_a{}_deg_per_s{}", k, k + 1));
+      if (!coefficient) break;
+      c.push_back(*coefficient);
+    }
+    if (c.empty()) throw DataError("input 'spin_fit' has no column omega_s_a0_deg_per_s");
     reduced_omega_s = physics::polynomial_value(c, t0);
     if (has_truth) {
       double worst = 0;

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace larmor {
@@ -29,6 +30,9 @@ struct CsvDocument {
 
 // Reads a whole CSV file; throws DataError for a missing file or one without a header.
 CsvDocument read_csv(const std::filesystem::path& file);
+
+// The fields of one CSV line, trimmed, with RFC 4180 quoting ("a, b" and "" inside quotes).
+std::vector<std::string> split_csv_fields(std::string_view line);
 
 // Strict number parsing of one field (no trailing garbage, finite values only).
 std::optional<double> parse_csv_double(const std::string& field);

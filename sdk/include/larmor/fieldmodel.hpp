@@ -119,8 +119,9 @@ class FieldPerturbation : public Product {
 /// A field model bound to a flight: evaluates at flight time t (SI seconds since launch) and
 /// also gives the vector in the inertial frame I. The ECEF -> I rotation comes from a
 /// geo::EarthRotation built once on a time grid over [t_begin, t_end], so evaluating the
-/// field never calls ERFA. The decimal year is interpolated linearly between the span's ends
-/// (exact to a leap second's worth of the span, 3e-8 yr).
+/// field never calls ERFA's precession-nutation (only the cheap Earth rotation angle). The decimal
+/// year is interpolated linearly between the span's ends (exact to a leap second's worth of the
+/// span, 3e-8 yr).
 class FlightField {
  public:
   struct Sample {

@@ -18,18 +18,31 @@ std::string trim(std::string_view s) {
   return std::string(s.substr(begin, end - begin + 1));
 }
 
-std::vector<std::string> split_fields(std::string_view line) {
-  std::vector<std::string> fields;
-  std::size_t start = 0;
-  while (true) {
-    const auto comma = line.find(',', start);
-    fields.push_back(trim(line.substr(start, comma - start)));
-    if (comma == std::string_view::npos) break;
-    start = comma + 1;
+}  // namespace
+
+std::vector<std::string> split_csv_fields(std::string_view line) {
+  // RFC 4180 quotes, as Table::write produces them for text with separators or quotes.
+  std::vector<std::string> fields(1);
+  bool quoted = false, was_quoted = false;
+  for (std::size_t i = 0; i < line.size(); ++i) {
+    const char c = line[i];
+    if (quoted && c == '"' && i + 1 < line.size() && line[i + 1] == '"') {
+      fields.back() += '"';
+      ++i;
+    } else if (c == '"') {
+      quoted = !quoted;
+      was_quoted = true;
+    } else if (c == ',' && !quoted) {
+      if (!was_quoted) fields.back() = trim(fields.back());
+      fields.emplace_back();
+      was_quoted = false;
+    } else {
+      fields.back() += c;
+    }
   }
+  if (!was_quoted) fields.back() = trim(fields.back());
   return fields;
 }
-}  // namespace
 
 std::optional<std::size_t> CsvDocument::find_column(const std::string& name) const {
   for (std::size_t i = 0; i < header.size(); ++i)
@@ -55,11 +68,11 @@ CsvDocument read_csv(const std::filesystem::path& file) {
     const auto content = trim(line);
     if (content.empty() || content.front() == '#') continue;
     if (doc.header.empty()) {
-      doc.header = split_fields(content);
+      doc.header = split_csv_fields(content);
       doc.header_line = number;
       continue;
     }
-    doc.rows.push_back({number, split_fields(content)});
+    doc.rows.push_back({number, split_csv_fields(content)});
   }
   if (doc.header.empty())
     throw DataError(

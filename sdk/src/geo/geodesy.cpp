@@ -75,7 +75,9 @@ Geodetic ecef_to_geodetic(const Eigen::Vector3d& ecef) {
 
 Eigen::Matrix3d ned_to_ecef(const Geodetic& position) {
   const double lat = checked_latitude_deg(position, "ned_to_ecef");
-  std::vector<double> m(9);  // row-major, columns east, north, up
+  // Geocentric::Forward hands out its rotation only through a std::vector; one per thread,
+  // allocated once, keeps this free of per-call allocation (field models call it per sample).
+  thread_local std::vector<double> m(9);  // row-major, columns east, north, up
   double x = 0.0;
   double y = 0.0;
   double z = 0.0;
