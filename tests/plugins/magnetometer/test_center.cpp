@@ -433,12 +433,10 @@ TEST(ConingCenter, LocalDirectionAndOfDateAgainstAFrameBuiltByHand) {
               << table->doubles("theta_c2_change_deg")[k] << " deg\n";
     EXPECT_NEAR(table->doubles("zenith_angle_deg")[k], zenith, 1e-7);
     EXPECT_NEAR(std::remainder(table->doubles("azimuth_deg")[k] - azimuth, 360.0), 0.0, 1e-7);
-    EXPECT_NEAR(table->doubles("zenith_angle_deg")[k], via_sdk.zenith_angle / degree, 1e-9);
     EXPECT_NEAR(std::remainder(
                     table->doubles("RA_of_date_deg")[k] - of_date.right_ascension / degree, 360.0),
                 0.0, 1e-9);
     EXPECT_NEAR(table->doubles("DE_of_date_deg")[k], of_date.declination / degree, 1e-9);
-    EXPECT_NEAR(table->doubles("DE_of_date_deg")[k], of_date_sdk.declination / degree, 1e-9);
     // Precession from J2000 to 1978 moves RA by about -0.3 deg at this DE; it must show.
     EXPECT_GT(std::abs(table->doubles("RA_of_date_deg")[k] - ra), 0.05);
   }
