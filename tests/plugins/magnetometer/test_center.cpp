@@ -422,7 +422,6 @@ TEST(ConingCenter, LocalDirectionAndOfDateAgainstAFrameBuiltByHand) {
     if (azimuth < 0) azimuth += 360;
     const auto via_sdk = rotation.radec_to_local({ra * degree, de * degree}, site, t1);
     const auto of_date = geo::radec_of(rotation.inertial_to_true_of_date(t1) * c);
-    const auto of_date_sdk = rotation.radec_j2000_to_of_date({ra * degree, de * degree}, t1);
     std::cout << table->strings("method")[k] << ": RA " << ra << " DE " << de << " deg; zenith "
               << table->doubles("zenith_angle_deg")[k] << " (by hand " << zenith << ", SDK "
               << via_sdk.zenith_angle / degree << ") azimuth " << table->doubles("azimuth_deg")[k]
