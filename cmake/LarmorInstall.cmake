@@ -8,9 +8,8 @@ include(CMakePackageConfigHelpers)
 
 set(LARMOR_INSTALL_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/Larmor)
 
-# Only larmor_sdk is exported: the object libraries it is assembled from are compiled into it,
-# and its private dependencies (ERFA, GeographicLib, Boost headers) stay out of the
-# link interface of a shared library, so users never need them.
+# The four SDK libraries are exported; their private dependencies (ERFA, GeographicLib, Boost
+# headers) stay out of the link interface of a shared library, so users never need them.
 install(EXPORT LarmorTargets
         NAMESPACE Larmor::
         FILE LarmorTargets.cmake
@@ -23,7 +22,7 @@ configure_package_config_file(
   PATH_VARS LARMOR_INSTALL_PLUGIN_DIR)
 
 # Before 1.0 a minor release may change the SDK's API, so only the same major.minor matches.
-# (The host checks LARMOR_SDK_ABI_VERSION again when it loads a plugin.)
+# (The host checks the ABI tag, LARMOR_SDK_ABI_TAG, again when it loads a plugin.)
 write_basic_package_version_file(
   ${PROJECT_BINARY_DIR}/LarmorConfigVersion.cmake
   VERSION ${PROJECT_VERSION}

@@ -1,4 +1,6 @@
 # larmor_add_plugin(<name> SOURCES <files...> [LIBRARIES <targets...>] [OUTPUT_DIRECTORY <dir>])
+# LIBRARIES: the SDK's domain libraries the plugin uses (Larmor::geo, Larmor::flight,
+# Larmor::physics) and any other.
 # Builds a Larmor plugin: a shared library larmor_<name>.so loaded by the host with dlopen.
 # Used in tree and, installed with the SDK, by out-of-tree plugins after find_package(Larmor).
 #
@@ -9,11 +11,11 @@ include_guard(GLOBAL)
 function(larmor_add_plugin name)
   cmake_parse_arguments(PARSE_ARGV 1 ARG "" "OUTPUT_DIRECTORY" "SOURCES;LIBRARIES")
   add_library(${name} MODULE ${ARG_SOURCES})
-  if(TARGET Larmor::sdk)
-    target_link_libraries(${name} PRIVATE Larmor::sdk ${ARG_LIBRARIES})
-  else()
-    target_link_libraries(${name} PRIVATE larmor_sdk ${ARG_LIBRARIES})
-  endif()
+  # Every plugin links the SDK core; domain libraries (Larmor::geo, Larmor::flight,
+  # Larmor::physics) come in LIBRARIES when the plugin uses them.
+  target_link_libraries(${name} PRIVATE Larmor::core ${ARG_LIBRARIES})
+  # A symbol from a library the plugin does not link is an error here, not at dlopen time.
+  target_link_options(${name} PRIVATE -Wl,--no-undefined)
   # Hidden visibility keeps each plugin's stage list its own; only the C entry point is exported.
   set_target_properties(${name} PROPERTIES
     PREFIX "" OUTPUT_NAME "larmor_${name}"

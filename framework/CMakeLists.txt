@@ -9,12 +9,13 @@ add_library(larmor_host STATIC
   src/plugin_loader.cpp
   src/runner.cpp)
 target_include_directories(larmor_host PUBLIC src)
-target_link_libraries(larmor_host PUBLIC larmor_sdk yaml-cpp nlohmann_json::nlohmann_json
+target_link_libraries(larmor_host PUBLIC larmor_core larmor_geo larmor_flight larmor_physics yaml-cpp nlohmann_json::nlohmann_json
                                          OpenSSL::Crypto ${CMAKE_DL_LIBS})
 file(RELATIVE_PATH LARMOR_INSTALL_PLUGIN_RELDIR ${CMAKE_INSTALL_PREFIX}/${CMAKE_INSTALL_BINDIR}
      ${CMAKE_INSTALL_PREFIX}/${LARMOR_INSTALL_PLUGIN_DIR})
 file(RELATIVE_PATH LARMOR_INSTALL_PIPELINE_RELDIR ${CMAKE_INSTALL_PREFIX}/${CMAKE_INSTALL_BINDIR}
      ${CMAKE_INSTALL_PREFIX}/${CMAKE_INSTALL_DATADIR}/larmor/pipelines)
+target_compile_definitions(larmor_host PUBLIC LARMOR_HOST_VERSION="${PROJECT_VERSION}")
 target_compile_definitions(larmor_host PRIVATE
   LARMOR_INSTALL_PLUGIN_RELDIR="${LARMOR_INSTALL_PLUGIN_RELDIR}"
   LARMOR_INSTALL_PIPELINE_RELDIR="${LARMOR_INSTALL_PIPELINE_RELDIR}"

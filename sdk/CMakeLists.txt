@@ -1,50 +1,89 @@
-# The SDK: one shared library, libLarmorSDK, that the host and every plugin link.
-# It is assembled from three object libraries so each part can be tested alone:
-#   core    - stages, ports, parameters, products, registration, logging, CSV
-#   physics - attitude frames, magnetometer forward model, RLCD counting, inversion
-#   geo     - geodesy (GeographicLib) and time scales and Earth rotation (ERFA)
+# The SDK: a small core that every plugin links, and domain libraries that a plugin links when
+# it needs them. Each is a shared library with its own version:
+#   Larmor::core     libLarmorCore     the plugin ABI: stages, ports, parameters, products,
+#                                      tables with schemas, registration, logging, CSV, files
+#   Larmor::geo      libLarmorGeo      geodesy (GeographicLib), time scales and Earth rotation
+#                                      (ERFA), equatorial directions, field models as products
+#   Larmor::flight   libLarmorFlight   flight products (metadata, trajectory, spin counts,
+#                                      per-spin field, truth) and the quantities table
+#   Larmor::physics  libLarmorPhysics  attitude frames, magnetometer forward model, RLCD
+#                                      counting, inversion, cone geometry, sheet currents
+# Dependencies run one way: physics -> flight -> geo -> core.
+
+set(LARMOR_CORE_VERSION 2.0.0)
+set(LARMOR_GEO_VERSION 1.0.0)
+set(LARMOR_FLIGHT_VERSION 1.0.0)
+set(LARMOR_PHYSICS_VERSION 1.0.0)
 
 include(src/core/sources.cmake)
-include(src/physics/sources.cmake)
 include(src/geo/sources.cmake)
+include(src/flight/sources.cmake)
+include(src/physics/sources.cmake)
+
+# The ABI tag: a hash of every public header plus, at each compile, the compiler's C++ ABI.
+# A change to any type that crosses the plugin boundary changes it, so it cannot lie; the host
+# refuses a plugin whose tag differs from its own. Any header edit re-runs this.
+file(GLOB_RECURSE larmor_public_headers RELATIVE ${CMAKE_CURRENT_SOURCE_DIR}/include
+     CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/include/larmor/*.hpp)
+list(SORT larmor_public_headers)
+set(larmor_header_digests "")
+foreach(header IN LISTS larmor_public_headers)
+  file(SHA256 ${CMAKE_CURRENT_SOURCE_DIR}/include/${header} digest)
+  string(APPEND larmor_header_digests "${header} ${digest}\n")
+  set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS
+               ${CMAKE_CURRENT_SOURCE_DIR}/include/${header})
+endforeach()
+string(SHA256 larmor_headers_sha256 "${larmor_header_digests}")
+string(SUBSTRING ${larmor_headers_sha256} 0 16 LARMOR_SDK_HEADERS_HASH)
+set(LARMOR_SDK_HEADERS_HASH ${LARMOR_SDK_HEADERS_HASH} PARENT_SCOPE)
+set(LARMOR_GENERATED_INCLUDE ${CMAKE_CURRENT_BINARY_DIR}/include)
+configure_file(abi_tag.hpp.in ${LARMOR_GENERATED_INCLUDE}/larmor/abi_tag.hpp @ONLY)
 
 set(LARMOR_SDK_INCLUDE $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+                       $<BUILD_INTERFACE:${LARMOR_GENERATED_INCLUDE}>
                        $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 
-add_library(larmor_sdk_physics OBJECT ${LARMOR_SDK_PHYSICS_SOURCES})
-target_include_directories(larmor_sdk_physics PUBLIC ${LARMOR_SDK_INCLUDE})
-target_link_libraries(larmor_sdk_physics PUBLIC Eigen3::Eigen Boost::headers)
+# larmor_sdk_library(<target> <OutputName> <version> <version macro> SOURCES ... PUBLIC ...
+#                    PRIVATE ...)
+function(larmor_sdk_library target output_name version version_macro)
+  cmake_parse_arguments(PARSE_ARGV 4 ARG "" "" "SOURCES;PUBLIC;PRIVATE")
+  add_library(${target} SHARED ${ARG_SOURCES})
+  string(REPLACE "larmor_" "" export_name ${target})
+  add_library(Larmor::${export_name} ALIAS ${target})
+  target_include_directories(${target} PUBLIC ${LARMOR_SDK_INCLUDE})
+  target_compile_features(${target} PUBLIC cxx_std_20)
+  target_link_libraries(${target} PUBLIC ${ARG_PUBLIC} PRIVATE ${ARG_PRIVATE})
+  target_compile_definitions(${target} PRIVATE ${version_macro}="${version}")
+  set_target_properties(${target} PROPERTIES
+    OUTPUT_NAME ${output_name} EXPORT_NAME ${export_name}
+    VERSION ${version} SOVERSION ${version})
+  install(TARGETS ${target} EXPORT LarmorTargets LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+endfunction()
 
-add_library(larmor_sdk_geo OBJECT ${LARMOR_SDK_GEO_SOURCES})
-target_include_directories(larmor_sdk_geo PUBLIC ${LARMOR_SDK_INCLUDE})
-target_include_directories(larmor_sdk_geo PRIVATE ${GeographicLib_INCLUDE_DIRS})
-target_link_libraries(larmor_sdk_geo PUBLIC Eigen3::Eigen fmt::fmt PRIVATE PkgConfig::ERFA)
-
-add_library(larmor_sdk_core OBJECT ${LARMOR_SDK_CORE_SOURCES})
-target_include_directories(larmor_sdk_core PUBLIC ${LARMOR_SDK_INCLUDE})
-target_link_libraries(larmor_sdk_core PUBLIC fmt::fmt)
-target_compile_definitions(larmor_sdk_core PRIVATE LARMOR_VERSION_STRING="${PROJECT_VERSION}")
-target_include_directories(larmor_sdk_core PRIVATE ${GeographicLib_INCLUDE_DIRS})
-target_link_libraries(larmor_sdk_core PRIVATE PkgConfig::ERFA Boost::headers Eigen3::Eigen)
-
-add_library(larmor_sdk SHARED)
-add_library(Larmor::sdk ALIAS larmor_sdk)
-target_sources(larmor_sdk PRIVATE $<TARGET_OBJECTS:larmor_sdk_core>
-                                  $<TARGET_OBJECTS:larmor_sdk_physics>
-                                  $<TARGET_OBJECTS:larmor_sdk_geo>)
-target_include_directories(larmor_sdk PUBLIC ${LARMOR_SDK_INCLUDE})
-target_compile_features(larmor_sdk PUBLIC cxx_std_20)
+larmor_sdk_library(larmor_core LarmorCore ${LARMOR_CORE_VERSION} LARMOR_CORE_VERSION_STRING
+  SOURCES ${LARMOR_SDK_CORE_SOURCES}
+  PUBLIC fmt::fmt)
 # Stage parameters are declared with designated initializers that leave fields out.
-target_compile_options(larmor_sdk INTERFACE -Wno-missing-field-initializers)
-target_link_libraries(larmor_sdk
-  PUBLIC Eigen3::Eigen fmt::fmt
-  PRIVATE Boost::headers PkgConfig::ERFA ${GeographicLib_LIBRARIES})
-set_target_properties(larmor_sdk PROPERTIES
-  OUTPUT_NAME LarmorSDK EXPORT_NAME sdk
-  VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR})
+target_compile_options(larmor_core INTERFACE -Wno-missing-field-initializers)
+
+larmor_sdk_library(larmor_geo LarmorGeo ${LARMOR_GEO_VERSION} LARMOR_GEO_VERSION_STRING
+  SOURCES ${LARMOR_SDK_GEO_SOURCES}
+  PUBLIC larmor_core Eigen3::Eigen
+  PRIVATE PkgConfig::ERFA Boost::headers ${GeographicLib_LIBRARIES})
+target_include_directories(larmor_geo PRIVATE ${GeographicLib_INCLUDE_DIRS})
+
+larmor_sdk_library(larmor_flight LarmorFlight ${LARMOR_FLIGHT_VERSION}
+  LARMOR_FLIGHT_VERSION_STRING
+  SOURCES ${LARMOR_SDK_FLIGHT_SOURCES}
+  PUBLIC larmor_geo)
+
+larmor_sdk_library(larmor_physics LarmorPhysics ${LARMOR_PHYSICS_VERSION}
+  LARMOR_PHYSICS_VERSION_STRING
+  SOURCES ${LARMOR_SDK_PHYSICS_SOURCES}
+  PUBLIC larmor_flight
+  PRIVATE Boost::headers)
 
 # The installed include folder reaches users through LARMOR_SDK_INCLUDE's INSTALL_INTERFACE.
 # The package files for this export are written by cmake/LarmorInstall.cmake.
-install(TARGETS larmor_sdk EXPORT LarmorTargets
-        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
-install(DIRECTORY include/larmor DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(DIRECTORY include/larmor ${LARMOR_GENERATED_INCLUDE}/larmor
+        DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})

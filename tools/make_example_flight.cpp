@@ -186,7 +186,8 @@ int main(int argc, char** argv) {
         "{:.9f},{:.6f},{:.9f}\n",
         n, spin.t_peak_s, t_mid, Bg, a.theta / degree, a.theta_c / degree, wrap_degrees(a.phi_c),
         wrap_degrees(att.spin_rotation), wrap_degrees(att.coning_rotation),
-        att.coning_angle / degree, C.ra / degree, C.de / degree, Bg_mid, a_mid.theta / degree);
+        att.coning_angle / degree, C.right_ascension / degree, C.declination / degree, Bg_mid,
+        a_mid.theta / degree);
   }
   write_file(dir / "magnetometer_spins.csv", counts);
   write_file(dir / "truth_spins.csv", truth);

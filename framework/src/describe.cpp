@@ -6,6 +6,30 @@
 namespace larmor::host {
 
 namespace {
+std::string column_line(const ColumnSpec& c, bool show_required) {
+  const std::string kind = std::string(to_string(c.type)) + (c.unit.empty() ? "" : ", " + c.unit);
+  return fmt::format("        {:<20} {:<14} {}{}\n", c.name, kind, c.doc,
+                     show_required && !c.required ? " (optional)" : "");
+}
+
+// The columns a table output writes, or a table input reads.
+void print_schema(const PortSpec& port, bool is_output, std::ostream& out) {
+  if (!port.schema) return;
+  const auto& schema = *port.schema;
+  if (is_output) {
+    fmt::print(out, "      schema {}{}\n", schema.name,
+               schema.pass_through ? " (other columns pass through)" : "");
+  } else if (schema.columns.empty()) {
+    fmt::print(out, "      reads no column by name\n");
+    return;
+  } else {
+    fmt::print(out, "      reads:\n");
+  }
+  for (const auto& c : schema.columns) out << column_line(c, true);
+  for (const auto& f : schema.flags)
+    fmt::print(out, "        flag 0x{:<15x} {:<14} {}\n", f.mask, f.name, f.doc);
+}
+
 std::string param_line(const ParamSpec& p) {
   std::string kind = to_string(p.type);
   if (!p.unit.empty()) kind += ", " + p.unit;
@@ -27,15 +51,19 @@ void print_stage(const LoadedStage& stage, std::ostream& out) {
              stage.plugin_name, stage.plugin_version, stage.plugin_file.string());
   fmt::print(out, "  inputs:\n");
   if (instance->inputs().empty()) fmt::print(out, "    (none)\n");
-  for (const auto* port : instance->inputs())
+  for (const auto* port : instance->inputs()) {
     fmt::print(out, "    {:<24} {:<16} {}{}\n", port->spec().name,
                port->spec().list ? "[" + port->spec().kind_chain.front() + ", ...]"
                                  : port->spec().kind_chain.front(),
                port->spec().doc, port->spec().optional ? " (optional)" : "");
+    print_schema(port->spec(), false, out);
+  }
   fmt::print(out, "  outputs:\n");
-  for (const auto* port : instance->outputs())
+  for (const auto* port : instance->outputs()) {
     fmt::print(out, "    {:<24} {:<16} {}\n", port->spec().name, port->spec().kind_chain.front(),
                port->spec().doc);
+    print_schema(port->spec(), true, out);
+  }
   fmt::print(out, "  parameters:\n");
   if (instance->params().empty()) fmt::print(out, "    (none)\n");
   for (const auto* param : instance->params()) out << param_line(param->spec());

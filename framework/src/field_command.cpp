@@ -11,7 +11,7 @@
 
 #include "diagnostics.hpp"
 #include "larmor/csv.hpp"
-#include "larmor/fieldmodel.hpp"
+#include "larmor/geo/fieldmodel.hpp"
 #include "larmor/units.hpp"
 
 namespace larmor::host {

@@ -22,14 +22,18 @@ using namespace larmor::host;
 
 namespace {
 
+std::string version_text() {
+  return fmt::format("larmor {} (SDK core {}, ABI {})", LARMOR_HOST_VERSION, larmor::sdk_version(),
+                     LARMOR_SDK_ABI_TAG);
+}
+
 struct CommonOptions {
   std::vector<std::string> plugin_paths;
   bool verbose = false;
 };
 
 void add_common(CLI::App& command, CommonOptions& options) {
-  command.set_version_flag("--version", fmt::format("larmor {} (SDK ABI {})", larmor::sdk_version(),
-                                                    LARMOR_SDK_ABI_VERSION));
+  command.set_version_flag("--version", version_text());
   command.add_option("--plugin-path", options.plugin_paths,
                      "extra plugin folder, searched after LARMOR_PLUGIN_PATH (repeatable)");
   command.add_flag("-v,--verbose", options.verbose, "print debug messages and plugin warnings");
@@ -104,8 +108,7 @@ int main(int argc, char** argv) {
   CLI::App app{
       "larmor: data reduction for spinning sounding-rocket payloads.\n"
       "Runs pipelines of plugin stages declared in YAML files."};
-  app.set_version_flag("--version", fmt::format("larmor {} (SDK ABI {})", larmor::sdk_version(),
-                                                LARMOR_SDK_ABI_VERSION));
+  app.set_version_flag("--version", version_text());
   app.require_subcommand(1);
 
   CommonOptions common;
@@ -121,6 +124,10 @@ int main(int argc, char** argv) {
                   "override STAGE.PARAM=VALUE or swap STAGE.use=TYPE (repeatable)");
   run->add_option("--out", out_dir, "run folder (default: runs/NAME-YYYYMMDDTHHMMSS)");
   std::vector<std::string> printed;
+  bool keep_going = false;
+  run->add_flag("--keep-going", keep_going,
+                "after a stage fails, still run every stage whose inputs exist and write their "
+                "products; the run is marked partial and larmor exits with 1");
   run->add_option("--print", printed,
                   "print an output table after the run, as STAGE.OUTPUT (e.g. summary.summary)");
   add_common(*run, common);
@@ -251,11 +258,20 @@ int main(int argc, char** argv) {
         out_dir.empty() ? default_run_folder(pipeline->spec.name) : fs::path(out_dir);
     options.overrides = overrides;
     options.verbose = common.verbose;
+    options.keep_going = keep_going;
     const auto result = run_pipeline(*pipeline, options);
-    if (!result.ok) {
+    if (!result.ok && !keep_going) {
       std::cerr << fmt::format("error: stage '{}' failed: {}\nrun folder (log only): {}\n",
                                result.failed_stage, result.message, options.run_folder.string());
       return 1;
+    }
+    if (!result.ok) {
+      for (const auto& failure : result.failures)
+        std::cerr << fmt::format("error: stage '{}' failed: {}\n", failure.stage, failure.message);
+      for (const auto& skipped : result.skipped)
+        std::cerr << fmt::format("note: stage '{}' {}\n", skipped.stage, skipped.message);
+      std::cerr << fmt::format("partial run: {} products written to {}\n", result.written.size(),
+                               options.run_folder.string());
     }
     if (simulate->parsed())
       std::cout << fmt::format("flight folder: {}\n",
@@ -266,9 +282,9 @@ int main(int argc, char** argv) {
       if (!print_table(options.run_folder / (product + ".csv"), std::cout)) {
         std::cerr << fmt::format("error: --print {}: the run wrote no table {}.csv\n", product,
                                  product);
-        return 2;
+        return result.ok ? 2 : 1;
       }
-    return 0;
+    return result.ok ? 0 : 1;
   } catch (const std::exception& e) {
     std::cerr << "error: " << e.what() << '\n';
     return 1;

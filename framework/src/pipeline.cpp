@@ -453,6 +453,15 @@ std::optional<ResolvedPipeline> resolve_pipeline(PipelineSpec spec,
                              output->spec().kind_chain.front()));
         continue;
       }
+      if (port->spec().schema && output->spec().schema) {
+        const auto mismatches =
+            schema_mismatches(port->spec().schema->columns, *output->spec().schema);
+        for (const auto& mismatch : mismatches)
+          complain(problems, reference.where,
+                   fmt::format("stage '{}': input '{}' {} (it reads '{}')", stage.id, port_name,
+                               mismatch, reference.value));
+        if (!mismatches.empty()) continue;
+      }
       stage.connections.push_back({port_name, from_stage, from_output});
     }
     for (const auto* port : stage.instance->inputs()) {

@@ -8,6 +8,8 @@
 #include <cstdlib>
 #include <system_error>
 
+#include "larmor/version.hpp"
+
 namespace larmor::host {
 
 namespace fs = std::filesystem;
@@ -22,11 +24,16 @@ std::string StageRegistry::load_file(const fs::path& file) {
                        LARMOR_PLUGIN_ENTRY_SYMBOL);
   const LarmorPluginEntry* entry = entry_function();
   if (entry == nullptr) return fmt::format("{}: its entry point returned nothing", file.string());
-  if (entry->abi_version != LARMOR_SDK_ABI_VERSION)
+  if (entry->entry_layout != LARMOR_PLUGIN_ENTRY_LAYOUT)
     return fmt::format(
-        "plugin {} was built against Larmor SDK ABI version {}, but this larmor uses ABI "
-        "version {}: rebuild the plugin against this SDK",
-        file.string(), entry->abi_version, LARMOR_SDK_ABI_VERSION);
+        "plugin {} has plugin entry layout {}, but this larmor reads layout {} (an SDK of "
+        "another generation): rebuild the plugin against this SDK",
+        file.string(), entry->entry_layout, LARMOR_PLUGIN_ENTRY_LAYOUT);
+  if (std::string_view(entry->abi_tag) != LARMOR_SDK_ABI_TAG)
+    return fmt::format(
+        "plugin {} was built against Larmor SDK ABI {}, but this larmor uses ABI {}: rebuild "
+        "the plugin against this SDK",
+        file.string(), entry->abi_tag, LARMOR_SDK_ABI_TAG);
   for (std::size_t i = 0; i < entry->stage_count; ++i) {
     const StageInfo& info = entry->stages[i];
     if (auto existing = stages_.find(info.type); existing != stages_.end()) {

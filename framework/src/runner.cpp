@@ -13,24 +13,16 @@
 #include <set>
 #include <sstream>
 
+#include "larmor/atomic_file.hpp"
+#include "larmor/flight/flight.hpp"
+#include "larmor/geo/versions.hpp"
+#include "larmor/physics/version.hpp"
+#include "larmor/table.hpp"
 #include "larmor/version.hpp"
-#include "larmor/versions.hpp"
 
 namespace larmor::host {
 
 namespace fs = std::filesystem;
-
-void write_file_atomically(const fs::path& file, const std::string& content) {
-  const fs::path temporary = file.parent_path() / ("." + file.filename().string() + ".partial");
-  {
-    std::ofstream out(temporary, std::ios::binary | std::ios::trunc);
-    if (!out) throw std::runtime_error(fmt::format("cannot write {}", temporary.string()));
-    out << content;
-    out.flush();
-    if (!out) throw std::runtime_error(fmt::format("error while writing {}", temporary.string()));
-  }
-  fs::rename(temporary, file);
-}
 
 std::string sha256_of_file(const fs::path& file) {
   std::ifstream in(file, std::ios::binary);
@@ -121,8 +113,8 @@ nlohmann::json provenance(const ResolvedPipeline& pipeline,
                           const std::string& started,
                           const RunResult& result) {
   nlohmann::json doc;
-  doc["larmor_version"] = sdk_version();
-  doc["sdk_abi_version"] = LARMOR_SDK_ABI_VERSION;
+  doc["larmor_version"] = LARMOR_HOST_VERSION;
+  doc["sdk_abi_tag"] = LARMOR_SDK_ABI_TAG;
   doc["pipeline"] = {{"file", fs::absolute(pipeline.spec.file).string()},
                      {"name", pipeline.spec.name},
                      {"sha256", sha256_of_file(pipeline.spec.file)}};
@@ -141,17 +133,28 @@ nlohmann::json provenance(const ResolvedPipeline& pipeline,
   doc["input_files"] = nlohmann::json::array();
   for (const auto& file : input_files)
     doc["input_files"].push_back({{"path", file.string()}, {"sha256", sha256_of_file(file)}});
-  doc["libraries"] = library_versions();
+  doc["libraries"] = geo::library_versions();
+  doc["libraries"]["LarmorCore"] = sdk_version();
+  doc["libraries"]["LarmorFlight"] = flight::library_version();
+  doc["libraries"]["LarmorPhysics"] = physics::library_version();
   doc["libraries"]["nlohmann_json"] =
       fmt::format("{}.{}.{}", NLOHMANN_JSON_VERSION_MAJOR, NLOHMANN_JSON_VERSION_MINOR,
                   NLOHMANN_JSON_VERSION_PATCH);
-  doc["time_conventions"] = time_conventions();
+  doc["time_conventions"] = geo::time_conventions();
   doc["started_utc"] = started;
   doc["finished_utc"] = utc_now();
-  doc["status"] = result.ok ? "ok" : "failed";
+  doc["status"] = result.ok ? "ok" : (result.written.empty() ? "failed" : "partial");
   doc["products"] = nlohmann::json::array();
   for (const auto& file : result.written) doc["products"].push_back(file.filename().string());
-  if (!result.ok) doc["error"] = {{"stage", result.failed_stage}, {"message", result.message}};
+  if (!result.ok) {
+    doc["error"] = {{"stage", result.failed_stage}, {"message", result.message}};
+    doc["failures"] = nlohmann::json::array();
+    for (const auto& failure : result.failures)
+      doc["failures"].push_back({{"stage", failure.stage}, {"message", failure.message}});
+    doc["skipped"] = nlohmann::json::array();
+    for (const auto& skipped : result.skipped)
+      doc["skipped"].push_back({{"stage", skipped.stage}, {"reason", skipped.message}});
+  }
   return doc;
 }
 
@@ -169,6 +172,19 @@ void remove_previous_products(const fs::path& run_folder) {
   }
 }
 
+// A table output must follow the schema its port declares (names, types, units, flag bits).
+void check_output_schema(const ResolvedStage& stage,
+                         const OutputBase& output,
+                         const Product& product) {
+  const auto* table = dynamic_cast<const Table*>(&product);
+  if (table == nullptr || !output.spec().schema) return;
+  const auto problems = output.spec().schema->problems_of(*table);
+  if (problems.empty()) return;
+  throw std::logic_error(fmt::format("stage type {} wrote output '{}' against its schema {}: {}",
+                                     stage.type, output.spec().name, output.spec().schema->name,
+                                     fmt::join(problems, "; ")));
+}
+
 }  // namespace
 
 RunResult run_pipeline(ResolvedPipeline& pipeline, const RunOptions& options) {
@@ -181,8 +197,18 @@ RunResult run_pipeline(ResolvedPipeline& pipeline, const RunOptions& options) {
   log.write(
       LogLevel::info, "larmor",
       fmt::format("running {} ({} stages)", pipeline.spec.file.string(), pipeline.stages.size()));
-  result.ok = true;
   for (auto& stage : pipeline.stages) {
+    // With --keep-going a stage whose input came from a failed or skipped stage is skipped.
+    std::string missing;
+    for (const auto& connection : stage.connections)
+      if (!store.count({connection.from_stage, connection.from_output}))
+        missing = connection.from_stage + "." + connection.from_output;
+    if (!missing.empty()) {
+      const auto reason = fmt::format("not run: its input {} does not exist", missing);
+      log.write(LogLevel::warning, stage.id, reason);
+      result.skipped.push_back({stage.id, reason});
+      continue;
+    }
     for (const auto& connection : stage.connections)
       stage.instance->find_input(connection.input)
           ->bind(store.at({connection.from_stage, connection.from_output}),
@@ -191,43 +217,58 @@ RunResult run_pipeline(ResolvedPipeline& pipeline, const RunOptions& options) {
     const auto begin = std::chrono::steady_clock::now();
     try {
       stage.instance->run(context);
+      std::vector<std::pair<std::string, std::shared_ptr<const Product>>> produced;
       for (auto* output : stage.instance->outputs()) {
         auto product = output->take();
         if (!product)
           throw std::logic_error(fmt::format("stage type {} did not produce its output '{}'",
                                              stage.type, output->spec().name));
-        store[{stage.id, output->spec().name}] = std::move(product);
+        check_output_schema(stage, *output, *product);
+        produced.emplace_back(output->spec().name, std::move(product));
       }
+      for (auto& [name, product] : produced) store[{stage.id, name}] = std::move(product);
     } catch (const std::exception& e) {
+      log.clear_progress();
       log.write(LogLevel::error, stage.id, e.what());
-      result = {false, stage.id, e.what(), {}};
-      break;
+      result.failures.push_back({stage.id, e.what()});
+      if (!options.keep_going) break;
+      continue;
     }
     log.clear_progress();
     const double seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - begin).count();
     log.write(LogLevel::debug, stage.id, fmt::format("done in {:.3f} s", seconds));
   }
+  result.ok = result.failures.empty();
+  if (!result.ok) {
+    result.failed_stage = result.failures.front().stage;
+    result.message = result.failures.front().message;
+  }
 
   fs::create_directories(options.run_folder);
   remove_previous_products(options.run_folder);
-  if (result.ok) {
+  if (result.ok || options.keep_going) {
     for (const auto& [stage_id, output_name] : pipeline.outputs) {
-      const auto& product = store.at({stage_id, output_name});
-      std::ostringstream text;
-      product->write(text);
+      const auto found = store.find({stage_id, output_name});
+      if (found == store.end()) continue;  // its stage failed or was skipped (--keep-going)
+      const auto& product = found->second;
       const auto file = options.run_folder /
                         fmt::format("{}.{}.{}", stage_id, output_name, product->file_extension());
-      write_file_atomically(file, text.str());
+      write_file_atomically(file, [&](std::ostream& out) { product->write(out); });
       result.written.push_back(file);
     }
     log.write(
         LogLevel::info, "larmor",
         fmt::format("wrote {} products to {}", result.written.size(), options.run_folder.string()));
-  } else {
-    log.write(
-        LogLevel::error, "larmor",
-        fmt::format("run stopped in stage '{}'; no product was written", result.failed_stage));
+  }
+  if (!result.ok) {
+    std::vector<std::string> failed;
+    for (const auto& failure : result.failures) failed.push_back(failure.stage);
+    log.write(LogLevel::error, "larmor",
+              options.keep_going ? fmt::format("run partial: {} failed, {} skipped",
+                                               fmt::join(failed, ", "), result.skipped.size())
+                                 : fmt::format("run stopped in stage '{}'; no product was written",
+                                               result.failed_stage));
   }
   write_file_atomically(options.run_folder / "provenance.json",
                         provenance(pipeline, options, input_files, started, result).dump(2) + "\n");

@@ -1,7 +1,9 @@
 #pragma once
 // Running a resolved pipeline: stages in dependency order, products owned by the store,
 // then the run folder (products, provenance.json, larmor.log), each file written to a
-// temporary name and renamed. A stage that throws stops the run; no product is written.
+// temporary name and renamed. A stage that throws stops the run and no product is written;
+// with keep_going every stage whose inputs exist still runs, their products are written, and
+// provenance.json says the run is partial and lists each failure.
 
 #include <filesystem>
 #include <string>
@@ -14,19 +16,24 @@ struct RunOptions {
   std::filesystem::path run_folder;
   std::vector<std::string> overrides;  // for provenance
   bool verbose = false;
+  bool keep_going = false;
+};
+
+struct StageProblem {
+  std::string stage;
+  std::string message;
 };
 
 struct RunResult {
   bool ok = false;
-  std::string failed_stage;
+  std::string failed_stage;  // the first failure
   std::string message;
+  std::vector<StageProblem> failures;
+  std::vector<StageProblem> skipped;  // not run: an input came from a failed stage
   std::vector<std::filesystem::path> written;
 };
 
 RunResult run_pipeline(ResolvedPipeline& pipeline, const RunOptions& options);
-
-// Writes `content` to `file` through a temporary file in the same folder and a rename.
-void write_file_atomically(const std::filesystem::path& file, const std::string& content);
 
 // SHA-256 of a file as lowercase hex; empty when the file cannot be read.
 std::string sha256_of_file(const std::filesystem::path& file);

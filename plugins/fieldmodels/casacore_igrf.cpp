@@ -9,6 +9,7 @@
 
 #include "casacore_igrf_table.hpp"
 #include "coefficient_text.hpp"
+#include "larmor/geo/fieldmodel.hpp"
 #include "larmor/sdk.hpp"
 #include "readers.hpp"
 #include "spherical_harmonic_model.hpp"

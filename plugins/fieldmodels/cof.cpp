@@ -5,6 +5,7 @@
 #include <fmt/format.h>
 
 #include "coefficient_text.hpp"
+#include "larmor/geo/fieldmodel.hpp"
 #include "larmor/sdk.hpp"
 #include "readers.hpp"
 #include "spherical_harmonic_model.hpp"

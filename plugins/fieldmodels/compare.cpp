@@ -14,6 +14,8 @@
 #include <numbers>
 #include <vector>
 
+#include "larmor/flight/flight.hpp"
+#include "larmor/geo/fieldmodel.hpp"
 #include "larmor/geo/geodesy.hpp"
 #include "larmor/geo/time.hpp"
 #include "larmor/sdk.hpp"

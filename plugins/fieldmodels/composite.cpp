@@ -7,6 +7,7 @@
 #include <memory>
 #include <vector>
 
+#include "larmor/geo/fieldmodel.hpp"
 #include "larmor/geo/geodesy.hpp"
 #include "larmor/sdk.hpp"
 

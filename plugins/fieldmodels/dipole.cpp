@@ -13,6 +13,7 @@
 #include <cmath>
 #include <numbers>
 
+#include "larmor/geo/fieldmodel.hpp"
 #include "larmor/geo/geodesy.hpp"
 #include "larmor/sdk.hpp"
 

@@ -9,6 +9,7 @@
 #include <memory>
 #include <numbers>
 
+#include "larmor/geo/fieldmodel.hpp"
 #include "larmor/sdk.hpp"
 #include "larmor/units.hpp"
 

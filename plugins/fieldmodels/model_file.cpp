@@ -8,6 +8,7 @@
 #include <fstream>
 #include <regex>
 
+#include "larmor/geo/fieldmodel.hpp"
 #include "larmor/sdk.hpp"
 #include "readers.hpp"
 

@@ -6,7 +6,7 @@
 #include <memory>
 #include <optional>
 
-#include "larmor/fieldmodel.hpp"
+#include "larmor/geo/fieldmodel.hpp"
 
 namespace larmor::fieldmodels {
 

@@ -23,6 +23,8 @@
 #include <cmath>
 #include <numbers>
 
+#include "larmor/flight/flight.hpp"
+#include "larmor/geo/fieldmodel.hpp"
 #include "larmor/geo/geodesy.hpp"
 #include "larmor/geo/time.hpp"
 #include "larmor/sdk.hpp"

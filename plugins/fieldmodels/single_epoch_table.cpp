@@ -8,6 +8,7 @@
 #include <regex>
 
 #include "coefficient_text.hpp"
+#include "larmor/geo/fieldmodel.hpp"
 #include "larmor/sdk.hpp"
 #include "readers.hpp"
 #include "spherical_harmonic_model.hpp"

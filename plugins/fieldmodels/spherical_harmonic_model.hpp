@@ -13,7 +13,7 @@
 #include <optional>
 #include <vector>
 
-#include "larmor/fieldmodel.hpp"
+#include "larmor/geo/fieldmodel.hpp"
 
 namespace larmor::fieldmodels {
 

@@ -5,6 +5,7 @@
 #include <Eigen/Core>
 #include <cmath>
 
+#include "larmor/geo/fieldmodel.hpp"
 #include "larmor/geo/geodesy.hpp"
 #include "larmor/sdk.hpp"
 

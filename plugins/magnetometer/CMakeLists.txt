@@ -13,5 +13,5 @@ larmor_add_plugin(magnetometer
     approximation_error.cpp
     bias_sensitivity.cpp
     coned_spin.cpp
-  LIBRARIES Ceres::ceres)
+  LIBRARIES Larmor::physics Ceres::ceres)
 install(TARGETS magnetometer LIBRARY DESTINATION ${LARMOR_INSTALL_PLUGIN_DIR})

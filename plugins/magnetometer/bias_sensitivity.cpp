@@ -38,6 +38,7 @@
 #include <vector>
 
 #include "coned_spin.hpp"
+#include "larmor/flight/flight.hpp"
 #include "larmor/physics/inversion.hpp"
 #include "larmor/physics/magnetometer.hpp"
 #include "larmor/sdk.hpp"

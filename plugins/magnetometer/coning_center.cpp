@@ -39,7 +39,9 @@
 #include <string>
 #include <vector>
 
+#include "larmor/flight/flight.hpp"
 #include "larmor/geo/celestial.hpp"
+#include "larmor/geo/fieldmodel.hpp"
 #include "larmor/geo/geodesy.hpp"
 #include "larmor/geo/time.hpp"
 #include "larmor/physics/attitude.hpp"
@@ -119,7 +121,7 @@ Cones intersect_cones(const Eigen::Vector3d& u1,
 Eigen::Vector3d center_at(const Eigen::VectorXd& p, double dt) {
   const double ra = p[0] + (p.size() > 2 ? p[2] * dt : 0.0);
   const double de = p[1] + (p.size() > 2 ? p[3] * dt : 0.0);
-  return physics::unit_vector_from_ra_de(ra, de);
+  return geo::unit_vector({ra, de});
 }
 
 struct Fit {
@@ -206,10 +208,10 @@ Fit least_squares(const std::vector<Sample>& samples, double t1_s, Eigen::Vector
 
 // RA/DE (rad) of a unit vector.
 Eigen::VectorXd radec_parameters(const Eigen::Vector3d& c, bool drift) {
-  const auto radec = physics::ra_de_of(c);
+  const auto radec = geo::radec_of(c);
   Eigen::VectorXd p = Eigen::VectorXd::Zero(drift ? 4 : 2);
-  p[0] = radec.ra;
-  p[1] = radec.de;
+  p[0] = radec.right_ascension;
+  p[1] = radec.declination;
   return p;
 }
 
@@ -231,11 +233,10 @@ class ConingCenter final : public Stage {
   Input<Table> theta_c{this, "theta_c",
                        "theta_c per spin: spin, t_mid_s (see time_column), theta_c_deg (angle "
                        "between C and the field's tail); flagged rows are excluded"};
-  Input<Table> fit{
+  OptionalInput<Table> fit{
       this, "fit",
-      "optional linear fit of theta_c (one row: theta_c0_deg or theta_c_deg "
-      "at t = 0, theta_c_rate_deg_per_s): when connected, theta_c at t1 and t2 come from it",
-      true};
+      "linear fit of theta_c (one row: theta_c0_deg or theta_c_deg at t = 0, "
+      "theta_c_rate_deg_per_s): when connected, theta_c at t1 and t2 come from it"};
   Input<FieldModel> model{this, "model", "field model (gives the field's tail u along the flight)"};
   Input<Trajectory> trajectory{this, "trajectory", "payload track"};
   Input<FlightMeta> flight{this, "flight", "flight metadata (launch_utc)"};
@@ -450,7 +451,7 @@ class ConingCenter final : public Stage {
                     const std::vector<double>& times,
                     const std::vector<double>& angles) const {
     if (fit.connected()) {
-      const auto& line = fit.get();
+      const auto& line = *fit.get();
       try {
         if (line.rows() < 1) throw std::out_of_range("the table has no row");
         // theta_c0_deg, or theta_c_deg as in the coning stages' `parameters` table (both at t = 0).
@@ -509,7 +510,7 @@ class ConingCenter final : public Stage {
     const Eigen::Vector3d c_best = center_at(best.p, 0.0);
     for (const auto& other : minima) {
       if (angle_between(center_at(other.p, 0.0), c_best) < 1e-6) continue;
-      const auto radec = physics::ra_de_of(center_at(other.p, 0.0));
+      const auto radec = geo::radec_of(center_at(other.p, 0.0));
       const double variance =
           best.ssr / (static_cast<double>(samples) - static_cast<double>(best.p.size()));
       // The SSR increase in units of the residual variance is a chi-square-like score: below
@@ -518,7 +519,7 @@ class ConingCenter final : public Stage {
       const auto message = fmt::format(
           "least squares: a second minimum at RA {:.4f} DE {:.4f} deg (C at t1 = {} s), series "
           "RMS {:.5f} deg against {:.5f} deg (SSR increase {:.1f} residual variances)",
-          radec.ra / degree, radec.de / degree, t1_s,
+          radec.right_ascension / degree, radec.declination / degree, t1_s,
           std::sqrt(other.ssr / static_cast<double>(samples)) / degree,
           std::sqrt(best.ssr / static_cast<double>(samples)) / degree, score);
       if (score < 4)

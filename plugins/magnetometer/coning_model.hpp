@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "larmor/flight/flight.hpp"
 #include "larmor/sdk.hpp"
 #include "larmor/units.hpp"
 

@@ -5,6 +5,7 @@
 #include <Eigen/Core>
 #include <cmath>
 
+#include "larmor/flight/flight.hpp"
 #include "larmor/geo/geodesy.hpp"
 #include "larmor/sdk.hpp"
 #include "larmor/units.hpp"
@@ -16,8 +17,8 @@ class LightTime final : public Stage {
   Input<SpinCounts> spins{this, "spins", "per-spin counts with receiver time codes t1_rx_s"};
   Input<FlightMeta> flight{this, "flight", "flight metadata (the receiving station)"};
   Input<Trajectory> trajectory{this, "trajectory", "payload track"};
-  Output<SpinCounts> corrected{this, "spins",
-                               "the same rows plus t1_s (payload time) and light_time_s"};
+  Output<TimedSpinCounts> corrected{this, "spins",
+                                    "the same rows plus t1_s (payload time) and light_time_s"};
 
   void run(StageContext& context) override {
     const auto& input = spins.get();
@@ -56,7 +57,7 @@ class LightTime final : public Stage {
       context.warn("{} spins flagged and excluded: time code outside the trajectory ({} to {} s)",
                    outside, track.first_time_s(), track.last_time_s());
 
-    auto output = std::make_shared<SpinCounts>(input);
+    auto output = std::make_shared<TimedSpinCounts>(input, TimedSpinCounts::kind_schema());
     output->add_column("t1_s", "s", std::move(payload_time));
     output->add_column("light_time_s", "s", std::move(light_time));
     output->set_flags(std::move(flags));

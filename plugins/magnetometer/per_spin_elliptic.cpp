@@ -15,6 +15,7 @@
 #include <numbers>
 #include <optional>
 
+#include "larmor/flight/flight.hpp"
 #include "larmor/physics/inversion.hpp"
 #include "larmor/physics/magnetometer.hpp"
 #include "larmor/physics/rlcd.hpp"
@@ -29,7 +30,7 @@ using larmor::units::degree;
 
 class PerSpinElliptic final : public Stage {
  public:
-  Input<SpinCounts> spins{this, "spins", "per-spin counts with payload times t1_s (light_time)"};
+  Input<TimedSpinCounts> spins{this, "spins", "per-spin counts on payload time (light_time)"};
   Input<FlightMeta> flight{this, "flight", "flight metadata (K, f_R, bias calibration)"};
   Output<PerSpinField> per_spin{this, "per_spin",
                                 "spin, t_max_s, t_mid_s, period_s, Bg_nT, theta_deg, branch, flag"};

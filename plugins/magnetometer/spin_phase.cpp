@@ -53,6 +53,8 @@
 #include <string>
 #include <vector>
 
+#include "larmor/flight/flight.hpp"
+#include "larmor/geo/fieldmodel.hpp"
 #include "larmor/geo/time.hpp"
 #include "larmor/physics/attitude.hpp"
 #include "larmor/physics/magnetometer.hpp"
@@ -327,8 +329,8 @@ void SpinPhase::run(StageContext& context) {
     return field.at(t, {p.lat_deg * degree, p.lon_deg * degree, p.height_m}).inertial_nT;
   };
   auto coning_to_inertial = [&](double t) {
-    return physics::coning_frame(physics::unit_vector_from_ra_de(
-        ra + ra_rate * (t - center_epoch), de + de_rate * (t - center_epoch)));
+    return physics::coning_frame(
+        geo::unit_vector({ra + ra_rate * (t - center_epoch), de + de_rate * (t - center_epoch)}));
   };
   const double phi_c_t0 = spin::tail_azimuth_in_coning_frame(field_at(t0), coning_to_inertial(t0));
   const double cra_t0 = spin::coning_rotation_at_theta_maximum(phi_c_t0);

@@ -1,2 +1,2 @@
-larmor_add_plugin(report SOURCES plugin.cpp summary.cpp)
+larmor_add_plugin(report SOURCES plugin.cpp summary.cpp LIBRARIES Larmor::physics)
 install(TARGETS report LIBRARY DESTINATION ${LARMOR_INSTALL_PLUGIN_DIR})

@@ -8,6 +8,7 @@
 #include <optional>
 #include <span>
 
+#include "larmor/flight/flight.hpp"
 #include "larmor/physics/polynomial.hpp"
 #include "larmor/sdk.hpp"
 
@@ -30,13 +31,13 @@ struct ThesisValues {
 class Summary final : public Stage {
  public:
   Input<PerSpinField> per_spin{this, "per_spin", "the per-spin inversion (Bg_nT, theta_deg)"};
-  Input<Table> truth_spins{this, "truth_spins",
-                           "simulator truth per spin (formats.md); empty for a real flight", true};
-  Input<Table> coning{this, "coning", "coning parameters, one row", true};
-  Input<Table> theta_c_fit{this, "theta_c_fit", "the linear fit of theta_c(t), one row", true};
-  Input<Table> spin_fit{this, "spin_fit", "omega_s polynomial, one row", true};
-  Input<Table> rotation_angles{this, "rotation_angles", "CRA and SRA at t_ref, one row", true};
-  Input<Table> center{this, "center", "coning center, the first row is used", true};
+  OptionalInput<Table> truth_spins{
+      this, "truth_spins", "simulator truth per spin (formats.md); empty for a real flight"};
+  OptionalInput<Table> coning{this, "coning", "coning parameters, one row"};
+  OptionalInput<Table> theta_c_fit{this, "theta_c_fit", "the linear fit of theta_c(t), one row"};
+  OptionalInput<Table> spin_fit{this, "spin_fit", "omega_s polynomial, one row"};
+  OptionalInput<Table> rotation_angles{this, "rotation_angles", "CRA and SRA at t_ref, one row"};
+  OptionalInput<Table> center{this, "center", "coning center, the first row is used"};
   Output<Table> summary{this, "summary",
                         "quantity, unit, truth, reduced, thesis, reduced_minus_truth, "
                         "thesis_minus_truth"};
@@ -103,10 +104,10 @@ double wrapped_deg(double angle) {
   return a < 0 ? a + full_turn_deg : a;
 }
 
-std::optional<double> cell(const Input<Table>& table, const std::string& column) {
-  if (!table.connected() || table.get().rows() == 0 || !table.get().has_column(column))
+std::optional<double> cell(const OptionalInput<Table>& table, const std::string& column) {
+  if (!table.connected() || table.get()->rows() == 0 || !table.get()->has_column(column))
     return std::nullopt;
-  return table.get().doubles(column)[0];
+  return table.get()->doubles(column)[0];
 }
 
 std::string text_of(const std::optional<double>& value) {
@@ -118,14 +119,14 @@ std::string text_of(const std::optional<double>& value) {
 void Summary::run(StageContext& context) {
   const ThesisValues paper;
   const double t0 = t_ref();
-  const bool has_truth = truth_spins.connected() && truth_spins.get().rows() > 2;
+  const bool has_truth = truth_spins.connected() && truth_spins.get()->rows() > 2;
 
   // Truth, from the simulator's per-spin table (payload time of each spin's peak of f).
   std::optional<double> true_omega_c, true_rho0, true_rho_rate, true_theta_c0, true_theta_c_rate,
       true_CRA, true_SRA, true_omega_s, true_RA, true_DE;
   std::vector<double> true_spin_rate;
   if (has_truth) {
-    const auto& truth = truth_spins.get();
+    const auto& truth = *truth_spins.get();
     const auto t = truth.doubles("t_max_s");
     const auto cra = unwrapped_deg(truth.doubles("CRA_deg"));
     // SRA advances by almost a full turn between peaks (the magnetometer's apparent spin is
@@ -168,7 +169,7 @@ void Summary::run(StageContext& context) {
 
   std::optional<double> reduced_omega_s;
   std::optional<double> worst_spin_rate_error;
-  if (spin_fit.connected() && spin_fit.get().rows() > 0) {
+  if (spin_fit.connected() && spin_fit.get()->rows() > 0) {
     // Every coefficient the fit wrote: omega_s_a0_deg_per_s, omega_s_a1_deg_per_s2, ...
     std::vector<double> c;
     for (int k = 0;; ++k) {
@@ -206,7 +207,7 @@ void Summary::run(StageContext& context) {
 
   // Per-spin field against the simulator's midpoint truth, joined on the spin counter.
   if (has_truth) {
-    const auto& truth = truth_spins.get();
+    const auto& truth = *truth_spins.get();
     std::map<std::int64_t, std::size_t> truth_row;
     const auto truth_spin = truth.integers("spin");
     for (std::size_t i = 0; i < truth_spin.size(); ++i) truth_row[truth_spin[i]] = i;

@@ -2,5 +2,5 @@
 # and simulation.flight.
 larmor_add_plugin(simulation
   SOURCES plugin.cpp scenario.cpp simulator.cpp stages.cpp
-  LIBRARIES yaml-cpp ${GeographicLib_LIBRARIES})
+  LIBRARIES Larmor::physics yaml-cpp ${GeographicLib_LIBRARIES})
 install(TARGETS simulation LIBRARY DESTINATION ${LARMOR_INSTALL_PLUGIN_DIR})

@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-#include "larmor/flight.hpp"
+#include "larmor/flight/flight.hpp"
 #include "larmor/geo/geodesy.hpp"
 #include "larmor/physics/attitude.hpp"
 

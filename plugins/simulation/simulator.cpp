@@ -400,8 +400,8 @@ SimulatedFlight simulate(const Scenario& s, const FieldModel& model, StageContex
                             wrap_degrees(angles.spin_rotation),
                             wrap_degrees(angles.coning_rotation),
                             angles.coning_angle / degree,
-                            wrap_degrees(C.ra),
-                            C.de / degree,
+                            wrap_degrees(C.right_ascension),
+                            C.declination / degree,
                             B_mid.norm(),
                             a_mid.theta / degree};
     for (std::size_t c = 0; c < 13; ++c) truth[c][k] = row[c];

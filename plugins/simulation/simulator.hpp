@@ -10,8 +10,8 @@
 #include <string>
 #include <vector>
 
-#include "larmor/fieldmodel.hpp"
-#include "larmor/flight.hpp"
+#include "larmor/flight/flight.hpp"
+#include "larmor/geo/fieldmodel.hpp"
 #include "scenario.hpp"
 
 namespace larmor::simulation {

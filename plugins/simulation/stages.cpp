@@ -9,6 +9,8 @@
 #include <chrono>
 #include <cmath>
 
+#include "larmor/flight/flight.hpp"
+#include "larmor/geo/fieldmodel.hpp"
 #include "larmor/sdk.hpp"
 #include "scenario.hpp"
 #include "simulator.hpp"
@@ -48,14 +50,10 @@ class SimulatedFlightStage final : public Stage {
   Input<FieldModel> field{this, "field",
                           "the field the payload flies through (main field, "
                           "possibly a composite with sheets)"};
-  Input<Trajectory> trajectory_in{
-      this, "trajectory",
-      "simulation.trajectory's trajectory of the same scenario (optional; checked)", true};
-  Input<FlightMeta> flight_in{
-      this, "flight",
-      "simulation.trajectory's flight metadata of the same scenario (optional; "
-      "checked)",
-      true};
+  OptionalInput<Trajectory> trajectory_in{
+      this, "trajectory", "simulation.trajectory's trajectory of the same scenario (checked)"};
+  OptionalInput<FlightMeta> flight_in{
+      this, "flight", "simulation.trajectory's flight metadata of the same scenario (checked)"};
   Output<FlightMeta> meta{this, "meta", "flight.yaml of the simulated flight (with f_ref_Hz)"};
   Output<Trajectory> trajectory{this, "trajectory", "trajectory.csv of the simulated flight"};
   Output<SpinCounts> spins{this, "spins",
@@ -77,13 +75,14 @@ class SimulatedFlightStage final : public Stage {
     const auto start = std::chrono::steady_clock::now();
     const auto s = load(scenario, context);
     const auto expected = make_trajectory(s);
-    if (trajectory_in.connected()) check_same_trajectory(trajectory_in.get(), *expected, s);
-    if (flight_in.connected() &&
-        (flight_in->launch_utc != s.launch_utc || flight_in->name != s.name))
+    if (trajectory_in) check_same_trajectory(*trajectory_in.get(), *expected, s);
+    const FlightMeta* given_flight = flight_in.get();
+    if (given_flight != nullptr &&
+        (given_flight->launch_utc != s.launch_utc || given_flight->name != s.name))
       throw DataError(fmt::format(
           "input 'flight' is flight '{}' launched {}, but scenario {} is '{}' launched {}: "
           "expected simulation.trajectory's meta of the same scenario",
-          flight_in->name, flight_in->launch_utc, s.file.string(), s.name, s.launch_utc));
+          given_flight->name, given_flight->launch_utc, s.file.string(), s.name, s.launch_utc));
 
     auto result = simulate(s, field.get(), context);
     if (output_folder.get()) {

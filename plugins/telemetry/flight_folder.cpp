@@ -1,6 +1,7 @@
 // telemetry.flight_folder: reads a flight folder (docs/formats.md) into flight metadata,
 // the trajectory, the per-spin magnetometer counts and, beside a simulated flight, its truth.
 
+#include "larmor/flight/flight.hpp"
 #include "larmor/sdk.hpp"
 #include "readers.hpp"
 

@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <memory>
 
+#include "larmor/flight/flight.hpp"
 #include "larmor/sdk.hpp"
 
 namespace larmor::telemetry {

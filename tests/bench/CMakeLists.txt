@@ -1,7 +1,7 @@
 # Benchmarks (Google Benchmark); not part of ctest
 add_executable(bench_inversion bench_inversion.cpp)
 target_link_libraries(bench_inversion PRIVATE
-  larmor_sdk_physics benchmark::benchmark benchmark::benchmark_main)
+  larmor_physics benchmark::benchmark benchmark::benchmark_main)
 
 # Spherical-harmonic field models: the fieldmodels stages against GeographicLib
 add_executable(bench_fieldmodels bench_fieldmodels.cpp)

@@ -17,7 +17,7 @@
 
 #include "harness.hpp"
 #include "iaga_to_geographiclib.hpp"
-#include "larmor/fieldmodel.hpp"
+#include "larmor/geo/fieldmodel.hpp"
 
 namespace {
 

@@ -7,6 +7,7 @@
 #include <optional>
 #include <vector>
 
+#include "larmor/flight/flight.hpp"
 #include "larmor/physics/elliptic.hpp"
 #include "larmor/physics/inversion.hpp"
 #include "larmor/physics/magnetometer.hpp"

@@ -11,6 +11,7 @@
 #include <sstream>
 
 #include "harness.hpp"
+#include "larmor/flight/flight.hpp"
 
 namespace {
 

@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "harness.hpp"
+#include "larmor/atomic_file.hpp"
 #include "pipeline.hpp"
 #include "runner.hpp"
 
@@ -118,8 +119,8 @@ TEST(Run, StagesRunInDependencyOrder) {
 TEST(AtomicWrite, ReplacesWholeFiles) {
   const auto folder = fresh_folder("atomic");
   fs::create_directories(folder);
-  host::write_file_atomically(folder / "a.csv", "one\n");
-  host::write_file_atomically(folder / "a.csv", "two\n");
+  larmor::write_file_atomically(folder / "a.csv", "one\n");
+  larmor::write_file_atomically(folder / "a.csv", "two\n");
   std::ifstream in(folder / "a.csv");
   std::string text((std::istreambuf_iterator<char>(in)), {});
   EXPECT_EQ(text, "two\n");

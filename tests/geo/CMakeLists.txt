@@ -6,5 +6,5 @@ add_executable(test_geo
   test_fieldmodel.cpp)
 target_include_directories(test_geo PRIVATE ${GeographicLib_INCLUDE_DIRS})
 target_link_libraries(test_geo PRIVATE
-  larmor_sdk PkgConfig::ERFA ${GeographicLib_LIBRARIES} GTest::gtest_main)
+  larmor_flight PkgConfig::ERFA ${GeographicLib_LIBRARIES} GTest::gtest_main)
 gtest_discover_tests(test_geo)

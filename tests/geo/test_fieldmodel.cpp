@@ -6,7 +6,7 @@
 #include <cmath>
 #include <numbers>
 
-#include "larmor/fieldmodel.hpp"
+#include "larmor/geo/fieldmodel.hpp"
 #include "larmor/units.hpp"
 
 namespace larmor {

@@ -10,6 +10,7 @@
 
 #include "flight_fixtures.hpp"
 #include "harness.hpp"
+#include "larmor/flight/flight.hpp"
 #include "larmor/geo/geodesy.hpp"
 #include "larmor/physics/magnetometer.hpp"
 #include "larmor/physics/rlcd.hpp"
@@ -138,7 +139,7 @@ TEST(PerSpinElliptic, ExampleFlightAgainstMidpointTruth) {
 // --- A field drifting at 40 nT/s, exact integer counts -----------------------------------
 
 struct DriftCase {
-  std::shared_ptr<SpinCounts> spins;
+  std::shared_ptr<TimedSpinCounts> spins;
   std::vector<double> Bg_mid, theta_mid;
 };
 
@@ -182,9 +183,10 @@ DriftCase drifting_sequence(
     c.Bg_mid.push_back(Bg(0.5 * (r.t1_s + r.t3_s)));
     c.theta_mid.push_back(theta / degree);
   }
-  c.spins = std::make_shared<SpinCounts>();
+  c.spins = std::make_shared<TimedSpinCounts>();
   c.spins->add_column("spin", "", std::move(number));
   c.spins->add_column("t1_rx_s", "s", t1);
+  c.spins->add_column("light_time_s", "s", std::vector<double>(t1.size(), 0.0));
   c.spins->add_column("t1_s", "s", std::move(t1));
   c.spins->add_column("R1", "", std::move(R1));
   c.spins->add_column("R2", "", std::move(R2));
@@ -237,13 +239,15 @@ TEST(PerSpinElliptic, FixedBranchesAndMissingPayloadTime) {
   EXPECT_EQ(per_spin.strings("branch")[3], "minus");
   EXPECT_GT(std::abs(per_spin.doubles("theta_deg")[3] - 45), 20);  // the far branch
 
+  // Counts without payload times are another kind: the stage refuses them (a pipeline that
+  // skips magnetometer.light_time already fails validation on the kind).
   auto no_payload_time = std::make_shared<SpinCounts>();
   no_payload_time->add_column("spin", "", std::vector<std::int64_t>{0});
   EXPECT_THROW(harness::run_stage("magnetometer.per_spin_elliptic", {},
                                   {{"spins", no_payload_time},
                                    {"flight", test_fixtures::flight_1978_with_magnetometer()}},
                                   context),
-               DataError);
+               std::logic_error);
 }
 
 }  // namespace

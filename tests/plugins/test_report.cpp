@@ -7,6 +7,7 @@
 #include <cmath>
 
 #include "harness.hpp"
+#include "larmor/flight/flight.hpp"
 
 using namespace larmor;
 

@@ -9,6 +9,7 @@
 #include <fstream>
 
 #include "harness.hpp"
+#include "larmor/flight/flight.hpp"
 
 namespace fs = std::filesystem;
 using namespace larmor;

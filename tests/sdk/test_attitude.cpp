@@ -41,22 +41,22 @@ TEST(Attitude, RotationsAreActiveAndRightHanded) {
 TEST(Attitude, RaDeRoundTripAndRange) {
   for (double ra : {0.0, 0.1, 3.0, 4.254, 6.2}) {
     for (double de : {-1.5, -0.3, 0.0, 1.2793}) {
-      const RaDe back = ra_de_of(3.7 * unit_vector_from_ra_de(ra, de));
-      EXPECT_NEAR(back.ra, ra, 1e-14);
-      EXPECT_NEAR(back.de, de, 1e-14);
+      const geo::RaDec back = geo::radec_of(3.7 * geo::unit_vector({ra, de}));
+      EXPECT_NEAR(back.right_ascension, ra, 1e-14);
+      EXPECT_NEAR(back.declination, de, 1e-14);
     }
   }
   // (0, -1, 0) is RA 270 deg, not -90 deg.
-  EXPECT_NEAR(ra_de_of({0.0, -1.0, 0.0}).ra, 1.5 * kPi, 1e-15);
-  const RaDe almost_zero = ra_de_of({1.0, -1e-300, 0.0});
-  EXPECT_GE(almost_zero.ra, 0.0);
-  EXPECT_LT(almost_zero.ra, 2.0 * kPi);
+  EXPECT_NEAR(geo::radec_of({0.0, -1.0, 0.0}).right_ascension, 1.5 * kPi, 1e-15);
+  const geo::RaDec almost_zero = geo::radec_of({1.0, -1e-300, 0.0});
+  EXPECT_GE(almost_zero.right_ascension, 0.0);
+  EXPECT_LT(almost_zero.right_ascension, 2.0 * kPi);
 }
 
 TEST(Attitude, ConingFrameAtTheEquator) {
   // C at RA = 0, DE = 0 is x_I. The pole z_I is already perpendicular to it, so y_K = z_I, and
   // x_K = y_K x z_K = z_I x x_I = y_I.
-  const Eigen::Matrix3d r_ik = coning_frame(unit_vector_from_ra_de(0.0, 0.0));
+  const Eigen::Matrix3d r_ik = coning_frame(geo::unit_vector({0.0, 0.0}));
   expect_vector_near(r_ik.col(0), Eigen::Vector3d(0, 1, 0), 1e-15);
   expect_vector_near(r_ik.col(1), Eigen::Vector3d(0, 0, 1), 1e-15);
   expect_vector_near(r_ik.col(2), Eigen::Vector3d(1, 0, 0), 1e-15);
@@ -67,7 +67,7 @@ TEST(Attitude, ConingFrameAtDeclinationSixty) {
   // (0,0,1) - (sqrt3/2) C = (0, -sqrt3/4, 1/4), normalised y_K = (0, -sqrt3/2, 1/2);
   // x_K = y_K x z_K = ((-sqrt3/2)(sqrt3/2) - (1/2)(1/2), 0, 0) = (-1, 0, 0).
   const double r3 = std::sqrt(3.0);
-  const Eigen::Matrix3d r_ik = coning_frame(unit_vector_from_ra_de(90 * degree, 60 * degree));
+  const Eigen::Matrix3d r_ik = coning_frame(geo::unit_vector({90 * degree, 60 * degree}));
   expect_vector_near(r_ik.col(0), Eigen::Vector3d(-1, 0, 0), 1e-15);
   expect_vector_near(r_ik.col(1), Eigen::Vector3d(0, -r3 / 2, 0.5), 1e-15);
   expect_vector_near(r_ik.col(2), Eigen::Vector3d(0, 0.5, r3 / 2), 1e-15);
@@ -120,9 +120,9 @@ TEST(ConingAttitude, AnglesFollowTheirPolynomials) {
   EXPECT_NEAR(a.coning_rotation, (348.29 + 44.32 * dt) * degree, 1e-12);
   EXPECT_NEAR(a.coning_angle, (0.22 + 0.000074 * t) * degree, 1e-15);
   EXPECT_NEAR(attitude.spin_rate(t), (847.97 - 4.6e-4 * dt) * degree, 1e-14);
-  const RaDe c = attitude.coning_center_ra_de(t);
-  EXPECT_NEAR(c.ra, (243.75 - 1.72e-4 * t) * degree, 1e-14);
-  EXPECT_NEAR(c.de, (73.30 - 1.49e-4 * t) * degree, 1e-14);
+  const geo::RaDec c = attitude.coning_center_ra_de(t);
+  EXPECT_NEAR(c.right_ascension, (243.75 - 1.72e-4 * t) * degree, 1e-14);
+  EXPECT_NEAR(c.declination, (73.30 - 1.49e-4 * t) * degree, 1e-14);
 }
 
 TEST(ConingAttitude, SpinAxisConesAboutTheCenter) {
@@ -145,7 +145,7 @@ TEST(ConingAttitude, ThetaObeysTheSphericalCosineRule) {
   // cos theta = cos theta_c cos rho + sin theta_c sin rho cos(CRA + 90 deg - phi_c).
   ConingAttitude attitude = star_sensor_attitude_1978();
   attitude.coning_angle_ref = 3.0 * degree;  // large, so a sign error would show
-  const Eigen::Vector3d field_inertial = -50000.0 * unit_vector_from_ra_de(1.1, 0.4);
+  const Eigen::Vector3d field_inertial = -50000.0 * geo::unit_vector({1.1, 0.4});
   for (double t = 100.0; t < 110.0; t += 0.37) {
     const FieldAngles f =
         field_angles(field_inertial, attitude.coning_to_inertial(t), attitude.body_to_inertial(t));
@@ -163,7 +163,7 @@ TEST(ConingAttitude, PositiveSpinTurnsInertialVectorsNegativelyInTheBody) {
   ConingAttitude attitude;
   attitude.coning_center_de_ref = 0.3;
   attitude.spin_rate_coefficients = {2.48 * 2.0 * kPi};
-  const Eigen::Vector3d v = unit_vector_from_ra_de(2.0, -0.2);
+  const Eigen::Vector3d v = geo::unit_vector({2.0, -0.2});
   const double t = 0.01;
   const double before = azimuth(attitude.body_to_inertial(0.0).transpose() * v);
   const double after = azimuth(attitude.body_to_inertial(t).transpose() * v);

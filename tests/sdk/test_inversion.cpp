@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "larmor/flight/flight.hpp"
 #include "larmor/physics/inversion.hpp"
 #include "larmor/physics/magnetometer.hpp"
 #include "larmor/units.hpp"

@@ -112,7 +112,7 @@ TEST(Rlcd, ChainsAndCountsWithConing) {
   attitude.spin_rate_coefficients = {847.97 * degree};
   const ScalarMagnetometer sensor{kCesiumScaleFactor_Hz_per_nT, bias_1978_preflight()};
   const Eigen::Vector3d field_inertial =
-      -52000.0 * unit_vector_from_ra_de(200.0 * degree, 50.0 * degree);
+      -52000.0 * geo::unit_vector({200.0 * degree, 50.0 * degree});
   const auto f = [&](double t) {
     return sensor.frequency_Hz(attitude.body_to_inertial(t).transpose() * field_inertial);
   };

@@ -12,8 +12,8 @@
 #include <vector>
 
 #include "harness.hpp"
-#include "larmor/fieldmodel.hpp"
-#include "larmor/flight.hpp"
+#include "larmor/flight/flight.hpp"
+#include "larmor/geo/fieldmodel.hpp"
 #include "larmor/units.hpp"
 
 namespace larmor::test_fixtures {

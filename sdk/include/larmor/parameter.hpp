@@ -111,6 +111,31 @@ std::string format_value(const std::string& value);
 std::string format_value(const Path& value);
 }  // namespace detail
 
+// A set of parameters declared once and shared by several stages. Derive, declare the
+// parameters with `owner()` in place of `this`, and make the group a member of each stage:
+//
+//   struct BiasParams : larmor::ParamGroup {
+//     using ParamGroup::ParamGroup;
+//     larmor::Param<double> B0{owner(), {.name = "B0_nT", .unit = "nT", .optional = true}};
+//   };
+//   class MyStage final : public larmor::Stage { BiasParams bias{this}; ... };
+//
+// The parameters belong to the stage like any other: the pipeline file sets them under
+// `with:`, and `larmor describe` lists them.
+class ParamGroup {
+ public:
+  explicit ParamGroup(Stage* owner) : owner_(owner) {}
+  ParamGroup(const ParamGroup&) = delete;
+  ParamGroup& operator=(const ParamGroup&) = delete;
+
+ protected:
+  ~ParamGroup() = default;
+  [[nodiscard]] Stage* owner() const { return owner_; }
+
+ private:
+  Stage* owner_;
+};
+
 template <class T>
 class Param final : public ParamBase {
  public:

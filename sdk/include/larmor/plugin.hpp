@@ -2,11 +2,12 @@
 // Registration of stages and the plugin's C entry point.
 //
 // In each stage's file:   LARMOR_STAGE(FlightFolder, "telemetry.flight_folder", "one-line doc");
-// In one file per plugin: LARMOR_PLUGIN("0.1.0");
+// In one file per plugin: LARMOR_PLUGIN("0.1.0"); (with larmor/plugin_entry.hpp)
 //
 // The entry point `larmor_plugin_entry` is the only symbol a plugin exports. Its first field
-// is the SDK ABI version the plugin was built against, readable before anything else is
-// touched; the host refuses a plugin whose version differs from its own.
+// is the layout of the entry record, readable from a plugin of any SDK version; the second is
+// the ABI tag the plugin was built with (version.hpp). The host refuses a plugin whose layout
+// or tag differs from its own.
 
 #include <cstddef>
 #include <memory>
@@ -14,7 +15,6 @@
 #include <vector>
 
 #include "larmor/stage.hpp"
-#include "larmor/version.hpp"
 
 namespace larmor {
 
@@ -39,7 +39,8 @@ struct StageRegistrar {
 
 extern "C" {
 struct LarmorPluginEntry {
-  int abi_version;  // first, so a host can read it from any plugin
+  int entry_layout;     // first, so a host can read it from any plugin
+  const char* abi_tag;  // LARMOR_SDK_ABI_TAG as the plugin was compiled
   const char* plugin_name;
   const char* plugin_version;
   const larmor::StageInfo* stages;
@@ -49,6 +50,9 @@ using LarmorPluginEntryFunction = const LarmorPluginEntry* (*)();
 }
 
 #define LARMOR_PLUGIN_ENTRY_SYMBOL "larmor_plugin_entry"
+// The layout of LarmorPluginEntry: its first field, readable from a plugin of any SDK version
+// before anything else is touched.
+#define LARMOR_PLUGIN_ENTRY_LAYOUT 2
 
 #define LARMOR_DETAIL_CONCAT2(a, b) a##b
 #define LARMOR_DETAIL_CONCAT(a, b) LARMOR_DETAIL_CONCAT2(a, b)
@@ -58,17 +62,4 @@ using LarmorPluginEntryFunction = const LarmorPluginEntry* (*)();
       ::larmor::StageInfo{type_name, doc_line, []() -> std::unique_ptr<::larmor::Stage> {   \
                             return std::make_unique<Class>();                               \
                           }}};                                                              \
-  }
-
-#ifndef LARMOR_PLUGIN_NAME
-#define LARMOR_PLUGIN_NAME "unnamed"
-#endif
-
-#define LARMOR_PLUGIN(version_text)                                                                \
-  extern "C" __attribute__((visibility("default"))) const LarmorPluginEntry*                       \
-  larmor_plugin_entry() {                                                                          \
-    static const LarmorPluginEntry entry{LARMOR_SDK_ABI_VERSION, LARMOR_PLUGIN_NAME, version_text, \
-                                         ::larmor::detail::plugin_stages().data(),                 \
-                                         ::larmor::detail::plugin_stages().size()};                \
-    return &entry;                                                                                 \
   }

@@ -1,9 +1,10 @@
-# Sources of the SDK's core part (stages, ports, parameters, products, CSV).
+# Sources of the SDK's core, libLarmorCore: the plugin ABI (stages, ports, parameters, products,
+# tables with schemas, registration, logging) and CSV reading and atomic file writing.
 set(LARMOR_SDK_CORE_SOURCES
+  src/core/atomic_file.cpp
   src/core/csv.cpp
-  src/core/flight.cpp
   src/core/parameter.cpp
+  src/core/schema.cpp
   src/core/stage.cpp
   src/core/table.cpp
-  src/core/version.cpp
-  src/core/versions.cpp)
+  src/core/version.cpp)

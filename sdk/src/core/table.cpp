@@ -2,8 +2,11 @@
 
 #include <fmt/format.h>
 
+#include <cmath>
 #include <ostream>
 #include <stdexcept>
+
+#include "larmor/context.hpp"
 
 namespace larmor {
 
@@ -11,6 +14,44 @@ Product::~Product() = default;
 
 std::size_t Column::size() const {
   return std::visit([](const auto& values) { return values.size(); }, data);
+}
+
+Table::Table(const Table& other, const Schema& schema) : Table(other) {
+  schema_ = std::make_shared<Schema>(schema);
+}
+
+const Column& Table::checked_column(const ColumnSpec& wanted) const {
+  const auto& c = column(wanted.name);
+  const bool type_matches = std::visit(
+      [&](const auto& values) {
+        using V = typename std::decay_t<decltype(values)>::value_type;
+        return detail::column_type_of<V>::value == wanted.type;
+      },
+      c.data);
+  if (!type_matches || c.unit != wanted.unit)
+    throw std::out_of_range(fmt::format("column '{}' of {} ({}) is not a {} column in '{}'",
+                                        wanted.name, product_kind(), schema_->name,
+                                        to_string(wanted.type), wanted.unit));
+  return c;
+}
+
+void Table::check_declared(const ColumnSpec& column) const {
+  const auto* declared = schema_->find(column.name);
+  if (declared == nullptr) {
+    if (schema_->pass_through) return;
+    throw std::logic_error(fmt::format("{} ({}) does not declare a column '{}'", product_kind(),
+                                       schema_->name, column.name));
+  }
+  if (declared->type != column.type || declared->unit != column.unit)
+    throw std::logic_error(fmt::format("{} ({}) declares column '{}' as {} in '{}', not {} in '{}'",
+                                       product_kind(), schema_->name, column.name,
+                                       to_string(declared->type), declared->unit,
+                                       to_string(column.type), column.unit));
+}
+
+void Table::throw_no_row(std::string_view column, std::size_t row) const {
+  throw DataError(fmt::format("{} ({}) has {} rows: no row {} for column '{}'", product_kind(),
+                              schema_->name, rows(), row + 1, column));
 }
 
 bool Table::has_column(std::string_view name) const {
@@ -113,7 +154,10 @@ void Table::write(std::ostream& out) const {
             using V = std::decay_t<decltype(values[0])>;
             if constexpr (std::is_same_v<V, std::string>)
               append_text_field(line, values[r]);
-            else
+            else if constexpr (std::is_same_v<V, double>) {
+              // A real cell with no value (NaN) is an empty field: "missing" in CSV.
+              if (!std::isnan(values[r])) fmt::format_to(std::back_inserter(line), "{}", values[r]);
+            } else
               fmt::format_to(std::back_inserter(line), "{}", values[r]);
           },
           columns_[c].data);

@@ -3,7 +3,7 @@
 namespace larmor {
 
 const char* sdk_version() {
-  return LARMOR_VERSION_STRING;
+  return LARMOR_CORE_VERSION_STRING;
 }
 
 }  // namespace larmor

@@ -1,4 +1,4 @@
-#include "larmor/fieldmodel.hpp"
+#include "larmor/geo/fieldmodel.hpp"
 
 #include <fmt/format.h>
 

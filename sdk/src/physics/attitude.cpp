@@ -23,19 +23,6 @@ Eigen::Matrix3d rot_x(double a) {
   return r;
 }
 
-Eigen::Vector3d unit_vector_from_ra_de(double ra, double de) {
-  const double cos_de = std::cos(de);
-  return {cos_de * std::cos(ra), cos_de * std::sin(ra), std::sin(de)};
-}
-
-RaDe ra_de_of(const Eigen::Vector3d& v) {
-  double ra = std::atan2(v.y(), v.x());
-  if (ra < 0.0) ra += 2.0 * std::numbers::pi;
-  // atan2(-0.0 ...) + 2 pi can round up to exactly 2 pi; keep the half-open interval.
-  if (ra >= 2.0 * std::numbers::pi) ra = 0.0;
-  return {ra, std::atan2(v.z(), std::hypot(v.x(), v.y()))};
-}
-
 double azimuth(const Eigen::Vector3d& v) {
   return std::atan2(v.y(), v.x());
 }
@@ -91,15 +78,14 @@ FieldAngles field_angles(const Eigen::Vector3d& field_inertial_nT,
   return result;
 }
 
-RaDe ConingAttitude::coning_center_ra_de(double t) const {
+geo::RaDec ConingAttitude::coning_center_ra_de(double t) const {
   const double dt = t - t_ref_s;
   return {coning_center_ra_ref + coning_center_ra_rate * dt,
           coning_center_de_ref + coning_center_de_rate * dt};
 }
 
 Eigen::Vector3d ConingAttitude::coning_center(double t) const {
-  const RaDe c = coning_center_ra_de(t);
-  return unit_vector_from_ra_de(c.ra, c.de);
+  return geo::unit_vector(coning_center_ra_de(t));
 }
 
 Eigen::Matrix3d ConingAttitude::coning_to_inertial(double t) const {

@@ -5,4 +5,5 @@ set(LARMOR_SDK_PHYSICS_SOURCES
     src/physics/magnetometer.cpp
     src/physics/rlcd.cpp
     src/physics/inversion.cpp
-    src/physics/polynomial.cpp)
+    src/physics/polynomial.cpp
+    src/physics/version.cpp)

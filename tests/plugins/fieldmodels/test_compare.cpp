@@ -12,6 +12,7 @@
 
 #include "flight_fixtures.hpp"
 #include "harness.hpp"
+#include "larmor/flight/flight.hpp"
 #include "larmor/geo/geodesy.hpp"
 #include "larmor/units.hpp"
 

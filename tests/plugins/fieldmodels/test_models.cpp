@@ -15,7 +15,7 @@
 
 #include "harness.hpp"
 #include "iaga_to_geographiclib.hpp"
-#include "larmor/fieldmodel.hpp"
+#include "larmor/geo/fieldmodel.hpp"
 #include "larmor/geo/geodesy.hpp"
 #include "larmor/geo/time.hpp"
 #include "larmor/units.hpp"

@@ -10,6 +10,8 @@
 
 #include "flight_fixtures.hpp"
 #include "harness.hpp"
+#include "larmor/flight/flight.hpp"
+#include "larmor/geo/fieldmodel.hpp"
 #include "larmor/geo/geodesy.hpp"
 #include "larmor/units.hpp"
 

@@ -20,8 +20,10 @@
 
 #include "flight_fixtures.hpp"
 #include "harness.hpp"
+#include "larmor/flight/flight.hpp"
 #include "larmor/geo/celestial.hpp"
 #include "larmor/geo/earth_rotation.hpp"
+#include "larmor/geo/fieldmodel.hpp"
 #include "larmor/geo/geodesy.hpp"
 #include "larmor/geo/time.hpp"
 #include "larmor/units.hpp"

@@ -16,6 +16,7 @@
 #include <random>
 
 #include "harness.hpp"
+#include "larmor/flight/flight.hpp"
 #include "larmor/physics/attitude.hpp"
 #include "larmor/units.hpp"
 

@@ -13,6 +13,8 @@
 
 #include "flight_fixtures.hpp"
 #include "harness.hpp"
+#include "larmor/flight/flight.hpp"
+#include "larmor/geo/fieldmodel.hpp"
 #include "larmor/geo/geodesy.hpp"
 #include "larmor/geo/time.hpp"
 #include "larmor/physics/attitude.hpp"

@@ -17,6 +17,8 @@
 #include <sstream>
 
 #include "harness.hpp"
+#include "larmor/flight/flight.hpp"
+#include "larmor/geo/fieldmodel.hpp"
 #include "larmor/geo/geodesy.hpp"
 #include "larmor/geo/time.hpp"
 #include "larmor/physics/attitude.hpp"
@@ -254,8 +256,8 @@ TEST(SimulatedFlight, TruthMatchesIndependentAttitudeAndField) {
     EXPECT_NEAR(wrap180(truth.doubles("SRA_deg")[i] - angles.spin_rotation / degree), 0, 1e-7);
     EXPECT_NEAR(wrap180(truth.doubles("CRA_deg")[i] - angles.coning_rotation / degree), 0, 1e-9);
     EXPECT_NEAR(truth.doubles("rho_deg")[i], angles.coning_angle / degree, 1e-12);
-    EXPECT_NEAR(truth.doubles("RA_C_deg")[i], C.ra / degree, 1e-9);
-    EXPECT_NEAR(truth.doubles("DE_C_deg")[i], C.de / degree, 1e-9);
+    EXPECT_NEAR(truth.doubles("RA_C_deg")[i], C.right_ascension / degree, 1e-9);
+    EXPECT_NEAR(truth.doubles("DE_C_deg")[i], C.declination / degree, 1e-9);
 
     // theta, theta_c, phi_c from the definitions (sec. 3): angles of the tail u = -B.
     const Eigen::Vector3d B = field.inertial_nT(t);

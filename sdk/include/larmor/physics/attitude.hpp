@@ -17,22 +17,14 @@
 #include <Eigen/Core>
 #include <vector>
 
+#include "larmor/geo/celestial.hpp"
+
 namespace larmor::physics {
 
 // Active rotations about z and x (rotate a vector by +a about the axis, right-handed). They are
 // the building blocks of the 3-1-3 attitude sequence, so their sign convention is the contract.
 Eigen::Matrix3d rot_z(double a);
 Eigen::Matrix3d rot_x(double a);
-
-// Unit vector of right ascension ra and declination de (rad) in the frame they refer to.
-Eigen::Vector3d unit_vector_from_ra_de(double ra, double de);
-
-struct RaDe {
-  double ra;  // rad, in [0, 2 pi)
-  double de;  // rad, in [-pi/2, pi/2]
-};
-// RA/DE of a non-zero vector (its length is irrelevant).
-RaDe ra_de_of(const Eigen::Vector3d& v);
 
 // atan2(v_y, v_x) of a vector given in some frame: its azimuth about that frame's z axis, in
 // (-pi, pi].
@@ -100,7 +92,7 @@ struct ConingAttitude {
   // rad/s^(i+1)); SRA(t) = SRA_ref + its integral from t_ref, exact for the polynomial.
   std::vector<double> spin_rate_coefficients;
 
-  RaDe coning_center_ra_de(double t) const;
+  geo::RaDec coning_center_ra_de(double t) const;
   Eigen::Vector3d coning_center(double t) const;       // unit C in I
   Eigen::Matrix3d coning_to_inertial(double t) const;  // R_IK(t)
   AttitudeAngles angles(double t) const;               // CRA(t), rho(t), SRA(t)

@@ -1,4 +1,4 @@
-#include "larmor/versions.hpp"
+#include "larmor/geo/versions.hpp"
 
 #include <GeographicLib/Config.h>
 #include <erfa.h>
@@ -8,10 +8,15 @@
 #include <Eigen/Core>
 #include <boost/version.hpp>
 
-namespace larmor {
+namespace larmor::geo {
+
+const char* library_version() {
+  return LARMOR_GEO_VERSION_STRING;
+}
 
 std::map<std::string, std::string> library_versions() {
   return {
+      {"LarmorGeo", library_version()},
       {"Eigen",
        fmt::format("{}.{}.{}", EIGEN_WORLD_VERSION, EIGEN_MAJOR_VERSION, EIGEN_MINOR_VERSION)},
       {"GeographicLib", GEOGRAPHICLIB_VERSION_STRING},
@@ -28,4 +33,4 @@ std::map<std::string, std::string> time_conventions() {
           {"inertial_frame", "J2000 mean equator and equinox (GCRS-aligned), aberration ignored"}};
 }
 
-}  // namespace larmor
+}  // namespace larmor::geo

@@ -1,0 +1,151 @@
+#include "larmor/flight/flight.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <ostream>
+#include <stdexcept>
+
+#include "larmor/context.hpp"
+#include "larmor/units.hpp"
+
+namespace larmor {
+
+const char* flight::library_version() {
+  return LARMOR_FLIGHT_VERSION_STRING;
+}
+
+void FlightMeta::write(std::ostream& out) const {
+  out << fmt::format("name: {}\nlaunch_utc: {}\n", name, launch_utc);
+  out << fmt::format("station:\n  lat_deg: {}\n  lon_deg: {}\n  height_m: {}\n", station.lat_deg,
+                     station.lon_deg, station.height_m);
+  if (magnetometer) {
+    const auto& m = *magnetometer;
+    out << fmt::format("magnetometer:\n  K_Hz_per_nT: {}\n  f_R_Hz: {}\n", m.K_Hz_per_nT, m.f_R_Hz);
+    if (m.f_ref_Hz) out << fmt::format("  f_ref_Hz: {}\n", *m.f_ref_Hz);
+    out << fmt::format(
+        "  bias:\n    B0_nT: {}\n    gamma_deg: {}\n    psi0_deg: {}\n    sigma_B0_nT: {}\n"
+        "    sigma_gamma_deg: {}\n",
+        m.bias.B0_nT, m.bias.gamma_deg, m.bias.psi0_deg, m.bias.sigma_B0_nT,
+        m.bias.sigma_gamma_deg);
+  }
+  if (star_sensor) {
+    const auto& s = *star_sensor;
+    out << fmt::format(
+        "star_sensor:\n  eta_deg: {}\n  fov_deg: {}\n  slit_width_deg: {}\n  sample_rate_Hz: {}\n"
+        "  t0_s: {}\n  limiting_magnitude: {}\n",
+        s.eta_deg, s.fov_deg, s.slit_width_deg, s.sample_rate_Hz, s.t0_s, s.limiting_magnitude);
+  }
+}
+
+const FlightMeta::Magnetometer& FlightMeta::require_magnetometer() const {
+  if (!magnetometer)
+    throw DataError(fmt::format("flight '{}' has no magnetometer block in flight.yaml", name));
+  return *magnetometer;
+}
+
+geo::FlightClock FlightMeta::clock() const {
+  try {
+    return geo::FlightClock(launch_utc);
+  } catch (const std::invalid_argument& error) {
+    throw DataError(fmt::format("flight '{}': launch_utc: {}", name, error.what()));
+  }
+}
+
+const Schema& Trajectory::kind_schema() {
+  static const Schema schema{
+      .name = "Trajectory",
+      .doc = "trajectory.csv (formats.md); other columns of the file are passed on",
+      .columns = {t_s, lat_deg, lon_deg, height_m, vn_mps.optional(), ve_mps.optional(),
+                  vu_mps.optional()},
+      .flags = {},
+      .pass_through = true};
+  return schema;
+}
+
+const Schema& SpinCounts::kind_schema() {
+  static const Schema schema{
+      .name = "SpinCounts",
+      .doc = "magnetometer_spins.csv (formats.md) on receiver time; other columns passed on",
+      .columns = {spin, t1_rx_s, R1, R2, C1, C2, quality.optional()},
+      .flags = {{spin_flag::ground_quality, "ground_quality", "`quality` column non-zero"},
+                {spin_flag::out_of_order, "out_of_order", "spin or time code not increasing"},
+                {spin_flag::duplicate, "duplicate", "same spin number as an earlier row"},
+                {spin_flag::negative, "negative", "a negative count"},
+                {spin_flag::period_range, "period_range", "(R1+R2)/f_R outside 0.05-10 s"},
+                {spin_flag::field_range, "field_range", "C1+C2 implies |B| outside 1e3-1e5 nT"},
+                {spin_flag::count_outlier, "count_outlier",
+                 "C1+C2 or R1+R2 off the running median of its neighbours"}},
+      .pass_through = true};
+  return schema;
+}
+
+const Schema& TimedSpinCounts::kind_schema() {
+  static const Schema schema = SpinCounts::kind_schema().extended(
+      "TimedSpinCounts", {t1_s, light_time_s},
+      {{spin_flag::no_trajectory, "no_trajectory", "time code outside the trajectory"}});
+  return schema;
+}
+
+const Schema& PerSpinField::kind_schema() {
+  static const Schema schema{
+      .name = "PerSpinField",
+      .doc = "the field per spin from the RLCD counts (physics.md sec. 4.2)",
+      .columns = {spin, t_max_s, t_mid_s, period_s, Bg_nT, theta_deg, branch},
+      .flags = {{per_spin_flag::no_solution, "no_solution", "the counts admit no (Bg, theta)"},
+                {per_spin_flag::drift_uncorrected, "drift_uncorrected",
+                 "no usable neighbour for the drift correction"},
+                {per_spin_flag::branch_jump, "branch_ambiguous",
+                 "continuity could not decide the branch"}},
+      .pass_through = false};
+  return schema;
+}
+
+const Schema& TruthSpins::kind_schema() {
+  static const Schema schema{
+      .name = "TruthSpins",
+      .doc = "truth_spins.csv of a simulated flight (formats.md); no rows when there is none",
+      .columns = {spin, t_max_s, t_mid_s, Bg_nT, theta_deg, theta_c_deg, phi_c_deg, SRA_deg,
+                  CRA_deg, rho_deg, RA_C_deg, DE_C_deg, Bg_mid_nT, theta_mid_deg},
+      .flags = {},
+      .pass_through = false};
+  return schema;
+}
+
+double Trajectory::first_time_s() const {
+  return (*this)[t_s].front();
+}
+double Trajectory::last_time_s() const {
+  return (*this)[t_s].back();
+}
+
+geo::Geodetic Trajectory::geodetic_at(double time_s) const {
+  const auto p = at(time_s);
+  return {p.lat_deg * units::degree, p.lon_deg * units::degree, p.height_m};
+}
+
+Trajectory::Point Trajectory::at(double time_s) const {
+  const auto t = (*this)[t_s];
+  if (t.empty() || time_s < t.front() || time_s > t.back())
+    throw std::out_of_range(fmt::format("flight time {} s is outside the trajectory ({} to {} s)",
+                                        time_s, t.empty() ? 0.0 : t.front(),
+                                        t.empty() ? 0.0 : t.back()));
+  const auto lat = (*this)[lat_deg];
+  const auto lon = (*this)[lon_deg];
+  const auto h = (*this)[height_m];
+  if (t.size() == 1) return {lat[0], lon[0], h[0]};
+  // The interval [t[i-1], t[i]] holding time_s; the last one for time_s == t.back().
+  const auto upper = std::upper_bound(t.begin(), t.end() - 1, time_s);
+  const auto i = static_cast<std::size_t>(upper - t.begin());
+  const double w = (time_s - t[i - 1]) / (t[i] - t[i - 1]);
+  // Longitude is interpolated across the antimeridian by its shortest way round.
+  double dlon = lon[i] - lon[i - 1];
+  if (dlon > 180) dlon -= 360;
+  if (dlon < -180) dlon += 360;
+  double lon_t = lon[i - 1] + w * dlon;
+  if (lon_t > 180) lon_t -= 360;
+  if (lon_t <= -180) lon_t += 360;
+  return {lat[i - 1] + w * (lat[i] - lat[i - 1]), lon_t, h[i - 1] + w * (h[i] - h[i - 1])};
+}
+
+}  // namespace larmor
