@@ -13,6 +13,6 @@ target_compile_definitions(test_physics PRIVATE
 gtest_discover_tests(test_physics DISCOVERY_TIMEOUT 60)
 
 # SDK core (tables, CSV)
-add_executable(test_core test_core.cpp)
+add_executable(test_core test_core.cpp test_schema.cpp)
 target_link_libraries(test_core PRIVATE larmor_flight GTest::gtest_main)
 gtest_discover_tests(test_core)
