@@ -15,10 +15,11 @@ class FlightFolder final : public Stage {
   Output<Trajectory> trajectory{this, "trajectory",
                                 "trajectory.csv: t_s, lat_deg, lon_deg, height_m"};
   Output<SpinCounts> spins{this, "spins",
-                           "magnetometer_spins.csv: spin, t1_rx_s, R1, R2, C1, C2, flag"};
-  Output<Table> truth_spins{this, "truth_spins",
-                            "truth_spins.csv of a simulated flight (formats.md); an empty table "
-                            "with metadata truth: none when the folder has none"};
+                           "magnetometer_spins.csv on receiver time: spin, t1_rx_s, R1, R2, C1, "
+                           "C2 (+ quality and the file's other columns), flag"};
+  Output<TruthSpins> truth_spins{this, "truth_spins",
+                                 "truth_spins.csv of a simulated flight (formats.md); the columns "
+                                 "with no row and metadata truth: none when the folder has none"};
 
   Param<Path> path{this,
                    {.name = "path",
@@ -50,13 +51,11 @@ class FlightFolder final : public Stage {
     const OutlierRule rule{.window_spins = outlier_window(), .threshold_mad = outlier_threshold()};
     auto counts = read_spin_counts(folder / "magnetometer_spins.csv", magnetometer.f_R_Hz,
                                    magnetometer.K_Hz_per_nT, rule, context);
-    auto truth = std::make_shared<Table>();
+    auto truth = no_truth_spins();
     if (fs::exists(folder / "truth_spins.csv")) {
       truth = read_truth_spins(folder / "truth_spins.csv", context);
       context.info("{}: simulator truth for {} spins", (folder / "truth_spins.csv").string(),
                    truth->rows());
-    } else {
-      truth->metadata["truth"] = "none";
     }
     meta.put(std::move(flight));
     truth_spins.put(std::move(truth));

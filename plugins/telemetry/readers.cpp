@@ -4,6 +4,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 
 namespace larmor::telemetry {
@@ -129,19 +130,52 @@ std::shared_ptr<FlightMeta> read_flight_yaml(const fs::path& file) {
 
 namespace {
 
-struct ColumnPlan {
-  std::vector<std::size_t> required;     // indices of the required columns, in order
-  std::vector<std::size_t> passthrough;  // every other column
-};
-
-ColumnPlan plan_columns(const CsvDocument& doc, const std::vector<std::string>& required) {
-  ColumnPlan plan;
-  for (const auto& name : required) plan.required.push_back(doc.require_column(name));
-  for (std::size_t i = 0; i < doc.header.size(); ++i)
-    if (std::find(plan.required.begin(), plan.required.end(), i) == plan.required.end())
-      plan.passthrough.push_back(i);
-  return plan;
+// Where each column a reader takes stands in the file (a required one missing is a DataError
+// naming the file, the header line and the column; an optional one missing is nothing).
+std::size_t required_column(const CsvDocument& doc, const ColumnSpec& column) {
+  return doc.require_column(column.name);
 }
+std::optional<std::size_t> optional_column(const CsvDocument& doc, const ColumnSpec& column) {
+  return doc.find_column(column.name);
+}
+
+// The file's columns that no schema column names: they are passed on (formats.md).
+std::vector<std::size_t> other_columns(const CsvDocument& doc, const Schema& schema) {
+  std::vector<std::size_t> others;
+  for (std::size_t i = 0; i < doc.header.size(); ++i)
+    if (schema.find(doc.header[i]) == nullptr) others.push_back(i);
+  return others;
+}
+
+// The fields of the passed-on columns, row by row, then added to the table: as numbers when
+// every field is one, else as text.
+class PassedOn {
+ public:
+  PassedOn(const CsvDocument& doc, const Schema& schema)
+      : doc_(doc), columns_(other_columns(doc, schema)), fields_(columns_.size()) {}
+  void keep(const CsvRow& row) {
+    for (std::size_t k = 0; k < columns_.size(); ++k) fields_[k].push_back(row.fields[columns_[k]]);
+  }
+  void add_to(Table& table) {
+    for (std::size_t k = 0; k < columns_.size(); ++k) {
+      std::vector<double> numbers;
+      for (const auto& field : fields_[k]) {
+        const auto value = parse_csv_double(field);
+        if (!value) break;
+        numbers.push_back(*value);
+      }
+      if (numbers.size() == fields_[k].size())
+        table.add_column(doc_.header[columns_[k]], "", std::move(numbers));
+      else
+        table.add_column(doc_.header[columns_[k]], "", std::move(fields_[k]));
+    }
+  }
+
+ private:
+  const CsvDocument& doc_;
+  std::vector<std::size_t> columns_;
+  std::vector<std::vector<std::string>> fields_;
+};
 
 // Reports each excluded row (the first few in full) and the total.
 class Exclusions {
@@ -161,6 +195,47 @@ class Exclusions {
   std::size_t count_ = 0;
 };
 
+// One column of a file, read through its key.
+template <class T>
+struct Field {
+  ColumnKey<T> key;
+  std::size_t column;
+  std::vector<T> values;
+};
+
+// Parses one row's fields of these columns into `parsed`; the first that is not a T is the
+// row's problem (empty when every field parses).
+template <class T>
+std::string parse_fields(const CsvRow& row,
+                         const std::vector<Field<T>>& fields,
+                         std::vector<T>& parsed) {
+  for (std::size_t f = 0; f < fields.size(); ++f) {
+    const auto& text = row.fields[fields[f].column];
+    if constexpr (std::is_same_v<T, double>) {
+      const auto value = parse_csv_double(text);
+      if (!value) return fmt::format("field '{}' is not a number: '{}'", fields[f].key.name, text);
+      parsed[f] = *value;
+    } else {
+      const auto value = parse_csv_integer(text);
+      if (!value) return fmt::format("{} is not an integer: '{}'", fields[f].key.name, text);
+      parsed[f] = *value;
+    }
+  }
+  return {};
+}
+
+// Appends a row's parsed values to their columns.
+template <class T>
+void keep_fields(std::vector<Field<T>>& fields, const std::vector<T>& parsed) {
+  for (std::size_t f = 0; f < fields.size(); ++f) fields[f].values.push_back(parsed[f]);
+}
+
+// Adds the columns read to a table, through their keys.
+template <class T>
+void set_fields(Table& table, std::vector<Field<T>>& fields) {
+  for (auto& field : fields) table.set(field.key, std::move(field.values));
+}
+
 }  // namespace
 
 // ---------------------------------------------------------------------------------------
@@ -169,45 +244,43 @@ class Exclusions {
 std::shared_ptr<Trajectory> read_trajectory(const fs::path& file, StageContext& context) {
   const auto doc = read_csv(file);
   context.record_input_file(file);
-  const std::vector<std::string> names{"t_s", "lat_deg", "lon_deg", "height_m"};
-  const auto plan = plan_columns(doc, names);
-  std::vector<std::vector<double>> values(doc.header.size());
+  std::vector<Field<double>> fields;  // t_s, lat_deg, lon_deg, height_m, then velocities
+  for (const auto& key :
+       {Trajectory::t_s, Trajectory::lat_deg, Trajectory::lon_deg, Trajectory::height_m})
+    fields.push_back({key, required_column(doc, key), {}});
+  for (const auto& key : {Trajectory::vn_mps, Trajectory::ve_mps, Trajectory::vu_mps})
+    if (const auto column = optional_column(doc, key.optional()))
+      fields.push_back({key, *column, {}});
+  PassedOn passed_on(doc, Trajectory::kind_schema());
   Exclusions excluded(context, file);
   double last_t = -INFINITY;
+  std::vector<double> parsed(fields.size());
   for (const auto& row : doc.rows) {
     if (row.fields.size() != doc.header.size()) {
       excluded.add(row.line, fmt::format("{} fields, the header has {}", row.fields.size(),
                                          doc.header.size()));
       continue;
     }
-    std::vector<double> parsed(doc.header.size());
-    std::string problem;
-    for (std::size_t c = 0; c < doc.header.size() && problem.empty(); ++c) {
-      if (auto v = parse_csv_double(row.fields[c]))
-        parsed[c] = *v;
-      else
-        problem = fmt::format("field '{}' is not a number: '{}'", doc.header[c], row.fields[c]);
-    }
-    if (problem.empty() && parsed[plan.required[0]] <= last_t)
-      problem = fmt::format("t_s = {} does not increase", parsed[plan.required[0]]);
-    if (problem.empty() && std::abs(parsed[plan.required[1]]) > 90)
-      problem = fmt::format("lat_deg = {} is outside -90..90", parsed[plan.required[1]]);
+    std::string problem = parse_fields(row, fields, parsed);
+    if (problem.empty() && parsed[0] <= last_t)
+      problem = fmt::format("t_s = {} does not increase", parsed[0]);
+    if (problem.empty() && std::abs(parsed[1]) > 90)
+      problem = fmt::format("lat_deg = {} is outside -90..90", parsed[1]);
     if (!problem.empty()) {
       excluded.add(row.line, problem);
       continue;
     }
-    last_t = parsed[plan.required[0]];
-    for (std::size_t c = 0; c < parsed.size(); ++c) values[c].push_back(parsed[c]);
+    last_t = parsed[0];
+    keep_fields(fields, parsed);
+    passed_on.keep(row);
   }
   excluded.summarise(doc.rows.size());
-  if (values[plan.required[0]].size() < 2)
+  if (fields[0].values.size() < 2)
     throw DataError(fmt::format("{}: fewer than two usable trajectory rows", file.string()));
 
   auto trajectory = std::make_shared<Trajectory>();
-  const std::vector<std::string> units{"s", "deg", "deg", "m"};
-  for (std::size_t i = 0; i < names.size(); ++i)
-    trajectory->add_column(names[i], units[i], std::move(values[plan.required[i]]));
-  for (auto c : plan.passthrough) trajectory->add_column(doc.header[c], "", std::move(values[c]));
+  set_fields(*trajectory, fields);
+  passed_on.add_to(*trajectory);
   trajectory->metadata["source"] = file.string();
   return trajectory;
 }
@@ -216,53 +289,49 @@ std::shared_ptr<Trajectory> read_trajectory(const fs::path& file, StageContext& 
 // truth_spins.csv
 
 namespace {
-
-// The unit a column name carries after its last underscore ("t_mid_s" -> "s").
-std::string unit_of(const std::string& name) {
-  const auto underscore = name.rfind('_');
-  if (underscore == std::string::npos) return {};
-  const auto suffix = name.substr(underscore + 1);
-  for (const char* unit : {"s", "nT", "deg", "m", "Hz"})
-    if (suffix == unit) return suffix;
-  return {};
-}
-
+// Every TruthSpins column but the spin counter, in the file's order.
+constexpr std::array truth_values{
+    TruthSpins::t_max_s,      TruthSpins::t_mid_s,   TruthSpins::Bg_nT,    TruthSpins::theta_deg,
+    TruthSpins::theta_c_deg,  TruthSpins::phi_c_deg, TruthSpins::SRA_deg,  TruthSpins::CRA_deg,
+    TruthSpins::rho_deg,      TruthSpins::RA_C_deg,  TruthSpins::DE_C_deg, TruthSpins::Bg_mid_nT,
+    TruthSpins::theta_mid_deg};
 }  // namespace
 
-std::shared_ptr<Table> read_truth_spins(const fs::path& file, StageContext& context) {
+std::shared_ptr<TruthSpins> read_truth_spins(const fs::path& file, StageContext& context) {
   const auto doc = read_csv(file);
   context.record_input_file(file);
-  for (const auto* required : {"spin", "t_mid_s", "Bg_mid_nT", "theta_mid_deg"})
-    (void)doc.require_column(required);
-  const auto spin_column = *doc.find_column("spin");
-  std::vector<std::vector<double>> values(doc.header.size());
-  std::vector<std::int64_t> spins;
+  std::vector<Field<std::int64_t>> spin{
+      {TruthSpins::spin, required_column(doc, TruthSpins::spin), {}}};
+  std::vector<Field<double>> fields;
+  for (const auto& key : truth_values) fields.push_back({key, required_column(doc, key), {}});
+  PassedOn passed_on(doc, TruthSpins::kind_schema());
+  std::vector<std::int64_t> parsed_spin(1);
+  std::vector<double> parsed(fields.size());
   for (const auto& row : doc.rows) {
-    if (row.fields.size() != doc.header.size())
-      throw DataError(fmt::format("{}:{}: {} fields, the header has {}", file.string(), row.line,
-                                  row.fields.size(), doc.header.size()));
-    for (std::size_t c = 0; c < doc.header.size(); ++c) {
-      if (c == spin_column) {
-        const auto spin = parse_csv_integer(row.fields[c]);
-        if (!spin)
-          throw DataError(fmt::format("{}:{}: spin must be an integer, got '{}'", file.string(),
-                                      row.line, row.fields[c]));
-        spins.push_back(*spin);
-        continue;
-      }
-      const auto value = parse_csv_double(row.fields[c]);
-      if (!value)
-        throw DataError(fmt::format("{}:{}: field '{}' is not a number: '{}'", file.string(),
-                                    row.line, doc.header[c], row.fields[c]));
-      values[c].push_back(*value);
-    }
+    std::string problem =
+        row.fields.size() != doc.header.size()
+            ? fmt::format("{} fields, the header has {}", row.fields.size(), doc.header.size())
+            : parse_fields(row, spin, parsed_spin);
+    if (problem.empty()) problem = parse_fields(row, fields, parsed);
+    if (!problem.empty())
+      throw DataError(fmt::format("{}:{}: {}", file.string(), row.line, problem));
+    keep_fields(spin, parsed_spin);
+    keep_fields(fields, parsed);
+    passed_on.keep(row);
   }
-  auto truth = std::make_shared<Table>();
-  truth->add_column("spin", "", std::move(spins));
-  for (std::size_t c = 0; c < doc.header.size(); ++c)
-    if (c != spin_column)
-      truth->add_column(doc.header[c], unit_of(doc.header[c]), std::move(values[c]));
+  auto truth = std::make_shared<TruthSpins>();
+  set_fields(*truth, spin);
+  set_fields(*truth, fields);
+  passed_on.add_to(*truth);
   truth->metadata["source"] = file.string();
+  return truth;
+}
+
+std::shared_ptr<TruthSpins> no_truth_spins() {
+  auto truth = std::make_shared<TruthSpins>();
+  truth->set(TruthSpins::spin, {});
+  for (const auto& key : truth_values) truth->set(key, {});
+  truth->metadata["truth"] = "none";
   return truth;
 }
 
@@ -328,58 +397,50 @@ std::shared_ptr<SpinCounts> read_spin_counts(const fs::path& file,
                                              StageContext& context) {
   const auto doc = read_csv(file);
   context.record_input_file(file);
-  const std::vector<std::string> names{"spin", "t1_rx_s", "R1", "R2", "C1", "C2"};
-  const auto plan = plan_columns(doc, names);
-  const auto quality_column = doc.find_column("quality");
+  // The integer columns, then t1_rx_s (a real number) on its own.
+  std::vector<Field<std::int64_t>> counts;
+  for (const auto& key :
+       {SpinCounts::spin, SpinCounts::R1, SpinCounts::R2, SpinCounts::C1, SpinCounts::C2})
+    counts.push_back({key, required_column(doc, key), {}});
+  std::vector<Field<double>> time{
+      {SpinCounts::t1_rx_s, required_column(doc, SpinCounts::t1_rx_s), {}}};
+  if (const auto quality = optional_column(doc, SpinCounts::quality.optional()))
+    counts.push_back({SpinCounts::quality, *quality, {}});
+  const bool has_quality = counts.size() > 5;
+  PassedOn passed_on(doc, SpinCounts::kind_schema());
   Exclusions excluded(context, file);
 
-  std::vector<std::int64_t> spin, R1, R2, C1, C2;
-  std::vector<double> t1;
-  std::vector<std::vector<std::string>> passthrough(plan.passthrough.size());
-  std::vector<std::uint32_t> flags;
+  std::vector<std::int64_t> parsed(counts.size());
+  std::vector<double> parsed_time(1);
   for (const auto& row : doc.rows) {
     if (row.fields.size() != doc.header.size()) {
       excluded.add(row.line, fmt::format("{} fields, the header has {}", row.fields.size(),
                                          doc.header.size()));
       continue;
     }
-    std::array<std::int64_t, 6> integer{};
-    std::optional<double> time = parse_csv_double(row.fields[plan.required[1]]);
-    std::string problem =
-        time ? "" : fmt::format("t1_rx_s is not a number: '{}'", row.fields[plan.required[1]]);
-    for (std::size_t i : {0, 2, 3, 4, 5}) {
-      if (!problem.empty()) break;
-      if (auto v = parse_csv_integer(row.fields[plan.required[i]]))
-        integer[i] = *v;
-      else
-        problem = fmt::format("{} is not an integer: '{}'", names[i], row.fields[plan.required[i]]);
-    }
+    std::string problem = parse_fields(row, time, parsed_time);
+    if (problem.empty()) problem = parse_fields(row, counts, parsed);
     if (!problem.empty()) {
       excluded.add(row.line, problem);
       continue;
     }
-    std::uint32_t flag = 0;
-    if (quality_column) {
-      const auto q = parse_csv_integer(row.fields[*quality_column]);
-      if (!q || *q != 0) flag |= spin_flag::ground_quality;
-    }
-    spin.push_back(integer[0]);
-    t1.push_back(*time);
-    R1.push_back(integer[2]);
-    R2.push_back(integer[3]);
-    C1.push_back(integer[4]);
-    C2.push_back(integer[5]);
-    for (std::size_t p = 0; p < plan.passthrough.size(); ++p)
-      passthrough[p].push_back(row.fields[plan.passthrough[p]]);
-    flags.push_back(flag);
+    keep_fields(time, parsed_time);
+    keep_fields(counts, parsed);
+    passed_on.keep(row);
   }
   excluded.summarise(doc.rows.size());
 
   // Row rules of formats.md. Order and duplicates are judged against the last good row.
+  const auto& spin = counts[0].values;
+  const auto& t1 = time[0].values;
+  const auto &R1 = counts[1].values, &R2 = counts[2].values;
+  const auto &C1 = counts[3].values, &C2 = counts[4].values;
   const std::size_t n = spin.size();
+  std::vector<std::uint32_t> flags(n, 0);
   std::optional<std::size_t> last_good;
   for (std::size_t i = 0; i < n; ++i) {
     auto& flag = flags[i];
+    if (has_quality && counts[5].values[i] != 0) flag |= spin_flag::ground_quality;
     if (R1[i] < 0 || R2[i] < 0 || C1[i] < 0 || C2[i] < 0 || spin[i] < 0 || t1[i] < 0)
       flag |= spin_flag::negative;
     const double period_s = static_cast<double>(R1[i] + R2[i]) / f_R_Hz;
@@ -408,41 +469,28 @@ std::shared_ptr<SpinCounts> read_spin_counts(const fs::path& file,
                                rule);
   flags = outlier_flags;
 
-  struct Reason {
-    std::uint32_t bit;
-    const char* text;
-  };
-  const Reason reasons[] = {{spin_flag::ground_quality, "ground-station quality flag"},
-                            {spin_flag::out_of_order, "out of order"},
-                            {spin_flag::duplicate, "duplicated spin"},
-                            {spin_flag::negative, "negative value"},
-                            {spin_flag::period_range, "period outside 0.05-10 s"},
-                            {spin_flag::field_range, "field outside 1,000-100,000 nT"},
-                            {spin_flag::count_outlier, "count off its running median"}};
+  // Each flag bit as the kind's schema declares it.
   std::size_t total = 0;
   for (auto f : flags) total += f != 0;
-  for (const auto& reason : reasons) {
+  for (const auto& bit : SpinCounts::kind_schema().flags) {
     const auto count =
-        std::count_if(flags.begin(), flags.end(), [&](auto f) { return (f & reason.bit) != 0; });
+        std::count_if(flags.begin(), flags.end(), [&](auto f) { return (f & bit.mask) != 0; });
     if (count > 0)
-      context.warn("{}: {} rows flagged and excluded: {} (flag bit {})", file.string(), count,
-                   reason.text, reason.bit);
+      context.warn("{}: {} rows flagged and excluded: {} ({}, flag bit {})", file.string(), count,
+                   bit.doc, bit.name, bit.mask);
   }
   context.info("{}: {} spins read, {} usable, {} flagged", file.string(), n, n - total, total);
 
-  auto counts = std::make_shared<SpinCounts>();
-  counts->add_column("spin", "", std::move(spin));
-  counts->add_column("t1_rx_s", "s", std::move(t1));
-  counts->add_column("R1", "", std::move(R1));
-  counts->add_column("R2", "", std::move(R2));
-  counts->add_column("C1", "", std::move(C1));
-  counts->add_column("C2", "", std::move(C2));
-  for (std::size_t p = 0; p < plan.passthrough.size(); ++p)
-    counts->add_column(doc.header[plan.passthrough[p]], "", std::move(passthrough[p]));
-  counts->set_flags(std::move(flags));
-  counts->always_write_flags = true;
-  counts->metadata["source"] = file.string();
-  return counts;
+  auto table = std::make_shared<SpinCounts>();
+  table->set(SpinCounts::spin, std::move(counts[0].values));
+  set_fields(*table, time);
+  for (std::size_t f = 1; f < counts.size(); ++f)
+    table->set(counts[f].key, std::move(counts[f].values));
+  passed_on.add_to(*table);
+  table->set_flags(std::move(flags));
+  table->always_write_flags = true;
+  table->metadata["source"] = file.string();
+  return table;
 }
 
 }  // namespace larmor::telemetry

@@ -21,12 +21,18 @@ struct OutlierRule {
   double minimum_mad_counts = 2;  // floor on the deviation scale (counts are +-1 each)
 };
 
-// magnetometer_spins.csv. `f_R_Hz` and `K_Hz_per_nT` turn counts into the period and field
-// checks of formats.md.
 // truth_spins.csv beside a simulated flight (formats.md "Simulator truth files"): every column
-// numeric, `spin` an integer. Truth is the simulator's own output, so any bad row is an error.
-std::shared_ptr<Table> read_truth_spins(const std::filesystem::path& file, StageContext& context);
+// of the TruthSpins schema, numeric, `spin` an integer; other columns are passed on. Truth is
+// the simulator's own output, so any bad row is an error.
+std::shared_ptr<TruthSpins> read_truth_spins(const std::filesystem::path& file,
+                                             StageContext& context);
+// The truth of a flight that has none: the TruthSpins columns with no row, `truth: none`.
+std::shared_ptr<TruthSpins> no_truth_spins();
 
+// magnetometer_spins.csv: the SpinCounts columns (`quality` when present: a row whose
+// quality is not an integer is unreadable), other columns passed on. `f_R_Hz` and
+// `K_Hz_per_nT` turn counts into the period and field checks of formats.md; the flag bits
+// are SpinCounts' (larmor/flight/flight.hpp).
 std::shared_ptr<SpinCounts> read_spin_counts(const std::filesystem::path& file,
                                              double f_R_Hz,
                                              double K_Hz_per_nT,

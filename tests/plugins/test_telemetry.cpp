@@ -7,6 +7,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 
 #include "harness.hpp"
 #include "larmor/flight/flight.hpp"
@@ -107,6 +108,43 @@ TEST(FlightFolder, RowRulesOfTheFormat) {
   EXPECT_EQ(std::vector<std::uint32_t>(spins.flags().begin(), spins.flags().end()), expected);
   EXPECT_NE(context.text().find("9 spins read, 3 usable, 6 flagged"), std::string::npos)
       << context.text();
+  // quality is the schema's integer column; the log names each flag bit as the schema does.
+  EXPECT_EQ(spins.value(SpinCounts::quality, 7), 3);
+  EXPECT_NE(context.text().find("1 rows flagged and excluded: duplicated spin"), std::string::npos)
+      << context.text();
+  EXPECT_EQ(SpinCounts::kind_schema().problems_of(spins), std::vector<std::string>{});
+}
+
+TEST(FlightFolder, ExtraSpinColumnsArePassedOnAndABadQualityIsUnreadable) {
+  FlightCopy flight("extra");
+  flight.write("magnetometer_spins.csv",
+               "spin,frame,t1_rx_s,R1,R2,C1,C2,quality,note\n"
+               "0,17,100.0,225000,178000,44900,29900,0,\"good, steady\"\n"
+               "1,18,100.4,225000,178000,44900,29900,B,noisy\n"
+               "2,19,100.8,225000,178000,44900,29900,0,ok\n");
+  harness::RecordingContext context;
+  const auto products = read_folder(flight.dir(), context);
+  const auto& spins = harness::product<SpinCounts>(products, "spins");
+  ASSERT_EQ(spins.rows(), 2U);
+  EXPECT_NE(context.text().find(":3: row excluded: quality is not an integer: 'B'"),
+            std::string::npos)
+      << context.text();
+  // Numbers stay numbers, text stays text (with its comma), in the rows kept.
+  EXPECT_EQ(std::vector<double>(spins.doubles("frame").begin(), spins.doubles("frame").end()),
+            (std::vector<double>{17, 19}));
+  EXPECT_EQ(spins.strings("note")[0], "good, steady");
+  EXPECT_EQ(spins.strings("note")[1], "ok");
+  EXPECT_EQ(SpinCounts::kind_schema().problems_of(spins), std::vector<std::string>{});
+  // Written back (Table::write quotes the comma) and read again, the columns are the same.
+  FlightCopy again("extra-again");
+  std::ostringstream text;
+  spins.write(text);
+  again.write("magnetometer_spins.csv", text.str());
+  harness::RecordingContext second;
+  const auto reread_products = read_folder(again.dir(), second);
+  const auto& reread = harness::product<SpinCounts>(reread_products, "spins");
+  EXPECT_EQ(reread.strings("note")[0], "good, steady");
+  EXPECT_EQ(reread.value(SpinCounts::R1, 1), 225000);
 }
 
 TEST(FlightFolder, MissingColumnNamesFileLineAndColumn) {
@@ -149,9 +187,48 @@ TEST(FlightFolder, TrajectoryRowsThatDoNotIncreaseAreExcluded) {
   const auto& trajectory = harness::product<Trajectory>(products, "trajectory");
   EXPECT_EQ(std::vector<double>(trajectory.doubles("t_s").begin(), trajectory.doubles("t_s").end()),
             (std::vector<double>{90, 91, 93}));
-  EXPECT_TRUE(trajectory.has_column("vu_mps"));  // extra columns pass through
+  // The optional velocity column carries its declared unit; the table follows the schema.
+  EXPECT_EQ(trajectory.column("vu_mps").unit, "m/s");
+  EXPECT_EQ(trajectory.value(Trajectory::vu_mps, 2), 10.0);
+  EXPECT_EQ(Trajectory::kind_schema().problems_of(trajectory), std::vector<std::string>{});
   EXPECT_NE(context.text().find("2 of 5 rows excluded"), std::string::npos) << context.text();
   EXPECT_NEAR(trajectory.at(92).height_m, 1020, 1e-9);
+  // Other columns are passed on: numbers as numbers, text as text.
+  flight.write("trajectory.csv",
+               "t_s,lat_deg,lon_deg,height_m,radar,elevation_deg\n90,65.1,-147.5,1000,PFRR,80\n"
+               "91,65.1,-147.5,1010,PFRR,81\n");
+  const auto passed_products = read_folder(flight.dir(), context);
+  const auto& passed = harness::product<Trajectory>(passed_products, "trajectory");
+  EXPECT_EQ(passed.strings("radar")[1], "PFRR");
+  EXPECT_EQ(passed.doubles("elevation_deg")[1], 81.0);
+  EXPECT_EQ(Trajectory::kind_schema().problems_of(passed), std::vector<std::string>{});
+}
+
+TEST(TrajectoryCursor, InterpolatesExactlyAsAtInAnyOrder) {
+  // A track crossing the antimeridian, with uneven row spacing.
+  auto track = std::make_shared<Trajectory>();
+  track->set(Trajectory::t_s, {0, 1, 3, 4, 7});
+  track->set(Trajectory::lat_deg, {10, 11, 12, 13, 14});
+  track->set(Trajectory::lon_deg, {179.0, 179.6, -179.8, -179.0, -178.0});
+  track->set(Trajectory::height_m, {0, 100, 300, 350, 500});
+  const auto cursor = track->cursor();
+  // By hand: at 2 s, half-way from (11, 179.6, 100) to (12, -179.8 = 180.2, 300).
+  const auto mid = cursor.at(2.0);
+  EXPECT_DOUBLE_EQ(mid.lat_deg, 11.5);
+  EXPECT_DOUBLE_EQ(mid.lon_deg, 179.9);
+  EXPECT_DOUBLE_EQ(mid.height_m, 200);
+  EXPECT_NEAR(cursor.at(2.75).lon_deg, -179.875, 1e-12);  // past the antimeridian
+  // Forwards, backwards, on the rows and at the ends: the same point as Trajectory::at.
+  for (double t : {0.0, 0.5, 1.0, 3.0, 3.5, 7.0, 6.9, 0.1, 4.0, 2.2, 2.2, 7.0, 0.0}) {
+    const auto a = cursor.at(t), b = track->at(t);
+    EXPECT_EQ(a.lat_deg, b.lat_deg) << t;
+    EXPECT_EQ(a.lon_deg, b.lon_deg) << t;
+    EXPECT_EQ(a.height_m, b.height_m) << t;
+    EXPECT_EQ(cursor.geodetic_at(t).latitude, track->geodetic_at(t).latitude) << t;
+  }
+  EXPECT_DOUBLE_EQ(cursor.at(7.0).height_m, 500);
+  EXPECT_THROW((void)cursor.at(7.5), std::out_of_range);
+  EXPECT_THROW((void)cursor.at(-0.5), std::out_of_range);
 }
 
 }  // namespace
@@ -159,24 +236,35 @@ TEST(FlightFolder, TrajectoryRowsThatDoNotIncreaseAreExcluded) {
 TEST(FlightFolder, SimulatorTruthIsReadWhenPresentAndEmptyOtherwise) {
   harness::RecordingContext context;
   const auto products = read_folder(kExample, context);
-  const auto& truth = harness::product<Table>(products, "truth_spins");
+  const auto& truth = harness::product<TruthSpins>(products, "truth_spins");
   // 146 spins, counted independently of the reader as the data lines of the file.
   std::ifstream file(kExample / "truth_spins.csv");
   std::size_t data_lines = 0;
   for (std::string line; std::getline(file, line);)
     if (!line.empty() && line[0] != '#' && line[0] != 's') ++data_lines;
   EXPECT_EQ(truth.rows(), data_lines);
-  EXPECT_EQ(truth.integers("spin")[1], 1);
-  EXPECT_NEAR(truth.doubles("Bg_mid_nT")[0], 53219.127004, 1e-9);
+  EXPECT_EQ(truth.value(TruthSpins::spin, 1), 1);
+  EXPECT_NEAR(truth.value(TruthSpins::Bg_mid_nT, 0), 53219.127004, 1e-9);
   EXPECT_EQ(truth.column("theta_mid_deg").unit, "deg");
+  EXPECT_EQ(TruthSpins::kind_schema().problems_of(truth), std::vector<std::string>{});
 
+  // Without a truth file: every TruthSpins column, no row, and `truth: none`.
   const FlightCopy without("no-truth");  // copies only the three telemetry files
   const auto none = read_folder(without.dir(), context);
-  EXPECT_EQ(harness::product<Table>(none, "truth_spins").rows(), 0U);
-  EXPECT_EQ(harness::product<Table>(none, "truth_spins").metadata.at("truth"), "none");
+  const auto& no_truth = harness::product<TruthSpins>(none, "truth_spins");
+  EXPECT_EQ(no_truth.rows(), 0U);
+  EXPECT_EQ(no_truth.metadata.at("truth"), "none");
+  EXPECT_EQ(no_truth.columns().size(), TruthSpins::kind_schema().columns.size());
+  EXPECT_EQ(TruthSpins::kind_schema().problems_of(no_truth), std::vector<std::string>{});
 
   const FlightCopy bad("bad-truth");
-  bad.write("truth_spins.csv", "spin,t_mid_s,Bg_mid_nT,theta_mid_deg\n0,1.5,x,45\n");
+  const std::string header =
+      "spin,t_max_s,t_mid_s,Bg_nT,theta_deg,theta_c_deg,phi_c_deg,SRA_deg,CRA_deg,rho_deg,"
+      "RA_C_deg,DE_C_deg,Bg_mid_nT,theta_mid_deg\n";
+  bad.write("truth_spins.csv", header + "0,1,1.5,5e4,45,45,0,0,0,0.2,243,73,x,45\n");
   EXPECT_EQ(error_of(bad.dir()), (bad.dir() / "truth_spins.csv").string() +
                                      ":2: field 'Bg_mid_nT' is not a number: 'x'");
+  bad.write("truth_spins.csv", "spin,t_mid_s,Bg_mid_nT,theta_mid_deg\n0,1.5,5e4,45\n");
+  EXPECT_NE(error_of(bad.dir()).find(":1: missing required column 't_max_s'"), std::string::npos)
+      << error_of(bad.dir());
 }

@@ -65,10 +65,10 @@ inline std::shared_ptr<Trajectory> trajectory_of(
     height.push_back(p.height);
   }
   auto track = std::make_shared<Trajectory>();
-  track->add_column("t_s", "s", t)
-      .add_column("lat_deg", "deg", lat)
-      .add_column("lon_deg", "deg", lon)
-      .add_column("height_m", "m", height);
+  track->set(Trajectory::t_s, std::move(t))
+      .set(Trajectory::lat_deg, std::move(lat))
+      .set(Trajectory::lon_deg, std::move(lon))
+      .set(Trajectory::height_m, std::move(height));
   return track;
 }
 

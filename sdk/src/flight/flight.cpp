@@ -68,12 +68,16 @@ const Schema& SpinCounts::kind_schema() {
       .name = "SpinCounts",
       .doc = "magnetometer_spins.csv (formats.md) on receiver time; other columns passed on",
       .columns = {spin, t1_rx_s, R1, R2, C1, C2, quality.optional()},
-      .flags = {{spin_flag::ground_quality, "ground_quality", "`quality` column non-zero"},
-                {spin_flag::out_of_order, "out_of_order", "spin or time code not increasing"},
-                {spin_flag::duplicate, "duplicate", "same spin number as an earlier row"},
-                {spin_flag::negative, "negative", "a negative count"},
-                {spin_flag::period_range, "period_range", "(R1+R2)/f_R outside 0.05-10 s"},
-                {spin_flag::field_range, "field_range", "C1+C2 implies |B| outside 1e3-1e5 nT"},
+      .flags = {{spin_flag::ground_quality, "ground_quality",
+                 "ground-station quality flag (`quality` column non-zero)"},
+                {spin_flag::out_of_order, "out_of_order",
+                 "out of order (spin or time code not increasing)"},
+                {spin_flag::duplicate, "duplicate",
+                 "duplicated spin (the same spin number as an earlier row)"},
+                {spin_flag::negative, "negative", "negative count, spin or time code"},
+                {spin_flag::period_range, "period_range", "period (R1+R2)/f_R outside 0.05-10 s"},
+                {spin_flag::field_range, "field_range",
+                 "C1+C2 implies a field outside 1,000-100,000 nT"},
                 {spin_flag::count_outlier, "count_outlier",
                  "C1+C2 or R1+R2 off the running median of its neighbours"}},
       .pass_through = true};
@@ -104,11 +108,13 @@ const Schema& PerSpinField::kind_schema() {
 const Schema& TruthSpins::kind_schema() {
   static const Schema schema{
       .name = "TruthSpins",
-      .doc = "truth_spins.csv of a simulated flight (formats.md); no rows when there is none",
+      .doc =
+          "truth_spins.csv of a simulated flight (formats.md); no rows when there is none; "
+          "other columns of the file are passed on",
       .columns = {spin, t_max_s, t_mid_s, Bg_nT, theta_deg, theta_c_deg, phi_c_deg, SRA_deg,
                   CRA_deg, rho_deg, RA_C_deg, DE_C_deg, Bg_mid_nT, theta_mid_deg},
       .flags = {},
-      .pass_through = false};
+      .pass_through = true};
   return schema;
 }
 
@@ -119,33 +125,52 @@ double Trajectory::last_time_s() const {
   return (*this)[t_s].back();
 }
 
+Trajectory::Point Trajectory::at(double time_s) const {
+  return Cursor(*this).at(time_s);
+}
+
 geo::Geodetic Trajectory::geodetic_at(double time_s) const {
+  return Cursor(*this).geodetic_at(time_s);
+}
+
+Trajectory::Cursor::Cursor(const Trajectory& trajectory)
+    : t_(trajectory[t_s]),
+      lat_(trajectory[lat_deg]),
+      lon_(trajectory[lon_deg]),
+      height_(trajectory[height_m]) {}
+
+geo::Geodetic Trajectory::Cursor::geodetic_at(double time_s) const {
   const auto p = at(time_s);
   return {p.lat_deg * units::degree, p.lon_deg * units::degree, p.height_m};
 }
 
-Trajectory::Point Trajectory::at(double time_s) const {
-  const auto t = (*this)[t_s];
+Trajectory::Point Trajectory::Cursor::at(double time_s) const {
+  const auto& t = t_;
   if (t.empty() || time_s < t.front() || time_s > t.back())
     throw std::out_of_range(fmt::format("flight time {} s is outside the trajectory ({} to {} s)",
                                         time_s, t.empty() ? 0.0 : t.front(),
                                         t.empty() ? 0.0 : t.back()));
-  const auto lat = (*this)[lat_deg];
-  const auto lon = (*this)[lon_deg];
-  const auto h = (*this)[height_m];
-  if (t.size() == 1) return {lat[0], lon[0], h[0]};
-  // The interval [t[i-1], t[i]] holding time_s; the last one for time_s == t.back().
-  const auto upper = std::upper_bound(t.begin(), t.end() - 1, time_s);
-  const auto i = static_cast<std::size_t>(upper - t.begin());
+  if (t.size() == 1) return {lat_[0], lon_[0], height_[0]};
+  // The interval [t[i-1], t[i]] holding time_s, with t[i] the first time after time_s (the
+  // last interval for time_s == t.back()): the remembered one when it still holds, else found
+  // by bisection.
+  const std::size_t last = t.size() - 1;
+  std::size_t i = interval_;
+  const bool holds = i >= 1 && i <= last && t[i - 1] <= time_s && (i == last || time_s < t[i]);
+  if (!holds) {
+    i = static_cast<std::size_t>(std::upper_bound(t.begin(), t.end() - 1, time_s) - t.begin());
+    interval_ = i;
+  }
   const double w = (time_s - t[i - 1]) / (t[i] - t[i - 1]);
   // Longitude is interpolated across the antimeridian by its shortest way round.
-  double dlon = lon[i] - lon[i - 1];
+  double dlon = lon_[i] - lon_[i - 1];
   if (dlon > 180) dlon -= 360;
   if (dlon < -180) dlon += 360;
-  double lon_t = lon[i - 1] + w * dlon;
+  double lon_t = lon_[i - 1] + w * dlon;
   if (lon_t > 180) lon_t -= 360;
   if (lon_t <= -180) lon_t += 360;
-  return {lat[i - 1] + w * (lat[i] - lat[i - 1]), lon_t, h[i - 1] + w * (h[i] - h[i - 1])};
+  return {lat_[i - 1] + w * (lat_[i] - lat_[i - 1]), lon_t,
+          height_[i - 1] + w * (height_[i] - height_[i - 1])};
 }
 
 }  // namespace larmor

@@ -5,6 +5,7 @@
 
 #include <cstdint>
 #include <optional>
+#include <span>
 #include <string>
 
 #include "larmor/geo/geodesy.hpp"
@@ -82,9 +83,26 @@ class Trajectory : public Table {
   };
   // Linear interpolation in flight time (1 Hz radar fixes: a parabolic climb leaves under
   // 1 m of interpolation error). Throws std::out_of_range outside [first, last] t_s.
+  // Each call looks the columns up; a loop over many times takes a cursor() instead.
   [[nodiscard]] Point at(double t_s) const;
   // The same point as a geodetic position (radians, metres).
   [[nodiscard]] geo::Geodetic geodetic_at(double t_s) const;
+
+  // The same interpolation with the columns looked up once. It remembers the interval of the
+  // last call, so a run of nearby times costs no search. It refers to the trajectory's
+  // columns: the trajectory must outlive it, and it is meant for one loop (one thread).
+  class Cursor {
+   public:
+    explicit Cursor(const Trajectory& trajectory);
+    [[nodiscard]] Point at(double t_s) const;
+    [[nodiscard]] geo::Geodetic geodetic_at(double t_s) const;
+
+   private:
+    std::span<const double> t_, lat_, lon_, height_;
+    mutable std::size_t interval_ = 1;  // t_s in [t_[interval_ - 1], t_[interval_]]
+  };
+  [[nodiscard]] Cursor cursor() const { return Cursor(*this); }
+
   [[nodiscard]] double first_time_s() const;
   [[nodiscard]] double last_time_s() const;
 };
@@ -168,7 +186,8 @@ class PerSpinField : public Table {
 };
 
 // truth_spins.csv of a simulated flight (formats.md): the attitude and field at each spin's
-// peak (unsuffixed) and midpoint (`_mid`). A flight without truth gives the columns with no row.
+// peak (unsuffixed) and midpoint (`_mid`). A flight without truth gives the columns with no row
+// (metadata `truth: none`). Other columns of the file are passed on.
 class TruthSpins : public Table {
  public:
   using Base = Table;
