@@ -12,9 +12,10 @@
 #include <CLI/CLI.hpp>
 #include <cmath>
 #include <filesystem>
-#include <fstream>
 #include <random>
 
+#include "larmor/atomic_file.hpp"
+#include "larmor/geo/angles.hpp"
 #include "larmor/geo/earth_rotation.hpp"
 #include "larmor/geo/geodesy.hpp"
 #include "larmor/geo/time.hpp"
@@ -30,9 +31,9 @@ namespace {
 
 using larmor::units::degree;
 
-double wrap_degrees(double angle_rad) {
-  const double d = std::fmod(angle_rad / degree, 360.0);
-  return d < 0 ? d + 360.0 : d;
+// An angle in radians as degrees in [0, 360).
+double wrapped_deg(double angle_rad) {
+  return geo::wrap_360(angle_rad / degree);
 }
 
 struct Scenario {
@@ -65,13 +66,6 @@ Eigen::Vector3d dipole_field_ecef_nT(const Eigen::Vector3d& r) {
   const double rn = r.norm();
   const Eigen::Vector3d u = r / rn;
   return std::pow(a / rn, 3) * (3 * u.dot(m) * u - m);
-}
-
-// Writes through a temporary name so an interrupted run leaves no truncated file.
-void write_file(const fs::path& file, const std::string& text) {
-  const auto temporary = file.string() + ".partial";
-  std::ofstream(temporary) << text;
-  fs::rename(temporary, file);
 }
 
 }  // namespace
@@ -130,13 +124,14 @@ int main(int argc, char** argv) {
       "# 1978 star-sensor attitude, IGRF-1975 dipole field, exact RLCD counts). Do not edit.\n",
       seed);
 
-  write_file(dir / "flight.yaml",
-             fmt::format("{}name: example-flight\nlaunch_utc: {}\nstation:\n  lat_deg: 65.12\n"
-                         "  lon_deg: -147.48\n  height_m: 200\nmagnetometer:\n  K_Hz_per_nT: {}\n"
-                         "  f_R_Hz: {}\n  f_ref_Hz: {}\n  bias:\n    B0_nT: 9957\n"
-                         "    gamma_deg: 7.78\n    psi0_deg: 22.6\n    sigma_B0_nT: 20\n"
-                         "    sigma_gamma_deg: 0.29\n",
-                         header, s.launch_utc, s.K_Hz_per_nT, s.f_R_Hz, settings.level_Hz));
+  write_file_atomically(
+      dir / "flight.yaml",
+      fmt::format("{}name: example-flight\nlaunch_utc: {}\nstation:\n  lat_deg: 65.12\n"
+                  "  lon_deg: -147.48\n  height_m: 200\nmagnetometer:\n  K_Hz_per_nT: {}\n"
+                  "  f_R_Hz: {}\n  f_ref_Hz: {}\n  bias:\n    B0_nT: 9957\n"
+                  "    gamma_deg: 7.78\n    psi0_deg: 22.6\n    sigma_B0_nT: 20\n"
+                  "    sigma_gamma_deg: 0.29\n",
+                  header, s.launch_utc, s.K_Hz_per_nT, s.f_R_Hz, settings.level_Hz));
 
   std::string trajectory = header + "t_s,lat_deg,lon_deg,height_m\n";
   for (int t = int(s.t_begin_s) - 5; t <= int(s.t_end_s) + 5; ++t) {
@@ -144,7 +139,7 @@ int main(int argc, char** argv) {
     trajectory += fmt::format("{},{:.7f},{:.7f},{:.2f}\n", t, p.latitude / degree,
                               p.longitude / degree, p.height);
   }
-  write_file(dir / "trajectory.csv", trajectory);
+  write_file_atomically(dir / "trajectory.csv", trajectory);
 
   // Telemetry rows, with a dropout of two spins and three bad rows that the reader must
   // flag or exclude: a duplicate, a corrupted count within the formats.md bounds, an
@@ -184,20 +179,20 @@ int main(int argc, char** argv) {
     truth += fmt::format(
         "{},{:.9f},{:.9f},{:.6f},{:.9f},{:.9f},{:.9f},{:.9f},{:.9f},{:.9f},{:.9f},"
         "{:.9f},{:.6f},{:.9f}\n",
-        n, spin.t_peak_s, t_mid, Bg, a.theta / degree, a.theta_c / degree, wrap_degrees(a.phi_c),
-        wrap_degrees(att.spin_rotation), wrap_degrees(att.coning_rotation),
-        att.coning_angle / degree, C.right_ascension / degree, C.declination / degree, Bg_mid,
-        a_mid.theta / degree);
+        n, spin.t_peak_s, t_mid, Bg, a.theta / degree, a.theta_c / degree, wrapped_deg(a.phi_c),
+        wrapped_deg(att.spin_rotation), wrapped_deg(att.coning_rotation), att.coning_angle / degree,
+        C.right_ascension / degree, C.declination / degree, Bg_mid, a_mid.theta / degree);
   }
-  write_file(dir / "magnetometer_spins.csv", counts);
-  write_file(dir / "truth_spins.csv", truth);
-  write_file(dir / "truth_params.yaml",
-             fmt::format("{}seed: {}\nfield_model: centred dipole, IGRF 1975 g10 g11 h11\n"
-                         "attitude: physics.md sec. 5 star-sensor values\nf_ref_Hz: {}\n"
-                         "bad_rows: {{dropout: [{}, {}], duplicate: {}, corrupted_C1: {}, "
-                         "unreadable: {}}}\n",
-                         header, seed, settings.level_Hz, dropout, dropout + 1, duplicate,
-                         corrupted, unreadable));
+  write_file_atomically(dir / "magnetometer_spins.csv", counts);
+  write_file_atomically(dir / "truth_spins.csv", truth);
+  write_file_atomically(
+      dir / "truth_params.yaml",
+      fmt::format("{}seed: {}\nfield_model: centred dipole, IGRF 1975 g10 g11 h11\n"
+                  "attitude: physics.md sec. 5 star-sensor values\nf_ref_Hz: {}\n"
+                  "bad_rows: {{dropout: [{}, {}], duplicate: {}, corrupted_C1: {}, "
+                  "unreadable: {}}}\n",
+                  header, seed, settings.level_Hz, dropout, dropout + 1, duplicate, corrupted,
+                  unreadable));
   fmt::print("wrote {} spins to {}\n", spins.size(), out_dir);
   return 0;
 }

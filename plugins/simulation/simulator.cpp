@@ -7,10 +7,11 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <fstream>
 #include <numbers>
 #include <sstream>
 
+#include "larmor/atomic_file.hpp"
+#include "larmor/geo/angles.hpp"
 #include "larmor/geo/geodesy.hpp"
 #include "larmor/geo/time.hpp"
 #include "larmor/physics/attitude.hpp"
@@ -104,7 +105,10 @@ std::shared_ptr<FlightMeta> make_meta(const Scenario& s, std::optional<double> f
 }
 
 std::shared_ptr<Trajectory> make_trajectory(const Scenario& s) {
-  const TrajectoryModel model(s);
+  return make_trajectory(s, TrajectoryModel(s));
+}
+
+std::shared_ptr<Trajectory> make_trajectory(const Scenario& s, const TrajectoryModel& model) {
   std::vector<double> t, lat, lon, h;
   const double first = s.trajectory_first_s(), last = s.trajectory_last_s();
   const auto rows = static_cast<std::size_t>(std::floor((last - first) / s.row_interval_s + 1e-9));
@@ -117,10 +121,10 @@ std::shared_ptr<Trajectory> make_trajectory(const Scenario& s) {
     h.push_back(p.height);
   }
   auto trajectory = std::make_shared<Trajectory>();
-  trajectory->add_column("t_s", "s", std::move(t));
-  trajectory->add_column("lat_deg", "deg", std::move(lat));
-  trajectory->add_column("lon_deg", "deg", std::move(lon));
-  trajectory->add_column("height_m", "m", std::move(h));
+  trajectory->set(Trajectory::t_s, std::move(t));
+  trajectory->set(Trajectory::lat_deg, std::move(lat));
+  trajectory->set(Trajectory::lon_deg, std::move(lon));
+  trajectory->set(Trajectory::height_m, std::move(h));
   trajectory->metadata["source"] = s.file.string();
   return trajectory;
 }
@@ -195,9 +199,9 @@ double unit_random(std::uint64_t& state) {
   return static_cast<double>(z >> 11) * 0x1.0p-53;
 }
 
-double wrap_degrees(double angle_rad) {
-  const double d = std::fmod(angle_rad / degree, 360.0);
-  return d < 0 ? d + 360.0 : d;
+// An angle in radians as degrees in [0, 360).
+double wrapped_deg(double angle_rad) {
+  return geo::wrap_360(angle_rad / degree);
 }
 
 // A YAML double-quoted scalar's contents.
@@ -217,19 +221,27 @@ double seconds_since(std::chrono::steady_clock::time_point start) {
 }  // namespace
 
 SimulatedFlight simulate(const Scenario& s, const FieldModel& model, StageContext& context) {
-  const auto start = std::chrono::steady_clock::now();
-  const geo::FlightClock clock(s.launch_utc);
   const TrajectoryModel track(s);
+  return simulate(s, track, make_trajectory(s, track), model, context);
+}
+
+SimulatedFlight simulate(const Scenario& s,
+                         const TrajectoryModel& track,
+                         std::shared_ptr<Trajectory> trajectory,
+                         const FieldModel& model,
+                         StageContext& context) {
+  const auto start = std::chrono::steady_clock::now();
+  auto meta = make_meta(s, std::nullopt);  // f_ref_Hz once it is known
+  const geo::FlightClock clock = meta->clock();
   const auto& attitude = s.attitude;
   const physics::ScalarMagnetometer magnetometer{
       s.magnetometer.K_Hz_per_nT,
       {s.magnetometer.bias.B0_nT, s.magnetometer.bias.gamma_deg * degree,
        s.magnetometer.bias.psi0_deg * degree}};
-  const Eigen::Vector3d station_ecef = geo::geodetic_to_ecef(
-      {s.station.lat_deg * degree, s.station.lon_deg * degree, s.station.height_m});
+  const geo::Geodetic station{s.station.lat_deg * degree, s.station.lon_deg * degree,
+                              s.station.height_m};
   auto light_time_s = [&](double t) {
-    return (geo::geodetic_to_ecef(track.at(t)) - station_ecef).norm() /
-           units::speed_of_light_m_per_s;
+    return geo::straight_line_distance(track.at(t), station) / units::speed_of_light_m_per_s;
   };
 
   // Payload-time span: the receiver window moved back by the light time (plus 1 ms, so no
@@ -367,13 +379,15 @@ SimulatedFlight simulate(const Scenario& s, const FieldModel& model, StageContex
   out.field_interpolation_error_nT = field.max_midpoint_error_nT();
   out.spins_counted = kept.size() + dropped_spins.size();
   out.spins_dropped = dropped_spins.size();
-  out.meta = make_meta(s, f_ref);
-  out.trajectory = make_trajectory(s);
+  meta->magnetometer->f_ref_Hz = f_ref;
+  out.meta = std::move(meta);
+  out.trajectory = std::move(trajectory);
 
   const std::size_t n = kept.size();
   std::vector<std::int64_t> spin(n), R1(n), R2(n), C1(n), C2(n);
   std::vector<double> t1(n);
-  std::vector<std::vector<double>> truth(13, std::vector<double>(n));
+  std::vector<double> t_max(n), t_mid(n), Bg(n), theta(n), theta_c(n), phi_c(n), SRA(n), CRA(n),
+      rho(n), RA_C(n), DE_C(n), Bg_mid(n), theta_mid(n);
   for (std::size_t k = 0; k < n; ++k) {
     const auto& r = *kept[k].record;
     spin[k] = kept[k].spin;
@@ -383,55 +397,57 @@ SimulatedFlight simulate(const Scenario& s, const FieldModel& model, StageContex
     C1[k] = r.C1;
     C2[k] = r.C2;
     // Truth from the model itself (not the interpolated grid) and the attitude.
-    const double t_mid = 0.5 * (r.t1_s + r.t3_s);
-    const Eigen::Vector3d B = field.exact(r.t_peak_s), B_mid = field.exact(t_mid);
-    const auto a = physics::field_angles(B, attitude.coning_to_inertial(r.t_peak_s),
-                                         attitude.body_to_inertial(r.t_peak_s));
-    const auto a_mid = physics::field_angles(B_mid, attitude.coning_to_inertial(t_mid),
-                                             attitude.body_to_inertial(t_mid));
-    const auto angles = attitude.angles(r.t_peak_s);
-    const auto C = attitude.coning_center_ra_de(r.t_peak_s);
-    const double row[13] = {r.t_peak_s,
-                            t_mid,
-                            B.norm(),
-                            a.theta / degree,
-                            a.theta_c / degree,
-                            wrap_degrees(a.phi_c),
-                            wrap_degrees(angles.spin_rotation),
-                            wrap_degrees(angles.coning_rotation),
-                            angles.coning_angle / degree,
-                            wrap_degrees(C.right_ascension),
-                            C.declination / degree,
-                            B_mid.norm(),
-                            a_mid.theta / degree};
-    for (std::size_t c = 0; c < 13; ++c) truth[c][k] = row[c];
+    t_max[k] = r.t_peak_s;
+    t_mid[k] = 0.5 * (r.t1_s + r.t3_s);
+    const Eigen::Vector3d B = field.exact(t_max[k]), B_mid = field.exact(t_mid[k]);
+    const auto a = physics::field_angles(B, attitude.coning_to_inertial(t_max[k]),
+                                         attitude.body_to_inertial(t_max[k]));
+    const auto a_mid = physics::field_angles(B_mid, attitude.coning_to_inertial(t_mid[k]),
+                                             attitude.body_to_inertial(t_mid[k]));
+    const auto angles = attitude.angles(t_max[k]);
+    const auto C = attitude.coning_center_ra_de(t_max[k]);
+    Bg[k] = B.norm();
+    theta[k] = a.theta / degree;
+    theta_c[k] = a.theta_c / degree;
+    phi_c[k] = wrapped_deg(a.phi_c);
+    SRA[k] = wrapped_deg(angles.spin_rotation);
+    CRA[k] = wrapped_deg(angles.coning_rotation);
+    rho[k] = angles.coning_angle / degree;
+    RA_C[k] = wrapped_deg(C.right_ascension);
+    DE_C[k] = C.declination / degree;
+    Bg_mid[k] = B_mid.norm();
+    theta_mid[k] = a_mid.theta / degree;
   }
+  auto truth = std::make_shared<TruthSpins>();
+  truth->set(TruthSpins::spin, spin);
+  truth->set(TruthSpins::t_max_s, std::move(t_max));
+  truth->set(TruthSpins::t_mid_s, std::move(t_mid));
+  truth->set(TruthSpins::Bg_nT, std::move(Bg));
+  truth->set(TruthSpins::theta_deg, std::move(theta));
+  truth->set(TruthSpins::theta_c_deg, std::move(theta_c));
+  truth->set(TruthSpins::phi_c_deg, std::move(phi_c));
+  truth->set(TruthSpins::SRA_deg, std::move(SRA));
+  truth->set(TruthSpins::CRA_deg, std::move(CRA));
+  truth->set(TruthSpins::rho_deg, std::move(rho));
+  truth->set(TruthSpins::RA_C_deg, std::move(RA_C));
+  truth->set(TruthSpins::DE_C_deg, std::move(DE_C));
+  truth->set(TruthSpins::Bg_mid_nT, std::move(Bg_mid));
+  truth->set(TruthSpins::theta_mid_deg, std::move(theta_mid));
+  truth->metadata["scenario"] = s.file.string();
+  truth->metadata["field_model"] = model.info().name;
+  out.truth = truth;
+
   auto spins = std::make_shared<SpinCounts>();
-  spins->add_column("spin", "", std::move(spin));
-  spins->add_column("t1_rx_s", "s", std::move(t1));
-  spins->add_column("R1", "", std::move(R1));
-  spins->add_column("R2", "", std::move(R2));
-  spins->add_column("C1", "", std::move(C1));
-  spins->add_column("C2", "", std::move(C2));
+  spins->set(SpinCounts::spin, std::move(spin));
+  spins->set(SpinCounts::t1_rx_s, std::move(t1));
+  spins->set(SpinCounts::R1, std::move(R1));
+  spins->set(SpinCounts::R2, std::move(R2));
+  spins->set(SpinCounts::C1, std::move(C1));
+  spins->set(SpinCounts::C2, std::move(C2));
   spins->set_flags(std::vector<std::uint32_t>(n, 0));
   spins->always_write_flags = true;
   spins->metadata["source"] = s.file.string();
   out.spins = spins;
-
-  auto table = std::make_shared<Table>();
-  table->add_column("spin", "",
-                    std::vector<std::int64_t>(out.spins->integers("spin").begin(),
-                                              out.spins->integers("spin").end()));
-  const char* names[13] = {"t_max_s",   "t_mid_s",   "Bg_nT",        "theta_deg", "theta_c_deg",
-                           "phi_c_deg", "SRA_deg",   "CRA_deg",      "rho_deg",   "RA_C_deg",
-                           "DE_C_deg",  "Bg_mid_nT", "theta_mid_deg"};
-  const char* column_units[13] = {"s",   "s",   "nT",  "deg", "deg", "deg", "deg",
-                                  "deg", "deg", "deg", "deg", "nT",  "deg"};
-  for (std::size_t c = 0; c < 13; ++c)
-    table->add_column(names[c], column_units[c], std::move(truth[c]));
-  table->metadata["scenario"] = s.file.string();
-  table->metadata["field_model"] = model.info().name;
-  out.truth = table;
 
   // truth_params.yaml: what the run used, then the scenario verbatim.
   std::string dropped_text;
@@ -485,40 +501,17 @@ SimulatedFlight simulate(const Scenario& s, const FieldModel& model, StageContex
 
 namespace {
 
-void write_text(const fs::path& file, const std::string& text) {
-  const fs::path temporary = file.string() + ".partial";
-  {
-    std::ofstream out(temporary, std::ios::binary);
-    out << text;
-    out.flush();
-    if (!out) throw DataError(fmt::format("cannot write {}", temporary.string()));
-  }
-  fs::rename(temporary, file);
-}
-
-// CSV per formats.md: comment lines, the header of unit-carrying names, shortest round-trip
-// numbers (so the file reads back to exactly the product's doubles).
-std::string csv_text(const Table& table, const std::string& comment) {
-  std::string text = comment;
-  for (std::size_t c = 0; c < table.columns().size(); ++c)
-    text += (c ? "," : "") + table.columns()[c].name;
-  text += '\n';
-  for (std::size_t r = 0; r < table.rows(); ++r) {
-    for (std::size_t c = 0; c < table.columns().size(); ++c) {
-      if (c) text += ',';
-      std::visit(
-          [&](const auto& values) {
-            using V = std::decay_t<decltype(values[0])>;
-            if constexpr (std::is_same_v<V, std::string>)
-              text += values[r];
-            else
-              fmt::format_to(std::back_inserter(text), "{}", values[r]);
-          },
-          table.columns()[c].data);
-    }
-    text += '\n';
-  }
-  return text;
+// A table as the flight folder holds it (formats.md): the comment lines, then Table::write's
+// header and rows without the product's own metadata and, since none of the simulated spins
+// is flagged, without a flag column.
+void write_csv(const fs::path& file, const Table& table, const std::string& comment) {
+  Table bare = table;
+  bare.metadata.clear();
+  bare.always_write_flags = false;
+  write_file_atomically(file, [&](std::ostream& out) {
+    out << comment;
+    bare.write(out);
+  });
 }
 
 }  // namespace
@@ -547,11 +540,11 @@ void write_flight_folder(const SimulatedFlight& flight, const fs::path& target) 
                                                 : std::string("?"));
     std::ostringstream meta;
     flight.meta->write(meta);
-    write_text(building / "flight.yaml", header + meta.str());
-    write_text(building / "trajectory.csv", csv_text(*flight.trajectory, header));
-    write_text(building / "magnetometer_spins.csv", csv_text(*flight.spins, header));
-    write_text(building / "truth_spins.csv", csv_text(*flight.truth, header));
-    write_text(building / "truth_params.yaml", flight.truth_params_yaml);
+    write_file_atomically(building / "flight.yaml", header + meta.str());
+    write_csv(building / "trajectory.csv", *flight.trajectory, header);
+    write_csv(building / "magnetometer_spins.csv", *flight.spins, header);
+    write_csv(building / "truth_spins.csv", *flight.truth, header);
+    write_file_atomically(building / "truth_params.yaml", flight.truth_params_yaml);
     if (fs::exists(folder)) fs::rename(folder, previous);
     fs::rename(building, folder);
     fs::remove_all(previous);

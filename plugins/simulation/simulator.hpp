@@ -42,7 +42,7 @@ struct SimulatedFlight {
   std::shared_ptr<FlightMeta> meta;
   std::shared_ptr<Trajectory> trajectory;
   std::shared_ptr<SpinCounts> spins;
-  std::shared_ptr<Table> truth;
+  std::shared_ptr<TruthSpins> truth;
   std::string truth_params_yaml;
   double f_ref_Hz = 0;
   double f_ref_low_Hz = 0, f_ref_high_Hz = 0;  // the allowed range (exclusive)
@@ -50,11 +50,21 @@ struct SimulatedFlight {
   std::size_t spins_counted = 0, spins_dropped = 0;
 };
 
-// The flight metadata of a scenario (f_ref_Hz when known) and its trajectory rows.
+// The flight metadata of a scenario (f_ref_Hz when known) and its trajectory rows, sampled
+// from the scenario's trajectory model (built here when not given).
 std::shared_ptr<FlightMeta> make_meta(const Scenario& scenario, std::optional<double> f_ref_Hz);
+std::shared_ptr<Trajectory> make_trajectory(const Scenario& scenario, const TrajectoryModel& model);
 std::shared_ptr<Trajectory> make_trajectory(const Scenario& scenario);
 
-// Runs the whole forward model with `field` (nT, any FieldModel: main field plus sheets).
+// Runs the whole forward model with `field` (nT, any FieldModel: main field plus sheets) along
+// `model`, the scenario's trajectory model, whose rows are `trajectory` (make_trajectory): the
+// trajectory is built once and handed on as the flight's.
+SimulatedFlight simulate(const Scenario& scenario,
+                         const TrajectoryModel& model,
+                         std::shared_ptr<Trajectory> trajectory,
+                         const FieldModel& field,
+                         StageContext& context);
+// The same, building the scenario's trajectory model and rows.
 SimulatedFlight simulate(const Scenario& scenario, const FieldModel& field, StageContext& context);
 
 // Writes flight.yaml, trajectory.csv, magnetometer_spins.csv, truth_spins.csv and

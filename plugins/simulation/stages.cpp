@@ -5,11 +5,18 @@
 // fieldmodels.composite adds them to the main field, and simulation.flight runs the forward
 // model in that field (pipelines/simulate-1978.yaml). simulation.flight checks that a connected
 // trajectory and flight came from the same scenario, so the sheets sit where the payload flies.
+// It also reports the true quantities of its flight (larmor/flight/truth.hpp, the same rows the
+// report family computes from a flight folder's truth_spins.csv), for a summary to pair with
+// the reduction's.
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <sstream>
 
 #include "larmor/flight/flight.hpp"
+#include "larmor/flight/quantities.hpp"
+#include "larmor/flight/truth.hpp"
 #include "larmor/geo/fieldmodel.hpp"
 #include "larmor/sdk.hpp"
 #include "scenario.hpp"
@@ -23,6 +30,22 @@ Scenario load(const Param<Path>& scenario, StageContext& context) {
   auto s = read_scenario(scenario().value);
   context.record_input_file(scenario().value);
   return s;
+}
+
+// A list of flight times from a text parameter: "200", "90, 200", "90 200".
+std::vector<double> times_of(const Param<std::string>& parameter) {
+  std::vector<double> times;
+  std::string text = parameter();
+  std::replace(text.begin(), text.end(), ',', ' ');
+  std::istringstream words(text);
+  for (std::string word; words >> word;) {
+    const auto value = parse_csv_double(word);
+    if (!value)
+      throw DataError(fmt::format("parameter {} = '{}': '{}' is not a number of seconds",
+                                  parameter.spec().name, parameter(), word));
+    times.push_back(*value);
+  }
+  return times;
 }
 
 }  // namespace
@@ -59,10 +82,12 @@ class SimulatedFlightStage final : public Stage {
   Output<SpinCounts> spins{this, "spins",
                            "magnetometer_spins.csv as telemetry.flight_folder reads it: spin, "
                            "t1_rx_s, R1, R2, C1, C2"};
-  Output<Table> truth_spins{this, "truth_spins",
-                            "truth per spin (formats.md): spin, t_max_s, t_mid_s, Bg_nT, "
-                            "theta_deg, theta_c_deg, phi_c_deg, SRA_deg, CRA_deg, rho_deg, "
-                            "RA_C_deg, DE_C_deg, Bg_mid_nT, theta_mid_deg"};
+  Output<TruthSpins> truth_spins{this, "truth_spins", "truth per spin (formats.md)"};
+  Output<Quantities> quantities{this, "quantities",
+                                "the scenario's true quantities (source truth): omega_c, "
+                                "omega_theta, rho_0, rho_rate, theta_c_0, theta_c_rate, and RA_C, "
+                                "DE_C, CRA, SRA, CRA_plus_SRA, phi_c, omega_s, "
+                                "omega_s_plus_omega_c at each of truth_times_s"};
   Param<Path> scenario{this, {.name = "scenario", .doc = "scenario YAML file"}};
   Param<Path> output_folder{
       this,
@@ -70,11 +95,20 @@ class SimulatedFlightStage final : public Stage {
        .doc = "also write the flight folder (formats.md) with truth_spins.csv and "
               "truth_params.yaml here; complete or absent, never half-written",
        .optional = true}};
+  Param<std::string> truth_times{
+      this,
+      {.name = "truth_times_s",
+       .unit = "s",
+       .doc = "flight times of the timed truth quantities (CRA, SRA, RA_C, ...): numbers "
+              "separated by commas or spaces",
+       .default_value = std::string("200")}};
 
   void run(StageContext& context) override {
     const auto start = std::chrono::steady_clock::now();
     const auto s = load(scenario, context);
-    const auto expected = make_trajectory(s);
+    const auto times = times_of(truth_times);
+    const TrajectoryModel track(s);
+    auto expected = make_trajectory(s, track);
     if (trajectory_in) check_same_trajectory(*trajectory_in.get(), *expected, s);
     const FlightMeta* given_flight = flight_in.get();
     if (given_flight != nullptr &&
@@ -84,7 +118,7 @@ class SimulatedFlightStage final : public Stage {
           "expected simulation.trajectory's meta of the same scenario",
           given_flight->name, given_flight->launch_utc, s.file.string(), s.name, s.launch_utc));
 
-    auto result = simulate(s, field.get(), context);
+    auto result = simulate(s, track, std::move(expected), field.get(), context);
     if (output_folder.get()) {
       const auto folder = output_folder().value;
       result.spins->metadata["source"] = (folder / "magnetometer_spins.csv").string();
@@ -97,6 +131,7 @@ class SimulatedFlightStage final : public Stage {
     meta.put(result.meta);
     trajectory.put(result.trajectory);
     spins.put(result.spins);
+    quantities.put(truth_quantities(*result.truth, times));
     truth_spins.put(result.truth);
   }
 
@@ -105,9 +140,10 @@ class SimulatedFlightStage final : public Stage {
                                     const Trajectory& expected,
                                     const Scenario& s) {
     bool same = given.rows() == expected.rows();
-    for (const char* name : {"t_s", "lat_deg", "lon_deg", "height_m"}) {
+    for (const auto& key :
+         {Trajectory::t_s, Trajectory::lat_deg, Trajectory::lon_deg, Trajectory::height_m}) {
       if (!same) break;
-      const auto a = given.doubles(name), b = expected.doubles(name);
+      const auto a = given[key], b = expected[key];
       for (std::size_t i = 0; i < a.size() && same; ++i)
         same = std::abs(a[i] - b[i]) <= 1e-9 * std::max(1.0, std::abs(b[i]));
     }

@@ -8,16 +8,22 @@
 #include <unistd.h>
 #include <yaml-cpp/yaml.h>
 
+#include <Eigen/Geometry>
 #include <GeographicLib/Geodesic.hpp>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <map>
 #include <numbers>
+#include <set>
+#include <span>
 #include <sstream>
 
 #include "harness.hpp"
 #include "larmor/flight/flight.hpp"
+#include "larmor/flight/quantities.hpp"
+#include "larmor/flight/truth.hpp"
+#include "larmor/geo/angles.hpp"
 #include "larmor/geo/fieldmodel.hpp"
 #include "larmor/geo/geodesy.hpp"
 #include "larmor/geo/time.hpp"
@@ -148,14 +154,52 @@ struct IndependentField {
               context),
         track(get<Trajectory>(f.flight, "trajectory")) {}
   Eigen::Vector3d inertial_nT(double t) const {
-    const auto p = track.at(t);
-    return field.at(t, {p.lat_deg * degree, p.lon_deg * degree, p.height_m}).inertial_nT;
+    return field.at(t, track.geodetic_at(t)).inertial_nT;
   }
 };
 
 double wrap180(double deg) {
   return std::remainder(deg, 360.0);
 }
+
+// The 1978 scenario's attitude (pipelines/scenarios/poker-flat-1978.yaml, physics.md sec. 5)
+// written out by hand from physics.md sec. 3, without the SDK's attitude code: the truth
+// columns must agree with it.
+struct HandAttitude1978 {
+  static Eigen::Matrix3d Rz(double a) {
+    Eigen::Matrix3d m;
+    m << std::cos(a), -std::sin(a), 0, std::sin(a), std::cos(a), 0, 0, 0, 1;
+    return m;
+  }
+  static Eigen::Matrix3d Rx(double a) {
+    Eigen::Matrix3d m;
+    m << 1, 0, 0, 0, std::cos(a), -std::sin(a), 0, std::sin(a), std::cos(a);
+    return m;
+  }
+  double RA_deg(double t) const { return 243.75 - 1.72e-4 * t; }
+  double DE_deg(double t) const { return 73.30 - 1.49e-4 * t; }
+  double rho_deg(double t) const { return 0.22 + 0.000074 * t; }
+  double CRA_deg(double t) const { return 348.29 + 44.32 * (t - 200); }
+  double SRA_deg(double t) const {
+    const double x = t - 200;
+    return 135.72 + 847.97 * x - 4.6e-4 * x * x / 2;
+  }
+  // R_IK: z_K = C, y_K the celestial pole projected perpendicular to C, x_K = y_K x z_K.
+  Eigen::Matrix3d coning_to_inertial(double t) const {
+    const double ra = RA_deg(t) * degree, de = DE_deg(t) * degree;
+    const Eigen::Vector3d z(std::cos(de) * std::cos(ra), std::cos(de) * std::sin(ra), std::sin(de));
+    const Eigen::Vector3d y = (Eigen::Vector3d::UnitZ() - z.z() * z).normalized();
+    Eigen::Matrix3d m;
+    m.col(0) = y.cross(z);
+    m.col(1) = y;
+    m.col(2) = z;
+    return m;
+  }
+  // R_KP = Rz(CRA - 180 deg) Rx(rho) (sec. 4.5); R_KB = R_KP Rz(SRA).
+  Eigen::Matrix3d precessing_to_coning(double t) const {
+    return Rz((CRA_deg(t) - 180) * degree) * Rx(rho_deg(t) * degree);
+  }
+};
 
 }  // namespace
 
@@ -202,12 +246,19 @@ TEST(SimulatedFlight, FolderReadsBackToExactlyTheProducts) {
   EXPECT_EQ(ma.str(), mb.str());
   EXPECT_TRUE(get<FlightMeta>(read, "meta").magnetometer->f_ref_Hz.has_value());
 
-  // truth_spins.csv holds the truth product; truth_params.yaml is YAML with the scenario.
-  const auto truth_doc = read_csv(f.folder / "truth_spins.csv");
-  const auto& truth = get<Table>(f.flight, "truth_spins");
-  ASSERT_EQ(truth_doc.rows.size(), truth.rows());
-  const auto column = truth_doc.require_column("theta_mid_deg");
-  EXPECT_EQ(std::stod(truth_doc.rows.back().fields[column]), truth.doubles("theta_mid_deg").back());
+  // truth_spins.csv reads back to exactly the truth product, every column; truth_params.yaml
+  // is YAML with the scenario.
+  const auto& truth = get<TruthSpins>(f.flight, "truth_spins");
+  const auto& truth_read = get<TruthSpins>(read, "truth_spins");
+  ASSERT_EQ(truth_read.rows(), truth.rows());
+  ASSERT_EQ(truth_read.columns().size(), truth.columns().size());
+  for (std::size_t c = 0; c < truth.columns().size(); ++c) {
+    EXPECT_EQ(truth_read.columns()[c].name, truth.columns()[c].name);
+    EXPECT_EQ(truth_read.columns()[c].unit, truth.columns()[c].unit);
+    EXPECT_TRUE(truth_read.columns()[c].data == truth.columns()[c].data) << truth.columns()[c].name;
+  }
+  EXPECT_EQ(TruthSpins::kind_schema().problems_of(truth), std::vector<std::string>{});
+  EXPECT_EQ(SpinCounts::kind_schema().problems_of(b), std::vector<std::string>{});
   const auto params = YAML::LoadFile((f.folder / "truth_params.yaml").string());
   EXPECT_EQ(params["seed"].as<int>(), 1978);
   EXPECT_EQ(params["f_ref_Hz"].as<double>(),
@@ -225,14 +276,34 @@ TEST(SimulatedFlight, HasThe1978SpinCountAndTruthColumns) {
   const auto numbers = spins.integers("spin");
   // About 1115 spins in 70-520 s (physics.md sec. 4.1).
   EXPECT_NEAR(double(numbers.back() + 1), 1115, 10);
-  const auto& truth = get<Table>(f.flight, "truth_spins");
+  const auto& truth = get<TruthSpins>(f.flight, "truth_spins");
   std::vector<std::string> names;
   for (const auto& c : truth.columns()) names.push_back(c.name);
   EXPECT_EQ(names,
             (std::vector<std::string>{"spin", "t_max_s", "t_mid_s", "Bg_nT", "theta_deg",
                                       "theta_c_deg", "phi_c_deg", "SRA_deg", "CRA_deg", "rho_deg",
                                       "RA_C_deg", "DE_C_deg", "Bg_mid_nT", "theta_mid_deg"}));
-  EXPECT_TRUE(std::equal(numbers.begin(), numbers.end(), truth.integers("spin").begin()));
+  // The truth's spin counter against the times, not against the counts' column it was made
+  // with: 0 for the first spin (formats.md), and each step the number of apparent spin
+  // periods (R1+R2)/f_R between the peaks; each peak inside its spin's high half, about its
+  // middle t1 + R1/(2 f_R) (physics.md sec. 4.2; t1 is the receiver time minus <= 2 ms).
+  const auto truth_spin = truth[TruthSpins::spin];
+  const auto t_max = truth[TruthSpins::t_max_s];
+  const auto t1_rx = spins[SpinCounts::t1_rx_s];
+  const auto R1 = spins[SpinCounts::R1], R2 = spins[SpinCounts::R2];
+  ASSERT_EQ(truth_spin.size(), spins.rows());
+  EXPECT_EQ(truth_spin[0], 0);
+  double worst_peak = 0;
+  for (std::size_t i = 0; i < truth_spin.size(); ++i) {
+    const double half_s = double(R1[i]) / 1e6;
+    worst_peak = std::max(worst_peak, std::abs(t_max[i] - (t1_rx[i] + half_s / 2)));
+    if (i == 0) continue;
+    const double period = double(R1[i - 1] + R2[i - 1]) / 1e6;
+    EXPECT_EQ(truth_spin[i] - truth_spin[i - 1], std::lround((t_max[i] - t_max[i - 1]) / period))
+        << i;
+  }
+  std::cout << "[ peaks ] worst |t_max - (t1_rx + R1/(2 f_R))| " << worst_peak << " s\n";
+  EXPECT_LT(worst_peak, 3e-3);
   // theta about 45 deg, theta_c 45.2 deg in 1978 (physics.md sec. 3).
   EXPECT_NEAR(truth.doubles("theta_c_deg")[0], 45.2, 1.0);
   EXPECT_NE(f.log.find("simulated"), std::string::npos);
@@ -243,27 +314,26 @@ TEST(SimulatedFlight, HasThe1978SpinCountAndTruthColumns) {
 
 TEST(SimulatedFlight, TruthMatchesIndependentAttitudeAndField) {
   const auto& f = flight_1978();
-  const auto& truth = get<Table>(f.flight, "truth_spins");
+  const auto& truth = get<TruthSpins>(f.flight, "truth_spins");
   const IndependentField field(f);
-  const auto attitude = physics::star_sensor_attitude_1978();  // the SDK's own 1978 constants
-  const auto bias = physics::bias_1978_preflight();
+  const HandAttitude1978 attitude;
+  const double alpha_bias = (90 + 22.6) * degree;  // body azimuth of the bias (sec. 4)
   double worst_theta = 0, worst_Bg = 0, worst_identity = 0, worst_spin_phase = 0;
   for (std::size_t i = 0; i < truth.rows(); i += 37) {
     const double t = truth.doubles("t_max_s")[i];
-    // Attitude angles: the scenario's file values equal the SDK's star-sensor attitude.
-    const auto angles = attitude.angles(t);
-    const auto C = attitude.coning_center_ra_de(t);
-    EXPECT_NEAR(wrap180(truth.doubles("SRA_deg")[i] - angles.spin_rotation / degree), 0, 1e-7);
-    EXPECT_NEAR(wrap180(truth.doubles("CRA_deg")[i] - angles.coning_rotation / degree), 0, 1e-9);
-    EXPECT_NEAR(truth.doubles("rho_deg")[i], angles.coning_angle / degree, 1e-12);
-    EXPECT_NEAR(truth.doubles("RA_C_deg")[i], C.right_ascension / degree, 1e-9);
-    EXPECT_NEAR(truth.doubles("DE_C_deg")[i], C.declination / degree, 1e-9);
+    // Attitude angles: the scenario's polynomials (physics.md sec. 5), by hand.
+    EXPECT_NEAR(wrap180(truth.doubles("SRA_deg")[i] - attitude.SRA_deg(t)), 0, 1e-7);
+    EXPECT_NEAR(wrap180(truth.doubles("CRA_deg")[i] - attitude.CRA_deg(t)), 0, 1e-9);
+    EXPECT_NEAR(truth.doubles("rho_deg")[i], attitude.rho_deg(t), 1e-12);
+    EXPECT_NEAR(truth.doubles("RA_C_deg")[i], attitude.RA_deg(t), 1e-9);
+    EXPECT_NEAR(truth.doubles("DE_C_deg")[i], attitude.DE_deg(t), 1e-9);
 
     // theta, theta_c, phi_c from the definitions (sec. 3): angles of the tail u = -B.
     const Eigen::Vector3d B = field.inertial_nT(t);
     const Eigen::Vector3d u = -B.normalized();
-    const Eigen::Matrix3d R_IB = attitude.body_to_inertial(t);
     const Eigen::Matrix3d R_IK = attitude.coning_to_inertial(t);
+    const Eigen::Matrix3d R_IP = R_IK * attitude.precessing_to_coning(t);
+    const Eigen::Matrix3d R_IB = R_IP * HandAttitude1978::Rz(attitude.SRA_deg(t) * degree);
     const double theta = std::acos(u.dot(R_IB.col(2))) / degree;
     const double theta_c = std::acos(u.dot(R_IK.col(2))) / degree;
     const Eigen::Vector3d uK = R_IK.transpose() * u;
@@ -287,11 +357,10 @@ TEST(SimulatedFlight, TruthMatchesIndependentAttitudeAndField) {
 
     // Spin phase at the peak of f (sec. 4.5): SRA(T_n) = lambda(T_n) - (90 deg + psi0), with
     // lambda the azimuth of the field's head about z_B in the precessing frame P.
-    const Eigen::Vector3d BP = (R_IK * physics::precessing_to_coning(angles)).transpose() * B;
+    const Eigen::Vector3d BP = R_IP.transpose() * B;
     const double lambda = std::atan2(BP.y(), BP.x());
-    worst_spin_phase =
-        std::max(worst_spin_phase,
-                 std::abs(wrap180((angles.spin_rotation - lambda + bias.azimuth()) / degree)));
+    worst_spin_phase = std::max(
+        worst_spin_phase, std::abs(wrap180(attitude.SRA_deg(t) - (lambda - alpha_bias) / degree)));
   }
   std::cout << "[ truth ] worst theta " << worst_theta << " deg, Bg " << worst_Bg
             << " nT, identity " << worst_identity << " deg, spin phase at peak " << worst_spin_phase
@@ -304,7 +373,7 @@ TEST(SimulatedFlight, TruthMatchesIndependentAttitudeAndField) {
 
 TEST(SimulatedFlight, MidpointTruthIsAtTheSpinMidpoint) {
   const auto& f = flight_1978();
-  const auto& truth = get<Table>(f.flight, "truth_spins");
+  const auto& truth = get<TruthSpins>(f.flight, "truth_spins");
   const auto& spins = get<SpinCounts>(f.flight, "spins");
   const IndependentField field(f);
   for (std::size_t i = 0; i < truth.rows(); i += 101) {
@@ -332,7 +401,7 @@ TEST(SimulatedFlight, PerSpinInversionReproducesTruth) {
       harness::run_stage("magnetometer.per_spin_elliptic", {},
                          {{"spins", timed.at("spins")}, {"flight", f.flight.at("meta")}}, context);
   const auto& per_spin = get<PerSpinField>(field, "per_spin");
-  const auto& truth = get<Table>(f.flight, "truth_spins");
+  const auto& truth = get<TruthSpins>(f.flight, "truth_spins");
   std::map<std::int64_t, std::size_t> row_of;
   for (std::size_t i = 0; i < truth.rows(); ++i) row_of[truth.integers("spin")[i]] = i;
   double sum_Bg = 0, sum_theta = 0, max_Bg = 0, max_theta = 0;
@@ -420,13 +489,9 @@ TEST(SimulatedFlight, TimeCodesAreCrossingsDelayedByTheLightTime) {
   for (std::size_t i = 0; i < spins.rows(); i += 53) {
     const double rx = spins.doubles("t1_rx_s")[i];
     double t = rx;
-    for (int k = 0; k < 3; ++k) {
-      const auto p = field.track.at(t);
-      t = rx -
-          (geo::geodetic_to_ecef({p.lat_deg * degree, p.lon_deg * degree, p.height_m}) - station)
-                  .norm() /
-              units::speed_of_light_m_per_s;
-    }
+    for (int k = 0; k < 3; ++k)
+      t = rx - (geo::geodetic_to_ecef(field.track.geodetic_at(t)) - station).norm() /
+                   units::speed_of_light_m_per_s;
     EXPECT_GT(rx - t, 3e-4);  // the payload is 100-500 km away
     worst = std::max(worst, std::abs(frequency(t) - *meta.magnetometer->f_ref_Hz));
     without = std::min(without, std::abs(frequency(rx) - *meta.magnetometer->f_ref_Hz));
@@ -580,8 +645,8 @@ TEST(Scenario, FieldGridMatchesDirectEvaluationToFarBelowACount) {
     const auto x = a.integers(name), y = b.integers(name);
     for (std::size_t i = 0; i < x.size(); ++i) differ += x[i] != y[i];
   }
-  const auto ta = get<Table>(grid.flight, "truth_spins").doubles("t_max_s");
-  const auto tb = get<Table>(direct.flight, "truth_spins").doubles("t_max_s");
+  const auto ta = get<TruthSpins>(grid.flight, "truth_spins").doubles("t_max_s");
+  const auto tb = get<TruthSpins>(direct.flight, "truth_spins").doubles("t_max_s");
   double worst_t = 0;
   for (std::size_t i = 0; i < ta.size(); ++i) worst_t = std::max(worst_t, std::abs(ta[i] - tb[i]));
   std::cout << "[ field grid ] " << differ << " of " << 4 * a.rows()
@@ -597,7 +662,7 @@ TEST(Scenario, RiceConingScenarioRunsWithItsAttitude) {
                                     {{"data_window_rx_s: [70, 230]", "data_window_rx_s: [70, 115]"},
                                      {"start_rx_s: 150", "start_rx_s: 100"}});
   const auto f = simulate(file, false);
-  const auto& truth = get<Table>(f.flight, "truth_spins");
+  const auto& truth = get<TruthSpins>(f.flight, "truth_spins");
   const auto theta = truth.doubles("theta_deg");
   EXPECT_NEAR(truth.doubles("rho_deg")[0], 3.0, 1e-12);
   // theta swings by +-rho around theta_c at the 40 s coning period (sec. 4.3).
@@ -636,5 +701,189 @@ TEST(SimulatedFlight, RefusesATrajectoryFromAnotherScenario) {
     FAIL() << "expected a DataError";
   } catch (const DataError& e) {
     EXPECT_NE(std::string(e.what()).find("is not scenario"), std::string::npos) << e.what();
+  }
+}
+
+// --- Truth quantities ----------------------------------------------------------------------
+
+namespace {
+
+// A least-squares line by the textbook sums (not the SDK's fit): slope and value at t = 0.
+std::pair<double, double> line_by_sums(std::span<const double> t, const std::vector<double>& y) {
+  double st = 0, sy = 0;
+  for (std::size_t i = 0; i < t.size(); ++i) st += t[i], sy += y[i];
+  const double mt = st / double(t.size()), my = sy / double(t.size());
+  double stt = 0, sty = 0;
+  for (std::size_t i = 0; i < t.size(); ++i)
+    stt += (t[i] - mt) * (t[i] - mt), sty += (t[i] - mt) * (y[i] - my);
+  const double slope = sty / stt;
+  return {slope, my - slope * mt};
+}
+
+std::vector<double> unwrapped(std::span<const double> deg) {
+  std::vector<double> out(deg.begin(), deg.end());
+  for (std::size_t i = 1; i < out.size(); ++i) out[i] = out[i - 1] + wrap180(deg[i] - deg[i - 1]);
+  return out;
+}
+
+// The rows of a Quantities table by (quantity, t_s); t_s NaN is keyed as -1. (Its cells are
+// read with Table::value: the column key Quantities::value hides the inherited member.)
+std::map<std::pair<std::string, double>, std::size_t> rows_of(const Quantities& q) {
+  std::map<std::pair<std::string, double>, std::size_t> rows;
+  for (std::size_t i = 0; i < q.rows(); ++i) {
+    const double t = q[Quantities::t_s][i];
+    rows[{q[Quantities::quantity][i], std::isnan(t) ? -1.0 : t}] = i;
+  }
+  return rows;
+}
+
+}  // namespace
+
+TEST(TruthQuantities, RecoverTheParametersOfAKnownAttitude) {
+  // A truth table written from chosen polynomials: CRA at 40 deg/s, SRA with a spin rate
+  // 800 + 0.01 (t - 100) deg/s, rho, theta_c and RA/DE linear, phi_c at 0.5 deg/s, one row per
+  // apparent spin (360 deg / 840 deg/s), two spins lost to a dropout.
+  const auto cra = [](double t) { return 10 + 40 * t; };
+  const auto sra = [](double t) { return 20 + 800 * (t - 100) + 0.005 * (t - 100) * (t - 100); };
+  std::vector<std::int64_t> spin;
+  std::vector<double> t_max, CRA, SRA, rho, theta_c, phi_c, RA, DE, zero;
+  for (std::int64_t n = 0; n < 90; ++n) {
+    if (n == 40 || n == 41) continue;  // the dropout
+    const double t = 90 + double(n) * 360.0 / 840.0;
+    spin.push_back(n);
+    t_max.push_back(t);
+    CRA.push_back(geo::wrap_360(cra(t)));
+    SRA.push_back(geo::wrap_360(sra(t)));
+    rho.push_back(0.5 + 0.001 * t);
+    theta_c.push_back(45 - 0.01 * t);
+    phi_c.push_back(geo::wrap_360(300 + 0.5 * t));
+    RA.push_back(geo::wrap_360(359.99 + 1e-3 * (t - 100)));  // through 360 deg at 110 s
+    DE.push_back(70 - 2e-3 * t);
+    zero.push_back(0);
+  }
+  TruthSpins truth;
+  truth.set(TruthSpins::spin, spin);
+  for (const auto& [key, values] :
+       std::vector<std::pair<RealColumn, std::vector<double>>>{{TruthSpins::t_max_s, t_max},
+                                                               {TruthSpins::t_mid_s, t_max},
+                                                               {TruthSpins::Bg_nT, zero},
+                                                               {TruthSpins::theta_deg, zero},
+                                                               {TruthSpins::theta_c_deg, theta_c},
+                                                               {TruthSpins::phi_c_deg, phi_c},
+                                                               {TruthSpins::SRA_deg, SRA},
+                                                               {TruthSpins::CRA_deg, CRA},
+                                                               {TruthSpins::rho_deg, rho},
+                                                               {TruthSpins::RA_C_deg, RA},
+                                                               {TruthSpins::DE_C_deg, DE},
+                                                               {TruthSpins::Bg_mid_nT, zero},
+                                                               {TruthSpins::theta_mid_deg, zero}})
+    truth.set(key, values);
+  const std::vector<double> times{95.3, 117.2, 200.0};  // 200 s is past the truth: no rows
+  const auto q = truth_quantities(truth, times);
+  EXPECT_EQ(Quantities::kind_schema().problems_of(*q), std::vector<std::string>{});
+  const auto rows = rows_of(*q);
+  const auto value = [&](const std::string& name, double t = -1) {
+    const auto it = rows.find({name, t});
+    if (it == rows.end()) throw std::out_of_range("no row " + name);
+    EXPECT_EQ(q->Table::value(Quantities::source, it->second), "truth");
+    EXPECT_EQ(q->Table::value(Quantities::status, it->second), "measured");
+    EXPECT_EQ(q->Table::value(Quantities::truth, it->second),
+              q->Table::value(Quantities::value, it->second));
+    return q->Table::value(Quantities::value, it->second);
+  };
+  EXPECT_NEAR(value("omega_c"), 40, 1e-9);
+  EXPECT_NEAR(value("omega_theta"), 40 - 0.5, 1e-9);
+  EXPECT_NEAR(value("rho_0"), 0.5, 1e-9);
+  EXPECT_NEAR(value("rho_rate"), 0.001, 1e-12);
+  EXPECT_NEAR(value("theta_c_0"), 45, 1e-9);
+  EXPECT_NEAR(value("theta_c_rate"), -0.01, 1e-12);
+  for (double t : {95.3, 117.2}) {
+    EXPECT_NEAR(value("CRA", t), geo::wrap_360(cra(t)), 1e-7) << t;
+    EXPECT_NEAR(value("SRA", t), geo::wrap_360(sra(t)), 1e-7) << t;
+    EXPECT_NEAR(value("CRA_plus_SRA", t), geo::wrap_360(cra(t) + sra(t)), 1e-7) << t;
+    EXPECT_NEAR(value("phi_c", t), geo::wrap_360(300 + 0.5 * t), 1e-7) << t;
+    EXPECT_NEAR(value("RA_C", t), geo::wrap_360(359.99 + 1e-3 * (t - 100)), 1e-9) << t;
+    EXPECT_NEAR(value("DE_C", t), 70 - 2e-3 * t, 1e-9) << t;
+    EXPECT_NEAR(value("omega_s", t), 800 + 0.01 * (t - 100), 1e-6) << t;
+    EXPECT_NEAR(value("omega_s_plus_omega_c", t), 840 + 0.01 * (t - 100), 1e-6) << t;
+  }
+  EXPECT_EQ(rows.count({"CRA", 200.0}), 0U);
+  EXPECT_EQ(q->rows(), 6U + 2 * 8);
+
+  // No truth, no rows; too little truth is a clear error.
+  EXPECT_EQ(truth_quantities(truth, {})->rows(), 6U);
+  TruthSpins empty;
+  for (const auto& c : TruthSpins::kind_schema().columns) {
+    if (c.type == ColumnType::integer)
+      empty.add_column(c.name, c.unit, std::vector<std::int64_t>{});
+    else
+      empty.add_column(c.name, c.unit, std::vector<double>{});
+  }
+  EXPECT_EQ(truth_quantities(empty, times)->rows(), 0U);
+  TruthSpins few;
+  for (const auto& column : truth.columns()) {
+    auto copy = column;
+    std::visit([](auto& values) { values.resize(3); }, copy.data);
+    few.add_column(std::move(copy));
+  }
+  EXPECT_THROW((void)truth_quantities(few, times), DataError);
+}
+
+TEST(SimulatedFlight, QuantitiesAreTheScenariosAttitude) {
+  // The 1978 scenario's own numbers (physics.md sec. 5) at the default truth time, 200 s.
+  const auto& f = flight_1978();
+  const auto& q = get<Quantities>(f.flight, "quantities");
+  EXPECT_EQ(Quantities::kind_schema().problems_of(q), std::vector<std::string>{});
+  const auto rows = rows_of(q);
+  const auto value = [&](const std::string& name, double t = -1) {
+    return q.Table::value(Quantities::value, rows.at({name, t}));
+  };
+  EXPECT_NEAR(value("omega_c"), 44.32, 1e-9);
+  EXPECT_NEAR(value("rho_0"), 0.22, 1e-9);
+  EXPECT_NEAR(value("rho_rate"), 0.000074, 1e-12);
+  EXPECT_NEAR(value("CRA", 200), 348.29, 1e-7);
+  EXPECT_NEAR(value("SRA", 200), 135.72, 1e-7);
+  EXPECT_NEAR(value("CRA_plus_SRA", 200), 348.29 + 135.72 - 360, 1e-7);
+  EXPECT_NEAR(value("omega_s", 200), 847.97, 1e-6);
+  EXPECT_NEAR(value("omega_s_plus_omega_c", 200), 847.97 + 44.32, 1e-6);
+  EXPECT_NEAR(value("RA_C", 200), 243.75 - 1.72e-4 * 200, 1e-9);
+  EXPECT_NEAR(value("DE_C", 200), 73.30 - 1.49e-4 * 200, 1e-9);
+  // theta_c follows the field, so its trend is checked against a line by the textbook sums,
+  // and omega_theta = omega_c - dphi_c/dt (physics.md sec. 4.3) against the same.
+  const auto& truth = get<TruthSpins>(f.flight, "truth_spins");
+  const auto t = truth[TruthSpins::t_max_s];
+  const auto theta_c = truth[TruthSpins::theta_c_deg];
+  const auto [theta_c_rate, theta_c_0] =
+      line_by_sums(t, std::vector<double>(theta_c.begin(), theta_c.end()));
+  EXPECT_NEAR(value("theta_c_0"), theta_c_0, 1e-9);
+  EXPECT_NEAR(value("theta_c_rate"), theta_c_rate, 1e-12);
+  const auto cra = unwrapped(truth[TruthSpins::CRA_deg]);
+  const auto phi_c = unwrapped(truth[TruthSpins::phi_c_deg]);
+  std::vector<double> modulation(cra.size());
+  for (std::size_t i = 0; i < cra.size(); ++i) modulation[i] = cra[i] - phi_c[i];
+  EXPECT_NEAR(value("omega_theta"), line_by_sums(t, modulation).first, 1e-9);
+  std::cout << "[ quantities ] omega_c - omega_theta = " << value("omega_c") - value("omega_theta")
+            << " deg/s\n";
+  // About 0.002 deg/s in 1978 (issue 8: the modulation rate is below the inertial rate).
+  EXPECT_GT(value("omega_c") - value("omega_theta"), 0.001);
+  EXPECT_LT(value("omega_c") - value("omega_theta"), 0.004);
+}
+
+TEST(SimulatedFlight, TruthTimesAreAParameter) {
+  const auto f =
+      simulate(short_scenario("truth-times"), false, "", {{"truth_times_s", "101, 110.5 119"}});
+  const auto& q = get<Quantities>(f.flight, "quantities");
+  std::set<double> times;
+  for (std::size_t i = 0; i < q.rows(); ++i)
+    if (q.Table::value(Quantities::quantity, i) == "SRA")
+      times.insert(q.Table::value(Quantities::t_s, i));
+  EXPECT_EQ(times, (std::set<double>{101, 110.5, 119}));
+  try {
+    simulate(short_scenario("truth-times-bad"), false, "", {{"truth_times_s", "101, soon"}});
+    FAIL() << "expected a DataError";
+  } catch (const DataError& e) {
+    EXPECT_NE(std::string(e.what()).find("truth_times_s = '101, soon': 'soon' is not a number"),
+              std::string::npos)
+        << e.what();
   }
 }
