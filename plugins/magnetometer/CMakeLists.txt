@@ -5,6 +5,7 @@ larmor_add_plugin(magnetometer
     plugin.cpp
     light_time.cpp
     per_spin_elliptic.cpp
+    coning_model.cpp
     coning_extrema.cpp
     coning_fit.cpp
     theta_c.cpp

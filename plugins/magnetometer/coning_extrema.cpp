@@ -6,16 +6,23 @@
 // each side,
 //   rho_i     = (thmax_i - thmin_i)/4 + (thmax_i - thmin_{i+1})/4,
 //   theta_c,i = thmax_i/2 + (thmin_i + thmin_{i+1})/4,
-//   omega_c,i = 2 pi / (tmax_i - tmax_{i-1}),
-// and rho(t), theta_c(t) are straight lines through the rho_i, theta_c,i. omega_c is one
-// constant: 2 pi over the period of a straight line through all extreme times (maxima at whole,
-// minima at half periods), which is the mean of the omega_c,i weighted sensibly and survives a
-// missed extreme; t_0 is that line's first maximum at or after the first spin.
+//   omega_theta,i = 2 pi / (tmax_i - tmax_{i-1}),
+// and rho(t), theta_c(t) are straight lines through the rho_i, theta_c,i. omega_theta (the rate
+// of the theta modulation, omega_c - dphi_c/dt; coning.hpp) is one constant: 2 pi over the
+// period of a straight line through all extreme times (maxima at whole, minima at half
+// periods), which is the mean of the omega_theta,i weighted sensibly and survives a missed
+// extreme; t_0 is that line's first maximum at or after the first spin.
 //
 // The extremes are found on theta minus a smooth trend (a low-degree polynomial over the whole
 // series) so that the slow drift of theta_c does not move them: with theta_c drifting at b, the
-// extremes of theta itself sit b / (rho omega_c^2) away from the phase-0 / phase-pi points that
+// extremes of theta itself sit b / (rho omega_theta^2) away from the phase-0 / phase-pi points that
 // define t_0 (0.06 s in 1978). The trend is added back to the extreme values.
+//
+// No measurable coning (fewer than three excursions beyond the hysteresis, extremes not clear
+// of the scatter about the local fits, or fewer than `min_cycles` complete cycles): the stage
+// still reports, with coning_status = upper_limit and rho_deg <= sqrt(2) RMS(theta - trend)
+// (coning_model.hpp), theta_c the line through theta, the rates and t_0 NaN and undetermined
+// in `quantities`, and no extrema.
 
 #include <algorithm>
 #include <cmath>
@@ -28,19 +35,38 @@ namespace larmor::magnetometer {
 using coning::degree;
 using coning::two_pi;
 
+// The columns of the `extrema` product.
+namespace extrema_columns {
+inline constexpr TextColumn kind{"kind", "", "max or min"};
+inline constexpr IntegerColumn half_cycle{"half_cycle", "", "half cycles from the first maximum"};
+inline constexpr RealColumn t{"t_s", "s", "time of the extreme"};
+inline constexpr RealColumn theta{"theta_deg", "deg", "theta at the extreme (trend added back)"};
+inline constexpr RealColumn rho{"rho_deg", "deg", "rho of a maximum with both minima (else NaN)"};
+inline constexpr RealColumn theta_c{"theta_c_deg", "deg", "theta_c of a maximum with both minima"};
+inline constexpr RealColumn omega_theta{"omega_theta_deg_per_s", "deg/s",
+                                        "2 pi over the time since the previous maximum"};
+const Schema schema{.name = "ConingExtrema",
+                    .doc = "the extremes of theta(t), one row each",
+                    .columns = {kind, half_cycle, t, theta, rho, theta_c, omega_theta},
+                    .flags = {},
+                    .pass_through = false};
+}  // namespace extrema_columns
+
 class ConingExtrema final : public Stage {
  public:
   Input<PerSpinField> per_spin{this, "per_spin",
                                "per-spin theta_deg at t_mid_s (magnetometer.per_spin_elliptic)"};
-  Output<Table> parameters{this, "parameters",
-                           "one row: omega_c_deg_per_s, rho_deg, rho_rate_deg_per_s, t0_s, "
-                           "theta_c_deg, theta_c_rate_deg_per_s, sigma_* of each, "
-                           "residual_rms_deg, n_spins"};
+  Output<ConingParameters> parameters{this, "parameters",
+                                      "one row: the coning parameters (ConingParameters)"};
   Output<Table> residuals{this, "residuals",
-                          "per spin: spin, t_mid_s, theta_deg, theta_model_deg, residual_deg"};
+                          "per spin: spin, t_mid_s, theta_deg, theta_model_deg, residual_deg",
+                          coning::residuals_schema()};
   Output<Table> extrema{this, "extrema",
                         "per extreme: kind (max/min), half_cycle, t_s, theta_deg, and per "
-                        "maximum with both minima rho_deg, theta_c_deg, omega_c_deg_per_s"};
+                        "maximum with both minima rho_deg, theta_c_deg, omega_theta_deg_per_s",
+                        extrema_columns::schema};
+  Output<Quantities> quantities{this, "quantities",
+                                "omega_theta, rho_0, rho_rate, t_0, theta_c_0, theta_c_rate"};
 
   Param<std::int64_t> trend_degree{
       this,
@@ -72,18 +98,14 @@ class ConingExtrema final : public Stage {
        .default_value = 3,
        .min = 2,
        .max = 1000}};
-  Param<std::int64_t> skip_flags{
-      this,
-      {.name = "skip_flag_mask",
-       .doc = "per-spin rows with any of these flag bits are left out (1 no solution, 2 drift "
-              "uncorrected, 4 branch ambiguous)",
-       .default_value = 1,
-       .min = 0,
-       .max = 7}};
+  coning::SeriesParams series{this};
 
   void run(StageContext& context) override;
 
  private:
+  // Writes every product for a flight whose coning the extremes cannot measure.
+  void report_no_coning(StageContext& context, const coning::Series& s, const std::string& why);
+
   struct Extreme {
     bool is_max;
     double t;      // s
@@ -94,32 +116,21 @@ class ConingExtrema final : public Stage {
 
 namespace {
 
-// Polynomial trend in x = (t - t_mid) / half_span, by least squares.
+// Polynomial trend through theta(t), by the SDK's least squares on t - t_mid (conditioning).
 struct Trend {
-  Eigen::VectorXd c;
-  double t_mid = 0, half_span = 1;
+  std::vector<double> c;
+  double t_mid = 0;
   [[nodiscard]] double operator()(double t) const {
-    const double x = (t - t_mid) / half_span;
-    double y = 0, p = 1;
-    for (Eigen::Index k = 0; k < c.size(); ++k, p *= x) y += c(k) * p;
-    return y;
+    return physics::polynomial_value(c, t - t_mid);
   }
 };
 
 Trend fit_trend(const coning::Series& s, int degree_) {
   Trend trend;
   trend.t_mid = 0.5 * (s.t.front() + s.t.back());
-  trend.half_span = std::max(0.5 * (s.t.back() - s.t.front()), 1e-9);
-  const auto n = static_cast<Eigen::Index>(s.size());
-  Eigen::MatrixXd A(n, degree_ + 1);
-  Eigen::VectorXd b(n);
-  for (Eigen::Index i = 0; i < n; ++i) {
-    const double x = (s.t[std::size_t(i)] - trend.t_mid) / trend.half_span;
-    double p = 1;
-    for (int k = 0; k <= degree_; ++k, p *= x) A(i, k) = p;
-    b(i) = s.theta[std::size_t(i)];
-  }
-  trend.c = coning::weighted_least_squares(A, b, Eigen::VectorXd::Ones(n)).x;
+  std::vector<double> x(s.size());
+  for (std::size_t i = 0; i < s.size(); ++i) x[i] = s.t[i] - trend.t_mid;
+  trend.c = physics::fit_polynomial(x, s.theta, degree_).coefficients;
   return trend;
 }
 
@@ -168,7 +179,7 @@ std::optional<Vertex> local_vertex(const coning::Series& s,
 }  // namespace
 
 void ConingExtrema::run(StageContext& context) {
-  const auto s = coning::read_series(per_spin.get(), std::uint32_t(skip_flags()), 20,
+  const auto s = coning::read_series(per_spin.get(), std::uint32_t(series.skip_flags()), 20,
                                      "magnetometer.coning_extrema");
   const Trend trend = fit_trend(s, int(trend_degree()));
   std::vector<double> d(s.size());
@@ -205,11 +216,13 @@ void ConingExtrema::run(StageContext& context) {
   if (!runs.empty() && runs.front().first == 0) runs.erase(runs.begin());
   if (!runs.empty() && runs.back().last + 1 >= d.size()) runs.pop_back();
   if (runs.size() < 3)
-    throw DataError(fmt::format(
-        "no coning extrema in theta(t): {} complete excursions beyond +-{:.4f} deg around the "
-        "trend over {:.1f} s ({} spins); need a series several coning periods long with a "
-        "coning amplitude above the noise",
-        runs.size(), level / degree, s.t.back() - s.t.front(), s.size()));
+    return report_no_coning(
+        context, s,
+        fmt::format(
+            "{} complete excursions beyond +-{:.4f} deg around the "
+            "trend over {:.1f} s ({} spins); need a series several coning periods long with a "
+            "coning amplitude above the noise",
+            runs.size(), level / degree, s.t.back() - s.t.front(), s.size()));
 
   // Half a coning period from the spacing of alternating runs.
   std::vector<double> spacing;
@@ -237,20 +250,24 @@ void ConingExtrema::run(StageContext& context) {
   // Number the extremes in half cycles (maxima even, minima odd), then fit the straight line
   // t = tau + (P / 2) j through all of them.
   if (found.size() < 3)
-    throw DataError(fmt::format(
-        "no coning extrema in theta(t): of {} excursions beyond +-{:.4f} deg around the trend "
-        "(every {:.3f} s), {} allowed a local polynomial (5 or more spins within +-{:.3f} s of "
-        "the extreme, the right curvature); is the coning amplitude above the noise?",
-        runs.size(), level / degree, half_period, found.size(), window));
+    return report_no_coning(
+        context, s,
+        fmt::format(
+            "of {} excursions beyond +-{:.4f} deg around the trend "
+            "(every {:.3f} s), {} allowed a local polynomial (5 or more spins within +-{:.3f} s of "
+            "the extreme, the right curvature); is the coning amplitude above the noise?",
+            runs.size(), level / degree, half_period, found.size(), window));
   // Noise wiggles can pass the hysteresis when there is no coning; real extremes stand well
   // clear of the scatter about the local fits.
   const double size = median(extreme_size), noise = median(local_noise);
   if (size < 3 * noise)
-    throw DataError(fmt::format(
-        "no coning extrema in theta(t): the extremes found ({:.4f} deg from the trend, "
-        "median) are not clear of the scatter about the local fits ({:.4f} deg RMS); the "
-        "coning amplitude is below the noise",
-        size / degree, noise / degree));
+    return report_no_coning(
+        context, s,
+        fmt::format(
+            "the extremes found ({:.4f} deg from the trend, "
+            "median) are not clear of the scatter about the local fits ({:.4f} deg RMS); the "
+            "coning amplitude is below the noise",
+            size / degree, noise / degree));
   const double t_first_max = found.front().is_max ? found.front().t : found.front().t - half_period;
   Eigen::Vector2d line(t_first_max, 2 * half_period);  // tau (a maximum), P
   Eigen::Matrix2d line_covariance = Eigen::Matrix2d::Zero();
@@ -307,18 +324,20 @@ void ConingExtrema::run(StageContext& context) {
     cycle_theta_c.push_back(out_theta_c[k]);
   }
   if (cycle_t.size() < std::size_t(min_cycles()))
-    throw DataError(fmt::format(
-        "theta(t) has {} maxima and {} minima ({} rejected by the local fits) but only {} "
-        "complete coning cycles (a maximum with a minimum on each side); need at least {}",
-        n_max, n_min, rejected, cycle_t.size(), min_cycles()));
+    return report_no_coning(
+        context, s,
+        fmt::format(
+            "theta(t) has {} maxima and {} minima ({} rejected by the local fits) but only {} "
+            "complete coning cycles (a maximum with a minimum on each side); need at least {}",
+            n_max, n_min, rejected, cycle_t.size(), min_cycles()));
 
   const auto rho_line = coning::fit_line(cycle_t, cycle_rho);
   const auto theta_c_line = coning::fit_line(cycle_t, cycle_theta_c);
 
   coning::Parameters p;
   const double period = line(1);
-  p.omega_c = two_pi / period;
-  p.sigma_omega_c = two_pi * std::sqrt(line_covariance(1, 1)) / (period * period);
+  p.omega_theta = two_pi / period;
+  p.sigma_omega_theta = two_pi * std::sqrt(line_covariance(1, 1)) / (period * period);
   // First maximum at or after the first spin: cycle number c = ceil((t_first - tau) / P).
   const double c = std::ceil((s.t.front() - line(0)) / period - 1e-12);
   p.t0 = line(0) + c * period;
@@ -334,23 +353,26 @@ void ConingExtrema::run(StageContext& context) {
   p.sigma_theta_c_rate = theta_c_line.sigma_rate;
 
   double rms = 0;
-  auto residual_product = coning::residuals_table(s, p, rms);
+  auto residual_product = coning::residuals_table(residuals, s, p, rms);
   context.info(
-      "{} maxima, {} minima ({} rejected), {} complete cycles: omega_c = {:.4f} +- {:.4f} deg/s, "
+      "{} maxima, {} minima ({} rejected), {} complete cycles: omega_theta = {:.4f} +- {:.4f} "
+      "deg/s, "
       "rho = {:.4f} + {:.3g} t deg, t0 = {:.4f} s, theta_c = {:.4f} + {:.5f} t deg, residual RMS "
       "{:.4f} deg",
-      n_max, n_min, rejected, cycle_t.size(), p.omega_c / degree, p.sigma_omega_c / degree,
+      n_max, n_min, rejected, cycle_t.size(), p.omega_theta / degree, p.sigma_omega_theta / degree,
       p.rho0 / degree, p.rho_rate / degree, p.t0, p.theta_c0 / degree, p.theta_c_rate / degree,
       rms / degree);
 
-  auto table = coning::parameters_table(p, rms, s.size(), "extremum polynomials (thesis 3.2.4)");
+  auto table =
+      coning::parameters_table(parameters, p, rms, s.size(), "extremum polynomials (thesis 3.2.4)");
   table->metadata["n_maxima"] = fmt::format("{}", n_max);
   table->metadata["n_minima"] = fmt::format("{}", n_min);
   table->metadata["n_cycles"] = fmt::format("{}", cycle_t.size());
   parameters.put(std::move(table));
   residuals.put(std::move(residual_product));
+  quantities.put(coning::quantities_table(p, "magnetometer.coning_extrema"));
 
-  auto extreme_table = std::make_shared<Table>();
+  auto extreme_table = extrema.make();
   std::vector<std::string> kind;
   std::vector<std::int64_t> half_cycle;
   std::vector<double> t, theta;
@@ -362,18 +384,43 @@ void ConingExtrema::run(StageContext& context) {
   }
   for (auto* v : {&out_rho, &out_theta_c, &out_omega})
     for (double& x : *v) x /= degree;
-  extreme_table->add_column("kind", "", std::move(kind));
-  extreme_table->add_column("half_cycle", "", std::move(half_cycle));
-  extreme_table->add_column("t_s", "s", std::move(t));
-  extreme_table->add_column("theta_deg", "deg", std::move(theta));
-  extreme_table->add_column("rho_deg", "deg", std::move(out_rho));
-  extreme_table->add_column("theta_c_deg", "deg", std::move(out_theta_c));
-  extreme_table->add_column("omega_c_deg_per_s", "deg/s", std::move(out_omega));
+  namespace x = extrema_columns;
+  extreme_table->set(x::kind, std::move(kind));
+  extreme_table->set(x::half_cycle, std::move(half_cycle));
+  extreme_table->set(x::t, std::move(t));
+  extreme_table->set(x::theta, std::move(theta));
+  extreme_table->set(x::rho, std::move(out_rho));
+  extreme_table->set(x::theta_c, std::move(out_theta_c));
+  extreme_table->set(x::omega_theta, std::move(out_omega));
+  extrema.put(std::move(extreme_table));
+}
+
+void ConingExtrema::report_no_coning(StageContext& context,
+                                     const coning::Series& s,
+                                     const std::string& why) {
+  const auto p = coning::upper_limit_parameters(s, int(trend_degree()));
+  context.warn("no measurable coning: {}; reporting rho <= {:.4f} deg, no coning rate", why,
+               p.rho0 / degree);
+  double rms = 0;
+  auto residual_product = coning::residuals_table(residuals, s, p, rms);
+  auto table =
+      coning::parameters_table(parameters, p, rms, s.size(), "extremum polynomials (thesis 3.2.4)");
+  table->metadata["no_coning_reason"] = why;
+  parameters.put(std::move(table));
+  residuals.put(std::move(residual_product));
+  quantities.put(coning::quantities_table(p, "magnetometer.coning_extrema"));
+  auto extreme_table = extrema.make();
+  namespace x = extrema_columns;
+  extreme_table->set(x::kind, std::vector<std::string>{});
+  extreme_table->set(x::half_cycle, std::vector<std::int64_t>{});
+  for (const auto* key : {&x::t, &x::theta, &x::rho, &x::theta_c, &x::omega_theta})
+    extreme_table->set(*key, std::vector<double>{});
   extrema.put(std::move(extreme_table));
 }
 
 }  // namespace larmor::magnetometer
 
-LARMOR_STAGE(larmor::magnetometer::ConingExtrema,
-             "magnetometer.coning_extrema",
-             "Coning parameters (rho, omega_c, t0, theta_c trend) from the extremes of theta(t)");
+LARMOR_STAGE(
+    larmor::magnetometer::ConingExtrema,
+    "magnetometer.coning_extrema",
+    "Coning parameters (rho, omega_theta, t0, theta_c trend) from the extremes of theta(t)");

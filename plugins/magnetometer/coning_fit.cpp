@@ -1,13 +1,14 @@
 // magnetometer.coning_fit: coning parameters by a least-squares fit of the exact model to
 // theta(t) with Ceres (physics.md sec. 4.3):
 //
-//   cos theta = cos theta_c cos rho - sin theta_c sin rho cos(omega_c (t - t_0)),
-//   rho(t) = rho0 + rho_rate t, omega_c constant, and per window k
+//   cos theta = cos theta_c cos rho - sin theta_c sin rho cos(omega_theta (t - t_0)),
+//   rho(t) = rho0 + rho_rate t, omega_theta constant, and per window k
 //   theta_c(t) = theta_c,k + theta_c_rate,k (t - t_k)   (window length a parameter).
 //
-// Start values come from a periodogram: for each trial omega_c, a quadratic trend plus a
-// sinusoid at omega_c is fitted linearly and the omega_c that explains the most variance wins
-// (refined by a parabola through the peak); its amplitude and phase start rho and t_0. This
+// omega_theta is the rate of the theta modulation, omega_c - dphi_c/dt (coning.hpp).
+// Start values come from a periodogram: for each trial omega_theta, a quadratic trend plus a
+// sinusoid at omega_theta is fitted linearly and the omega_theta that explains the most variance
+// wins (refined by a parabola through the peak); its amplitude and phase start rho and t_0. This
 // needs no extremum detection, so it works when a window holds only a few coning periods and
 // when rho is several degrees (where theta(t) is visibly non-sinusoidal).
 //
@@ -17,6 +18,12 @@
 // propagate the covariance through that linear map. Uncertainties: Ceres's covariance of the
 // parameters (J^T J)^-1, scaled by the residual variance sum r^2 / (n - p), i.e. assuming
 // independent per-spin errors of the size the residuals show.
+//
+// No measurable coning: the fitted rho below the detection threshold (z sigma for a false-alarm
+// probability of 1e-3 among the rates searched). The stage still reports, with coning_status =
+// upper_limit and rho_deg <= sqrt(2) RMS(theta - quadratic trend) (coning_model.hpp), theta_c
+// the line through theta (and through theta in each window), the rates and t_0 NaN and
+// undetermined in `quantities`.
 
 #include <ceres/ceres.h>
 
@@ -31,19 +38,42 @@ namespace larmor::magnetometer {
 using coning::degree;
 using coning::two_pi;
 
+// The columns of the `windows` product.
+namespace window_columns {
+inline constexpr IntegerColumn window{"window", "", "window number from 0"};
+inline constexpr RealColumn t_begin{"t_begin_s", "s", "window start"};
+inline constexpr RealColumn t_end{"t_end_s", "s", "window end"};
+inline constexpr IntegerColumn n_spins{"n_spins", "", "spins in the window"};
+inline constexpr RealColumn t_ref{"t_ref_s", "s", "reference time of the window's line"};
+inline constexpr RealColumn theta_c_ref{"theta_c_ref_deg", "deg", "theta_c at t_ref_s"};
+inline constexpr RealColumn theta_c_rate{"theta_c_rate_deg_per_s", "deg/s", "rate of theta_c"};
+inline constexpr RealColumn sigma_theta_c_ref{"sigma_theta_c_ref_deg", "deg",
+                                              "sigma of theta_c_ref"};
+inline constexpr RealColumn sigma_theta_c_rate{"sigma_theta_c_rate_deg_per_s", "deg/s",
+                                               "sigma of theta_c_rate"};
+const Schema schema{.name = "ConingWindows",
+                    .doc = "the theta_c line of each window of the coning fit",
+                    .columns = {window, t_begin, t_end, n_spins, t_ref, theta_c_ref, theta_c_rate,
+                                sigma_theta_c_ref, sigma_theta_c_rate},
+                    .flags = {},
+                    .pass_through = false};
+}  // namespace window_columns
+
 class ConingFit final : public Stage {
  public:
   Input<PerSpinField> per_spin{this, "per_spin",
                                "per-spin theta_deg at t_mid_s (magnetometer.per_spin_elliptic)"};
-  Output<Table> parameters{this, "parameters",
-                           "one row: omega_c_deg_per_s, rho_deg, rho_rate_deg_per_s, t0_s, "
-                           "theta_c_deg, theta_c_rate_deg_per_s, sigma_* of each, "
-                           "residual_rms_deg, n_spins"};
+  Output<ConingParameters> parameters{this, "parameters",
+                                      "one row: the coning parameters (ConingParameters)"};
   Output<Table> residuals{this, "residuals",
-                          "per spin: spin, t_mid_s, theta_deg, theta_model_deg, residual_deg"};
+                          "per spin: spin, t_mid_s, theta_deg, theta_model_deg, residual_deg",
+                          coning::residuals_schema()};
   Output<Table> windows{this, "windows",
                         "per theta_c window: window, t_begin_s, t_end_s, n_spins, t_ref_s, "
-                        "theta_c_ref_deg, theta_c_rate_deg_per_s and their sigma_"};
+                        "theta_c_ref_deg, theta_c_rate_deg_per_s and their sigma_",
+                        window_columns::schema};
+  Output<Quantities> quantities{this, "quantities",
+                                "omega_theta, rho_0, rho_rate, t_0, theta_c_0, theta_c_rate"};
 
   Param<double> window_length{
       this,
@@ -88,16 +118,17 @@ class ConingFit final : public Stage {
                                       .default_value = 200,
                                       .min = 1,
                                       .max = 100000}};
-  Param<std::int64_t> skip_flags{
-      this,
-      {.name = "skip_flag_mask",
-       .doc = "per-spin rows with any of these flag bits are left out (1 no solution, 2 drift "
-              "uncorrected, 4 branch ambiguous)",
-       .default_value = 1,
-       .min = 0,
-       .max = 7}};
+  coning::SeriesParams series{this};
 
   void run(StageContext& context) override;
+
+ private:
+  // One window's theta_c line (rad, rad/s at t_window) with its sigmas.
+  struct WindowLine {
+    double t_begin, t_end, t_ref, value, rate, sigma_value, sigma_rate;
+    std::size_t n_spins;
+  };
+  void put_windows(const std::vector<WindowLine>& lines);
 };
 
 namespace {
@@ -145,7 +176,7 @@ SinusoidFit fit_sinusoid(const coning::Series& s, double omega, double t_ref, do
 }  // namespace
 
 void ConingFit::run(StageContext& context) {
-  const auto s = coning::read_series(per_spin.get(), std::uint32_t(skip_flags()), min_spins,
+  const auto s = coning::read_series(per_spin.get(), std::uint32_t(series.skip_flags()), min_spins,
                                      "magnetometer.coning_fit");
   const std::size_t n = s.size();
   const double t_first = s.t.front(), t_last = s.t.back(), span = t_last - t_first;
@@ -292,24 +323,50 @@ void ConingFit::run(StageContext& context) {
     covariance.col(3) *= -1;
   }
   phi = std::remainder(phi, two_pi);
-  // Without a detectable coning the phase and rate are noise: refuse rather than report them.
+  // Without a detectable coning the phase and rate are noise: report the upper limit instead.
   // The periodogram picks the largest of ~n independent noise peaks, whose amplitude exceeds
   // z sigma with probability n exp(-z^2 / 2); z is set for a false-alarm probability of 1e-3.
   const double n_independent = std::max(1.0, (w_hi - w_lo) * span / two_pi);
   const double z_detect = std::sqrt(2 * std::log(n_independent / 1e-3));
   const double sigma_rho_ref = std::sqrt(covariance(2, 2));
-  if (rho[0] < z_detect * sigma_rho_ref)
-    throw DataError(fmt::format(
-        "no coning in theta(t): the fitted coning angle {:.4f} +- {:.4f} deg at {:.1f} s is "
-        "below the {:.1f} sigma a detection needs among the {:.0f} coning rates searched; the "
-        "coning is lost in the noise",
-        rho[0] / degree, sigma_rho_ref / degree, t_ref, z_detect, n_independent));
+  if (rho[0] < z_detect * sigma_rho_ref) {
+    const auto why = fmt::format(
+        "the fitted coning angle {:.4f} +- {:.4f} deg at {:.1f} s is below the {:.1f} sigma a "
+        "detection needs among the {:.0f} coning rates searched",
+        rho[0] / degree, sigma_rho_ref / degree, t_ref, z_detect, n_independent);
+    const auto p = coning::upper_limit_parameters(s, 2);
+    context.warn("no measurable coning: {}; reporting rho <= {:.4f} deg, no coning rate", why,
+                 p.rho0 / degree);
+    double rms = 0;
+    residuals.put(coning::residuals_table(residuals, s, p, rms));
+    auto table =
+        coning::parameters_table(parameters, p, rms, n, "Ceres least-squares fit of theta(t)");
+    table->metadata["no_coning_reason"] = why;
+    parameters.put(std::move(table));
+    quantities.put(coning::quantities_table(p, "magnetometer.coning_fit"));
+    // Without coning theta_c is theta: each window's line is the line through its theta.
+    std::vector<WindowLine> lines;
+    for (std::size_t k = 0; k < n_windows; ++k) {
+      std::vector<double> t, y;
+      for (std::size_t i = 0; i < n; ++i)
+        if (window_of[i] == k) {
+          t.push_back(s.t[i] - t_window[k]);
+          y.push_back(s.theta[i]);
+        }
+      const auto line = coning::fit_line(t, y);
+      lines.push_back({t_first + double(k) * window_span, t_first + double(k + 1) * window_span,
+                       t_window[k], line.value0, line.rate, line.sigma_value0, line.sigma_rate,
+                       window_count[k]});
+    }
+    put_windows(lines);
+    return;
+  }
 
   // --- Referred to t = 0 ----------------------------------------------------------------------
   // Reported y = (omega, rho0, rho_rate, t0, theta_c0, theta_c_rate) = f(x), linear in x apart
   // from t0; J = df/dx propagates the covariance.
   coning::Parameters p;
-  p.omega_c = omega;
+  p.omega_theta = omega;
   p.rho0 = rho[0] - rho[1] * t_ref;
   p.rho_rate = rho[1];
   // t0 = t_ref - (phi - 2 pi c) / omega, with c the whole number of periods that puts it at the
@@ -354,7 +411,7 @@ void ConingFit::run(StageContext& context) {
     J.row(5) = G.row(1);
   }
   const Eigen::MatrixXd reported = J * covariance * J.transpose();
-  p.sigma_omega_c = std::sqrt(reported(0, 0));
+  p.sigma_omega_theta = std::sqrt(reported(0, 0));
   p.sigma_rho0 = std::sqrt(reported(1, 1));
   p.sigma_rho_rate = std::sqrt(reported(2, 2));
   p.sigma_t0 = std::sqrt(reported(3, 3));
@@ -363,63 +420,76 @@ void ConingFit::run(StageContext& context) {
 
   // Residuals against the per-window model (the one-line theta_c in `p` differs from the
   // windows' lines when there are several). The reported RMS is the fit's own, from sum_sq.
+  std::vector<double> model_theta(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::size_t k = window_of[i];
+    model_theta[i] = coning::theta_of(theta_c[k][0] + theta_c[k][1] * (s.t[i] - t_window[k]),
+                                      p.rho(s.t[i]), omega * (s.t[i] - p.t0));
+  }
   double table_rms = 0;
-  auto residual_table = coning::residuals_table(
-      s,
-      [&](std::size_t i) {
-        const std::size_t k = window_of[i];
-        return coning::theta_of(theta_c[k][0] + theta_c[k][1] * (s.t[i] - t_window[k]),
-                                p.rho(s.t[i]), omega * (s.t[i] - p.t0));
-      },
-      table_rms);
+  auto residual_table = coning::residuals_table(residuals, s, model_theta, table_rms);
   const double rms = std::sqrt(sum_sq / double(n));
   context.info(
-      "{} spins, {} theta_c window(s), {} iterations: omega_c = {:.4f} +- {:.4f} deg/s, rho = "
+      "{} spins, {} theta_c window(s), {} iterations: omega_theta = {:.4f} +- {:.4f} deg/s, rho = "
       "{:.4f} +- {:.4f} deg + {:.3g} t, t0 = {:.4f} +- {:.4f} s, theta_c = {:.4f} + {:.6f} t deg, "
       "residual RMS {:.4f} deg",
-      n, n_windows, summary.iterations.size(), p.omega_c / degree, p.sigma_omega_c / degree,
+      n, n_windows, summary.iterations.size(), p.omega_theta / degree, p.sigma_omega_theta / degree,
       p.rho0 / degree, p.sigma_rho0 / degree, p.rho_rate / degree, p.t0, p.sigma_t0,
       p.theta_c0 / degree, p.theta_c_rate / degree, rms / degree);
 
-  auto table = coning::parameters_table(p, rms, n, "Ceres least-squares fit of theta(t)");
+  auto table =
+      coning::parameters_table(parameters, p, rms, n, "Ceres least-squares fit of theta(t)");
   table->metadata["n_windows"] = fmt::format("{}", n_windows);
   table->metadata["loss"] = loss();
-  table->metadata["start_omega_c_deg_per_s"] = fmt::format("{}", omega_start / degree);
+  table->metadata["start_omega_theta_deg_per_s"] = fmt::format("{}", omega_start / degree);
   table->metadata["start_rho_deg"] = fmt::format("{}", amplitude / degree);
   table->metadata["iterations"] = fmt::format("{}", summary.iterations.size());
   parameters.put(std::move(table));
 
   residuals.put(std::move(residual_table));
 
-  auto window_table = std::make_shared<Table>();
-  std::vector<std::int64_t> index, count;
-  std::vector<double> begin, end, ref, value, rate, sigma_value, sigma_rate;
+  quantities.put(coning::quantities_table(p, "magnetometer.coning_fit"));
+
+  std::vector<WindowLine> lines;
   for (std::size_t k = 0; k < n_windows; ++k) {
     const auto a = Eigen::Index(4 + 2 * k);
-    index.push_back(std::int64_t(k));
-    count.push_back(std::int64_t(window_count[k]));
-    begin.push_back(t_first + double(k) * window_span);
-    end.push_back(t_first + double(k + 1) * window_span);
-    ref.push_back(t_window[k]);
-    value.push_back(theta_c[k][0] / degree);
-    rate.push_back(theta_c[k][1] / degree);
-    sigma_value.push_back(std::sqrt(covariance(a, a)) / degree);
-    sigma_rate.push_back(std::sqrt(covariance(a + 1, a + 1)) / degree);
+    lines.push_back({t_first + double(k) * window_span, t_first + double(k + 1) * window_span,
+                     t_window[k], theta_c[k][0], theta_c[k][1], std::sqrt(covariance(a, a)),
+                     std::sqrt(covariance(a + 1, a + 1)), window_count[k]});
   }
-  window_table->add_column("window", "", std::move(index));
-  window_table->add_column("t_begin_s", "s", std::move(begin));
-  window_table->add_column("t_end_s", "s", std::move(end));
-  window_table->add_column("n_spins", "", std::move(count));
-  window_table->add_column("t_ref_s", "s", std::move(ref));
-  window_table->add_column("theta_c_ref_deg", "deg", std::move(value));
-  window_table->add_column("theta_c_rate_deg_per_s", "deg/s", std::move(rate));
-  window_table->add_column("sigma_theta_c_ref_deg", "deg", std::move(sigma_value));
-  window_table->add_column("sigma_theta_c_rate_deg_per_s", "deg/s", std::move(sigma_rate));
-  windows.put(std::move(window_table));
+  put_windows(lines);
+}
+
+void ConingFit::put_windows(const std::vector<WindowLine>& lines) {
+  namespace w = window_columns;
+  std::vector<std::int64_t> index, count;
+  std::vector<double> begin, end, ref, value, rate, sigma_value, sigma_rate;
+  for (const auto& line : lines) {
+    index.push_back(std::int64_t(index.size()));
+    count.push_back(std::int64_t(line.n_spins));
+    begin.push_back(line.t_begin);
+    end.push_back(line.t_end);
+    ref.push_back(line.t_ref);
+    value.push_back(line.value / degree);
+    rate.push_back(line.rate / degree);
+    sigma_value.push_back(line.sigma_value / degree);
+    sigma_rate.push_back(line.sigma_rate / degree);
+  }
+  auto table = windows.make();
+  table->set(w::window, std::move(index));
+  table->set(w::t_begin, std::move(begin));
+  table->set(w::t_end, std::move(end));
+  table->set(w::n_spins, std::move(count));
+  table->set(w::t_ref, std::move(ref));
+  table->set(w::theta_c_ref, std::move(value));
+  table->set(w::theta_c_rate, std::move(rate));
+  table->set(w::sigma_theta_c_ref, std::move(sigma_value));
+  table->set(w::sigma_theta_c_rate, std::move(sigma_rate));
+  windows.put(std::move(table));
 }
 
 }  // namespace larmor::magnetometer
 
 LARMOR_STAGE(larmor::magnetometer::ConingFit,
              "magnetometer.coning_fit",
-             "Coning parameters (rho, omega_c, t0, theta_c trend) by a Ceres fit of theta(t)");
+             "Coning parameters (rho, omega_theta, t0, theta_c trend) by a Ceres fit of theta(t)");

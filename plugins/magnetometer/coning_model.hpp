@@ -1,11 +1,20 @@
 // Shared pieces of the coning stages (physics.md sec. 4.3): the theta(t) model, reading the
-// per-spin series, small weighted least-squares fits, and the layout of the `parameters`
-// product every coning stage writes and magnetometer.theta_c reads.
+// per-spin series, small weighted least-squares fits, the parameters the stages share, the
+// schemas of their per-spin residuals, and the `parameters` (ConingParameters) and
+// `quantities` products every coning stage writes and magnetometer.theta_c reads.
 //
-// Model: cos theta = cos theta_c cos rho - sin theta_c sin rho cos(omega_c (t - t_0)),
-// theta_c(t) and rho(t) linear in t, omega_c constant. theta is at a maximum
-// (theta = theta_c + rho) where omega_c (t - t_0) = 0 mod 2 pi, at a minimum
-// (theta_c - rho) half a period later. Inside the code: radians, rad/s, seconds.
+// Model: cos theta = cos theta_c cos rho - sin theta_c sin rho cos(omega_theta (t - t_0)),
+// theta_c(t) and rho(t) linear in t, omega_theta constant. omega_theta is the rate of the theta
+// modulation, omega_c - dphi_c/dt (coning.hpp); the inertial omega_c needs the coning center
+// and is reported by magnetometer.coning_center. theta is at a maximum (theta_c + rho) where
+// omega_theta (t - t_0) = 0 mod 2 pi, at a minimum (theta_c - rho) half a period later.
+// Inside the code: radians, rad/s, seconds.
+//
+// No measurable coning. When a stage cannot detect the coning it reports an upper limit on
+// rho: rho <= sqrt(2) * RMS(theta - trend), the trend a low-degree polynomial through theta.
+// Noise only adds to the scatter, and a coning of half-angle rho alone gives an RMS of
+// rho / sqrt(2) about the trend, so the bound holds whatever the noise. theta_c is then theta
+// itself (its line is the line through theta) and every rate and phase of the coning is NaN.
 #pragma once
 
 #include <Eigen/Dense>
@@ -16,7 +25,10 @@
 #include <string>
 #include <vector>
 
+#include "larmor/flight/coning.hpp"
 #include "larmor/flight/flight.hpp"
+#include "larmor/flight/quantities.hpp"
+#include "larmor/physics/polynomial.hpp"
 #include "larmor/sdk.hpp"
 #include "larmor/units.hpp"
 
@@ -24,31 +36,50 @@ namespace larmor::magnetometer::coning {
 
 using larmor::units::degree;
 inline constexpr double two_pi = 2 * std::numbers::pi;
+inline constexpr double nan = std::numeric_limits<double>::quiet_NaN();
 
-// theta from theta_c, rho and the coning phase psi = omega_c (t - t_0), all rad.
+// theta from theta_c, rho and the coning phase psi = omega_theta (t - t_0), all rad.
 template <class T>
 T theta_of(const T& theta_c, const T& rho, const T& psi) {
   using std::acos, std::cos, std::sin;
   return acos(cos(theta_c) * cos(rho) - sin(theta_c) * sin(rho) * cos(psi));
 }
 
+// The parameters every stage that reads the per-spin theta series declares.
+struct SeriesParams : ParamGroup {
+  using ParamGroup::ParamGroup;
+  // Rows without a solution are not in the per-spin product at all; the default leaves out
+  // the rows whose drift could not be corrected (biased by the drift within the spin) and the
+  // rows whose branch was a tie (possibly on the wrong branch).
+  Param<std::int64_t> skip_flags{
+      owner(),
+      {.name = "skip_flag_mask",
+       .doc = "per-spin rows with any of these flag bits are left out (1 no solution, 2 drift "
+              "uncorrected, 4 branch ambiguous)",
+       .default_value = std::int64_t(per_spin_flag::drift_uncorrected | per_spin_flag::branch_jump),
+       .min = 0,
+       .max = 7}};
+};
+
 // The fitted coning parameters, referred to t = 0 s (flight time) as the products report them.
+// Without a measured coning (`measured` false) rho0 is the upper limit and the rates and
+// t0 are NaN; rho(t) is then taken as 0 wherever the model is evaluated.
 struct Parameters {
-  double omega_c = 0;       // rad/s
+  bool measured = true;
+  double omega_theta = 0;   // rad/s
   double rho0 = 0;          // rho(0), rad
   double rho_rate = 0;      // rad/s
   double t0 = 0;            // s: first maximum at or after the first spin used
   double theta_c0 = 0;      // theta_c(0), rad
   double theta_c_rate = 0;  // rad/s
   // One-sigma uncertainties, same units.
-  double sigma_omega_c = 0, sigma_rho0 = 0, sigma_rho_rate = 0, sigma_t0 = 0;
+  double sigma_omega_theta = 0, sigma_rho0 = 0, sigma_rho_rate = 0, sigma_t0 = 0;
   double sigma_theta_c0 = 0, sigma_theta_c_rate = 0;
 
-  [[nodiscard]] double rho(double t) const { return rho0 + rho_rate * t; }
+  [[nodiscard]] double rho(double t) const { return measured ? rho0 + rho_rate * t : 0.0; }
+  [[nodiscard]] double psi(double t) const { return measured ? omega_theta * (t - t0) : 0.0; }
   [[nodiscard]] double theta_c(double t) const { return theta_c0 + theta_c_rate * t; }
-  [[nodiscard]] double theta(double t) const {
-    return theta_of(theta_c(t), rho(t), omega_c * (t - t0));
-  }
+  [[nodiscard]] double theta(double t) const { return theta_of(theta_c(t), rho(t), psi(t)); }
 };
 
 // The per-spin theta series the coning stages use (theta in rad), in time order.
@@ -59,41 +90,12 @@ struct Series {
   [[nodiscard]] std::size_t size() const { return t.size(); }
 };
 
-// Reads spin, t_mid_s and theta_deg of a PerSpinField, leaving out rows with any flag bit of
-// `skip_flag_mask`. DataError when a column is missing, times do not increase, or fewer than
-// `min_spins` rows remain (the message says what is missing).
-inline Series read_series(const Table& per_spin,
-                          std::uint32_t skip_flag_mask,
-                          std::size_t min_spins,
-                          const std::string& what) {
-  for (const char* name : {"spin", "t_mid_s", "theta_deg"})
-    if (!per_spin.has_column(name))
-      throw DataError(
-          fmt::format("input 'per_spin' has no {} column (expected the product of "
-                      "magnetometer.per_spin_elliptic)",
-                      name));
-  const auto spin = per_spin.integers("spin");
-  const auto t = per_spin.doubles("t_mid_s");
-  const auto theta = per_spin.doubles("theta_deg");
-  const auto flags = per_spin.flags();
-  Series s;
-  for (std::size_t i = 0; i < per_spin.rows(); ++i) {
-    if ((flags[i] & skip_flag_mask) != 0) continue;
-    if (!std::isfinite(t[i]) || !std::isfinite(theta[i])) continue;
-    if (!s.t.empty() && t[i] <= s.t.back())
-      throw DataError(
-          fmt::format("input 'per_spin': t_mid_s does not increase at spin {} ({} s "
-                      "after {} s)",
-                      spin[i], t[i], s.t.back()));
-    s.spin.push_back(spin[i]);
-    s.t.push_back(t[i]);
-    s.theta.push_back(theta[i] * degree);
-  }
-  if (s.size() < min_spins)
-    throw DataError(fmt::format("input 'per_spin' has {} usable spins; {} needs at least {}",
-                                s.size(), what, min_spins));
-  return s;
-}
+// spin, t_mid_s and theta_deg of a PerSpinField, leaving out rows with any flag bit of
+// `skip_flag_mask`. DataError when times do not increase or fewer than `min_spins` rows remain.
+Series read_series(const PerSpinField& per_spin,
+                   std::uint32_t skip_flag_mask,
+                   std::size_t min_spins,
+                   const std::string& what);
 
 // Weighted linear least squares: minimises sum w_i (A_i x - b_i)^2. Returns x and, in
 // `covariance`, (A^T W A)^-1 scaled by the weighted residual variance (sum w r^2 / (n - p)),
@@ -103,135 +105,56 @@ struct LinearFit {
   Eigen::MatrixXd covariance;
   double residual_rms = 0;  // unweighted RMS of b - A x
 };
-inline LinearFit weighted_least_squares(const Eigen::MatrixXd& A,
-                                        const Eigen::VectorXd& b,
-                                        const Eigen::VectorXd& w) {
-  const Eigen::VectorXd sw = w.cwiseSqrt();
-  const Eigen::MatrixXd Aw = sw.asDiagonal() * A;
-  const Eigen::VectorXd bw = sw.asDiagonal() * b;
-  LinearFit fit;
-  const auto qr = Aw.colPivHouseholderQr();
-  fit.x = qr.solve(bw);
-  const Eigen::VectorXd r = b - A * fit.x;
-  const auto n = static_cast<double>(A.rows()), p = static_cast<double>(A.cols());
-  const double variance = n > p ? (sw.asDiagonal() * r).squaredNorm() / (n - p) : 0.0;
-  fit.covariance = (Aw.transpose() * Aw).inverse() * variance;
-  fit.residual_rms = std::sqrt(r.squaredNorm() / n);
-  return fit;
-}
+LinearFit weighted_least_squares(const Eigen::MatrixXd& A,
+                                 const Eigen::VectorXd& b,
+                                 const Eigen::VectorXd& w);
 
-// Straight line y = c0 + c1 (t - t_ref), with t_ref the mean time for conditioning; returned
-// referred to t = 0 (value, rate and their sigmas).
+// Straight line y = value0 + rate t by the SDK's least-squares polynomial; values at t = 0.
 struct Line {
   double value0 = 0, rate = 0, sigma_value0 = 0, sigma_rate = 0, rms = 0;
 };
-inline Line fit_line(const std::vector<double>& t, const std::vector<double>& y) {
-  const auto n = static_cast<Eigen::Index>(t.size());
-  double t_ref = 0;
-  for (double v : t) t_ref += v / static_cast<double>(n);
-  Eigen::MatrixXd A(n, 2);
-  Eigen::VectorXd b(n);
-  for (Eigen::Index i = 0; i < n; ++i) {
-    A(i, 0) = 1;
-    A(i, 1) = t[static_cast<std::size_t>(i)] - t_ref;
-    b(i) = y[static_cast<std::size_t>(i)];
-  }
-  const auto fit = weighted_least_squares(A, b, Eigen::VectorXd::Ones(n));
-  // value0 = c0 - c1 t_ref
-  const Eigen::Vector2d J(1, -t_ref);
-  return {fit.x(0) - fit.x(1) * t_ref, fit.x(1), std::sqrt(J.dot(fit.covariance * J)),
-          std::sqrt(fit.covariance(1, 1)), fit.residual_rms};
-}
+Line fit_line(std::span<const double> t, std::span<const double> y);
 
-// The first time >= t_first at which omega_c (t - t0) = 0 mod 2 pi.
-inline double first_maximum_at_or_after(double t0, double omega_c, double t_first) {
-  const double period = two_pi / omega_c;
-  return t0 + std::ceil((t_first - t0) / period - 1e-12) * period;
-}
+// The first time >= t_first at which omega (t - t0) = 0 mod 2 pi.
+double first_maximum_at_or_after(double t0, double omega, double t_first);
 
-// The one-row `parameters` table (degrees, seconds) with the method in the metadata.
-inline std::shared_ptr<Table> parameters_table(const Parameters& p,
-                                               double residual_rms,
-                                               std::size_t n_spins,
-                                               const std::string& method) {
-  auto table = std::make_shared<Table>();
-  auto add = [&](const std::string& name, const std::string& unit, double value) {
-    table->add_column(name, unit, std::vector<double>{value});
-  };
-  add("omega_c_deg_per_s", "deg/s", p.omega_c / degree);
-  add("rho_deg", "deg", p.rho0 / degree);
-  add("rho_rate_deg_per_s", "deg/s", p.rho_rate / degree);
-  add("t0_s", "s", p.t0);
-  add("theta_c_deg", "deg", p.theta_c0 / degree);
-  add("theta_c_rate_deg_per_s", "deg/s", p.theta_c_rate / degree);
-  add("sigma_omega_c_deg_per_s", "deg/s", p.sigma_omega_c / degree);
-  add("sigma_rho_deg", "deg", p.sigma_rho0 / degree);
-  add("sigma_rho_rate_deg_per_s", "deg/s", p.sigma_rho_rate / degree);
-  add("sigma_t0_s", "s", p.sigma_t0);
-  add("sigma_theta_c_deg", "deg", p.sigma_theta_c0 / degree);
-  add("sigma_theta_c_rate_deg_per_s", "deg/s", p.sigma_theta_c_rate / degree);
-  add("residual_rms_deg", "deg", residual_rms / degree);
-  table->add_column("n_spins", "", std::vector<std::int64_t>{static_cast<std::int64_t>(n_spins)});
-  table->metadata["method"] = method;
-  table->metadata["model"] =
-      "cos theta = cos theta_c cos rho - sin theta_c sin rho cos(omega_c (t - t0)); "
-      "rho, theta_c linear in t (values at t = 0 s)";
-  return table;
-}
+// The parameters when the coning is not measurable: rho0 the upper limit of the header
+// comment (trend of `trend_degree`), theta_c the line through theta, everything else NaN.
+Parameters upper_limit_parameters(const Series& s, int trend_degree);
 
-// Reads a `parameters` table back (the first row). DataError naming a missing column.
-inline Parameters read_parameters(const Table& table) {
-  if (table.rows() < 1) throw DataError("input 'parameters' has no row");
-  auto get = [&](const char* name) {
-    if (!table.has_column(name))
-      throw DataError(
-          fmt::format("input 'parameters' has no {} column (expected the product of "
-                      "magnetometer.coning_fit or magnetometer.coning_extrema)",
-                      name));
-    return table.doubles(name)[0];
-  };
-  Parameters p;
-  p.omega_c = get("omega_c_deg_per_s") * degree;
-  p.rho0 = get("rho_deg") * degree;
-  p.rho_rate = get("rho_rate_deg_per_s") * degree;
-  p.t0 = get("t0_s");
-  p.theta_c0 = get("theta_c_deg") * degree;
-  p.theta_c_rate = get("theta_c_rate_deg_per_s") * degree;
-  if (!(p.omega_c > 0) || !std::isfinite(p.omega_c))
-    throw DataError(fmt::format("input 'parameters': omega_c_deg_per_s = {} must be positive",
-                                p.omega_c / degree));
-  return p;
-}
+// The one-row ConingParameters (degrees, seconds) with the method in the metadata.
+std::shared_ptr<ConingParameters> parameters_table(const Output<ConingParameters>& output,
+                                                   const Parameters& p,
+                                                   double residual_rms,
+                                                   std::size_t n_spins,
+                                                   const std::string& method);
 
-// Per-spin residuals of theta against a model (spin, t_mid_s, theta_deg, theta_model_deg,
-// residual_deg = theta - model), `model_theta(i)` being the model's theta (rad) for row i of
-// the series. Returns the table; `rms` receives the RMS residual (rad).
-template <class Model>
-std::shared_ptr<Table> residuals_table(const Series& s, const Model& model_theta, double& rms) {
-  std::vector<double> t, theta, model, residual;
-  double sum = 0;
-  for (std::size_t i = 0; i < s.size(); ++i) {
-    const double m = model_theta(i);
-    t.push_back(s.t[i]);
-    theta.push_back(s.theta[i] / degree);
-    model.push_back(m / degree);
-    residual.push_back((s.theta[i] - m) / degree);
-    sum += (s.theta[i] - m) * (s.theta[i] - m);
-  }
-  rms = std::sqrt(sum / static_cast<double>(s.size()));
-  auto table = std::make_shared<Table>();
-  table->add_column("spin", "", std::vector<std::int64_t>(s.spin));
-  table->add_column("t_mid_s", "s", std::move(t));
-  table->add_column("theta_deg", "deg", std::move(theta));
-  table->add_column("theta_model_deg", "deg", std::move(model));
-  table->add_column("residual_deg", "deg", std::move(residual));
-  return table;
-}
+// The coning stage's quantities: omega_theta, rho_0, rho_rate, t_0, theta_c_0, theta_c_rate;
+// without a measured coning rho_0 is an upper limit and the coning's rates, t_0 and omega_c
+// are undetermined.
+std::shared_ptr<Quantities> quantities_table(const Parameters& p, const std::string& source);
 
+// Reads a ConingParameters row back.
+Parameters read_parameters(const ConingParameters& table);
+
+// The per-spin residuals of theta against a model: spin, t_mid_s, theta_deg,
+// theta_model_deg, residual_deg = theta - model.
+namespace residual_columns {
+inline constexpr RealColumn theta_model{"theta_model_deg", "deg", "theta of the fitted model"};
+inline constexpr RealColumn residual{"residual_deg", "deg", "theta minus the model"};
+}  // namespace residual_columns
+const Schema& residuals_schema();
+
+// The residuals table, `model_theta(i)` being the model's theta (rad) for row i of the series;
+// `rms` receives the RMS residual (rad).
+std::shared_ptr<Table> residuals_table(const Output<Table>& output,
+                                       const Series& s,
+                                       const std::vector<double>& model_theta,
+                                       double& rms);
 // The same against a parameter set.
-inline std::shared_ptr<Table> residuals_table(const Series& s, const Parameters& p, double& rms) {
-  return residuals_table(
-      s, [&](std::size_t i) { return p.theta(s.t[i]); }, rms);
-}
+std::shared_ptr<Table> residuals_table(const Output<Table>& output,
+                                       const Series& s,
+                                       const Parameters& p,
+                                       double& rms);
 
 }  // namespace larmor::magnetometer::coning

@@ -35,7 +35,7 @@ class LightTime final : public Stage {
              units::speed_of_light_m_per_s;
     };
 
-    const auto receiver_time = input.doubles("t1_rx_s");
+    const auto receiver_time = input[SpinCounts::t1_rx_s];
     std::vector<double> payload_time(receiver_time.size()), light_time(receiver_time.size());
     std::vector<std::uint32_t> flags(input.flags().begin(), input.flags().end());
     std::size_t outside = 0;
@@ -58,8 +58,8 @@ class LightTime final : public Stage {
                    outside, track.first_time_s(), track.last_time_s());
 
     auto output = std::make_shared<TimedSpinCounts>(input, TimedSpinCounts::kind_schema());
-    output->add_column("t1_s", "s", std::move(payload_time));
-    output->add_column("light_time_s", "s", std::move(light_time));
+    output->set(TimedSpinCounts::t1_s, std::move(payload_time));
+    output->set(TimedSpinCounts::light_time_s, std::move(light_time));
     output->set_flags(std::move(flags));
     corrected.put(std::move(output));
   }

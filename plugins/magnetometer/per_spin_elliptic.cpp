@@ -160,19 +160,16 @@ void PerSpinElliptic::choose_branches(std::vector<Raw>& raw,
 void PerSpinElliptic::run(StageContext& context) {
   const auto& input = spins.get();
   const auto& magnetometer = flight->require_magnetometer();
-  if (!input.has_column("t1_s"))
-    throw DataError(
-        "input 'spins' has no t1_s column (payload time): feed it through "
-        "magnetometer.light_time first");
   const double gamma_deg = gamma.get().value_or(magnetometer.bias.gamma_deg);
   const physics::InversionSetup setup{magnetometer.f_R_Hz, magnetometer.K_Hz_per_nT,
                                       B0.get().value_or(magnetometer.bias.B0_nT),
                                       gamma_deg * degree};
 
-  const auto spin = input.integers("spin");
-  const auto t1 = input.doubles("t1_s");
-  const auto R1 = input.integers("R1"), R2 = input.integers("R2");
-  const auto C1 = input.integers("C1"), C2 = input.integers("C2");
+  using In = TimedSpinCounts;
+  const auto spin = input[In::spin];
+  const auto t1 = input[In::t1_s];
+  const auto R1 = input[In::R1], R2 = input[In::R2];
+  const auto C1 = input[In::C1], C2 = input[In::C2];
   const auto in_flags = input.flags();
 
   std::vector<Raw> raw;
@@ -212,9 +209,13 @@ void PerSpinElliptic::run(StageContext& context) {
     theta[i] = raw[i].theta;
   }
   if (drift_correction()) {
-    auto usable = [&](std::size_t j) {
-      return flags[j] == 0 || flags[j] == per_spin_flag::branch_jump;
-    };
+    // Which spins may serve as neighbours is decided once, from the flags before this pass:
+    // a spin flagged drift_uncorrected here still has its raw result, and the choice must not
+    // depend on the order the spins are visited in.
+    std::vector<bool> usable_spin(raw.size());
+    for (std::size_t j = 0; j < raw.size(); ++j)
+      usable_spin[j] = (flags[j] & ~per_spin_flag::branch_jump) == 0;
+    auto usable = [&](std::size_t j) { return bool(usable_spin[j]); };
     std::size_t uncorrected = 0;
     for (std::size_t i = 0; i < raw.size(); ++i) {
       if (!usable(i)) continue;
@@ -271,14 +272,15 @@ void PerSpinElliptic::run(StageContext& context) {
   }
   context.info("{} spins inverted, {} without a solution, drift correction {}", out_spin.size(),
                failed, drift_correction() ? "on" : "off");
-  auto product = std::make_shared<PerSpinField>();
-  product->add_column("spin", "", std::move(out_spin));
-  product->add_column("t_max_s", "s", std::move(out_t_max));
-  product->add_column("t_mid_s", "s", std::move(out_t_mid));
-  product->add_column("period_s", "s", std::move(out_period));
-  product->add_column("Bg_nT", "nT", std::move(out_Bg));
-  product->add_column("theta_deg", "deg", std::move(out_theta));
-  product->add_column("branch", "", std::move(out_branch));
+  using Out = PerSpinField;
+  auto product = per_spin.make();
+  product->set(Out::spin, std::move(out_spin));
+  product->set(Out::t_max_s, std::move(out_t_max));
+  product->set(Out::t_mid_s, std::move(out_t_mid));
+  product->set(Out::period_s, std::move(out_period));
+  product->set(Out::Bg_nT, std::move(out_Bg));
+  product->set(Out::theta_deg, std::move(out_theta));
+  product->set(Out::branch, std::move(out_branch));
   product->set_flags(std::move(out_flags));
   product->always_write_flags = true;
   product->metadata["B0_nT"] = fmt::format("{}", setup.B0_nT);

@@ -238,7 +238,7 @@ void SpinPhase::run(StageContext& context) {
     context.info("input 'center' has {} rows; using the first ({})", center_table.rows(),
                  center_table.has_column("method") ? center_table.strings("method")[0]
                                                    : std::string("unnamed"));
-  const double omega_c = required_value(coning_table, "coning", "omega_c_deg_per_s") * degree;
+  const double omega_c = required_value(coning_table, "coning", "omega_theta_deg_per_s") * degree;
   const double rho_0 = required_value(coning_table, "coning", "rho_deg") * degree;
   const double rho_rate = required_value(coning_table, "coning", "rho_rate_deg_per_s") * degree;
   const double t0 = required_value(coning_table, "coning", "t0_s");
