@@ -328,12 +328,21 @@ void ConingFit::run(StageContext& context) {
   // z sigma with probability n exp(-z^2 / 2); z is set for a false-alarm probability of 1e-3.
   const double n_independent = std::max(1.0, (w_hi - w_lo) * span / two_pi);
   const double z_detect = std::sqrt(2 * std::log(n_independent / 1e-3));
+  // A fit that leaves the searched range of rates follows the slow trend of theta (less than
+  // 1.5 periods over the span) or the sampling, not a coning.
   const double sigma_rho_ref = std::sqrt(covariance(2, 2));
-  if (rho[0] < z_detect * sigma_rho_ref) {
-    const auto why = fmt::format(
-        "the fitted coning angle {:.4f} +- {:.4f} deg at {:.1f} s is below the {:.1f} sigma a "
-        "detection needs among the {:.0f} coning rates searched",
-        rho[0] / degree, sigma_rho_ref / degree, t_ref, z_detect, n_independent);
+  const bool rate_in_range = omega >= w_lo && omega <= w_hi;
+  if (rho[0] < z_detect * sigma_rho_ref || !rate_in_range) {
+    const auto why =
+        rate_in_range
+            ? fmt::format(
+                  "the fitted coning angle {:.4f} +- {:.4f} deg at {:.1f} s is below the {:.1f} "
+                  "sigma a detection needs among the {:.0f} coning rates searched",
+                  rho[0] / degree, sigma_rho_ref / degree, t_ref, z_detect, n_independent)
+            : fmt::format(
+                  "the fit's modulation rate {:.4f} deg/s left the searched range {:.4f}-{:.4f} "
+                  "deg/s (it follows the trend of theta, not a coning)",
+                  omega / degree, w_lo / degree, w_hi / degree);
     const auto p = coning::upper_limit_parameters(s, 2);
     context.warn("no measurable coning: {}; reporting rho <= {:.4f} deg, no coning rate", why,
                  p.rho0 / degree);
