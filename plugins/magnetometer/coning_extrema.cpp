@@ -18,8 +18,9 @@
 // extremes of theta itself sit b / (rho omega_theta^2) away from the phase-0 / phase-pi points that
 // define t_0 (0.06 s in 1978). The trend is added back to the extreme values.
 //
-// No measurable coning (fewer than three excursions beyond the hysteresis, extremes not clear
-// of the scatter about the local fits, or fewer than `min_cycles` complete cycles): the stage
+// No measurable coning (fewer than three excursions beyond the hysteresis, or extremes not clear
+// of the scatter about the local fits; fewer than `min_cycles` complete cycles of a coning that
+// stands clear of the noise is an error, the series being too short): the stage
 // still reports, with coning_status = upper_limit and rho_deg <= sqrt(2) RMS(theta - trend)
 // (coning_model.hpp), theta_c the line through theta, the rates and t_0 NaN and undetermined
 // in `quantities`, and no extrema.
@@ -324,12 +325,12 @@ void ConingExtrema::run(StageContext& context) {
     cycle_theta_c.push_back(out_theta_c[k]);
   }
   if (cycle_t.size() < std::size_t(min_cycles()))
-    return report_no_coning(
-        context, s,
-        fmt::format(
-            "theta(t) has {} maxima and {} minima ({} rejected by the local fits) but only {} "
-            "complete coning cycles (a maximum with a minimum on each side); need at least {}",
-            n_max, n_min, rejected, cycle_t.size(), min_cycles()));
+    // The extremes stand clear of the noise, so the coning is there: the series is too short
+    // for the method, which is an error, not an upper limit.
+    throw DataError(fmt::format(
+        "theta(t) has {} maxima and {} minima ({} rejected by the local fits) but only {} "
+        "complete coning cycles (a maximum with a minimum on each side); need at least {}",
+        n_max, n_min, rejected, cycle_t.size(), min_cycles()));
 
   const auto rho_line = coning::fit_line(cycle_t, cycle_rho);
   const auto theta_c_line = coning::fit_line(cycle_t, cycle_theta_c);

@@ -213,7 +213,7 @@ void ConingFit::run(StageContext& context) {
   const double amplitude = std::hypot(start.a_cos, start.a_sin);
   // theta ~ theta_c + rho cos(psi): A cos(omega (t - t_ref) - delta) has psi(t_ref) = -delta.
   double phi_start = -std::atan2(start.a_sin, start.a_cos);
-  context.debug("periodogram: omega_c {:.4f} deg/s, amplitude {:.4f} deg ({} trial rates)",
+  context.debug("periodogram: omega_theta {:.4f} deg/s, amplitude {:.4f} deg ({} trial rates)",
                 omega_start / degree, amplitude / degree, n_trials);
 
   // --- Windows for theta_c --------------------------------------------------------------------

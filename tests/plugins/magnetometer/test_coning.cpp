@@ -16,7 +16,9 @@
 #include <random>
 
 #include "harness.hpp"
+#include "larmor/flight/coning.hpp"
 #include "larmor/flight/flight.hpp"
+#include "larmor/flight/quantities.hpp"
 #include "larmor/physics/attitude.hpp"
 #include "larmor/units.hpp"
 
@@ -115,22 +117,17 @@ struct Recovered {
   std::int64_t n_spins;
 };
 
-Recovered read(const Table& p) {
-  auto v = [&](const char* name) { return p.doubles(name)[0]; };
-  return {v("omega_c_deg_per_s"),
-          v("rho_deg"),
-          v("rho_rate_deg_per_s"),
-          v("t0_s"),
-          v("theta_c_deg"),
-          v("theta_c_rate_deg_per_s"),
-          v("sigma_omega_c_deg_per_s"),
-          v("sigma_rho_deg"),
-          v("sigma_rho_rate_deg_per_s"),
-          v("sigma_t0_s"),
-          v("sigma_theta_c_deg"),
-          v("sigma_theta_c_rate_deg_per_s"),
-          v("residual_rms_deg"),
-          p.integers("n_spins")[0]};
+Recovered read(const Table& table) {
+  using K = ConingParameters;
+  const auto& p = dynamic_cast<const ConingParameters&>(table);
+  EXPECT_TRUE(p.coning_measured());
+  return {p.value(K::omega_theta),       p.value(K::rho),
+          p.value(K::rho_rate),          p.value(K::t0),
+          p.value(K::theta_c),           p.value(K::theta_c_rate),
+          p.value(K::sigma_omega_theta), p.value(K::sigma_rho),
+          p.value(K::sigma_rho_rate),    p.value(K::sigma_t0),
+          p.value(K::sigma_theta_c),     p.value(K::sigma_theta_c_rate),
+          p.value(K::residual_rms),      p.value(K::n_spins)};
 }
 
 struct Errors {
@@ -170,22 +167,26 @@ harness::Products run(const std::string& type,
 
 // The parameters product written by hand (the contract's column layout), for truth or
 // deliberately wrong values.
-std::shared_ptr<Table> parameters_of(double omega_c_deg_s,
+std::shared_ptr<Table> parameters_of(double omega_theta_deg_s,
                                      double rho_deg,
                                      double rho_rate,
                                      double t0_s,
                                      double theta_c_deg,
                                      double theta_c_rate) {
-  auto p = std::make_shared<Table>();
-  auto add = [&](const char* name, const char* unit, double v) {
-    p->add_column(name, unit, std::vector<double>{v});
-  };
-  add("omega_c_deg_per_s", "deg/s", omega_c_deg_s);
-  add("rho_deg", "deg", rho_deg);
-  add("rho_rate_deg_per_s", "deg/s", rho_rate);
-  add("t0_s", "s", t0_s);
-  add("theta_c_deg", "deg", theta_c_deg);
-  add("theta_c_rate_deg_per_s", "deg/s", theta_c_rate);
+  using K = ConingParameters;
+  auto p = std::make_shared<ConingParameters>();
+  auto set = [&](const RealColumn& key, double v) { p->set(key, std::vector<double>{v}); };
+  p->set(K::status, std::vector<std::string>{std::string(coning_status::measured)});
+  set(K::omega_theta, omega_theta_deg_s);
+  set(K::rho, rho_deg);
+  set(K::rho_rate, rho_rate);
+  set(K::t0, t0_s);
+  set(K::theta_c, theta_c_deg);
+  set(K::theta_c_rate, theta_c_rate);
+  for (const auto* key : {&K::sigma_omega_theta, &K::sigma_rho, &K::sigma_rho_rate, &K::sigma_t0,
+                          &K::sigma_theta_c, &K::sigma_theta_c_rate, &K::residual_rms})
+    set(*key, no_value);
+  p->set(K::n_spins, std::vector<std::int64_t>{0});
   return p;
 }
 
@@ -455,6 +456,16 @@ std::string data_error_of(F&& f) {
   }
   return "(no DataError)";
 }
+// Any exception's message (typed access reports a missing column as std::out_of_range).
+template <class F>
+std::string error_of(F&& f) {
+  try {
+    f();
+  } catch (const std::exception& e) {
+    return e.what();
+  }
+  return "(no exception)";
+}
 
 TEST(ConingBadInput, TooFewSpins) {
   Scenario sc;
@@ -470,22 +481,71 @@ TEST(ConingBadInput, TooFewSpins) {
   }
 }
 
-TEST(ConingBadInput, NoExtremum) {
-  Scenario sc;
-  sc.attitude.coning_angle_ref = 0;  // no coning: theta is the slow trend plus noise
-  sc.attitude.coning_angle_rate = 0;
-  const auto s = make_series(sc);
-  harness::RecordingContext context;
-  auto message = data_error_of([&] {
-    harness::run_stage("magnetometer.coning_extrema", {}, {{"per_spin", s.per_spin}}, context);
-  });
-  std::cout << message << "\n";
-  EXPECT_NE(message.find("no coning extrema"), std::string::npos) << message;
-  message = data_error_of([&] {
-    harness::run_stage("magnetometer.coning_fit", {}, {{"per_spin", s.per_spin}}, context);
-  });
-  std::cout << message << "\n";
-  EXPECT_NE(message.find("no coning"), std::string::npos) << message;
+// The row of `quantity` in a Quantities table (fails the test when absent).
+struct QuantityCells {
+  std::string status;
+  double value, limit;
+};
+QuantityCells quantity_of(const harness::Products& out, const std::string& quantity) {
+  const auto& q = harness::product<Quantities>(out, "quantities");
+  const auto names = q[Quantities::quantity];
+  for (std::size_t i = 0; i < q.rows(); ++i)
+    if (names[i] == quantity)
+      return {q[Quantities::status][i], q[Quantities::value][i], q[Quantities::limit][i]};
+  ADD_FAILURE() << "no quantity " << quantity;
+  return {"", no_value, no_value};
+}
+
+// rho = 0 (and a coning of 0.001 deg, below the detection threshold of about 0.002 deg): both
+// coning stages still report, with rho as an upper limit that holds (at or above the true rho and
+// of the size of the theta scatter), the rates undetermined, and theta_c then runs with theta_c =
+// theta and recovers its true line.
+TEST(ConingNone, UpperLimitOnRhoAndThetaCEqualToTheta) {
+  for (const double true_rho_deg : {0.0, 0.001}) {
+    Scenario sc;
+    sc.attitude.coning_angle_ref = true_rho_deg * degree;
+    sc.attitude.coning_angle_rate = 0;
+    const auto s = make_series(sc);
+    for (const char* type : {"magnetometer.coning_extrema", "magnetometer.coning_fit"}) {
+      SCOPED_TRACE(fmt::format("{} at rho = {} deg", type, true_rho_deg));
+      const auto out = run(type, {}, {{"per_spin", s.per_spin}});
+      const auto& p = harness::product<ConingParameters>(out, "parameters");
+      using K = ConingParameters;
+      EXPECT_EQ(p.value(K::status), coning_status::upper_limit);
+      const double limit = p.value(K::rho);
+      std::cout << "  rho <= " << limit << " deg (true " << true_rho_deg << ")\n";
+      EXPECT_GE(limit, true_rho_deg);
+      // sqrt(2) times the 0.01 deg noise, plus what a quadratic leaves of the slow trend.
+      EXPECT_GT(limit, 0.8 * std::sqrt(2.0) * sc.noise_deg);
+      EXPECT_LT(limit, 3 * sc.noise_deg);
+      EXPECT_TRUE(std::isnan(p.value(K::omega_theta)));
+      EXPECT_TRUE(std::isnan(p.value(K::t0)));
+      EXPECT_NEAR(p.value(K::theta_c), sc.theta_c0_deg, 0.005);
+      EXPECT_NEAR(p.value(K::theta_c_rate), sc.theta_c_rate_deg_s, 2e-5);
+
+      const auto rho = quantity_of(out, "rho_0");
+      EXPECT_EQ(rho.status, quantity_status::upper_limit);
+      EXPECT_DOUBLE_EQ(rho.limit, limit);
+      for (const char* name : {"omega_theta", "omega_c", "t_0", "rho_rate"})
+        EXPECT_EQ(quantity_of(out, name).status, quantity_status::undetermined) << name;
+      EXPECT_EQ(quantity_of(out, "theta_c_0").status, quantity_status::measured);
+
+      const auto theta_c_out =
+          run("magnetometer.theta_c", {},
+              {{"per_spin", s.per_spin}, {"parameters", out.at("parameters")}});
+      if (true_rho_deg == 0) {
+        const auto& series = harness::product<ThetaCSeries>(theta_c_out, "theta_c");
+        const auto theta = s.per_spin->doubles("theta_deg");
+        ASSERT_EQ(series.rows(), theta.size());
+        for (std::size_t i = 0; i < theta.size(); ++i)
+          ASSERT_NEAR(series[ThetaCSeries::theta_c][i], theta[i], 1e-9) << "row " << i;
+      }
+      const auto& fit = harness::product<ThetaCFit>(theta_c_out, "fit");
+      EXPECT_NEAR(fit.value(ThetaCFit::theta_c0), sc.theta_c0_deg, 0.005);
+      EXPECT_TRUE(std::isnan(fit.value(ThetaCFit::modulation)));
+      EXPECT_EQ(quantity_of(theta_c_out, "theta_c_0").status, quantity_status::measured);
+    }
+  }
 }
 
 TEST(ConingBadInput, TooShortForCompleteCycles) {
@@ -502,26 +562,27 @@ TEST(ConingBadInput, TooShortForCompleteCycles) {
       << message;
 }
 
+// A table that lacks a column its kind declares is caught by typed access, naming it.
 TEST(ConingBadInput, MissingColumns) {
   auto table = std::make_shared<PerSpinField>();
   table->add_column("spin", "", std::vector<std::int64_t>{0, 1, 2});
   table->add_column("t_mid_s", "s", std::vector<double>{0, 1, 2});
   harness::RecordingContext context;
-  auto message = data_error_of([&] {
+  auto message = error_of([&] {
     harness::run_stage("magnetometer.coning_fit", {}, {{"per_spin", table}}, context);
   });
   EXPECT_NE(message.find("theta_deg"), std::string::npos) << message;
 
   Scenario sc;
   const auto s = make_series(sc);
-  auto parameters = std::make_shared<Table>();
-  parameters->add_column("omega_c_deg_per_s", "deg/s", std::vector<double>{44.32});
-  message = data_error_of([&] {
+  auto parameters = std::make_shared<ConingParameters>();
+  parameters->set(ConingParameters::omega_theta, std::vector<double>{44.32});
+  message = error_of([&] {
     harness::run_stage("magnetometer.theta_c", {},
                        {{"per_spin", s.per_spin}, {"parameters", parameters}}, context);
   });
   std::cout << message << "\n";
-  EXPECT_NE(message.find("rho_deg"), std::string::npos) << message;
+  EXPECT_NE(message.find("coning_status"), std::string::npos) << message;
 }
 
 }  // namespace

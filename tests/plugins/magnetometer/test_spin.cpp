@@ -155,7 +155,7 @@ double geometric_t0(const Forward& forward, double t_first) {
 
 std::shared_ptr<Table> coning_table(double t0) {
   auto table = std::make_shared<Table>();
-  table->add_column("omega_c_deg_per_s", "deg/s", std::vector<double>{44.32})
+  table->add_column("omega_theta_deg_per_s", "deg/s", std::vector<double>{44.32})
       .add_column("rho_deg", "deg", std::vector<double>{0.22})
       .add_column("rho_rate_deg_per_s", "deg/s", std::vector<double>{0.000074})
       .add_column("t0_s", "s", std::vector<double>{t0})
@@ -577,7 +577,7 @@ TEST(SpinPhase, BadInputIsADataError) {
 
   auto coning = coning_table(100);
   auto no_t0 = std::make_shared<Table>();
-  no_t0->add_column("omega_c_deg_per_s", "deg/s", std::vector<double>{44.32})
+  no_t0->add_column("omega_theta_deg_per_s", "deg/s", std::vector<double>{44.32})
       .add_column("rho_deg", "deg", std::vector<double>{0.22})
       .add_column("rho_rate_deg_per_s", "deg/s", std::vector<double>{0.0});
   e = stage_error(per_spin_table(good), no_t0, center_table(true));
