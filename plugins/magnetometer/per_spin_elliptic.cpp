@@ -4,8 +4,9 @@
 //
 // Drift correction (first order). The inversion assumes a steady field; a field drifting at
 // dBg/dt, dtheta/dt biases the result. For each spin the rates are estimated from the raw
-// results of the nearest good spins (central difference when both sides exist within
-// `drift_max_gap_spins`, one-sided otherwise; none: flag drift_uncorrected). The bias is then
+// results of the adjacent good spins (central difference when both sides exist within
+// `drift_max_gap_spins`, one-sided otherwise; none: flag drift_uncorrected), chosen from the
+// flags before the drift pass (drift_neighbours.hpp). The bias is then
 // computed with the exact no-coning forward model: RLCD counts (unfloored) are generated for
 // a spin with the same period and duty cycle whose field drifts linearly at those rates through
 // the raw (Bg, theta) at the midpoint; their inversion minus the raw result is the bias, which
@@ -15,6 +16,7 @@
 #include <numbers>
 #include <optional>
 
+#include "drift_neighbours.hpp"
 #include "larmor/flight/flight.hpp"
 #include "larmor/physics/inversion.hpp"
 #include "larmor/physics/magnetometer.hpp"
@@ -209,21 +211,17 @@ void PerSpinElliptic::run(StageContext& context) {
     theta[i] = raw[i].theta;
   }
   if (drift_correction()) {
-    // Which spins may serve as neighbours is decided once, from the flags before this pass:
-    // a spin flagged drift_uncorrected here still has its raw result, and the choice must not
-    // depend on the order the spins are visited in.
-    std::vector<bool> usable_spin(raw.size());
-    for (std::size_t j = 0; j < raw.size(); ++j)
-      usable_spin[j] = (flags[j] & ~per_spin_flag::branch_jump) == 0;
-    auto usable = [&](std::size_t j) { return bool(usable_spin[j]); };
+    std::vector<bool> usable(raw.size());
+    std::vector<std::int64_t> spin_number(raw.size());
+    for (std::size_t j = 0; j < raw.size(); ++j) {
+      usable[j] = (flags[j] & ~per_spin_flag::branch_jump) == 0;
+      spin_number[j] = raw[j].spin;
+    }
+    const auto neighbours = drift_neighbours(spin_number, usable, drift_max_gap());
     std::size_t uncorrected = 0;
     for (std::size_t i = 0; i < raw.size(); ++i) {
-      if (!usable(i)) continue;
-      std::optional<std::size_t> before, after;
-      if (i > 0 && usable(i - 1) && raw[i].spin - raw[i - 1].spin <= drift_max_gap())
-        before = i - 1;
-      if (i + 1 < raw.size() && usable(i + 1) && raw[i + 1].spin - raw[i].spin <= drift_max_gap())
-        after = i + 1;
+      if (!usable[i]) continue;
+      const auto [before, after] = neighbours[i];
       if (!before && !after) {
         flags[i] |= per_spin_flag::drift_uncorrected;
         ++uncorrected;

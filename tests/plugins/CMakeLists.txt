@@ -5,6 +5,7 @@ gtest_discover_tests(test_telemetry)
 
 add_executable(test_magnetometer test_magnetometer.cpp)
 target_link_libraries(test_magnetometer PRIVATE larmor_test_support GTest::gtest_main)
+target_include_directories(test_magnetometer PRIVATE ${PROJECT_SOURCE_DIR}/plugins/magnetometer)
 add_dependencies(test_magnetometer telemetry magnetometer)
 gtest_discover_tests(test_magnetometer)
 add_subdirectory(fieldmodels)

@@ -8,6 +8,7 @@
 #include <numbers>
 #include <random>
 
+#include "drift_neighbours.hpp"
 #include "flight_fixtures.hpp"
 #include "harness.hpp"
 #include "larmor/flight/flight.hpp"
@@ -248,6 +249,40 @@ TEST(PerSpinElliptic, FixedBranchesAndMissingPayloadTime) {
                                    {"flight", test_fixtures::flight_1978_with_magnetometer()}},
                                   context),
                std::logic_error);
+}
+
+// The drift neighbours come from the flags before the pass only: a row that is usable serves
+// its neighbours whatever happens to its own correction, and the choice is the same visited
+// forwards or backwards. Rows 0-7 with spin numbers 0 1 2 3 4 5 9 10; row 3 unusable (before
+// the pass), rows 5-6 four spins apart (beyond a gap of 3).
+TEST(PerSpinElliptic, DriftNeighboursDependOnlyOnTheFlagsBeforeThePass) {
+  const std::vector<std::int64_t> spin{0, 1, 2, 3, 4, 5, 9, 10};
+  const std::vector<bool> usable{true, true, true, false, true, true, true, true};
+  const auto n = magnetometer::drift_neighbours(spin, usable, 3);
+  auto is = [](const std::optional<std::size_t>& got, std::optional<std::size_t> want) {
+    return got == want;
+  };
+  EXPECT_TRUE(is(n[0].before, std::nullopt) && is(n[0].after, 1u));
+  EXPECT_TRUE(is(n[1].before, 0u) && is(n[1].after, 2u));
+  EXPECT_TRUE(is(n[2].before, 1u) && is(n[2].after, std::nullopt));  // row 3 unusable
+  EXPECT_TRUE(is(n[3].before, std::nullopt) && is(n[3].after, std::nullopt));
+  EXPECT_TRUE(is(n[4].before, std::nullopt) && is(n[4].after, 5u));
+  EXPECT_TRUE(is(n[5].before, 4u) && is(n[5].after, std::nullopt));  // 4 spins to row 6
+  EXPECT_TRUE(is(n[6].before, std::nullopt) && is(n[6].after, 7u));
+  EXPECT_TRUE(is(n[7].before, 6u) && is(n[7].after, std::nullopt));
+  // Reversed order (spin numbers negated so they increase): the mirror image.
+  std::vector<std::int64_t> reversed_spin(spin.rbegin(), spin.rend());
+  for (auto& v : reversed_spin) v = -v;
+  const std::vector<bool> reversed_usable(usable.rbegin(), usable.rend());
+  const auto r = magnetometer::drift_neighbours(reversed_spin, reversed_usable, 3);
+  const std::size_t last = spin.size() - 1;
+  auto mirrored = [&](const std::optional<std::size_t>& k) {
+    return k ? std::optional<std::size_t>(last - *k) : std::nullopt;
+  };
+  for (std::size_t i = 0; i < spin.size(); ++i) {
+    EXPECT_EQ(mirrored(r[last - i].after), n[i].before) << "row " << i;
+    EXPECT_EQ(mirrored(r[last - i].before), n[i].after) << "row " << i;
+  }
 }
 
 }  // namespace

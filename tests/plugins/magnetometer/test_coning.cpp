@@ -14,6 +14,8 @@
 #include <iostream>
 #include <numbers>
 #include <random>
+#include <type_traits>
+#include <variant>
 
 #include "harness.hpp"
 #include "larmor/flight/coning.hpp"
@@ -560,6 +562,57 @@ TEST(ConingBadInput, TooShortForCompleteCycles) {
   EXPECT_TRUE(message.find("coning cycles") != std::string::npos ||
               message.find("no coning extrema") != std::string::npos)
       << message;
+}
+
+// The default skip_flag_mask leaves out rows whose drift could not be corrected and rows whose
+// branch was a tie: spoiled rows carrying those flags change nothing (the result is exactly
+// that of the series without them), while a mask of 1 (no_solution, rows the per-spin product
+// never holds: the old default) lets them in.
+TEST(ConingParameters, DefaultSkipFlagMaskExcludesDriftUncorrectedAndAmbiguousRows) {
+  Scenario sc;
+  const auto s = make_series(sc);
+  const auto& clean = *s.per_spin;
+  std::vector<std::uint32_t> flags(clean.rows(), 0);
+  for (std::size_t i = 0; i < clean.rows(); ++i) {
+    if (i % 7 == 3) flags[i] = per_spin_flag::drift_uncorrected;
+    if (i % 11 == 5) flags[i] = per_spin_flag::branch_jump;
+  }
+  // Spoiled: flagged rows 1 deg off. Kept: the clean rows without the flagged ones.
+  auto spoiled = std::make_shared<PerSpinField>();
+  auto kept = std::make_shared<PerSpinField>();
+  for (const auto& column : clean.columns()) {
+    std::visit(
+        [&](const auto& values) {
+          using V = std::decay_t<decltype(values)>;
+          V bad = values, good;
+          for (std::size_t i = 0; i < values.size(); ++i) {
+            if constexpr (std::is_same_v<V, std::vector<double>>)
+              if (flags[i] != 0 && column.name == "theta_deg") bad[i] += 1.0;
+            if (flags[i] == 0) good.push_back(values[i]);
+          }
+          spoiled->add_column(column.name, column.unit, std::move(bad));
+          kept->add_column(column.name, column.unit, std::move(good));
+        },
+        column.data);
+  }
+  spoiled->set_flags(flags);
+  kept->set_flags(std::vector<std::uint32_t>(kept->rows(), 0));
+  for (const char* type : {"magnetometer.coning_fit", "magnetometer.coning_extrema"}) {
+    SCOPED_TRACE(type);
+    const auto with_default =
+        read(harness::product<Table>(run(type, {}, {{"per_spin", spoiled}}), "parameters"));
+    const auto without =
+        read(harness::product<Table>(run(type, {}, {{"per_spin", kept}}), "parameters"));
+    EXPECT_EQ(with_default.rho, without.rho);
+    EXPECT_EQ(with_default.theta_c, without.theta_c);
+    EXPECT_EQ(with_default.n_spins, std::int64_t(kept->rows()));
+    // With the old mask the spoiled rows are fitted: the coning is lost or theta_c moves.
+    const auto old_out = run(type, {{"skip_flag_mask", "1"}}, {{"per_spin", spoiled}});
+    const auto& old_default = harness::product<ConingParameters>(old_out, "parameters");
+    EXPECT_EQ(old_default.value(ConingParameters::n_spins), std::int64_t(clean.rows()));
+    EXPECT_TRUE(!old_default.coning_measured() ||
+                std::abs(old_default.value(ConingParameters::theta_c) - without.theta_c) > 0.05);
+  }
 }
 
 // A table that lacks a column its kind declares is caught by typed access, naming it.
