@@ -55,19 +55,12 @@ const Schema schema{.name = "ConingExtrema",
 
 class ConingExtrema final : public Stage {
  public:
-  Input<PerSpinField> per_spin{this, "per_spin",
-                               "per-spin theta_deg at t_mid_s (magnetometer.per_spin_elliptic)"};
-  Output<ConingParameters> parameters{this, "parameters",
-                                      "one row: the coning parameters (ConingParameters)"};
-  Output<Table> residuals{this, "residuals",
-                          "per spin: spin, t_mid_s, theta_deg, theta_model_deg, residual_deg",
-                          coning::residuals_schema()};
+  coning::ConingPorts ports{this, "magnetometer.coning_extrema",
+                            "extremum polynomials (thesis 3.2.4)"};
   Output<Table> extrema{this, "extrema",
                         "per extreme: kind (max/min), half_cycle, t_s, theta_deg, and per "
                         "maximum with both minima rho_deg, theta_c_deg, omega_theta_deg_per_s",
                         extrema_columns::schema};
-  Output<Quantities> quantities{this, "quantities",
-                                "omega_theta, rho_0, rho_rate, t_0, theta_c_0, theta_c_rate"};
 
   Param<std::int64_t> trend_degree{
       this,
@@ -180,7 +173,7 @@ std::optional<Vertex> local_vertex(const coning::Series& s,
 }  // namespace
 
 void ConingExtrema::run(StageContext& context) {
-  const auto s = coning::read_series(per_spin.get(), std::uint32_t(series.skip_flags()), 20,
+  const auto s = coning::read_series(ports.per_spin.get(), std::uint32_t(series.skip_flags()), 20,
                                      "magnetometer.coning_extrema");
   const Trend trend = fit_trend(s, int(trend_degree()));
   std::vector<double> d(s.size());
@@ -354,24 +347,20 @@ void ConingExtrema::run(StageContext& context) {
   p.sigma_theta_c_rate = theta_c_line.sigma_rate;
 
   double rms = 0;
-  auto residual_product = coning::residuals_table(residuals, s, p, rms);
+  auto residual_product = coning::residuals_table(ports.residuals, s, p, rms);
   context.info(
       "{} maxima, {} minima ({} rejected), {} complete cycles: omega_theta = {:.4f} +- {:.4f} "
-      "deg/s, "
-      "rho = {:.4f} + {:.3g} t deg, t0 = {:.4f} s, theta_c = {:.4f} + {:.5f} t deg, residual RMS "
+      "deg/s, rho = {:.4f} + {:.3g} t deg, t0 = {:.4f} s, theta_c = {:.4f} + {:.5f} t deg, "
+      "residual RMS "
       "{:.4f} deg",
       n_max, n_min, rejected, cycle_t.size(), p.omega_theta / degree, p.sigma_omega_theta / degree,
       p.rho0 / degree, p.rho_rate / degree, p.t0, p.theta_c0 / degree, p.theta_c_rate / degree,
       rms / degree);
 
-  auto table =
-      coning::parameters_table(parameters, p, rms, s.size(), "extremum polynomials (thesis 3.2.4)");
-  table->metadata["n_maxima"] = fmt::format("{}", n_max);
-  table->metadata["n_minima"] = fmt::format("{}", n_min);
-  table->metadata["n_cycles"] = fmt::format("{}", cycle_t.size());
-  parameters.put(std::move(table));
-  residuals.put(std::move(residual_product));
-  quantities.put(coning::quantities_table(p, "magnetometer.coning_extrema"));
+  ports.put(p, std::move(residual_product), rms, s.size(),
+            {{"n_maxima", fmt::format("{}", n_max)},
+             {"n_minima", fmt::format("{}", n_min)},
+             {"n_cycles", fmt::format("{}", cycle_t.size())}});
 
   auto extreme_table = extrema.make();
   std::vector<std::string> kind;
@@ -399,17 +388,7 @@ void ConingExtrema::run(StageContext& context) {
 void ConingExtrema::report_no_coning(StageContext& context,
                                      const coning::Series& s,
                                      const std::string& why) {
-  const auto p = coning::upper_limit_parameters(s, int(trend_degree()));
-  context.warn("no measurable coning: {}; reporting rho <= {:.4f} deg, no coning rate", why,
-               p.rho0 / degree);
-  double rms = 0;
-  auto residual_product = coning::residuals_table(residuals, s, p, rms);
-  auto table =
-      coning::parameters_table(parameters, p, rms, s.size(), "extremum polynomials (thesis 3.2.4)");
-  table->metadata["no_coning_reason"] = why;
-  parameters.put(std::move(table));
-  residuals.put(std::move(residual_product));
-  quantities.put(coning::quantities_table(p, "magnetometer.coning_extrema"));
+  ports.put_upper_limit(context, s, int(trend_degree()), why);
   auto extreme_table = extrema.make();
   namespace x = extrema_columns;
   extreme_table->set(x::kind, std::vector<std::string>{});

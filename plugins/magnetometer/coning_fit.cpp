@@ -61,19 +61,11 @@ const Schema schema{.name = "ConingWindows",
 
 class ConingFit final : public Stage {
  public:
-  Input<PerSpinField> per_spin{this, "per_spin",
-                               "per-spin theta_deg at t_mid_s (magnetometer.per_spin_elliptic)"};
-  Output<ConingParameters> parameters{this, "parameters",
-                                      "one row: the coning parameters (ConingParameters)"};
-  Output<Table> residuals{this, "residuals",
-                          "per spin: spin, t_mid_s, theta_deg, theta_model_deg, residual_deg",
-                          coning::residuals_schema()};
+  coning::ConingPorts ports{this, "magnetometer.coning_fit", "Ceres least-squares fit of theta(t)"};
   Output<Table> windows{this, "windows",
                         "per theta_c window: window, t_begin_s, t_end_s, n_spins, t_ref_s, "
                         "theta_c_ref_deg, theta_c_rate_deg_per_s and their sigma_",
                         window_columns::schema};
-  Output<Quantities> quantities{this, "quantities",
-                                "omega_theta, rho_0, rho_rate, t_0, theta_c_0, theta_c_rate"};
 
   Param<double> window_length{
       this,
@@ -176,8 +168,8 @@ SinusoidFit fit_sinusoid(const coning::Series& s, double omega, double t_ref, do
 }  // namespace
 
 void ConingFit::run(StageContext& context) {
-  const auto s = coning::read_series(per_spin.get(), std::uint32_t(series.skip_flags()), min_spins,
-                                     "magnetometer.coning_fit");
+  const auto s = coning::read_series(ports.per_spin.get(), std::uint32_t(series.skip_flags()),
+                                     min_spins, "magnetometer.coning_fit");
   const std::size_t n = s.size();
   const double t_first = s.t.front(), t_last = s.t.back(), span = t_last - t_first;
   const double t_ref = 0.5 * (t_first + t_last);
@@ -343,16 +335,7 @@ void ConingFit::run(StageContext& context) {
                   "the fit's modulation rate {:.4f} deg/s left the searched range {:.4f}-{:.4f} "
                   "deg/s (it follows the trend of theta, not a coning)",
                   omega / degree, w_lo / degree, w_hi / degree);
-    const auto p = coning::upper_limit_parameters(s, 2);
-    context.warn("no measurable coning: {}; reporting rho <= {:.4f} deg, no coning rate", why,
-                 p.rho0 / degree);
-    double rms = 0;
-    residuals.put(coning::residuals_table(residuals, s, p, rms));
-    auto table =
-        coning::parameters_table(parameters, p, rms, n, "Ceres least-squares fit of theta(t)");
-    table->metadata["no_coning_reason"] = why;
-    parameters.put(std::move(table));
-    quantities.put(coning::quantities_table(p, "magnetometer.coning_fit"));
+    ports.put_upper_limit(context, s, 2, why);
     // Without coning theta_c is theta: each window's line is the line through its theta.
     std::vector<WindowLine> lines;
     for (std::size_t k = 0; k < n_windows; ++k) {
@@ -436,7 +419,7 @@ void ConingFit::run(StageContext& context) {
                                       p.rho(s.t[i]), omega * (s.t[i] - p.t0));
   }
   double table_rms = 0;
-  auto residual_table = coning::residuals_table(residuals, s, model_theta, table_rms);
+  auto residual_table = coning::residuals_table(ports.residuals, s, model_theta, table_rms);
   const double rms = std::sqrt(sum_sq / double(n));
   context.info(
       "{} spins, {} theta_c window(s), {} iterations: omega_theta = {:.4f} +- {:.4f} deg/s, rho = "
@@ -446,18 +429,12 @@ void ConingFit::run(StageContext& context) {
       p.rho0 / degree, p.sigma_rho0 / degree, p.rho_rate / degree, p.t0, p.sigma_t0,
       p.theta_c0 / degree, p.theta_c_rate / degree, rms / degree);
 
-  auto table =
-      coning::parameters_table(parameters, p, rms, n, "Ceres least-squares fit of theta(t)");
-  table->metadata["n_windows"] = fmt::format("{}", n_windows);
-  table->metadata["loss"] = loss();
-  table->metadata["start_omega_theta_deg_per_s"] = fmt::format("{}", omega_start / degree);
-  table->metadata["start_rho_deg"] = fmt::format("{}", amplitude / degree);
-  table->metadata["iterations"] = fmt::format("{}", summary.iterations.size());
-  parameters.put(std::move(table));
-
-  residuals.put(std::move(residual_table));
-
-  quantities.put(coning::quantities_table(p, "magnetometer.coning_fit"));
+  ports.put(p, std::move(residual_table), rms, n,
+            {{"n_windows", fmt::format("{}", n_windows)},
+             {"loss", loss()},
+             {"start_omega_theta_deg_per_s", fmt::format("{}", omega_start / degree)},
+             {"start_rho_deg", fmt::format("{}", amplitude / degree)},
+             {"iterations", fmt::format("{}", summary.iterations.size())}});
 
   std::vector<WindowLine> lines;
   for (std::size_t k = 0; k < n_windows; ++k) {

@@ -195,4 +195,39 @@ std::shared_ptr<Table> residuals_table(const Output<Table>& output,
   return residuals_table(output, s, model, rms);
 }
 
+ConingPorts::ConingPorts(Stage* owner, std::string source_, std::string method_)
+    : per_spin{owner, "per_spin", "per-spin theta_deg at t_mid_s (magnetometer.per_spin_elliptic)"},
+      parameters{owner, "parameters", "one row: the coning parameters (ConingParameters)"},
+      residuals{owner, "residuals",
+                "per spin: spin, t_mid_s, theta_deg, theta_model_deg, residual_deg",
+                residuals_schema()},
+      quantities{owner, "quantities", "omega_theta, rho_0, rho_rate, t_0, theta_c_0, theta_c_rate"},
+      source(std::move(source_)),
+      method(std::move(method_)) {}
+
+void ConingPorts::put(const Parameters& p,
+                      std::shared_ptr<Table> residual_table,
+                      double rms,
+                      std::size_t n_spins,
+                      const std::map<std::string, std::string>& metadata) {
+  auto table = parameters_table(parameters, p, rms, n_spins, method);
+  for (const auto& [key, value] : metadata) table->metadata[key] = value;
+  parameters.put(std::move(table));
+  residuals.put(std::move(residual_table));
+  quantities.put(quantities_table(p, source));
+}
+
+Parameters ConingPorts::put_upper_limit(StageContext& context,
+                                        const Series& s,
+                                        int trend_degree,
+                                        const std::string& why) {
+  const auto p = upper_limit_parameters(s, trend_degree);
+  context.warn("no measurable coning: {}; reporting rho <= {:.4f} deg, no coning rate", why,
+               p.rho0 / degree);
+  double rms = 0;
+  auto residual_table = residuals_table(residuals, s, p, rms);
+  put(p, std::move(residual_table), rms, s.size(), {{"no_coning_reason", why}});
+  return p;
+}
+
 }  // namespace larmor::magnetometer::coning

@@ -20,6 +20,7 @@
 #include <Eigen/Dense>
 #include <cmath>
 #include <cstdint>
+#include <map>
 #include <memory>
 #include <numbers>
 #include <string>
@@ -156,5 +157,32 @@ std::shared_ptr<Table> residuals_table(const Output<Table>& output,
                                        const Series& s,
                                        const Parameters& p,
                                        double& rms);
+
+// The ports every coning stage has (per_spin in; parameters, residuals and quantities out)
+// and the writing of its three products, measured or as an upper limit. A stage declares
+// `coning::ConingPorts ports{this, "magnetometer.coning_fit", "method ..."};` and its own
+// further outputs after it.
+struct ConingPorts {
+  ConingPorts(Stage* owner, std::string source, std::string method);
+  Input<PerSpinField> per_spin;
+  Output<ConingParameters> parameters;
+  Output<Table> residuals;
+  Output<Quantities> quantities;
+  std::string source, method;
+
+  // The three products of a fit: `p`, its residual table and RMS (rad) over `n_spins`, and
+  // extra metadata of the parameters table.
+  void put(const Parameters& p,
+           std::shared_ptr<Table> residual_table,
+           double rms,
+           std::size_t n_spins,
+           const std::map<std::string, std::string>& metadata = {});
+  // No measurable coning (`why`): the upper limit of the header comment, with a warning.
+  // Returns the parameters written.
+  Parameters put_upper_limit(StageContext& context,
+                             const Series& s,
+                             int trend_degree,
+                             const std::string& why);
+};
 
 }  // namespace larmor::magnetometer::coning
