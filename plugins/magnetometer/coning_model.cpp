@@ -73,31 +73,42 @@ Parameters upper_limit_parameters(const Series& s, int trend_degree) {
   return p;
 }
 
+namespace {
+// The real columns of ConingParameters and the member each holds, in degrees (scale degree) or
+// seconds (scale 1): one list for writing and reading.
+struct ParameterColumn {
+  const RealColumn* key;
+  double Parameters::*member;
+  double scale;
+};
+using K = ConingParameters;
+const ParameterColumn parameter_columns[] = {
+    {&K::omega_theta, &Parameters::omega_theta, degree},
+    {&K::rho, &Parameters::rho0, degree},
+    {&K::rho_rate, &Parameters::rho_rate, degree},
+    {&K::t0, &Parameters::t0, 1.0},
+    {&K::theta_c, &Parameters::theta_c0, degree},
+    {&K::theta_c_rate, &Parameters::theta_c_rate, degree},
+    {&K::sigma_omega_theta, &Parameters::sigma_omega_theta, degree},
+    {&K::sigma_rho, &Parameters::sigma_rho0, degree},
+    {&K::sigma_rho_rate, &Parameters::sigma_rho_rate, degree},
+    {&K::sigma_t0, &Parameters::sigma_t0, 1.0},
+    {&K::sigma_theta_c, &Parameters::sigma_theta_c0, degree},
+    {&K::sigma_theta_c_rate, &Parameters::sigma_theta_c_rate, degree},
+};
+}  // namespace
+
 std::shared_ptr<ConingParameters> parameters_table(const Output<ConingParameters>& output,
                                                    const Parameters& p,
                                                    double residual_rms,
                                                    std::size_t n_spins,
                                                    const std::string& method) {
-  using K = ConingParameters;
   auto table = output.make();
-  auto set = [&](const RealColumn& key, double value) {
-    table->set(key, std::vector<double>{value});
-  };
   table->set(K::status, std::vector<std::string>{std::string(
                             p.measured ? coning_status::measured : coning_status::upper_limit)});
-  set(K::omega_theta, p.omega_theta / degree);
-  set(K::rho, p.rho0 / degree);
-  set(K::rho_rate, p.rho_rate / degree);
-  set(K::t0, p.t0);
-  set(K::theta_c, p.theta_c0 / degree);
-  set(K::theta_c_rate, p.theta_c_rate / degree);
-  set(K::sigma_omega_theta, p.sigma_omega_theta / degree);
-  set(K::sigma_rho, p.sigma_rho0 / degree);
-  set(K::sigma_rho_rate, p.sigma_rho_rate / degree);
-  set(K::sigma_t0, p.sigma_t0);
-  set(K::sigma_theta_c, p.sigma_theta_c0 / degree);
-  set(K::sigma_theta_c_rate, p.sigma_theta_c_rate / degree);
-  set(K::residual_rms, residual_rms / degree);
+  for (const auto& column : parameter_columns)
+    table->set(*column.key, std::vector<double>{p.*column.member / column.scale});
+  table->set(K::residual_rms, std::vector<double>{residual_rms / degree});
   table->set(K::n_spins, std::vector<std::int64_t>{std::int64_t(n_spins)});
   table->metadata["method"] = method;
   table->metadata["model"] =
@@ -128,21 +139,10 @@ std::shared_ptr<Quantities> quantities_table(const Parameters& p, const std::str
 }
 
 Parameters read_parameters(const ConingParameters& table) {
-  using K = ConingParameters;
   Parameters p;
   p.measured = table.coning_measured();
-  p.omega_theta = table.value(K::omega_theta) * degree;
-  p.rho0 = table.value(K::rho) * degree;
-  p.rho_rate = table.value(K::rho_rate) * degree;
-  p.t0 = table.value(K::t0);
-  p.theta_c0 = table.value(K::theta_c) * degree;
-  p.theta_c_rate = table.value(K::theta_c_rate) * degree;
-  p.sigma_omega_theta = table.value(K::sigma_omega_theta) * degree;
-  p.sigma_rho0 = table.value(K::sigma_rho) * degree;
-  p.sigma_rho_rate = table.value(K::sigma_rho_rate) * degree;
-  p.sigma_t0 = table.value(K::sigma_t0);
-  p.sigma_theta_c0 = table.value(K::sigma_theta_c) * degree;
-  p.sigma_theta_c_rate = table.value(K::sigma_theta_c_rate) * degree;
+  for (const auto& column : parameter_columns)
+    p.*column.member = table.value(*column.key) * column.scale;
   if (p.measured && (!(p.omega_theta > 0) || !std::isfinite(p.omega_theta)))
     throw DataError(fmt::format("input 'parameters': {} = {} must be positive", K::omega_theta.name,
                                 p.omega_theta / degree));
