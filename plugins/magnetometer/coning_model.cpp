@@ -196,7 +196,8 @@ std::shared_ptr<Table> residuals_table(const Output<Table>& output,
 }
 
 ConingPorts::ConingPorts(Stage* owner, std::string source_, std::string method_)
-    : per_spin{owner, "per_spin", "per-spin theta_deg at t_mid_s (magnetometer.per_spin_elliptic)"},
+    : per_spin{owner, "per_spin", "per-spin theta_deg at t_mid_s (magnetometer.per_spin_elliptic)",
+               series_columns()},
       parameters{owner, "parameters", "one row: the coning parameters (ConingParameters)"},
       residuals{owner, "residuals",
                 "per spin: spin, t_mid_s, theta_deg, theta_model_deg, residual_deg",

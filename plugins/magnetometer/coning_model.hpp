@@ -91,6 +91,11 @@ struct Series {
   [[nodiscard]] std::size_t size() const { return t.size(); }
 };
 
+// The columns of a PerSpinField the coning stages read.
+inline std::vector<ColumnSpec> series_columns() {
+  return {PerSpinField::spin, PerSpinField::t_mid_s, PerSpinField::theta_deg};
+}
+
 // spin, t_mid_s and theta_deg of a PerSpinField, leaving out rows with any flag bit of
 // `skip_flag_mask`. DataError when times do not increase or fewer than `min_spins` rows remain.
 Series read_series(const PerSpinField& per_spin,

@@ -23,7 +23,8 @@ using coning::degree;
 class ThetaC final : public Stage {
  public:
   Input<PerSpinField> per_spin{this, "per_spin",
-                               "per-spin theta_deg at t_mid_s (magnetometer.per_spin_elliptic)"};
+                               "per-spin theta_deg at t_mid_s (magnetometer.per_spin_elliptic)",
+                               coning::series_columns()};
   Input<ConingParameters> parameters{
       this, "parameters", "coning parameters (magnetometer.coning_fit or coning_extrema)"};
   // |cos theta / R| > 1 (theta closer to the coning center's axis than rho allows): the row is
