@@ -4,8 +4,9 @@
 //
 // Drift correction (first order). The inversion assumes a steady field; a field drifting at
 // dBg/dt, dtheta/dt biases the result. For each spin the rates are estimated from the raw
-// results of the nearest good spins (central difference when both sides exist within
-// `drift_max_gap_spins`, one-sided otherwise; none: flag drift_uncorrected). The bias is then
+// results of the adjacent good spins (central difference when both sides exist within
+// `drift_max_gap_spins`, one-sided otherwise; none: flag drift_uncorrected), chosen from the
+// flags before the drift pass (drift_neighbours.hpp). The bias is then
 // computed with the exact no-coning forward model: RLCD counts (unfloored) are generated for
 // a spin with the same period and duty cycle whose field drifts linearly at those rates through
 // the raw (Bg, theta) at the midpoint; their inversion minus the raw result is the bias, which
@@ -15,6 +16,7 @@
 #include <numbers>
 #include <optional>
 
+#include "drift_neighbours.hpp"
 #include "larmor/flight/flight.hpp"
 #include "larmor/physics/inversion.hpp"
 #include "larmor/physics/magnetometer.hpp"
@@ -160,19 +162,16 @@ void PerSpinElliptic::choose_branches(std::vector<Raw>& raw,
 void PerSpinElliptic::run(StageContext& context) {
   const auto& input = spins.get();
   const auto& magnetometer = flight->require_magnetometer();
-  if (!input.has_column("t1_s"))
-    throw DataError(
-        "input 'spins' has no t1_s column (payload time): feed it through "
-        "magnetometer.light_time first");
   const double gamma_deg = gamma.get().value_or(magnetometer.bias.gamma_deg);
   const physics::InversionSetup setup{magnetometer.f_R_Hz, magnetometer.K_Hz_per_nT,
                                       B0.get().value_or(magnetometer.bias.B0_nT),
                                       gamma_deg * degree};
 
-  const auto spin = input.integers("spin");
-  const auto t1 = input.doubles("t1_s");
-  const auto R1 = input.integers("R1"), R2 = input.integers("R2");
-  const auto C1 = input.integers("C1"), C2 = input.integers("C2");
+  using In = TimedSpinCounts;
+  const auto spin = input[In::spin];
+  const auto t1 = input[In::t1_s];
+  const auto R1 = input[In::R1], R2 = input[In::R2];
+  const auto C1 = input[In::C1], C2 = input[In::C2];
   const auto in_flags = input.flags();
 
   std::vector<Raw> raw;
@@ -212,17 +211,17 @@ void PerSpinElliptic::run(StageContext& context) {
     theta[i] = raw[i].theta;
   }
   if (drift_correction()) {
-    auto usable = [&](std::size_t j) {
-      return flags[j] == 0 || flags[j] == per_spin_flag::branch_jump;
-    };
+    std::vector<bool> usable(raw.size());
+    std::vector<std::int64_t> spin_number(raw.size());
+    for (std::size_t j = 0; j < raw.size(); ++j) {
+      usable[j] = (flags[j] & ~per_spin_flag::branch_jump) == 0;
+      spin_number[j] = raw[j].spin;
+    }
+    const auto neighbours = drift_neighbours(spin_number, usable, drift_max_gap());
     std::size_t uncorrected = 0;
     for (std::size_t i = 0; i < raw.size(); ++i) {
-      if (!usable(i)) continue;
-      std::optional<std::size_t> before, after;
-      if (i > 0 && usable(i - 1) && raw[i].spin - raw[i - 1].spin <= drift_max_gap())
-        before = i - 1;
-      if (i + 1 < raw.size() && usable(i + 1) && raw[i + 1].spin - raw[i].spin <= drift_max_gap())
-        after = i + 1;
+      if (!usable[i]) continue;
+      const auto [before, after] = neighbours[i];
       if (!before && !after) {
         flags[i] |= per_spin_flag::drift_uncorrected;
         ++uncorrected;
@@ -271,14 +270,15 @@ void PerSpinElliptic::run(StageContext& context) {
   }
   context.info("{} spins inverted, {} without a solution, drift correction {}", out_spin.size(),
                failed, drift_correction() ? "on" : "off");
-  auto product = std::make_shared<PerSpinField>();
-  product->add_column("spin", "", std::move(out_spin));
-  product->add_column("t_max_s", "s", std::move(out_t_max));
-  product->add_column("t_mid_s", "s", std::move(out_t_mid));
-  product->add_column("period_s", "s", std::move(out_period));
-  product->add_column("Bg_nT", "nT", std::move(out_Bg));
-  product->add_column("theta_deg", "deg", std::move(out_theta));
-  product->add_column("branch", "", std::move(out_branch));
+  using Out = PerSpinField;
+  auto product = per_spin.make();
+  product->set(Out::spin, std::move(out_spin));
+  product->set(Out::t_max_s, std::move(out_t_max));
+  product->set(Out::t_mid_s, std::move(out_t_mid));
+  product->set(Out::period_s, std::move(out_period));
+  product->set(Out::Bg_nT, std::move(out_Bg));
+  product->set(Out::theta_deg, std::move(out_theta));
+  product->set(Out::branch, std::move(out_branch));
   product->set_flags(std::move(out_flags));
   product->always_write_flags = true;
   product->metadata["B0_nT"] = fmt::format("{}", setup.B0_nT);
