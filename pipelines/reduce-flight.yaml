@@ -41,8 +41,23 @@ stages:
     use: magnetometer.approximation_error
   bias:
     use: magnetometer.bias_sensitivity
+
+  # --- The summary: every family's quantities, truth and scores, paired by quantity and time
+  truth:  # the simulator's truth as quantities (no rows for a real flight)
+    use: report.truth_quantities
+    with: { times_s: "200" }
+    in: { truth_spins: flight.truth_spins }
+  scores:  # the per-spin field and the spin fit against truth
+    use: report.per_spin_scores
+    in: { per_spin: per_spin.per_spin, spin_fit: spin.spin_fit, truth_spins: flight.truth_spins }
+  # BRIDGE until the magnetometer stages have `quantities` outputs: then this stage goes and the
+  # summary reads [truth.quantities, scores.quantities, extrema.quantities, coning.quantities,
+  # theta_c.quantities, center.quantities, spin.quantities].
+  magnetometer:
+    use: report.legacy_magnetometer_quantities
+    in: { coning: coning.parameters, theta_c_fit: theta_c.fit, spin_fit: spin.spin_fit,
+          rotation_angles: spin.rotation_angles, center: center.center }
   summary:
     use: report.summary
-    in: { per_spin: per_spin.per_spin, truth_spins: flight.truth_spins, coning: coning.parameters,
-          theta_c_fit: theta_c.fit, spin_fit: spin.spin_fit,
-          rotation_angles: spin.rotation_angles, center: center.center }
+    # no reference file: a flight that is not 1978 has no thesis column
+    in: { quantities: [truth.quantities, scores.quantities, magnetometer.quantities] }

@@ -44,4 +44,4 @@ add_test(NAME cli_simulates_and_reduces_a_flight_folder
           _ $<TARGET_FILE:larmor> ${CMAKE_CURRENT_BINARY_DIR}/simulated-flight
           ${PROJECT_SOURCE_DIR}/pipelines/reduce-flight.yaml)
 set_tests_properties(cli_simulates_and_reduces_a_flight_folder PROPERTIES
-  PASS_REGULAR_EXPRESSION "per-spin Bg RMS error vs midpoint truth +nT +0 +0\\.[0-9]")
+  PASS_REGULAR_EXPRESSION "Bg_rms_vs_truth +nT +report\\.per_spin_scores +measured +0\\.[0-9]+ +0 +0\\.[0-9]")

@@ -47,41 +47,74 @@ fs::path run(const std::string& pipeline,
   return options.run_folder;
 }
 
-// summary.summary.csv: quantity -> {truth, reduced, thesis, reduced - truth}.
-std::map<std::string, std::array<double, 4>> summary_of(const fs::path& folder) {
-  const auto doc = read_csv(folder / "summary.summary.csv");
-  std::map<std::string, std::array<double, 4>> rows;
-  const auto number = [](const std::string& text) {
-    return text.empty() ? std::nan("") : std::stod(text);
-  };
-  for (const auto& row : doc.rows)
-    rows[row.fields[0]] = {number(row.fields[2]), number(row.fields[3]), number(row.fields[4]),
-                           number(row.fields[5])};
-  return rows;
-}
+// summary.summary.csv: one row per quantity, time and source.
+struct SummaryRow {
+  double truth, value, reference, value_minus_truth;
+};
+class SummaryFile {
+ public:
+  explicit SummaryFile(const fs::path& folder) : doc_(read_csv(folder / "summary.summary.csv")) {}
+  // The row of `quantity` at `t_s` (NaN: untimed) from `source`; with source "", its only
+  // row. A missing or ambiguous row fails the test.
+  [[nodiscard]] SummaryRow at(const std::string& quantity,
+                              double t_s = std::nan(""),
+                              const std::string& source = "") const {
+    const auto column = [&](const char* name) { return doc_.require_column(name); };
+    const auto number = [](const std::string& text) {
+      return text.empty() ? std::nan("") : std::stod(text);
+    };
+    std::vector<SummaryRow> found;
+    for (const auto& row : doc_.rows) {
+      const double t = number(row.fields[column("t_s")]);
+      const auto& from = row.fields[column("source")];
+      if (row.fields[column("quantity")] != quantity) continue;
+      if (std::isnan(t_s) ? !std::isnan(t) : !(std::abs(t - t_s) < 1e-6)) continue;
+      if (!source.empty() && from != source) continue;
+      found.push_back({number(row.fields[column("truth")]), number(row.fields[column("value")]),
+                       number(row.fields[column("reference")]),
+                       number(row.fields[column("value_minus_truth")])});
+    }
+    if (found.size() != 1)
+      throw std::runtime_error(quantity + ": " + std::to_string(found.size()) + " summary rows");
+    return found.front();
+  }
+  void print() const {
+    for (const auto& row : doc_.rows) {
+      for (const auto& field : row.fields) std::cout << field << ",";
+      std::cout << "\n";
+    }
+  }
+
+ private:
+  CsvDocument doc_;
+};
 
 // One test, so the pipeline runs once per process (ctest runs each test in a process of its
 // own, and the sanitizer build is slow); each bound is its own assertion with its message.
 TEST(PokerFlat1978, ReductionRecoversTheStarSensorAttitudeWithinTheIssueBounds) {
   const auto folder = run("poker-flat-1978.yaml", {}, "poker-flat");
-  const auto summary = summary_of(folder);
-  for (const auto& [quantity, values] : summary)
-    std::cout << quantity << ": truth " << values[0] << ", reduced " << values[1]
-              << ", reduced - truth " << values[3] << "\n";
-  const auto row = [&](const std::string& quantity) { return summary.at(quantity); };
+  const SummaryFile summary(folder);
+  summary.print();
 
-  EXPECT_NEAR(row("omega_c")[0], 44.32, 1e-6);  // truth is the star sensor's value
-  EXPECT_LE(std::abs(row("omega_c")[3]), 0.01) << "omega_c";
-  EXPECT_LE(std::abs(row("rho(0 s)")[3]), 0.01) << "rho";
-  EXPECT_LE(row("per-spin Bg RMS error vs midpoint truth")[1], 2.0);
-  EXPECT_LE(row("per-spin theta RMS error vs midpoint truth")[1], 0.03);
-  EXPECT_LE(row("max |omega_s fit - truth| over 100-450 s")[1], 0.02);
+  EXPECT_NEAR(summary.at("omega_c").truth, 44.32, 1e-6);  // truth is the star sensor's value
+  EXPECT_LE(std::abs(summary.at("omega_c").value_minus_truth), 0.01) << "omega_c";
+  EXPECT_LE(
+      std::abs(summary.at("rho_0", std::nan(""), "magnetometer.coning_fit").value_minus_truth),
+      0.01)
+      << "rho";
+  EXPECT_LE(summary.at("Bg_rms_vs_truth").value, 2.0);
+  EXPECT_LE(summary.at("theta_rms_vs_truth").value, 0.03);
+  EXPECT_LE(summary.at("omega_s_fit_max_error").value, 0.02);
+  // The thesis's values, each at its own time (pipelines/references/thesis-1978.yaml).
+  EXPECT_DOUBLE_EQ(summary.at("CRA", 200).reference, 345.32);
+  EXPECT_DOUBLE_EQ(summary.at("RA_C", 90).reference, 251.84);
 
   // The thesis's magnetometer-only C was about 3 deg from the star sensor's; ours must do
   // no worse (the figure itself is reported in the closing note).
   using units::degree;
-  const double ra = row("RA of C (200 s)")[1] * degree, de = row("DE of C (200 s)")[1] * degree;
-  const double ra0 = row("RA of C (200 s)")[0] * degree, de0 = row("DE of C (200 s)")[0] * degree;
+  const auto ra_row = summary.at("RA_C", 200), de_row = summary.at("DE_C", 200);
+  const double ra = ra_row.value * degree, de = de_row.value * degree;
+  const double ra0 = ra_row.truth * degree, de0 = de_row.truth * degree;
   const double cosine =
       std::sin(de) * std::sin(de0) + std::cos(de) * std::cos(de0) * std::cos(ra - ra0);
   const double center_error_deg = std::acos(std::min(1.0, cosine)) / degree;
@@ -117,13 +150,15 @@ TEST(Rice1984Scenario, CeresConingFitRecoversLargeSlowConing) {
           {"scenario.scenario=" + (kPipelines / "scenarios/rice-rho3.yaml").string(),
            "flight.scenario=" + (kPipelines / "scenarios/rice-rho3.yaml").string()},
           "rice");
-  const auto summary = summary_of(folder);
-  std::cout << "rho = 3 deg scenario: omega_c error " << summary.at("omega_c")[3]
-            << " deg/s, rho error " << summary.at("rho(0 s)")[3] << " deg\n";
-  EXPECT_NEAR(summary.at("omega_c")[0], 9.0, 1e-6);
-  EXPECT_NEAR(summary.at("rho(0 s)")[0], 3.0, 1e-6);
-  EXPECT_LE(std::abs(summary.at("omega_c")[3]), 0.1);
-  EXPECT_LE(std::abs(summary.at("rho(0 s)")[3]), 0.05);
+  const SummaryFile summary(folder);
+  const auto omega_c = summary.at("omega_c");
+  const auto rho = summary.at("rho_0", std::nan(""), "magnetometer.coning_fit");
+  std::cout << "rho = 3 deg scenario: omega_c error " << omega_c.value_minus_truth
+            << " deg/s, rho error " << rho.value_minus_truth << " deg\n";
+  EXPECT_NEAR(omega_c.truth, 9.0, 1e-6);
+  EXPECT_NEAR(rho.truth, 3.0, 1e-6);
+  EXPECT_LE(std::abs(omega_c.value_minus_truth), 0.1);
+  EXPECT_LE(std::abs(rho.value_minus_truth), 0.05);
   fs::remove_all(folder);
 }
 
@@ -135,9 +170,11 @@ TEST(ReduceFlight, BadTelemetryRowsAreExcludedAndTheFlightStillReduces) {
   const std::string text((std::istreambuf_iterator<char>(log)), std::istreambuf_iterator<char>());
   EXPECT_NE(text.find("146 spins read, 144 usable, 2 flagged"), std::string::npos) << text;
   EXPECT_NE(text.find("duplicated spin"), std::string::npos);
-  const auto summary = summary_of(folder);
-  EXPECT_LE(summary.at("per-spin Bg RMS error vs midpoint truth")[1], 2.0);
-  EXPECT_LE(std::abs(summary.at("omega_c")[3]), 0.05);
+  const SummaryFile summary(folder);
+  EXPECT_LE(summary.at("Bg_rms_vs_truth").value, 2.0);
+  EXPECT_LE(std::abs(summary.at("omega_c").value_minus_truth), 0.05);
+  // reduce-flight.yaml names no reference file: no thesis column for a flight that is not 1978.
+  EXPECT_TRUE(std::isnan(summary.at("omega_c").reference));
   fs::remove_all(folder);
 }
 

@@ -1,52 +1,296 @@
-// report.summary: truth derived from the simulator's per-spin table, the reduced values and
-// the thesis's, and their differences, on the example flight's truth with reduced tables
-// offset by known amounts.
+// The report plugin: report.summary pairs any number of Quantities tables by quantity and time
+// (hand-made tables with known values), takes reference values from a YAML file (the thesis's,
+// and bad files with their file:line), and report.truth_quantities / report.per_spin_scores
+// give the example flight's truth and scores (its attitude is the 1978 star-sensor one,
+// physics.md sec. 5, with the per-spin values offset by known amounts).
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cmath>
+#include <filesystem>
+#include <fstream>
 
 #include "harness.hpp"
 #include "larmor/flight/flight.hpp"
+#include "larmor/flight/quantities.hpp"
 
+namespace fs = std::filesystem;
 using namespace larmor;
 
 namespace {
 
-std::shared_ptr<Table> one_row(const std::vector<std::pair<std::string, double>>& cells) {
-  auto table = std::make_shared<Table>();
-  for (const auto& [name, value] : cells) table->add_column(name, "", std::vector<double>{value});
-  return table;
-}
+const fs::path kThesis =
+    fs::path(LARMOR_EXAMPLE_FLIGHT_DIR).parent_path().parent_path().parent_path() /
+    "pipelines/references/thesis-1978.yaml";
 
-struct SummaryRows {
-  std::map<std::string, std::array<std::string, 5>> by_quantity;  // truth reduced thesis diffs
+// One summary row as text-free numbers; NaN for an empty cell.
+struct SummaryRow {
+  std::string source, status, unit;
+  double t_s, value, sigma, limit, truth, value_minus_truth, reference, reference_minus_truth;
 };
 
-SummaryRows run_summary(const harness::Products& inputs) {
-  harness::RecordingContext context;
-  const auto out = harness::run_stage("report.summary", {}, inputs, context);
-  const auto& table = harness::product<Table>(out, "summary");
-  SummaryRows rows;
+std::vector<SummaryRow> rows_of(const Table& table) {
+  std::vector<SummaryRow> rows;
   for (std::size_t i = 0; i < table.rows(); ++i)
-    rows.by_quantity[table.strings("quantity")[i]] = {
-        table.strings("truth")[i], table.strings("reduced")[i], table.strings("thesis")[i],
-        table.strings("reduced_minus_truth")[i], table.strings("thesis_minus_truth")[i]};
+    rows.push_back({table.strings("source")[i], table.strings("status")[i],
+                    table.strings("unit")[i], table.doubles("t_s")[i], table.doubles("value")[i],
+                    table.doubles("sigma")[i], table.doubles("limit")[i], table.doubles("truth")[i],
+                    table.doubles("value_minus_truth")[i], table.doubles("reference")[i],
+                    table.doubles("reference_minus_truth")[i]});
   return rows;
 }
 
-TEST(Summary, TruthComesFromTheSimulatorTableAndDifferencesAreReducedMinusTruth) {
+struct Summary {
+  std::shared_ptr<const Table> table;
+  std::vector<std::string> quantity;
+  std::vector<SummaryRow> rows;
+  // The rows of one quantity at one time (NaN: untimed), in output order.
+  [[nodiscard]] std::vector<SummaryRow> at(const std::string& name, double t_s = no_value) const {
+    std::vector<SummaryRow> out;
+    for (std::size_t i = 0; i < rows.size(); ++i)
+      if (quantity[i] == name &&
+          (std::isnan(t_s) ? std::isnan(rows[i].t_s) : std::abs(rows[i].t_s - t_s) < 1e-9))
+        out.push_back(rows[i]);
+    return out;
+  }
+};
+
+Summary run_summary(std::vector<std::shared_ptr<const Product>> tables,
+                    const std::map<std::string, std::string>& params = {}) {
   harness::RecordingContext context;
-  const auto flight = harness::run_stage("telemetry.flight_folder",
-                                         {{"path", LARMOR_EXAMPLE_FLIGHT_DIR}}, {}, context);
-  const auto& truth = harness::product<Table>(flight, "truth_spins");
-  // The example flight's attitude is the 1978 star-sensor one (physics.md sec. 5): omega_c
-  // 44.32 deg/s, rho = 0.22 + 7.4e-5 t deg, omega_s = 847.97 - 4.6e-4 (t - 200) deg/s.
-  const double t_ref = 200;
+  const auto out = harness::run_stage_with_lists("report.summary", params,
+                                                 {{"quantities", std::move(tables)}}, context);
+  Summary summary;
+  summary.table = std::dynamic_pointer_cast<const Table>(out.at("summary"));
+  const auto q = summary.table->strings("quantity");
+  summary.quantity.assign(q.begin(), q.end());
+  summary.rows = rows_of(*summary.table);
+  return summary;
+}
+
+std::shared_ptr<Quantities> truth_rows() {
+  QuantitiesBuilder truth("truth");
+  for (auto [name, value, unit, t] :
+       std::vector<std::tuple<std::string, double, std::string, double>>{
+           {"omega_c", 44.32, "deg/s", no_value},
+           {"CRA", 348.29, "deg", 200},
+           {"RA_C", 1.0, "deg", 200},
+           {"RA_C", 250.0, "deg", 90},
+           {"rho_0", 0.22, "deg", no_value}}) {
+    QuantityRow row;
+    row.quantity = name;
+    row.unit = unit;
+    row.t_s = t;
+    row.value = row.truth = value;
+    truth.add(row);
+  }
+  return truth.build();
+}
+
+TEST(Summary, PairsTwoInstrumentsRowsOfOneQuantityAndTimeWithTruth) {
+  auto magnetometer = QuantitiesBuilder("magnetometer.coning_center")
+                          .measured("omega_c", 44.30, 0.01, "deg/s")
+                          .measured("RA_C", 359.0, 0.5, "deg", 200)
+                          .measured("CRA", 347.0, no_value, "deg", 200)
+                          .measured("rho_0", 0.21, no_value, "deg")
+                          .build();
+  auto star_sensor = QuantitiesBuilder("star_sensor.kalman")
+                         .measured("omega_c", 44.325, 0.002, "deg/s")
+                         .measured("RA_C", 2.0, 0.02, "deg", 200.0000001)  // same time
+                         .build();
+  const auto summary = run_summary({truth_rows(), magnetometer, star_sensor});
+
+  const auto omega_c = summary.at("omega_c");
+  ASSERT_EQ(omega_c.size(), 2U);  // one row per instrument, truth in both
+  EXPECT_EQ(omega_c[0].source, "magnetometer.coning_center");
+  EXPECT_EQ(omega_c[1].source, "star_sensor.kalman");
+  EXPECT_DOUBLE_EQ(omega_c[0].truth, 44.32);
+  EXPECT_NEAR(omega_c[0].value_minus_truth, -0.02, 1e-12);
+  EXPECT_NEAR(omega_c[1].value_minus_truth, 0.005, 1e-12);
+  EXPECT_DOUBLE_EQ(omega_c[1].sigma, 0.002);
+  EXPECT_EQ(omega_c[0].unit, "deg/s");
+
+  // Angles are differenced across 0/360: 359 - 1 is -2 deg, 2 - 1 is +1 deg.
+  const auto ra = summary.at("RA_C", 200);
+  ASSERT_EQ(ra.size(), 2U);
+  EXPECT_NEAR(ra[0].value_minus_truth, -2.0, 1e-9);
+  EXPECT_NEAR(ra[1].value_minus_truth, 1.0, 1e-9);
+  // Truth at another time is not paired with the 200 s values; alone it is left out.
+  EXPECT_TRUE(summary.at("RA_C", 90).empty());
+  // No reference file: no reference values.
+  for (const auto& row : summary.rows) EXPECT_TRUE(std::isnan(row.reference));
+  EXPECT_EQ(summary.table->metadata.at("reference"), "none");
+  // Canonical order: omega_c before rho_0 before RA_C(90 s) before RA_C(200 s) before CRA.
+  EXPECT_EQ(summary.quantity.front(), "omega_c");
+  const auto first = [&](const std::string& name) {
+    return std::find(summary.quantity.begin(), summary.quantity.end(), name) -
+           summary.quantity.begin();
+  };
+  EXPECT_LT(first("rho_0"), first("RA_C"));
+  EXPECT_LT(first("RA_C"), first("CRA"));
+}
+
+TEST(Summary, UpperLimitsAndUndeterminedShowTheirStatusNotNumbers) {
+  auto coning = QuantitiesBuilder("magnetometer.coning_fit")
+                    .upper_limit("rho_0", 0.05, "deg")
+                    .undetermined("omega_theta", "deg/s")
+                    .build();
+  const auto summary = run_summary({truth_rows(), coning});
+  const auto rho = summary.at("rho_0");
+  ASSERT_EQ(rho.size(), 1U);
+  EXPECT_EQ(rho[0].status, "upper_limit");
+  EXPECT_DOUBLE_EQ(rho[0].limit, 0.05);
+  EXPECT_TRUE(std::isnan(rho[0].value));
+  EXPECT_TRUE(std::isnan(rho[0].value_minus_truth));
+  EXPECT_DOUBLE_EQ(rho[0].truth, 0.22);
+  const auto omega_theta = summary.at("omega_theta");
+  ASSERT_EQ(omega_theta.size(), 1U);
+  EXPECT_EQ(omega_theta[0].status, "undetermined");
+  EXPECT_TRUE(std::isnan(omega_theta[0].value));
+  EXPECT_TRUE(std::isnan(omega_theta[0].limit));
+}
+
+TEST(Summary, OneQuantityInTwoUnitsIsAnErrorNamingTheInput) {
+  QuantityRow row;
+  row.quantity = "my_family_count";
+  row.unit = "s";
+  row.value = 1;
+  auto a = QuantitiesBuilder("a").add(row).build();
+  row.unit = "min";
+  auto b = QuantitiesBuilder("b").add(row).build();
+  try {
+    run_summary({a, b});
+    FAIL() << "expected a DataError";
+  } catch (const DataError& e) {
+    EXPECT_NE(std::string(e.what()).find("quantities[1]: my_family_count is in min"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
+TEST(Summary, ThesisReferenceValuesKeepTheirOwnTimes) {
+  auto spin = QuantitiesBuilder("magnetometer.spin_phase")
+                  .measured("CRA", 346.66, no_value, "deg", 200)
+                  .measured("RA_C", 246.56, no_value, "deg", 200)
+                  .build();
+  const auto summary = run_summary({truth_rows(), spin}, {{"references", kThesis.string()}});
+  const auto cra = summary.at("CRA", 200);
+  ASSERT_EQ(cra.size(), 1U);
+  EXPECT_DOUBLE_EQ(cra[0].reference, 345.32);
+  EXPECT_NEAR(cra[0].reference_minus_truth, 345.32 - 348.29, 1e-9);
+  EXPECT_NEAR(cra[0].value_minus_truth, 346.66 - 348.29, 1e-9);
+  // The thesis's C is at 90 s (physics.md sec. 4.6): not beside the 200 s value.
+  EXPECT_TRUE(std::isnan(summary.at("RA_C", 200)[0].reference));
+  const auto ra_90 = summary.at("RA_C", 90);
+  ASSERT_EQ(ra_90.size(), 1U);
+  EXPECT_TRUE(ra_90[0].source.empty());  // nothing measured at 90 s
+  EXPECT_TRUE(std::isnan(ra_90[0].value));
+  EXPECT_DOUBLE_EQ(ra_90[0].truth, 250.0);
+  EXPECT_DOUBLE_EQ(ra_90[0].reference, 251.84);
+  EXPECT_NEAR(ra_90[0].reference_minus_truth, 251.84 - 250.0, 1e-9);
+  // The thesis's omega_s is eq. 3-8 at 200 s; omega_c carries its sigma in the file.
+  EXPECT_NEAR(summary.at("omega_s", 200)[0].reference, 848.079 - 0.5999e-3 * 200 + 0.24e-6 * 4e4,
+              1e-9);
+  EXPECT_DOUBLE_EQ(summary.at("omega_c")[0].reference, 44.25);
+  EXPECT_NE(summary.table->metadata.at("reference").find("thesis-1978"), std::string::npos);
+}
+
+// A reference file with `content`; the summary's error message.
+std::string reference_error(const std::string& content) {
+  const auto file =
+      fs::temp_directory_path() / ("larmor-references-" + std::to_string(::getpid()) + ".yaml");
+  std::ofstream(file) << content;
+  std::string message;
+  try {
+    run_summary({truth_rows()}, {{"references", file.string()}});
+  } catch (const DataError& e) {
+    message = e.what();
+  }
+  fs::remove(file);
+  return message;
+}
+
+TEST(Summary, BadReferenceFilesNameFileLineAndWhatWasExpected) {
+  const std::string head = "larmor_references: 1\nname: bad\nvalues:\n";
+  const auto expect = [](const std::string& message, const std::string& where,
+                         const std::string& what) {
+    EXPECT_NE(message.find(where), std::string::npos) << message;
+    EXPECT_NE(message.find(what), std::string::npos) << message;
+  };
+  expect(reference_error(head + "  - { quantity: omega_c, unit: rad/s, value: 1 }\n"),
+         ".yaml:4:", "omega_c is given in rad/s, expected deg/s");
+  expect(reference_error(head + "  - { quantity: CRA, unit: deg, value: 1 }\n"),
+         ".yaml:4:", "CRA refers to a time: give t_s");
+  expect(reference_error(head + "  - { quantity: rho_0, unit: deg, value: high }\n"),
+         ".yaml:4:", "'value' must be a number, got 'high'");
+  expect(reference_error(head + "  - { quantity: rho_0, unit: deg, valeu: 1 }\n"),
+         ".yaml:4:", "unknown key 'valeu', expected one of: quantity, t_s, unit, value, sigma");
+  expect(reference_error(head + "  - { quantity: rho_0, unit: deg, value: 1\n"),
+         ".yaml:", "not valid YAML");
+  expect(reference_error("larmor_references: 2\nname: x\nvalues: []\n"),
+         ".yaml:1:", "larmor_references must be 1");
+}
+
+// The example flight's truth table, through the telemetry reader.
+std::shared_ptr<const Product> example_truth() {
+  harness::RecordingContext context;
+  return harness::run_stage("telemetry.flight_folder", {{"path", LARMOR_EXAMPLE_FLIGHT_DIR}}, {},
+                            context)
+      .at("truth_spins");
+}
+
+TEST(TruthQuantities, GiveTheStarSensorAttitudeOfTheExampleFlight) {
+  harness::RecordingContext context;
+  const auto out = harness::run_stage("report.truth_quantities", {{"times_s", "90, 200"}},
+                                      {{"truth_spins", example_truth()}}, context);
+  const auto& q = harness::product<Quantities>(out, "quantities");
+  const auto value = [&](const std::string& name, double t_s) {
+    for (std::size_t i = 0; i < q.rows(); ++i)
+      if (q[Quantities::quantity][i] == name &&
+          (std::isnan(t_s) ? std::isnan(q[Quantities::t_s][i]) : q[Quantities::t_s][i] == t_s)) {
+        EXPECT_EQ(q[Quantities::source][i], "truth");
+        EXPECT_EQ(q[Quantities::truth][i], q[Quantities::value][i]);
+        return q[Quantities::value][i];
+      }
+    ADD_FAILURE() << "no truth row " << name << " at " << t_s;
+    return no_value;
+  };
+  // physics.md sec. 5: omega_c 44.32 deg/s, rho = 0.22 + 7.4e-5 t deg, CRA(200) 348.29 deg,
+  // SRA(200) 135.72 deg, omega_s = 847.97 - 4.6e-4 (t - 200) deg/s, RA/DE of C linear in t.
+  EXPECT_NEAR(value("omega_c", no_value), 44.32, 1e-3);
+  EXPECT_NEAR(value("rho_0", no_value), 0.22, 1e-4);
+  EXPECT_NEAR(value("rho_rate", no_value), 7.4e-5, 2e-6);
+  EXPECT_NEAR(value("CRA", 200), 348.29, 1e-3);
+  EXPECT_NEAR(value("SRA", 200), 135.72, 1e-3);
+  EXPECT_NEAR(value("CRA_plus_SRA", 200), 348.29 + 135.72 - 360, 2e-3);
+  EXPECT_NEAR(value("omega_s", 200), 847.97, 1e-3);
+  EXPECT_NEAR(value("omega_s", 90), 847.97 + 4.6e-4 * 110, 1e-3);
+  EXPECT_NEAR(value("omega_s_plus_omega_c", 200), 847.97 + 44.32, 2e-3);
+  EXPECT_NEAR(value("RA_C", 90), 243.75 - 1.72e-4 * 90, 1e-4);
+  EXPECT_NEAR(value("DE_C", 200), 73.30 - 1.49e-4 * 200, 1e-4);
+}
+
+TEST(TruthQuantities, ARealFlightHasNoTruthRowsAndBadTimesAreNamed) {
+  harness::RecordingContext context;
+  const auto out = harness::run_stage("report.truth_quantities", {},
+                                      {{"truth_spins", std::make_shared<TruthSpins>()}}, context);
+  EXPECT_EQ(harness::product<Quantities>(out, "quantities").rows(), 0U);
+  try {
+    harness::run_stage("report.truth_quantities", {{"times_s", "90, 2OO"}},
+                       {{"truth_spins", example_truth()}}, context);
+    FAIL() << "expected a DataError";
+  } catch (const DataError& e) {
+    EXPECT_NE(std::string(e.what()).find("times_s: '2OO' is not a time"), std::string::npos)
+        << e.what();
+  }
+}
+
+TEST(PerSpinScores, ScoreThePerSpinFieldAndTheSpinFitAgainstTruth) {
+  const auto truth_product = example_truth();
+  const auto& truth = dynamic_cast<const Table&>(*truth_product);
   auto per_spin = std::make_shared<PerSpinField>();
-  per_spin->add_column(
-      "spin", "",
-      std::vector<std::int64_t>(truth.integers("spin").begin(), truth.integers("spin").end()));
+  const auto spin = truth.integers("spin");
   std::vector<double> Bg(truth.doubles("Bg_mid_nT").begin(), truth.doubles("Bg_mid_nT").end());
   std::vector<double> theta(truth.doubles("theta_mid_deg").begin(),
                             truth.doubles("theta_mid_deg").end());
@@ -54,48 +298,23 @@ TEST(Summary, TruthComesFromTheSimulatorTableAndDifferencesAreReducedMinusTruth)
     Bg[i] += (i % 2 == 0 ? 1.0 : -1.0);  // RMS error exactly 1 nT
     theta[i] += 0.02;                    // and 0.02 deg
   }
-  per_spin->add_column("Bg_nT", "nT", Bg).add_column("theta_deg", "deg", theta);
-
-  const auto rows =
-      run_summary({{"per_spin", per_spin},
-                   {"truth_spins", flight.at("truth_spins")},
-                   {"coning", one_row({{"omega_c_deg_per_s", 44.33}, {"rho_deg", 0.22}})},
-                   {"spin_fit", one_row({{"omega_s_a0_deg_per_s", 847.97 + 4.6e-4 * t_ref},
-                                         {"omega_s_a1_deg_per_s2", -4.6e-4}})}});
-  auto number = [](const std::string& text) { return std::stod(text); };
-  const auto& omega_c = rows.by_quantity.at("omega_c");
-  EXPECT_NEAR(number(omega_c[0]), 44.32, 1e-3);
-  EXPECT_NEAR(number(omega_c[3]), 0.01, 1e-3);
-  EXPECT_NEAR(number(omega_c[4]), 44.25 - 44.32, 1e-3);
-  EXPECT_NEAR(number(rows.by_quantity.at("rho(0 s)")[0]), 0.22, 1e-4);
-  EXPECT_NEAR(number(rows.by_quantity.at("rho rate")[0]), 7.4e-5, 2e-6);
-  EXPECT_NEAR(number(rows.by_quantity.at("omega_s(200 s)")[0]), 847.97, 1e-3);
-  EXPECT_LT(number(rows.by_quantity.at("max |omega_s fit - truth| over 100-450 s")[1]), 1e-3);
-  EXPECT_NEAR(number(rows.by_quantity.at("CRA(200 s)")[0]), 348.29, 1e-3);
-  EXPECT_NEAR(number(rows.by_quantity.at("SRA(200 s)")[0]), 135.72, 1e-3);
-  EXPECT_NEAR(number(rows.by_quantity.at("RA of C (200 s)")[0]), 243.75 - 1.72e-4 * t_ref, 1e-4);
-  EXPECT_NEAR(number(rows.by_quantity.at("DE of C (200 s)")[0]), 73.30 - 1.49e-4 * t_ref, 1e-4);
-  EXPECT_NEAR(number(rows.by_quantity.at("per-spin Bg RMS error vs midpoint truth")[1]), 1.0, 1e-9);
-  EXPECT_NEAR(number(rows.by_quantity.at("per-spin theta RMS error vs midpoint truth")[1]), 0.02,
-              1e-9);
-  // Not reduced here: the row keeps truth and thesis and leaves the reduced value empty.
-  EXPECT_TRUE(rows.by_quantity.at("CRA(200 s)")[1].empty());
-  EXPECT_NEAR(number(rows.by_quantity.at("CRA(200 s)")[4]), 345.32 - 348.29, 1e-3);
-}
-
-TEST(Summary, WithoutTruthKeepsReducedAndThesisValues) {
-  auto per_spin = std::make_shared<PerSpinField>();
-  per_spin->add_column("spin", "", std::vector<std::int64_t>{0, 1})
-      .add_column("Bg_nT", "nT", std::vector<double>{1, 2})
-      .add_column("theta_deg", "deg", std::vector<double>{1, 2});
-  const auto rows = run_summary({{"per_spin", per_spin},
-                                 {"truth_spins", std::make_shared<Table>()},
-                                 {"center", one_row({{"RA_deg", 359.0}, {"DE_deg", 75.0}})}});
-  const auto& ra = rows.by_quantity.at("RA of C (200 s)");
-  EXPECT_TRUE(ra[0].empty());
-  EXPECT_EQ(ra[1], "359");
-  EXPECT_EQ(ra[2], "251.84");
-  EXPECT_EQ(rows.by_quantity.count("per-spin Bg RMS error vs midpoint truth"), 0U);
+  per_spin->set(PerSpinField::spin, std::vector<std::int64_t>(spin.begin(), spin.end()))
+      .set(PerSpinField::Bg_nT, std::move(Bg))
+      .set(PerSpinField::theta_deg, std::move(theta));
+  // The true omega_s(t) = 847.97 - 4.6e-4 (t - 200), offset by 0.01 deg/s.
+  auto spin_fit = std::make_shared<Table>();
+  spin_fit->add_column("omega_s_a0_deg_per_s", "deg/s", std::vector<double>{847.97 + 0.092 + 0.01})
+      .add_column("omega_s_a1_deg_per_s2", "deg/s^2", std::vector<double>{-4.6e-4});
+  harness::RecordingContext context;
+  const auto out = harness::run_stage(
+      "report.per_spin_scores", {},
+      {{"per_spin", per_spin}, {"spin_fit", spin_fit}, {"truth_spins", truth_product}}, context);
+  const auto summary = run_summary({out.at("quantities")});
+  EXPECT_NEAR(summary.at("Bg_rms_vs_truth")[0].value, 1.0, 1e-9);
+  EXPECT_NEAR(summary.at("theta_rms_vs_truth")[0].value, 0.02, 1e-9);
+  EXPECT_NEAR(summary.at("omega_s_fit_max_error")[0].value, 0.01, 1e-3);
+  EXPECT_DOUBLE_EQ(summary.at("Bg_rms_vs_truth")[0].truth, 0.0);
+  EXPECT_NEAR(summary.at("Bg_rms_vs_truth")[0].value_minus_truth, 1.0, 1e-9);
 }
 
 }  // namespace

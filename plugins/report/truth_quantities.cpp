@@ -1,0 +1,72 @@
+// report.truth_quantities: the canonical quantities of a simulated flight from its per-spin
+// truth table (formats.md truth_spins.csv), as rows with source `truth`, so that the summary
+// puts them beside every instrument's values. A real flight has no truth: no rows.
+
+#include <sstream>
+
+#include "larmor/flight/quantities.hpp"
+#include "larmor/sdk.hpp"
+#include "truth.hpp"
+#include "truth_input.hpp"
+
+namespace larmor::report {
+
+class TruthQuantities final : public Stage {
+ public:
+  Input<Table> truth_spins{this, "truth_spins",
+                           "simulator truth per spin (TruthSpins); no rows for a real flight"};
+  Output<Quantities> quantities{this, "quantities",
+                                "canonical truth quantities, source truth, value = truth"};
+  Param<std::string> times{this,
+                           {.name = "times_s",
+                            .unit = "s",
+                            .doc = "flight times of the timed quantities (CRA, SRA, RA_C, ...), "
+                                   "separated by commas or spaces",
+                            .default_value = std::string("200")}};
+
+  void run(StageContext& context) override;
+};
+
+namespace {
+
+// "90, 200" -> {90, 200}; anything else names the parameter and the bad entry.
+std::vector<double> parse_times(const std::string& text) {
+  std::string spaced = text;
+  for (char& c : spaced)
+    if (c == ',') c = ' ';
+  std::istringstream in(spaced);
+  std::vector<double> out;
+  std::string word;
+  while (in >> word) {
+    std::size_t used = 0;
+    double value = 0;
+    try {
+      value = std::stod(word, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (used != word.size() || !std::isfinite(value))
+      throw DataError(fmt::format("parameter times_s: '{}' is not a time in seconds", word));
+    out.push_back(value);
+  }
+  return out;
+}
+
+}  // namespace
+
+void TruthQuantities::run(StageContext& context) {
+  const auto at = parse_times(times());
+  const auto truth = as_truth_spins(truth_spins.get());
+  auto rows = truth_quantities(*truth, at);
+  if (rows->rows() == 0)
+    context.info("no simulator truth ({} spins): no truth quantities", truth->rows());
+  else
+    context.info("{} truth quantities from {} spins", rows->rows(), truth->rows());
+  quantities.put(std::move(rows));
+}
+
+}  // namespace larmor::report
+
+LARMOR_STAGE(larmor::report::TruthQuantities,
+             "report.truth_quantities",
+             "The canonical truth quantities of a simulated flight from its per-spin truth");
