@@ -16,3 +16,6 @@ gtest_discover_tests(test_physics DISCOVERY_TIMEOUT 60)
 add_executable(test_core test_core.cpp)
 target_link_libraries(test_core PRIVATE larmor_flight GTest::gtest_main)
 gtest_discover_tests(test_core)
+
+# The examples of sdk/README.md (the stage author's page)
+add_subdirectory(examples)

@@ -2,7 +2,8 @@
 //
 // A stage declares its ports and parameters as members, so `larmor describe` and `larmor
 // validate` know them without running anything; run() then reads the inputs and parameters and
-// puts every output.
+// puts every output. How to declare schemas, optional inputs, parameter groups and rows for
+// the summary: sdk/README.md of the Larmor checkout.
 
 #include <fmt/format.h>
 
@@ -16,12 +17,22 @@
 
 namespace larmor_template {
 
+// What `scaled` writes: whatever columns the input has (a pass-through schema declares none
+// and keeps them all, with their units and flag bits). A stage that writes columns of its own
+// lists them here (`.columns = {key, ...}`) and fills them with table->set(key, values).
+inline const larmor::Schema scaled_schema{
+    .name = "scaled table",
+    .doc = "the input's columns, one of them multiplied by factor",
+    .columns = {},
+    .flags = {},
+    .pass_through = true};
+
 class ScaleColumn final : public larmor::Stage {
  public:
   // A Table input also accepts every product derived from Table (Trajectory, SpinCounts, ...).
   larmor::Input<larmor::Table> table{this, "table", "the table to scale a column of"};
-  larmor::Output<larmor::Table> scaled{this, "scaled",
-                                       "the same table with the column multiplied by factor"};
+  larmor::Output<larmor::Table> scaled{
+      this, "scaled", "the same table with the column multiplied by factor", scaled_schema};
 
   larmor::Param<std::string> column{
       this, {.name = "column", .doc = "name of the real column to scale, e.g. height_m"}};
@@ -33,10 +44,10 @@ class ScaleColumn final : public larmor::Stage {
     const larmor::Table& input = table.get();
     require_real_column(input, column());
 
-    // Tables are immutable once handed over, so the output is a new table: every column is
-    // copied, the chosen one multiplied. It keeps its name and unit; rename it in a real stage
-    // when the factor changes the unit.
-    auto output = std::make_shared<larmor::Table>();
+    // Tables are immutable once handed over, so the output is a new table of the output's
+    // schema: every column is copied, the chosen one multiplied. It keeps its name and unit;
+    // rename it in a real stage when the factor changes the unit.
+    auto output = scaled.make();
     for (const larmor::Column& source : input.columns()) {
       larmor::Column copy = source;
       if (copy.name == column()) {
