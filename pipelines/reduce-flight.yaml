@@ -50,9 +50,10 @@ stages:
   scores:  # the per-spin field and the spin fit against truth
     use: report.per_spin_scores
     in: { per_spin: per_spin.per_spin, spin_fit: spin.spin_fit, truth_spins: flight.truth_spins }
-  # BRIDGE until the magnetometer stages have `quantities` outputs: then this stage goes and the
-  # summary reads [truth.quantities, scores.quantities, extrema.quantities, coning.quantities,
-  # theta_c.quantities, center.quantities, spin.quantities].
+  # BRIDGE until the magnetometer stages have `quantities` outputs (and center an input
+  # `coning: coning.parameters` for the inertial omega_c): then this stage goes and the summary
+  # reads [truth.quantities, scores.quantities, extrema.quantities, coning.quantities,
+  #        theta_c.quantities, center.quantities, spin.quantities].
   magnetometer:
     use: report.legacy_magnetometer_quantities
     in: { coning: coning.parameters, theta_c_fit: theta_c.fit, spin_fit: spin.spin_fit,
