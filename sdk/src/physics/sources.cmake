@@ -1,5 +1,8 @@
 # Sources of the SDK's physics part (attitude, magnetometer model, RLCD, inversion).
 set(LARMOR_SDK_PHYSICS_SOURCES
+    # larmor/flight/truth.hpp (the truth quantities of a simulated flight) fits with
+    # physics/polynomial.hpp, so it is built here rather than in libLarmorFlight.
+    src/flight/truth.cpp
     src/physics/attitude.cpp
     src/physics/elliptic.cpp
     src/physics/magnetometer.cpp
