@@ -1,5 +1,5 @@
 larmor_add_plugin(report
-  SOURCES plugin.cpp summary.cpp references.cpp truth.cpp truth_quantities.cpp
+  SOURCES plugin.cpp summary.cpp references.cpp truth_quantities.cpp
           per_spin_scores.cpp legacy_quantities.cpp
   LIBRARIES Larmor::physics yaml-cpp)
 install(TARGETS report LIBRARY DESTINATION ${LARMOR_INSTALL_PLUGIN_DIR})

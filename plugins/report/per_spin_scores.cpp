@@ -10,9 +10,9 @@
 #include "larmor/flight/flight.hpp"
 #include "larmor/flight/quantities.hpp"
 #include "larmor/flight/spin.hpp"
+#include "larmor/flight/truth.hpp"
 #include "larmor/physics/polynomial.hpp"
 #include "larmor/sdk.hpp"
-#include "truth.hpp"
 #include "truth_input.hpp"
 
 namespace larmor::report {

@@ -5,8 +5,8 @@
 #include <sstream>
 
 #include "larmor/flight/quantities.hpp"
+#include "larmor/flight/truth.hpp"
 #include "larmor/sdk.hpp"
-#include "truth.hpp"
 #include "truth_input.hpp"
 
 namespace larmor::report {

@@ -242,7 +242,7 @@ std::shared_ptr<const Product> example_truth() {
 
 TEST(TruthQuantities, GiveTheStarSensorAttitudeOfTheExampleFlight) {
   harness::RecordingContext context;
-  const auto out = harness::run_stage("report.truth_quantities", {{"times_s", "90, 200"}},
+  const auto out = harness::run_stage("report.truth_quantities", {{"times_s", "145, 150, 90"}},
                                       {{"truth_spins", example_truth()}}, context);
   const auto& q = harness::product<Quantities>(out, "quantities");
   const auto value = [&](const std::string& name, double t_s) {
@@ -257,18 +257,25 @@ TEST(TruthQuantities, GiveTheStarSensorAttitudeOfTheExampleFlight) {
     return no_value;
   };
   // physics.md sec. 5: omega_c 44.32 deg/s, rho = 0.22 + 7.4e-5 t deg, CRA(200) 348.29 deg,
-  // SRA(200) 135.72 deg, omega_s = 847.97 - 4.6e-4 (t - 200) deg/s, RA/DE of C linear in t.
+  // SRA(200) 135.72 deg, omega_s = 847.97 - 4.6e-4 (t - 200) deg/s, RA/DE of C linear in t;
+  // the example flight spans about 140-160 s, so CRA and SRA at 150 s follow by integrating
+  // the rates back from 200 s.
+  const double cra_150 = 348.29 - 44.32 * 50 + 6 * 360;
+  const double sra_150 = 135.72 - 847.97 * 50 - 4.6e-4 * 50 * 50 / 2 + 118 * 360;
   EXPECT_NEAR(value("omega_c", no_value), 44.32, 1e-3);
   EXPECT_NEAR(value("rho_0", no_value), 0.22, 1e-4);
   EXPECT_NEAR(value("rho_rate", no_value), 7.4e-5, 2e-6);
-  EXPECT_NEAR(value("CRA", 200), 348.29, 1e-3);
-  EXPECT_NEAR(value("SRA", 200), 135.72, 1e-3);
-  EXPECT_NEAR(value("CRA_plus_SRA", 200), 348.29 + 135.72 - 360, 2e-3);
-  EXPECT_NEAR(value("omega_s", 200), 847.97, 1e-3);
-  EXPECT_NEAR(value("omega_s", 90), 847.97 + 4.6e-4 * 110, 1e-3);
-  EXPECT_NEAR(value("omega_s_plus_omega_c", 200), 847.97 + 44.32, 2e-3);
-  EXPECT_NEAR(value("RA_C", 90), 243.75 - 1.72e-4 * 90, 1e-4);
-  EXPECT_NEAR(value("DE_C", 200), 73.30 - 1.49e-4 * 200, 1e-4);
+  EXPECT_NEAR(value("CRA", 150), cra_150, 1e-3);
+  EXPECT_NEAR(value("SRA", 150), sra_150, 1e-3);
+  EXPECT_NEAR(value("CRA_plus_SRA", 150), cra_150 + sra_150 - 360, 2e-3);
+  EXPECT_NEAR(value("omega_s", 150), 847.97 + 4.6e-4 * 50, 1e-3);
+  EXPECT_NEAR(value("omega_s", 145), 847.97 + 4.6e-4 * 55, 1e-3);
+  EXPECT_NEAR(value("omega_s_plus_omega_c", 150), 847.97 + 4.6e-4 * 50 + 44.32, 2e-3);
+  EXPECT_NEAR(value("RA_C", 145), 243.75 - 1.72e-4 * 145, 1e-4);
+  EXPECT_NEAR(value("DE_C", 150), 73.30 - 1.49e-4 * 150, 1e-4);
+  // 90 s is outside the truth's span: no rows at that time.
+  const auto t = q[Quantities::t_s];
+  EXPECT_EQ(std::count(t.begin(), t.end(), 90.0), 0);
 }
 
 TEST(TruthQuantities, ARealFlightHasNoTruthRowsAndBadTimesAreNamed) {
