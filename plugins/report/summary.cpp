@@ -1,10 +1,10 @@
 // report.summary: every quantity of a flight beside the others. It takes any number of
 // Quantities tables (each family's `quantities` output, the simulator's truth, scores) and
 // pairs their rows by canonical quantity and time t_s: two instruments' rows of the same
-// quantity sit together, a row with source `truth` (or a row's own truth cell) gives the truth
-// column, and a reference file (e.g. pipelines/references/thesis-1978.yaml) the reference
-// column. Upper limits and undetermined rows keep their status and show no value; a truth value
-// with nothing to compare it with is left out.
+// quantity sit together, rows with source `truth` give the truth column (a row's own truth
+// cell, where set, wins for that row), and a reference file (e.g.
+// pipelines/references/thesis-1978.yaml) the reference column. Upper limits and undetermined rows
+// keep their status and show no value; a truth value with nothing to compare it with is left out.
 
 #include <algorithm>
 #include <cmath>
@@ -151,10 +151,10 @@ void Summary::run(StageContext& context) {
     for (std::size_t i = 0; i < table.rows(); ++i) {
       auto row = row_of(table, i);
       auto& group = group_of(row, quantities.source(t));
-      if (!std::isnan(row.truth)) set_once(group.truth, row.truth, "truth", group.key);
       if (row.source == "truth") {
         ++truth_rows;
-        if (!std::isnan(row.value)) set_once(group.truth, row.value, "truth", group.key);
+        const double value = std::isnan(row.truth) ? row.value : row.truth;
+        if (!std::isnan(value)) set_once(group.truth, value, "truth", group.key);
         continue;
       }
       group.measurements.push_back(std::move(row));
@@ -191,10 +191,12 @@ void Summary::run(StageContext& context) {
     value.push_back(measured ? m->value : no_value);
     sigma.push_back(measured ? m->sigma : no_value);
     limit.push_back(m && m->status == quantity_status::upper_limit ? m->limit : no_value);
-    truth.push_back(g.truth);
-    value_minus_truth.push_back(measured ? difference(m->value, g.truth, g.unit) : no_value);
+    // A row's own truth cell (e.g. a score, whose truth is 0) wins over the truth rows'.
+    const double true_value = m && !std::isnan(m->truth) ? m->truth : g.truth;
+    truth.push_back(true_value);
+    value_minus_truth.push_back(measured ? difference(m->value, true_value, g.unit) : no_value);
     reference.push_back(g.reference);
-    reference_minus_truth.push_back(difference(g.reference, g.truth, g.unit));
+    reference_minus_truth.push_back(difference(g.reference, true_value, g.unit));
   };
   // Truth alone compares with nothing: such rows (e.g. truth at a time no instrument and no
   // reference refers to) are left out.

@@ -95,11 +95,25 @@ TEST(Summary, PairsTwoInstrumentsRowsOfOneQuantityAndTimeWithTruth) {
                           .measured("CRA", 347.0, no_value, "deg", 200)
                           .measured("rho_0", 0.21, no_value, "deg")
                           .build();
-  auto star_sensor = QuantitiesBuilder("star_sensor.kalman")
-                         .measured("omega_c", 44.325, 0.002, "deg/s")
-                         .measured("RA_C", 2.0, 0.02, "deg", 200.0000001)  // same time
-                         .build();
+  std::shared_ptr<Quantities> star_sensor;
+  // A family that knows its own truth (a simulated instrument) gives it in the row.
+  QuantityRow own;
+  own.quantity = "rho_0";
+  own.unit = "deg";
+  own.value = 0.3;
+  own.truth = 0.25;
+  own.source = "star_sensor.kalman";
+  star_sensor = QuantitiesBuilder("star_sensor.kalman")
+                    .measured("omega_c", 44.325, 0.002, "deg/s")
+                    .measured("RA_C", 2.0, 0.02, "deg", 200.0000001)  // same time
+                    .add(own)
+                    .build();
   const auto summary = run_summary({truth_rows(), magnetometer, star_sensor});
+  const auto rho = summary.at("rho_0");
+  ASSERT_EQ(rho.size(), 2U);
+  EXPECT_DOUBLE_EQ(rho[0].truth, 0.22);  // the truth rows'
+  EXPECT_DOUBLE_EQ(rho[1].truth, 0.25);  // the row's own
+  EXPECT_NEAR(rho[1].value_minus_truth, 0.05, 1e-12);
 
   const auto omega_c = summary.at("omega_c");
   ASSERT_EQ(omega_c.size(), 2U);  // one row per instrument, truth in both
