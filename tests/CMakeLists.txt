@@ -44,7 +44,7 @@ add_test(NAME cli_simulates_and_reduces_a_flight_folder
           _ $<TARGET_FILE:larmor> ${CMAKE_CURRENT_BINARY_DIR}/simulated-flight
           ${PROJECT_SOURCE_DIR}/pipelines/reduce-flight.yaml)
 set_tests_properties(cli_simulates_and_reduces_a_flight_folder PROPERTIES
-  PASS_REGULAR_EXPRESSION "per-spin Bg RMS error vs midpoint truth +nT +0 +0\\.[0-9]")
+  PASS_REGULAR_EXPRESSION "Bg_rms_vs_truth +nT +report\\.per_spin_scores +measured +0\\.[0-9]+ +0 +0\\.[0-9]")
 # A flight without coning (rho = 0) reduces: both coning stages report rho as an upper limit
 # and their rates as undetermined, and theta_c runs (--keep-going: stages that need omega_c may
 # still refuse; the products of the others are written).
