@@ -23,18 +23,17 @@ include(src/physics/sources.cmake)
 # The ABI tag: a hash of every public header plus, at each compile, the compiler's C++ ABI.
 # A change to any type that crosses the plugin boundary changes it, so it cannot lie; the host
 # refuses a plugin whose tag differs from its own. Any header edit re-runs this.
-file(GLOB_RECURSE larmor_public_headers RELATIVE ${CMAKE_CURRENT_SOURCE_DIR}/include
-     CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/include/larmor/*.hpp)
-list(SORT larmor_public_headers)
-set(larmor_header_digests "")
+# The hashing is cmake/LarmorAbiTag.cmake's (a test hashes an edited copy with it).
+include(LarmorAbiTag)
+larmor_headers_hash(${CMAKE_CURRENT_SOURCE_DIR}/include LARMOR_SDK_HEADERS_HASH
+                    HEADERS larmor_public_headers)
+# A header added or removed re-runs the configure step, as an edited one does.
+file(GLOB_RECURSE larmor_header_glob CONFIGURE_DEPENDS
+     ${CMAKE_CURRENT_SOURCE_DIR}/include/larmor/*.hpp)
 foreach(header IN LISTS larmor_public_headers)
-  file(SHA256 ${CMAKE_CURRENT_SOURCE_DIR}/include/${header} digest)
-  string(APPEND larmor_header_digests "${header} ${digest}\n")
   set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS
                ${CMAKE_CURRENT_SOURCE_DIR}/include/${header})
 endforeach()
-string(SHA256 larmor_headers_sha256 "${larmor_header_digests}")
-string(SUBSTRING ${larmor_headers_sha256} 0 16 LARMOR_SDK_HEADERS_HASH)
 set(LARMOR_SDK_HEADERS_HASH ${LARMOR_SDK_HEADERS_HASH} PARENT_SCOPE)
 set(LARMOR_GENERATED_INCLUDE ${CMAKE_CURRENT_BINARY_DIR}/include)
 configure_file(abi_tag.hpp.in ${LARMOR_GENERATED_INCLUDE}/larmor/abi_tag.hpp @ONLY)

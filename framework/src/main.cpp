@@ -1,4 +1,6 @@
-// The larmor command: runs, validates and describes pipelines of plugin stages.
+// The larmor command: runs, validates and describes pipelines of plugin stages. Other
+// subcommands (`larmor field`, `larmor simulate`) come from plugins (larmor/command.hpp): the
+// host knows no physics.
 
 #include <fmt/chrono.h>
 #include <fmt/format.h>
@@ -9,8 +11,8 @@
 #include <fstream>
 #include <iostream>
 
+#include "commands.hpp"
 #include "describe.hpp"
-#include "field_command.hpp"
 #include "larmor/csv.hpp"
 #include "larmor/version.hpp"
 #include "pipeline.hpp"
@@ -39,39 +41,19 @@ void add_common(CLI::App& command, CommonOptions& options) {
   command.add_flag("-v,--verbose", options.verbose, "print debug messages and plugin warnings");
 }
 
-StageRegistry load_registry(const CommonOptions& options, bool show_warnings) {
-  StageRegistry registry;
-  std::vector<fs::path> extra(options.plugin_paths.begin(), options.plugin_paths.end());
-  registry.load_path(plugin_path(extra));
-  if (show_warnings || options.verbose)
-    for (const auto& warning : registry.warnings()) std::cerr << "warning: " << warning << '\n';
-  return registry;
-}
-
-// Parses, overrides and validates; prints every problem. Empty when there were problems.
-std::optional<ResolvedPipeline> load_pipeline(const std::string& file,
-                                              const std::vector<std::string>& overrides,
-                                              const StageRegistry& registry) {
-  Diagnostics problems;
-  auto spec = parse_pipeline(file, problems);
-  if (problems.empty()) apply_overrides(spec, overrides, problems);
-  std::optional<ResolvedPipeline> resolved;
-  if (problems.empty()) resolved = resolve_pipeline(std::move(spec), registry, problems);
-  for (const auto& problem : problems) std::cerr << problem.text() << '\n';
-  if (!problems.empty()) {
-    std::cerr << fmt::format("{}: {} problem{} found; nothing was run\n", file, problems.size(),
-                             problems.size() == 1 ? "" : "s");
-    std::vector<std::string> searched;
-    for (const auto& folder : registry.searched()) searched.push_back(folder.string());
-    std::cerr << fmt::format(
-        "note: plugin folders searched: {}\n",
-        searched.empty() ? std::string("none") : fmt::format("{}", fmt::join(searched, ", ")));
-    // Plugins that failed to load may explain an unknown stage type.
-    for (const auto& warning : registry.warnings())
-      if (warning.find("does not exist") == std::string::npos)
-        std::cerr << "note: " << warning << '\n';
+// Plugins are loaded before the command line is parsed, since they add subcommands; the
+// --plugin-path options are read ahead for that (CLI11 then parses them again).
+std::vector<fs::path> plugin_paths_of(int argc, char** argv) {
+  std::vector<fs::path> extra;
+  const std::string option = "--plugin-path";
+  for (int i = 1; i < argc; ++i) {
+    const std::string argument = argv[i];
+    if (argument == option && i + 1 < argc)
+      extra.emplace_back(argv[++i]);
+    else if (argument.starts_with(option + "="))
+      extra.emplace_back(argument.substr(option.size() + 1));
   }
-  return resolved;
+  return extra;
 }
 
 // Prints a CSV table of a run folder with aligned columns; false when the file is missing.
@@ -107,7 +89,9 @@ fs::path default_run_folder(const std::string& name) {
 int main(int argc, char** argv) {
   CLI::App app{
       "larmor: data reduction for spinning sounding-rocket payloads.\n"
-      "Runs pipelines of plugin stages declared in YAML files."};
+      "Runs pipelines of plugin stages declared in YAML files. The subcommands run, validate,\n"
+      "graph, plugins and describe are the host's; the others (such as field and simulate)\n"
+      "are registered by plugins on the plugin path (LARMOR_COMMAND, larmor/command.hpp)."};
   app.set_version_flag("--version", version_text());
   app.require_subcommand(1);
 
@@ -158,54 +142,37 @@ int main(int argc, char** argv) {
   describe->add_option("stage", stage_type, "stage type, e.g. telemetry.flight_folder")->required();
   add_common(*describe, common);
 
-  auto* simulate = app.add_subcommand(
-      "simulate",
-      "simulate a flight: runs the simulation pipeline (simulate-1978.yaml: field model,\n"
-      "trajectory, current sheets, magnetometer counts) on a scenario and writes the flight\n"
-      "folder (formats.md) with its truth files");
-  std::string scenario_file = "scenarios/poker-flat-1978.yaml";
-  std::string simulation_pipeline = "simulate-1978.yaml";
-  std::string flight_folder;
-  simulate
-      ->add_option("scenario", scenario_file,
-                   "scenario YAML (relative names are looked up in the pipeline folder too)")
-      ->capture_default_str();
-  simulate->add_option("--out", flight_folder, "flight folder to write")->required();
-  simulate
-      ->add_option("--pipeline", simulation_pipeline,
-                   "simulation pipeline; its stages 'flight' and 'sim' read the scenario")
-      ->capture_default_str();
-  simulate->add_option("--set", overrides, "override STAGE.PARAM=VALUE of the pipeline");
-  add_common(*simulate, common);
-
-  auto* field = app.add_subcommand(
-      "field",
-      "evaluate a field model at points: reads year,lat_deg,lon_deg,height_m rows (decimal\n"
-      "year UTC; WGS84 geodetic degrees; metres above the ellipsoid), writes\n"
-      "X_nT,Y_nT,Z_nT,H_nT,F_nT,I_deg,D_deg (north, east, down; dip; declination)");
-  FieldCommandOptions field_options;
-  field->add_option("input", field_options.input, "CSV file of points, or - for standard input")
-      ->capture_default_str();
-  field
-      ->add_option("--model", field_options.model_type,
-                   "field-model stage type (see `larmor plugins`)")
-      ->capture_default_str();
-  field->add_option("--set", field_options.settings,
-                    "set a parameter of the model stage, PARAM=VALUE (repeatable)");
-  field->add_flag("--rates", field_options.rates,
-                  "add the secular variation: nT/yr and deg/yr of each element");
-  add_common(*field, common);
+  StageRegistry registry;
+  registry.load_path(plugin_path(plugin_paths_of(argc, argv)));
+  std::vector<std::string> refused;
+  std::vector<std::unique_ptr<CommandLine>> plugin_commands;
+  for (const auto& [name, loaded] : registry.commands()) {
+    const auto& builtin = builtin_command_names();
+    if (std::find(builtin.begin(), builtin.end(), name) != builtin.end()) {
+      refused.push_back(fmt::format("command '{}' of {} is ignored: larmor has its own", name,
+                                    loaded.plugin_file.string()));
+      continue;
+    }
+    plugin_commands.push_back(std::make_unique<CommandLine>(app, loaded));
+    plugin_commands.back()->app().group("Subcommands of plugins");
+    add_common(plugin_commands.back()->app(), common);
+  }
 
   CLI11_PARSE(app, argc, argv);
 
+  const auto show_warnings = [&](bool always) {
+    if (!always && !common.verbose) return;
+    for (const auto& warning : registry.warnings()) std::cerr << "warning: " << warning << '\n';
+    for (const auto& warning : refused) std::cerr << "warning: " << warning << '\n';
+  };
   try {
     if (plugins->parsed()) {
-      auto registry = load_registry(common, true);
+      show_warnings(true);
       print_stage_list(registry, std::cout);
       return 0;
     }
+    show_warnings(false);
     if (describe->parsed()) {
-      auto registry = load_registry(common, false);
       if (const auto* stage = registry.find(stage_type)) {
         print_stage(*stage, std::cout);
         return 0;
@@ -214,33 +181,18 @@ int main(int argc, char** argv) {
                                closest_hint(stage_type, registry.type_names()));
       return 2;
     }
-    if (field->parsed()) {
-      auto registry = load_registry(common, false);
-      return run_field_command(field_options, registry, std::cout, std::cerr);
-    }
-    if (simulate->parsed()) {
-      // Names are tried as given, then in the project's pipeline folder.
-      const auto locate = [](const std::string& name) {
-        const auto in_folder = pipeline_folder() / name;
-        return fs::exists(name) || !fs::exists(in_folder) ? fs::absolute(name) : in_folder;
-      };
-      pipeline_file = locate(simulation_pipeline).string();
-      const auto scenario = locate(scenario_file).string();
-      if (!fs::exists(pipeline_file) || !fs::exists(scenario)) {
-        std::cerr << fmt::format("error: {} does not exist\n",
-                                 fs::exists(pipeline_file) ? scenario : pipeline_file);
-        return 2;
+    for (auto& command : plugin_commands)
+      if (command->app().parsed()) {
+        HostServices host(command->app().get_name(), registry, common.verbose, std::cin, std::cout,
+                          std::cerr);
+        return command->run(host);
       }
-      overrides.insert(overrides.begin(),
-                       {"flight.scenario=" + scenario, "sim.scenario=" + scenario,
-                        "sim.output_folder=" + fs::absolute(flight_folder).string()});
-      out_dir = (fs::absolute(flight_folder).parent_path() /
-                 (fs::path(flight_folder).filename().string() + ".run"))
-                    .string();
+    Diagnostics problems;
+    auto pipeline = load_pipeline(pipeline_file, overrides, registry, problems);
+    if (!pipeline) {
+      print_load_problems(pipeline_file, problems, registry, std::cerr);
+      return 2;
     }
-    auto registry = load_registry(common, false);
-    auto pipeline = load_pipeline(pipeline_file, overrides, registry);
-    if (!pipeline) return 2;
     if (validate->parsed()) {
       if (resolved_flag)
         print_resolved(*pipeline, std::cout);
@@ -260,22 +212,7 @@ int main(int argc, char** argv) {
     options.verbose = common.verbose;
     options.keep_going = keep_going;
     const auto result = run_pipeline(*pipeline, options);
-    if (!result.ok && !keep_going) {
-      std::cerr << fmt::format("error: stage '{}' failed: {}\nrun folder (log only): {}\n",
-                               result.failed_stage, result.message, options.run_folder.string());
-      return 1;
-    }
-    if (!result.ok) {
-      for (const auto& failure : result.failures)
-        std::cerr << fmt::format("error: stage '{}' failed: {}\n", failure.stage, failure.message);
-      for (const auto& skipped : result.skipped)
-        std::cerr << fmt::format("note: stage '{}' {}\n", skipped.stage, skipped.message);
-      std::cerr << fmt::format("partial run: {} products written to {}\n", result.written.size(),
-                               options.run_folder.string());
-    }
-    if (simulate->parsed())
-      std::cout << fmt::format("flight folder: {}\n",
-                               fs::absolute(flight_folder).lexically_normal().string());
+    if (!report_run(result, options, std::cerr)) return 1;
     std::cout << fmt::format("run folder: {}\n",
                              fs::absolute(options.run_folder).lexically_normal().string());
     for (const auto& product : printed)

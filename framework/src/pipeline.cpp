@@ -323,6 +323,65 @@ std::vector<std::size_t> dependency_order(const std::vector<ResolvedStage>& stag
 
 }  // namespace
 
+ConfiguredStage configure_stage(const LoadedStage& loaded,
+                                const std::string& subject,
+                                const std::vector<ParamSetting>& settings,
+                                const Location& stage_where,
+                                const fs::path& relative_to,
+                                Diagnostics& problems) {
+  ConfiguredStage stage;
+  stage.instance = loaded.info.create();
+  auto& instance = *stage.instance;
+  const std::string type = loaded.info.type;
+  for (const auto& [name, value, name_where] : settings) {
+    ParamBase* param = instance.find_param(name);
+    if (param == nullptr) {
+      complain(problems, name_where,
+               fmt::format("{}: unknown parameter '{}' for {}{}", subject, name, type,
+                           closest_hint(name, names_of_params(instance))));
+      continue;
+    }
+    std::string text = value.value;
+    if (param->spec().type == ParamType::path && !text.empty())
+      text = resolve_path_value(text, value.where, relative_to);
+    if (auto error = param->assign(text); !error.empty()) {
+      // Type errors say what was expected; show what was given.
+      if (error.starts_with("expected")) error += fmt::format(", got '{}'", value.value);
+      complain(
+          problems, value.where,
+          fmt::format("{}: parameter '{}' ({}{}): {}", subject, name, to_string(param->spec().type),
+                      param->spec().unit.empty() ? "" : ", " + param->spec().unit, error));
+      continue;
+    }
+    stage.params.push_back({name, param->text(), value.where.text()});
+  }
+  for (const auto* param : instance.params()) {
+    const auto& p = param->spec();
+    const bool given = std::any_of(stage.params.begin(), stage.params.end(),
+                                   [&](const auto& r) { return r.name == p.name; });
+    if (given) continue;
+    if (p.required()) {
+      complain(problems, stage_where,
+               fmt::format("{}: missing required parameter '{}' ({}{}: {})", subject, p.name,
+                           to_string(p.type), p.unit.empty() ? "" : ", " + p.unit, p.doc));
+    } else if (param->has_value()) {
+      stage.params.push_back({p.name, param->text(), "default"});
+    }
+  }
+  return stage;
+}
+
+std::optional<ResolvedPipeline> load_pipeline(const fs::path& file,
+                                              const std::vector<std::string>& overrides,
+                                              const StageRegistry& registry,
+                                              Diagnostics& problems) {
+  const std::size_t problems_before = problems.size();
+  auto spec = parse_pipeline(file, problems);
+  if (problems.size() == problems_before) apply_overrides(spec, overrides, problems);
+  if (problems.size() != problems_before) return std::nullopt;
+  return resolve_pipeline(std::move(spec), registry, problems);
+}
+
 std::optional<ResolvedPipeline> resolve_pipeline(PipelineSpec spec,
                                                  const StageRegistry& registry,
                                                  Diagnostics& problems) {
@@ -344,49 +403,16 @@ std::optional<ResolvedPipeline> resolve_pipeline(PipelineSpec spec,
             fmt::format("stage '{}': unknown stage type '{}'{}", stage.id, stage.type,
                         closest_hint(stage.type, registry.type_names()));
         complain(problems, stage_spec.use->where, message);
-      } else {
-        stage.instance = stage.loaded->info.create();
       }
     }
-    if (stage.instance) {
-      auto& instance = *stage.instance;
-      for (const auto& [name, value] : stage_spec.params) {
-        ParamBase* param = instance.find_param(name);
-        const auto name_where = stage_spec.param_name_where.at(name);
-        if (param == nullptr) {
-          complain(problems, name_where,
-                   fmt::format("stage '{}': unknown parameter '{}' for {}{}", stage.id, name,
-                               stage.type, closest_hint(name, names_of_params(instance))));
-          continue;
-        }
-        std::string text = value.value;
-        if (param->spec().type == ParamType::path && !text.empty())
-          text = resolve_path_value(text, value.where, spec.folder());
-        if (auto error = param->assign(text); !error.empty()) {
-          // Type errors say what was expected; show what was given.
-          if (error.starts_with("expected")) error += fmt::format(", got '{}'", value.value);
-          complain(problems, value.where,
-                   fmt::format("stage '{}': parameter '{}' ({}{}): {}", stage.id, name,
-                               to_string(param->spec().type),
-                               param->spec().unit.empty() ? "" : ", " + param->spec().unit, error));
-          continue;
-        }
-        stage.params.push_back({name, param->text(), value.where.text()});
-      }
-      for (const auto* param : instance.params()) {
-        const auto& p = param->spec();
-        const bool given = std::any_of(stage.params.begin(), stage.params.end(),
-                                       [&](const auto& r) { return r.name == p.name; });
-        if (given) continue;
-        if (p.required()) {
-          complain(
-              problems, stage_spec.where,
-              fmt::format("stage '{}': missing required parameter '{}' ({}{}: {})", stage.id,
-                          p.name, to_string(p.type), p.unit.empty() ? "" : ", " + p.unit, p.doc));
-        } else if (param->has_value()) {
-          stage.params.push_back({p.name, param->text(), "default"});
-        }
-      }
+    if (stage.loaded) {
+      std::vector<ParamSetting> settings;
+      for (const auto& [name, value] : stage_spec.params)
+        settings.push_back({name, value, stage_spec.param_name_where.at(name)});
+      auto configured = configure_stage(*stage.loaded, fmt::format("stage '{}'", stage.id),
+                                        settings, stage_spec.where, spec.folder(), problems);
+      stage.instance = std::move(configured.instance);
+      stage.params = std::move(configured.params);
     }
     stages.push_back(std::move(stage));
   }

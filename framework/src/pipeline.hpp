@@ -92,4 +92,36 @@ std::optional<ResolvedPipeline> resolve_pipeline(PipelineSpec spec,
                                                  const StageRegistry& registry,
                                                  Diagnostics& problems);
 
+// The one way a pipeline file is loaded (`larmor run`, `validate`, `graph`, plugin commands,
+// tests): parse, apply the overrides, resolve. Every problem goes to `problems`; the pipeline
+// comes back only when there is none.
+std::optional<ResolvedPipeline> load_pipeline(const std::filesystem::path& file,
+                                              const std::vector<std::string>& overrides,
+                                              const StageRegistry& registry,
+                                              Diagnostics& problems);
+
+// One parameter's text for a stage, and where it came from.
+struct ParamSetting {
+  std::string name;
+  Sourced value;
+  Location name_where;
+};
+
+struct ConfiguredStage {
+  std::unique_ptr<Stage> instance;
+  std::vector<ResolvedParam> params;  // given ones in order, then the defaults
+};
+
+// The one way the host gives a new stage its parameters (pipeline files and --set, plugin
+// commands, the test harness). A path parameter's relative value is relative to the current
+// folder when it came from `--set ...`, else to `relative_to` (the pipeline file's folder); a
+// bad value says what was expected and what was given; a required parameter left unset is a
+// problem at `stage_where`. Messages start with `subject` ("stage 'flight'").
+ConfiguredStage configure_stage(const LoadedStage& loaded,
+                                const std::string& subject,
+                                const std::vector<ParamSetting>& settings,
+                                const Location& stage_where,
+                                const std::filesystem::path& relative_to,
+                                Diagnostics& problems);
+
 }  // namespace larmor::host

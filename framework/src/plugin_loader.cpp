@@ -14,6 +14,37 @@ namespace larmor::host {
 
 namespace fs = std::filesystem;
 
+namespace {
+
+const char* name_of(const StageInfo& info) {
+  return info.type;
+}
+const char* name_of(const CommandInfo& info) {
+  return info.name;
+}
+
+// Adds a plugin's stages or commands; a name another plugin took first is a warning.
+template <class Info, class Loaded, class Make>
+void add_each(std::map<std::string, Loaded>& known,
+              const Info* items,
+              std::size_t count,
+              const char* what,
+              const fs::path& file,
+              std::vector<std::string>& warnings,
+              Make make) {
+  for (std::size_t i = 0; i < count; ++i) {
+    const auto* name = name_of(items[i]);
+    if (auto existing = known.find(name); existing != known.end()) {
+      warnings.push_back(fmt::format("{} '{}' of {} is ignored: {} already provides it", what, name,
+                                     file.string(), existing->second.plugin_file.string()));
+      continue;
+    }
+    known.emplace(name, make(items[i]));
+  }
+}
+
+}  // namespace
+
 std::string StageRegistry::load_file(const fs::path& file) {
   void* handle = dlopen(file.c_str(), RTLD_NOW | RTLD_LOCAL);
   if (handle == nullptr) return fmt::format("cannot load plugin {}: {}", file.string(), dlerror());
@@ -34,16 +65,14 @@ std::string StageRegistry::load_file(const fs::path& file) {
         "plugin {} was built against Larmor SDK ABI {}, but this larmor uses ABI {}: rebuild "
         "the plugin against this SDK",
         file.string(), entry->abi_tag, LARMOR_SDK_ABI_TAG);
-  for (std::size_t i = 0; i < entry->stage_count; ++i) {
-    const StageInfo& info = entry->stages[i];
-    if (auto existing = stages_.find(info.type); existing != stages_.end()) {
-      warnings_.push_back(fmt::format("stage type '{}' of {} is ignored: {} already provides it",
-                                      info.type, file.string(),
-                                      existing->second.plugin_file.string()));
-      continue;
-    }
-    stages_.emplace(info.type, LoadedStage{info, file, entry->plugin_name, entry->plugin_version});
-  }
+  add_each(stages_, entry->stages, entry->stage_count, "stage type", file, warnings_,
+           [&](const StageInfo& info) {
+             return LoadedStage{info, file, entry->plugin_name, entry->plugin_version};
+           });
+  add_each(commands_, entry->commands, entry->command_count, "command", file, warnings_,
+           [&](const CommandInfo& info) {
+             return LoadedCommand{info, file, entry->plugin_name};
+           });
   return {};
 }
 

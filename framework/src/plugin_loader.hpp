@@ -20,10 +20,16 @@ struct LoadedStage {
   std::string plugin_version;
 };
 
+struct LoadedCommand {
+  CommandInfo info;
+  std::filesystem::path plugin_file;
+  std::string plugin_name;
+};
+
 class StageRegistry {
  public:
   // Loads every plugin on the path. Problems (a broken or mismatched plugin, a duplicate
-  // stage type) are collected as warnings: a plugin the pipeline does not need must not
+  // stage type or command) are collected as warnings: a plugin the pipeline does not need must not
   // stop it.
   void load_path(const std::vector<std::filesystem::path>& directories);
   // Loads one plugin file; returns an empty string or the problem.
@@ -31,12 +37,15 @@ class StageRegistry {
 
   [[nodiscard]] const LoadedStage* find(const std::string& type) const;
   [[nodiscard]] const std::map<std::string, LoadedStage>& stages() const { return stages_; }
+  // The subcommands plugins register (`larmor field`, `larmor simulate`), by name.
+  [[nodiscard]] const std::map<std::string, LoadedCommand>& commands() const { return commands_; }
   [[nodiscard]] const std::vector<std::string>& warnings() const { return warnings_; }
   [[nodiscard]] const std::vector<std::filesystem::path>& searched() const { return searched_; }
   [[nodiscard]] std::vector<std::string> type_names() const;
 
  private:
   std::map<std::string, LoadedStage> stages_;
+  std::map<std::string, LoadedCommand> commands_;
   std::vector<std::string> warnings_;
   std::vector<std::filesystem::path> searched_;
 };

@@ -1,6 +1,6 @@
 # The simulation plugin: scenario reader, forward model, and the stages simulation.trajectory
 # and simulation.flight.
 larmor_add_plugin(simulation
-  SOURCES plugin.cpp scenario.cpp simulator.cpp stages.cpp
+  SOURCES plugin.cpp scenario.cpp simulator.cpp stages.cpp simulate_command.cpp
   LIBRARIES Larmor::physics yaml-cpp ${GeographicLib_LIBRARIES})
 install(TARGETS simulation LIBRARY DESTINATION ${LARMOR_INSTALL_PLUGIN_DIR})

@@ -1,8 +1,37 @@
+# Stages for the host's own tests, in a folder of their own so no run picks them up.
+set(LARMOR_TEST_STAGE_DIR ${CMAKE_CURRENT_BINARY_DIR}/test_stage_plugins)
+larmor_add_plugin(test_stages SOURCES test_stages/test_stages.cpp
+                  OUTPUT_DIRECTORY ${LARMOR_TEST_STAGE_DIR})
+
 add_executable(test_framework test_bad_pipelines.cpp test_run.cpp test_field_command.cpp)
 target_link_libraries(test_framework PRIVATE larmor_test_support GTest::gtest_main)
 target_compile_definitions(test_framework PRIVATE
   LARMOR_BAD_PIPELINE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/bad_pipelines"
+  LARMOR_TEST_PIPELINE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/pipelines"
+  LARMOR_TEST_STAGE_DIR="${LARMOR_TEST_STAGE_DIR}"
   LARMOR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-add_dependencies(test_framework telemetry magnetometer fieldmodels)
+add_dependencies(test_framework telemetry magnetometer fieldmodels simulation test_stages)
 # The bad-pipeline cases are listed from the folder when ctest runs, so a new file counts.
 gtest_discover_tests(test_framework DISCOVERY_MODE PRE_TEST)
+
+# `larmor run --keep-going` through the command line: exit code 1, the run marked partial, the
+# products of the stages that could run written, none of the failed stage's.
+add_test(NAME cli_keep_going_writes_what_could_run
+  COMMAND sh -c "rm -rf \"$4\"; \"$1\" run \"$2\" --keep-going --plugin-path \"$3\" --out \"$4\"; test $? -eq 1 && grep -q '\"status\": \"partial\"' \"$4/provenance.json\" && test -f \"$4/good.table.csv\" && test -f \"$4/after_good.copy.csv\" && test ! -e \"$4/broken.table.csv\""
+          _ $<TARGET_FILE:larmor> ${CMAKE_CURRENT_SOURCE_DIR}/pipelines/keep-going.yaml
+          ${LARMOR_TEST_STAGE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/cli-keep-going)
+# Without it the same run writes nothing and exits with 1.
+add_test(NAME cli_without_keep_going_writes_nothing
+  COMMAND sh -c "rm -rf \"$4\"; \"$1\" run \"$2\" --plugin-path \"$3\" --out \"$4\"; test $? -eq 1 && grep -q '\"status\": \"failed\"' \"$4/provenance.json\" && test ! -e \"$4/good.table.csv\""
+          _ $<TARGET_FILE:larmor> ${CMAKE_CURRENT_SOURCE_DIR}/pipelines/keep-going.yaml
+          ${LARMOR_TEST_STAGE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/cli-no-keep-going)
+# `larmor describe` prints a table output's columns with units and optional ones, and its
+# flag bits.
+add_test(NAME cli_describe_prints_columns_and_flags
+  COMMAND $<TARGET_FILE:larmor> describe test.writer --plugin-path ${LARMOR_TEST_STAGE_DIR})
+set_tests_properties(cli_describe_prints_columns_and_flags PROPERTIES PASS_REGULAR_EXPRESSION
+  "schema TestTable\n +time_s +real, s +a time\n +length_m +real, m +a length, when known \\(optional\\)\n +flag 0x1 +bad +a bad row")
+# Plugin commands show in `larmor --help`, apart from the host's own.
+add_test(NAME cli_help_lists_plugin_commands COMMAND $<TARGET_FILE:larmor> --help)
+set_tests_properties(cli_help_lists_plugin_commands PROPERTIES PASS_REGULAR_EXPRESSION
+  "Subcommands of plugins:\n +field +evaluate a field model[^\n]*\n[^\n]*\n[^\n]*\n +simulate +simulate a flight")

@@ -7,8 +7,8 @@
 #include <fstream>
 #include <sstream>
 
-#include "harness.hpp"
 #include "pipeline.hpp"
+#include "test_registry.hpp"
 
 namespace fs = std::filesystem;
 using namespace larmor;
@@ -42,11 +42,8 @@ TEST_P(BadPipeline, ReportsExactlyTheExpectedProblems) {
     overrides.push_back(args[i + 1]);
   }
   host::Diagnostics problems;
-  auto spec = host::parse_pipeline(file, problems);
-  if (problems.empty()) host::apply_overrides(spec, overrides, problems);
-  std::optional<host::ResolvedPipeline> resolved;
-  if (problems.empty())
-    resolved = host::resolve_pipeline(std::move(spec), harness::build_registry(), problems);
+  const auto resolved =
+      host::load_pipeline(file, overrides, test::registry_with_test_stages(), problems);
   EXPECT_FALSE(resolved.has_value());
 
   std::vector<std::string> actual;

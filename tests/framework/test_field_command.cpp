@@ -1,5 +1,6 @@
-// `larmor field`: the official WMM2015 test values through Debian's WMM.COF, the CSV input
-// rules and their errors, and the validity range.
+// `larmor field` (a command of the fieldmodels plugin, run through the host's command line):
+// the official WMM2015 test values through Debian's WMM.COF, the CSV input rules and their
+// errors, the validity range, and relative paths in --set.
 
 #include <gtest/gtest.h>
 #include <unistd.h>
@@ -9,7 +10,6 @@
 #include <fstream>
 #include <sstream>
 
-#include "field_command.hpp"
 #include "harness.hpp"
 #include "larmor/csv.hpp"
 
@@ -36,17 +36,12 @@ Result evaluate(const std::string& input_text,
     std::ofstream out(file);
     out << input_text;
   }
-  host::FieldCommandOptions options;
-  options.model_type = model;
-  options.settings = std::move(settings);
-  options.input = file.string();
-  options.rates = rates;
-  std::ostringstream out, errors;
-  Result result;
-  result.code = host::run_field_command(options, harness::build_registry(), out, errors);
-  result.out = out.str();
+  std::vector<std::string> arguments{"field", file.string(), "--model", model};
+  for (const auto& setting : settings) arguments.insert(arguments.end(), {"--set", setting});
+  if (rates) arguments.push_back("--rates");
+  const auto ran = harness::run_command(arguments);
+  Result result{ran.code, ran.out, ran.errors};
   // Messages name the input file; tests compare them with the placeholder FILE.
-  result.errors = errors.str();
   for (auto at = result.errors.find(file.string()); at != std::string::npos;
        at = result.errors.find(file.string()))
     result.errors.replace(at, file.string().size(), "FILE");
@@ -130,7 +125,8 @@ TEST(FieldCommand, BadRowsNameTheLineAndTheField) {
 
 TEST(FieldCommand, BadOptionsSayWhatIsExpected) {
   EXPECT_EQ(evaluate("2016,45,10,0\n", {"pth=/x"}).errors,
-            "error: --set pth=/x: fieldmodels.cof has no parameter 'pth' (closest: path)\n");
+            "error: --set pth=/x: larmor field: unknown parameter 'pth' for fieldmodels.cof "
+            "(closest: path)\n");
   EXPECT_EQ(evaluate("2016,45,10,0\n", {"path"}).errors,
             "error: --set 'path': expected PARAM=VALUE\n");
   EXPECT_NE(evaluate("2016,45,10,0\n", {}, false, "fieldmodels.cofx")
@@ -182,6 +178,39 @@ TEST(FieldCommand, ModelFileRecognisesEveryFormat) {
   EXPECT_EQ(unknown.code, 2);
   EXPECT_NE(unknown.errors.find("not a field-model file this stage knows"), std::string::npos)
       << unknown.errors;
+}
+
+}  // namespace
+
+namespace {
+
+// `--set path=` resolves a relative path against the current folder, as `larmor run --set`
+// does: the model's description names the absolute file.
+TEST(FieldCommand, RelativeSetPathsAreRelativeToTheCurrentFolder) {
+  const auto folder = std::filesystem::path(LARMOR_SHARED_DATA_DIR) / "fieldmodels";
+  const auto before = std::filesystem::current_path();
+  std::filesystem::current_path(folder);
+  const auto result = harness::run_command(
+      {"field", "--model", "fieldmodels.file", "--set", "path=igrf1975_IGRF2_epoch1975_n8.txt"},
+      "1978.18,65.12,-147.48,0\n");
+  std::filesystem::current_path(before);
+  ASSERT_EQ(result.code, 0) << result.errors;
+  const auto absolute =
+      (std::filesystem::canonical(folder) / "igrf1975_IGRF2_epoch1975_n8.txt").string();
+  EXPECT_NE(result.errors.find("(" + absolute + ")"), std::string::npos) << result.errors;
+  EXPECT_EQ(numbers_of(result.out).size(), 1U);
+}
+
+// Standard input is read when no file is named; the command's options come from the plugin.
+TEST(FieldCommand, ReadsStandardInputAndRejectsUnknownOptions) {
+  const auto result =
+      harness::run_command({"field", "--model", "fieldmodels.cof", "--set", "path=" + kWmm2015},
+                           "year,lat_deg,lon_deg,height_m\n2016,45,10,0\n");
+  ASSERT_EQ(result.code, 0) << result.errors;
+  EXPECT_EQ(numbers_of(result.out).size(), 1U);
+  const auto bad = harness::run_command({"field", "--modle", "fieldmodels.cof"});
+  EXPECT_NE(bad.code, 0);
+  EXPECT_NE(bad.errors.find("--modle"), std::string::npos) << bad.errors;
 }
 
 }  // namespace

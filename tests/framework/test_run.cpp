@@ -10,6 +10,7 @@
 #include "larmor/atomic_file.hpp"
 #include "pipeline.hpp"
 #include "runner.hpp"
+#include "test_registry.hpp"
 
 namespace fs = std::filesystem;
 using namespace larmor;
@@ -25,11 +26,12 @@ fs::path fresh_folder(const std::string& name) {
   return folder;
 }
 
-host::ResolvedPipeline resolve(const std::vector<std::string>& overrides) {
+const fs::path kTestPipelines = LARMOR_TEST_PIPELINE_DIR;
+
+host::ResolvedPipeline resolve(const std::vector<std::string>& overrides,
+                               const fs::path& file = kPipeline) {
   host::Diagnostics problems;
-  auto spec = host::parse_pipeline(kPipeline, problems);
-  host::apply_overrides(spec, overrides, problems);
-  auto resolved = host::resolve_pipeline(std::move(spec), harness::build_registry(), problems);
+  auto resolved = host::load_pipeline(file, overrides, test::registry_with_test_stages(), problems);
   for (const auto& p : problems) ADD_FAILURE() << p.text();
   if (!resolved) throw std::runtime_error("pipeline did not resolve");
   return std::move(*resolved);
@@ -109,11 +111,85 @@ TEST(Run, AFailedRerunRemovesThePreviousRunsProducts) {
   fs::remove_all(folder);
 }
 
+// The file lists the stages in reverse dependency order.
 TEST(Run, StagesRunInDependencyOrder) {
-  const auto pipeline = resolve({});
+  auto pipeline = resolve({}, kTestPipelines / "out-of-order.yaml");
   std::vector<std::string> order;
   for (const auto& s : pipeline.stages) order.push_back(s.id);
   EXPECT_EQ(order, (std::vector<std::string>{"flight", "timing", "field"}));
+  const auto folder = fresh_folder("order");
+  EXPECT_TRUE(host::run_pipeline(pipeline, {folder, {}, false}).ok);
+  EXPECT_TRUE(fs::exists(folder / "field.per_spin.csv"));
+  fs::remove_all(folder);
+}
+
+nlohmann::json provenance_of(const fs::path& folder) {
+  std::ifstream in(folder / "provenance.json");
+  return nlohmann::json::parse(in);
+}
+
+// After run() the host checks each table against its output's schema and names the stage.
+TEST(Run, AnUndeclaredColumnOrFlagBitFailsTheStage) {
+  const auto schema_check = kTestPipelines / "schema-check.yaml";
+  for (const auto& [setting, problem] : std::vector<std::pair<std::string, std::string>>{
+           {"writer.undeclared_column=true", "column 'extra'"},
+           {"writer.undeclared_flag=true", "flag"}}) {
+    auto pipeline = resolve({setting}, schema_check);
+    const auto folder = fresh_folder("schema");
+    const auto result = host::run_pipeline(pipeline, {folder, {}, false});
+    EXPECT_FALSE(result.ok) << setting;
+    EXPECT_EQ(result.failed_stage, "writer");
+    EXPECT_TRUE(result.message.starts_with(
+        "stage type test.writer wrote output 'table' against its schema TestTable: "))
+        << result.message;
+    EXPECT_NE(result.message.find(problem), std::string::npos) << result.message;
+    EXPECT_FALSE(fs::exists(folder / "writer.table.csv"));
+    fs::remove_all(folder);
+  }
+  auto good = resolve({}, schema_check);
+  const auto folder = fresh_folder("schema-ok");
+  EXPECT_TRUE(host::run_pipeline(good, {folder, {}, false}).ok);
+  fs::remove_all(folder);
+}
+
+// With keep_going every stage whose inputs exist runs and its products are written; the run
+// is partial and lists the failure and the stage it could not run.
+TEST(Run, KeepGoingRunsWhatItCanAndSaysTheRunIsPartial) {
+  auto pipeline = resolve({}, kTestPipelines / "keep-going.yaml");
+  const auto folder = fresh_folder("keep-going");
+  host::RunOptions options{folder, {}, false};
+  options.keep_going = true;
+  const auto result = host::run_pipeline(pipeline, options);
+  EXPECT_FALSE(result.ok);
+  ASSERT_EQ(result.failures.size(), 1U);
+  EXPECT_EQ(result.failures[0].stage, "broken");
+  ASSERT_EQ(result.skipped.size(), 1U);
+  EXPECT_EQ(result.skipped[0].stage, "after_broken");
+  EXPECT_TRUE(fs::exists(folder / "good.table.csv"));
+  EXPECT_TRUE(fs::exists(folder / "after_good.copy.csv"));
+  EXPECT_FALSE(fs::exists(folder / "broken.table.csv"));
+  EXPECT_FALSE(fs::exists(folder / "after_broken.copy.csv"));
+  const auto doc = provenance_of(folder);
+  EXPECT_EQ(doc["status"], "partial");
+  ASSERT_EQ(doc["failures"].size(), 1U);
+  EXPECT_EQ(doc["failures"][0]["stage"], "broken");
+  EXPECT_EQ(doc["failures"][0]["message"], "the writer was told to fail");
+  EXPECT_EQ(doc["skipped"][0]["stage"], "after_broken");
+  EXPECT_EQ(doc["products"].size(), 2U);
+  fs::remove_all(folder);
+}
+
+// Without keep_going the same run is complete-or-nothing: `good` ran, but nothing is written.
+TEST(Run, WithoutKeepGoingAFailureWritesNothing) {
+  auto pipeline = resolve({}, kTestPipelines / "keep-going.yaml");
+  const auto folder = fresh_folder("no-keep-going");
+  const auto result = host::run_pipeline(pipeline, {folder, {}, false});
+  EXPECT_FALSE(result.ok);
+  EXPECT_EQ(result.failed_stage, "broken");
+  EXPECT_TRUE(result.written.empty());
+  EXPECT_FALSE(fs::exists(folder / "good.table.csv"));
+  EXPECT_EQ(provenance_of(folder)["status"], "failed");
+  fs::remove_all(folder);
 }
 
 TEST(AtomicWrite, ReplacesWholeFiles) {

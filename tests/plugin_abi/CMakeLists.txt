@@ -19,3 +19,11 @@ set_tests_properties(plugin_abi_refused PROPERTIES PASS_REGULAR_EXPRESSION
 add_test(NAME plugin_abi_other_pipelines_validate
          COMMAND larmor validate ${PROJECT_SOURCE_DIR}/pipelines/per-spin-field.yaml
                  --plugin-path ${WRONG_ABI_PLUGIN_DIR})
+
+# The tag changes with any public header: the build's own hashing over an edited copy.
+add_test(NAME plugin_abi_tag_follows_the_headers
+         COMMAND ${CMAKE_COMMAND} -DMODULE=${PROJECT_SOURCE_DIR}/cmake/LarmorAbiTag.cmake
+                 -DSOURCE_INCLUDE=${PROJECT_SOURCE_DIR}/sdk/include
+                 -DGENERATED_TAG=${PROJECT_BINARY_DIR}/sdk/include/larmor/abi_tag.hpp
+                 -DWORK=${CMAKE_CURRENT_BINARY_DIR}/abi_tag_copy
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/abi_tag_changes.cmake)

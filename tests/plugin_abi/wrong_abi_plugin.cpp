@@ -9,6 +9,8 @@ extern "C" __attribute__((visibility("default"))) const LarmorPluginEntry* larmo
                                        "wrong_abi",
                                        "0.0.0",
                                        nullptr,
+                                       0,
+                                       nullptr,
                                        0};
   return &entry;
 }

@@ -2,7 +2,11 @@
 
 #include <fmt/format.h>
 
+#include <sstream>
 #include <stdexcept>
+
+#include "commands.hpp"
+#include "pipeline.hpp"
 
 namespace larmor::harness {
 
@@ -36,12 +40,19 @@ Products run_stage_with_lists(const std::string& type,
                               RecordingContext& context) {
   const auto* loaded = build_registry().find(type);
   if (loaded == nullptr) throw std::invalid_argument("no stage type " + type);
-  auto stage = loaded->info.create();
-  for (const auto& [name, value] : params) {
-    auto* param = stage->find_param(name);
-    if (param == nullptr) throw std::invalid_argument("no parameter " + name);
-    if (auto error = param->assign(value); !error.empty())
-      throw std::invalid_argument(fmt::format("parameter {}: {}", name, error));
+  // Parameters are assigned as a pipeline file's are; relative paths are relative to the
+  // current folder.
+  std::vector<host::ParamSetting> settings;
+  const host::Location where{"test", 0, 0};
+  for (const auto& [name, value] : params) settings.push_back({name, {value, where}, where});
+  host::Diagnostics problems;
+  auto stage = host::configure_stage(*loaded, "stage 'test'", settings, where,
+                                     std::filesystem::current_path(), problems)
+                   .instance;
+  if (!problems.empty()) {
+    std::string text;
+    for (const auto& problem : problems) text += problem.message + "\n";
+    throw std::invalid_argument(text);
   }
   for (const auto& [name, list] : inputs) {
     auto* input = stage->find_input(name);
@@ -53,6 +64,37 @@ Products run_stage_with_lists(const std::string& type,
   Products outputs;
   for (auto* output : stage->outputs()) outputs[output->spec().name] = output->take();
   return outputs;
+}
+
+}  // namespace larmor::harness
+
+namespace larmor::harness {
+
+CommandResult run_command(const std::vector<std::string>& arguments, const std::string& input) {
+  CLI::App app;
+  app.require_subcommand(1);
+  std::vector<std::unique_ptr<host::CommandLine>> commands;
+  for (const auto& [name, loaded] : build_registry().commands())
+    commands.push_back(std::make_unique<host::CommandLine>(app, loaded));
+  std::vector<std::string> reversed(arguments.rbegin(), arguments.rend());
+  CommandResult result;
+  std::istringstream in(input);
+  std::ostringstream out, errors;
+  try {
+    app.parse(reversed);
+  } catch (const CLI::ParseError& e) {
+    result.code = app.exit(e, out, errors);
+    result.errors = errors.str();
+    return result;
+  }
+  for (auto& command : commands)
+    if (command->app().parsed()) {
+      host::HostServices host(command->app().get_name(), build_registry(), false, in, out, errors);
+      result.code = command->run(host);
+    }
+  result.out = out.str();
+  result.errors = errors.str();
+  return result;
 }
 
 }  // namespace larmor::harness

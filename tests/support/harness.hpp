@@ -44,6 +44,14 @@ Products run_stage_with_lists(const std::string& type,
                               const ProductLists& inputs,
                               RecordingContext& context);
 
+// Runs a plugin command as `larmor ARGUMENTS...` would (arguments[0] is the command's name),
+// through the host's own CommandLine and HostServices, with `input` as standard input.
+struct CommandResult {
+  int code = 0;
+  std::string out, errors;
+};
+CommandResult run_command(const std::vector<std::string>& arguments, const std::string& input = {});
+
 template <class T>
 const T& product(const Products& products, const std::string& name) {
   return dynamic_cast<const T&>(*products.at(name));

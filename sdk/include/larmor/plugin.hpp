@@ -1,7 +1,8 @@
 #pragma once
-// Registration of stages and the plugin's C entry point.
+// Registration of stages and commands, and the plugin's C entry point.
 //
 // In each stage's file:   LARMOR_STAGE(FlightFolder, "telemetry.flight_folder", "one-line doc");
+// In a command's file:    LARMOR_COMMAND(FieldCommand, "field", "doc"); (larmor/command.hpp)
 // In one file per plugin: LARMOR_PLUGIN("0.1.0"); (with larmor/plugin_entry.hpp)
 //
 // The entry point `larmor_plugin_entry` is the only symbol a plugin exports. Its first field
@@ -14,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "larmor/command.hpp"
 #include "larmor/stage.hpp"
 
 namespace larmor {
@@ -24,6 +26,13 @@ struct StageInfo {
   std::unique_ptr<Stage> (*create)();
 };
 
+// A subcommand of `larmor` (command.hpp).
+struct CommandInfo {
+  const char* name;  // "field": run as `larmor field`
+  const char* doc;   // shown in `larmor --help`; may span lines
+  std::unique_ptr<Command> (*create)();
+};
+
 namespace detail {
 // Each plugin's own list of stages (hidden visibility: never shared between plugins).
 __attribute__((visibility("hidden"))) inline std::vector<StageInfo>& plugin_stages() {
@@ -32,6 +41,13 @@ __attribute__((visibility("hidden"))) inline std::vector<StageInfo>& plugin_stag
 }
 struct StageRegistrar {
   explicit StageRegistrar(StageInfo info) { plugin_stages().push_back(info); }
+};
+__attribute__((visibility("hidden"))) inline std::vector<CommandInfo>& plugin_commands() {
+  static std::vector<CommandInfo> commands;
+  return commands;
+}
+struct CommandRegistrar {
+  explicit CommandRegistrar(CommandInfo info) { plugin_commands().push_back(info); }
 };
 }  // namespace detail
 
@@ -45,6 +61,8 @@ struct LarmorPluginEntry {
   const char* plugin_version;
   const larmor::StageInfo* stages;
   std::size_t stage_count;
+  const larmor::CommandInfo* commands;
+  std::size_t command_count;
 };
 using LarmorPluginEntryFunction = const LarmorPluginEntry* (*)();
 }
@@ -52,7 +70,7 @@ using LarmorPluginEntryFunction = const LarmorPluginEntry* (*)();
 #define LARMOR_PLUGIN_ENTRY_SYMBOL "larmor_plugin_entry"
 // The layout of LarmorPluginEntry: its first field, readable from a plugin of any SDK version
 // before anything else is touched.
-#define LARMOR_PLUGIN_ENTRY_LAYOUT 2
+#define LARMOR_PLUGIN_ENTRY_LAYOUT 3
 
 #define LARMOR_DETAIL_CONCAT2(a, b) a##b
 #define LARMOR_DETAIL_CONCAT(a, b) LARMOR_DETAIL_CONCAT2(a, b)
@@ -62,4 +80,11 @@ using LarmorPluginEntryFunction = const LarmorPluginEntry* (*)();
       ::larmor::StageInfo{type_name, doc_line, []() -> std::unique_ptr<::larmor::Stage> {   \
                             return std::make_unique<Class>();                               \
                           }}};                                                              \
+  }
+#define LARMOR_COMMAND(Class, command_name, doc_text)                                            \
+  namespace {                                                                                    \
+  const ::larmor::detail::CommandRegistrar LARMOR_DETAIL_CONCAT(larmor_command_, __LINE__){      \
+      ::larmor::CommandInfo{command_name, doc_text, []() -> std::unique_ptr<::larmor::Command> { \
+                              return std::make_unique<Class>();                                  \
+                            }}};                                                                 \
   }

@@ -10,14 +10,16 @@
 #define LARMOR_PLUGIN_NAME "unnamed"
 #endif
 
-#define LARMOR_PLUGIN(version_text)                                                 \
-  extern "C" __attribute__((visibility("default"))) const LarmorPluginEntry*        \
-  larmor_plugin_entry() {                                                           \
-    static const LarmorPluginEntry entry{LARMOR_PLUGIN_ENTRY_LAYOUT,                \
-                                         LARMOR_SDK_ABI_TAG,                        \
-                                         LARMOR_PLUGIN_NAME,                        \
-                                         version_text,                              \
-                                         ::larmor::detail::plugin_stages().data(),  \
-                                         ::larmor::detail::plugin_stages().size()}; \
-    return &entry;                                                                  \
+#define LARMOR_PLUGIN(version_text)                                                   \
+  extern "C" __attribute__((visibility("default"))) const LarmorPluginEntry*          \
+  larmor_plugin_entry() {                                                             \
+    static const LarmorPluginEntry entry{LARMOR_PLUGIN_ENTRY_LAYOUT,                  \
+                                         LARMOR_SDK_ABI_TAG,                          \
+                                         LARMOR_PLUGIN_NAME,                          \
+                                         version_text,                                \
+                                         ::larmor::detail::plugin_stages().data(),    \
+                                         ::larmor::detail::plugin_stages().size(),    \
+                                         ::larmor::detail::plugin_commands().data(),  \
+                                         ::larmor::detail::plugin_commands().size()}; \
+    return &entry;                                                                    \
   }

@@ -1,0 +1,62 @@
+// Stages for the host's own tests (never installed, built into a folder of their own): a
+// table writer that can break its schema or fail, and a reader whose inputs read columns that
+// fit or do not fit the writer's schema.
+#include "larmor/plugin_entry.hpp"
+#include "larmor/sdk.hpp"
+
+namespace {
+
+using namespace larmor;
+
+constexpr RealColumn time_s{"time_s", "s", "a time"};
+constexpr RealColumn length_m{"length_m", "m", "a length, when known"};
+constexpr RealColumn count_s{"count_s", "s", "a column nobody writes"};
+constexpr RealColumn time_ms{"time_s", "ms", "the time in the wrong unit"};
+
+const Schema written{
+    .name = "TestTable",
+    .doc = "a time and maybe a length",
+    .columns = {time_s, length_m.optional()},
+    .flags = {{.mask = 1, .name = "bad", .doc = "a bad row"}},
+};
+
+class Writer final : public Stage {
+ public:
+  Output<Table> table{this, "table", "the time and the length", written};
+  Param<bool> fail{this, {.name = "fail", .doc = "throw a DataError", .default_value = false}};
+  Param<bool> undeclared_column{
+      this, {.name = "undeclared_column", .doc = "also write a column", .default_value = false}};
+  Param<bool> undeclared_flag{
+      this, {.name = "undeclared_flag", .doc = "also set flag bit 4", .default_value = false}};
+
+  void run(StageContext&) override {
+    if (fail()) throw DataError("the writer was told to fail");
+    auto out = table.make();
+    out->set(time_s, std::vector<double>{1.0, 2.0});
+    if (undeclared_column()) out->add_column("extra", "", std::vector<double>{0.0, 0.0});
+    if (undeclared_flag()) out->set_flags({0, 4});
+    table.put(out);
+  }
+};
+LARMOR_STAGE(Writer, "test.writer", "writes a TestTable of two rows");
+
+class Reader final : public Stage {
+ public:
+  Input<Table> table{this, "table", "reads the time", {time_s}};
+  OptionalInput<Table> needs_count{this, "needs_count", "reads a column not written", {count_s}};
+  OptionalInput<Table> needs_ms{this, "needs_ms", "reads time_s in ms", {time_ms}};
+  OptionalInput<Table> needs_length{this, "needs_length", "needs the length", {length_m}};
+  Output<Table> copy{this, "copy", "the time it read", written};
+
+  void run(StageContext&) override {
+    auto out = copy.make();
+    const auto times = table.get()[time_s];
+    out->set(time_s, std::vector<double>(times.begin(), times.end()));
+    copy.put(out);
+  }
+};
+LARMOR_STAGE(Reader, "test.reader", "copies the time of a TestTable");
+
+}  // namespace
+
+LARMOR_PLUGIN("0.0.1")
