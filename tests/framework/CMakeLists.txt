@@ -35,3 +35,15 @@ set_tests_properties(cli_describe_prints_columns_and_flags PROPERTIES PASS_REGUL
 add_test(NAME cli_help_lists_plugin_commands COMMAND $<TARGET_FILE:larmor> --help)
 set_tests_properties(cli_help_lists_plugin_commands PROPERTIES PASS_REGULAR_EXPRESSION
   "Subcommands of plugins:\n +field +evaluate a field model[^\n]*\n[^\n]*\n[^\n]*\n +simulate +simulate a flight")
+# A plugin command cannot take the name of one of the host's own: a warning, and `run` stays
+# the host's.
+add_test(NAME cli_plugin_command_cannot_replace_run
+  COMMAND $<TARGET_FILE:larmor> plugins --plugin-path ${LARMOR_TEST_STAGE_DIR})
+set_tests_properties(cli_plugin_command_cannot_replace_run PROPERTIES PASS_REGULAR_EXPRESSION
+  "warning: command 'run' of [^\n]*larmor_test_stages.so is ignored: larmor has its own")
+# CommandHost::run_pipeline runs a pipeline as `larmor run` does: the failure on standard
+# error, exit code 1, nothing written; --set overrides apply (a good run gives 0).
+add_test(NAME cli_command_host_runs_pipelines
+  COMMAND sh -c "rm -rf \"$4\"; \"$1\" test-run-through-host \"$2\" --out \"$4\" --plugin-path \"$3\" 2>\"$4.err\"; test $? -eq 1 && grep -q \"error: stage 'broken' failed: the writer was told to fail\" \"$4.err\" && test ! -e \"$4/good.table.csv\" && \"$1\" test-run-through-host \"$2\" --set broken.fail=false --out \"$4\" --plugin-path \"$3\" | grep -q 'run_pipeline returned 0' && test -f \"$4/after_broken.copy.csv\""
+          _ $<TARGET_FILE:larmor> ${CMAKE_CURRENT_SOURCE_DIR}/pipelines/keep-going.yaml
+          ${LARMOR_TEST_STAGE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/cli-command-host)

@@ -1,6 +1,7 @@
-// Stages for the host's own tests (never installed, built into a folder of their own): a
-// table writer that can break its schema or fail, and a reader whose inputs read columns that
-// fit or do not fit the writer's schema.
+// Stages and commands for the host's own tests (never installed, built into a folder of their
+// own): a table writer that can break its schema or fail, a reader whose inputs read columns
+// that fit or do not fit the writer's schema, a command that runs a pipeline through the
+// CommandHost, and a command that takes the name of one of the host's own.
 #include "larmor/plugin_entry.hpp"
 #include "larmor/sdk.hpp"
 
@@ -56,6 +57,31 @@ class Reader final : public Stage {
   }
 };
 LARMOR_STAGE(Reader, "test.reader", "copies the time of a TestTable");
+
+// Runs a pipeline through CommandHost::run_pipeline and prints its exit code.
+class RunThroughHost final : public Command {
+ public:
+  [[nodiscard]] std::vector<CommandOption> options() const override {
+    return {{.name = "pipeline", .doc = "pipeline file", .required = true},
+            {.name = "--out", .doc = "run folder", .required = true},
+            {.name = "--set", .doc = "STAGE.PARAM=VALUE", .kind = OptionKind::list}};
+  }
+  int run(const CommandArguments& arguments, CommandHost& host) override {
+    const int code = host.run_pipeline(arguments.value("pipeline"), arguments.list("--set"),
+                                       arguments.value("--out"));
+    host.out() << "run_pipeline returned " << code << '\n';
+    return code;
+  }
+};
+LARMOR_COMMAND(RunThroughHost, "test-run-through-host", "runs a pipeline through the host");
+
+// The host keeps its own `run`: this one must be ignored with a warning.
+class ClaimsRun final : public Command {
+ public:
+  [[nodiscard]] std::vector<CommandOption> options() const override { return {}; }
+  int run(const CommandArguments&, CommandHost&) override { return 99; }
+};
+LARMOR_COMMAND(ClaimsRun, "run", "must not replace larmor run");
 
 }  // namespace
 
