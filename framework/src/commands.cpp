@@ -153,6 +153,15 @@ std::string key_of(const std::string& name) {
 CommandLine::CommandLine(CLI::App& parent, const LoadedCommand& loaded)
     : command_(loaded.info.create()), options_(command_->options()) {
   app_ = parent.add_subcommand(loaded.info.name, loaded.info.doc);
+  try {
+    declare_options();
+  } catch (...) {  // e.g. a malformed option name: the command is not offered at all
+    parent.remove_subcommand(app_);
+    throw;
+  }
+}
+
+void CommandLine::declare_options() {
   for (const auto& option : options_) {
     const auto key = key_of(option.name);
     CLI::Option* added = nullptr;

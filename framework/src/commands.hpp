@@ -68,6 +68,7 @@ class CommandLine {
   int run(CommandHost& host);
 
  private:
+  void declare_options();
   std::unique_ptr<Command> command_;
   std::vector<CommandOption> options_;
   CLI::App* app_ = nullptr;

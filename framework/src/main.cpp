@@ -153,7 +153,13 @@ int main(int argc, char** argv) {
                                     loaded.plugin_file.string()));
       continue;
     }
-    plugin_commands.push_back(std::make_unique<CommandLine>(app, loaded));
+    try {
+      plugin_commands.push_back(std::make_unique<CommandLine>(app, loaded));
+    } catch (const std::exception& e) {  // a command whose options cannot be declared
+      refused.push_back(fmt::format("command '{}' of {} is ignored: {}", name,
+                                    loaded.plugin_file.string(), e.what()));
+      continue;
+    }
     plugin_commands.back()->app().group("Subcommands of plugins");
     add_common(plugin_commands.back()->app(), common);
   }

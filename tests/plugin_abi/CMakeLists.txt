@@ -11,6 +11,18 @@ set_target_properties(larmor_wrong_abi PROPERTIES
   LIBRARY_OUTPUT_DIRECTORY ${WRONG_ABI_PLUGIN_DIR}
   CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
 
+# And one of an older entry layout, refused by its first field alone.
+add_library(larmor_old_layout MODULE old_layout_plugin.cpp)
+set_target_properties(larmor_old_layout PROPERTIES
+  PREFIX "" OUTPUT_NAME larmor_old_layout
+  LIBRARY_OUTPUT_DIRECTORY ${WRONG_ABI_PLUGIN_DIR}
+  CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
+
+add_test(NAME plugin_abi_old_layout_refused
+         COMMAND larmor plugins --plugin-path ${WRONG_ABI_PLUGIN_DIR} -v)
+set_tests_properties(plugin_abi_old_layout_refused PROPERTIES PASS_REGULAR_EXPRESSION
+  "plugin [^\n]*wrong_abi_plugins/larmor_old_layout\\.so has plugin entry layout 2, but this larmor reads layout 3")
+
 add_test(NAME plugin_abi_refused
          COMMAND larmor plugins --plugin-path ${WRONG_ABI_PLUGIN_DIR} -v)
 set_tests_properties(plugin_abi_refused PROPERTIES PASS_REGULAR_EXPRESSION
