@@ -143,7 +143,8 @@ int main(int argc, char** argv) {
   add_common(*describe, common);
 
   StageRegistry registry;
-  registry.load_path(plugin_path(plugin_paths_of(argc, argv)));
+  const auto read_ahead = plugin_paths_of(argc, argv);
+  registry.load_path(plugin_path(read_ahead));
   std::vector<std::string> refused;
   std::vector<std::unique_ptr<CommandLine>> plugin_commands;
   for (const auto& [name, loaded] : registry.commands()) {
@@ -165,6 +166,12 @@ int main(int argc, char** argv) {
   }
 
   CLI11_PARSE(app, argc, argv);
+  // Folders the read-ahead missed (`--plugin-path A B`) still give their stages.
+  std::vector<fs::path> missed;
+  for (const auto& folder : common.plugin_paths)
+    if (std::find(read_ahead.begin(), read_ahead.end(), fs::path(folder)) == read_ahead.end())
+      missed.emplace_back(folder);
+  registry.load_path(missed);
 
   const auto show_warnings = [&](bool always) {
     if (!always && !common.verbose) return;
