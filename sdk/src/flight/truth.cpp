@@ -88,15 +88,14 @@ Line line_fit(std::span<const double> t, std::span<const double> y) {
 std::shared_ptr<Quantities> truth_quantities(const TruthSpins& truth,
                                              std::span<const double> times_s) {
   QuantitiesBuilder rows("truth");
+  // A true value is measured exactly: value and truth alike, no sigma.
   const auto measured = [&rows](std::string_view quantity, double value, std::string_view unit,
                                 double t_s = no_value) {
-    QuantityRow row;
-    row.quantity = quantity;
-    row.t_s = t_s;
-    row.unit = unit;
-    row.value = value;
-    row.truth = value;
-    rows.add(std::move(row));
+    rows.add({.quantity = std::string(quantity),
+              .t_s = t_s,
+              .unit = std::string(unit),
+              .value = value,
+              .truth = value});
   };
   const std::size_t n = truth.rows();
   if (n == 0) return rows.build();
