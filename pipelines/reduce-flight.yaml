@@ -31,16 +31,20 @@ stages:
     in: { per_spin: per_spin.per_spin, parameters: coning.parameters }
   center:
     use: magnetometer.coning_center
-    in: { theta_c: theta_c.theta_c, fit: theta_c.fit, model: igrf.model,
-          trajectory: flight.trajectory, flight: flight.meta }
+    in: { theta_c: theta_c.theta_c, fit: theta_c.fit, coning: coning.parameters,
+          model: igrf.model, trajectory: flight.trajectory, flight: flight.meta }
   spin:
     use: magnetometer.spin_phase
     in: { per_spin: per_spin.per_spin, coning: coning.parameters, center: center.center,
           model: igrf.model, trajectory: flight.trajectory, flight: flight.meta }
   approximation:
     use: magnetometer.approximation_error
+    in: { flight: flight.meta, per_spin: per_spin.per_spin, coning: coning.parameters,
+          center: center.center, spin_fit: spin.spin_fit }
   bias:
     use: magnetometer.bias_sensitivity
+    in: { flight: flight.meta, per_spin: per_spin.per_spin, coning: coning.parameters,
+          center: center.center, spin_fit: spin.spin_fit }
   summary:
     use: report.summary
     in: { per_spin: per_spin.per_spin, truth_spins: flight.truth_spins, coning: coning.parameters,

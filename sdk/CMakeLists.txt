@@ -81,7 +81,7 @@ larmor_sdk_library(larmor_physics LarmorPhysics ${LARMOR_PHYSICS_VERSION}
   LARMOR_PHYSICS_VERSION_STRING
   SOURCES ${LARMOR_SDK_PHYSICS_SOURCES}
   PUBLIC larmor_flight
-  PRIVATE Boost::headers)
+  PRIVATE Boost::headers Ceres::ceres)
 
 # The installed include folder reaches users through LARMOR_SDK_INCLUDE's INSTALL_INTERFACE.
 # The package files for this export are written by cmake/LarmorInstall.cmake.

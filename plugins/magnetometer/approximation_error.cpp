@@ -13,10 +13,11 @@
 // physics.md sec. 4.3: phase 0 deg = theta maximum, 180 deg = theta minimum, 90/270 deg = theta
 // changing fastest.
 //
-// Defaults are the 1978 flight (physics.md sec. 4, 5): Bg = 50,000 nT (the field near 200 km
-// over Poker Flat, the middle of the data), theta_c = 45.2 deg, rho = 0.22 deg, omega_c =
-// 44.32 deg/s, omega_s = 847.97 deg/s, the pre-flight bias, K = 3.49854 Hz/nT, f_R = 1 MHz,
-// f_ref mid-way between the largest per-spin minimum and the smallest per-spin maximum of f.
+// The flight it models is the flight's own (coned_spin.hpp PayloadParams/PayloadInputs: its
+// bias, K and f_R from flight.yaml, Bg, theta_c, rho and the rates from its products), each
+// overridable by a parameter; f_ref lies mid-way between the largest per-spin minimum and the
+// smallest per-spin maximum of f. Without measured coning (no omega_c) there is no coning phase
+// to scan: the tables are empty and a warning says why (at rho = 0 the inversion is exact).
 // The exact coned-spin model is coned_spin.hpp (shared with magnetometer.bias_sensitivity).
 
 #include <cmath>
@@ -38,119 +39,110 @@ using coned::nearest_branch;
 using coned::reference_level_Hz;
 using larmor::units::degree;
 
+namespace {
+
+namespace column {
+constexpr RealColumn coning_phase{"coning_phase_deg", "deg",
+                                  "omega_c (t - t_0), 0 at a maximum of theta"};
+constexpr RealColumn t_peak{"t_peak_s", "s", "true time of the peak of f"};
+constexpr RealColumn dBg_peak{"dBg_peak_nT", "nT", "inverted Bg minus truth"};
+constexpr RealColumn dtheta_peak{"dtheta_peak_deg", "deg", "theta minus truth at the peak of f"};
+constexpr RealColumn dBg_mid{"dBg_mid_nT", "nT", "Bg minus truth (steady field: as at the peak)"};
+constexpr RealColumn dtheta_mid{"dtheta_mid_deg", "deg", "theta minus truth at (t1 + t3)/2"};
+constexpr RealColumn dtheta_t_max{"dtheta_t_max_deg", "deg", "theta minus truth at T_n"};
+constexpr RealColumn Bg_inverted{"Bg_nT", "nT", "inverted Bg"};
+constexpr RealColumn theta_inverted{"theta_deg", "deg", "inverted theta"};
+constexpr RealColumn f_ref{"f_ref_Hz", "Hz", "the RLCD reference level used"};
+
+}  // namespace column
+
+const Schema& errors_schema() {
+  static const Schema schema{
+      .name = "approximation errors",
+      .doc = "inversion minus truth per coning phase",
+      .columns = {column::coning_phase, column::t_peak, column::dBg_peak, column::dtheta_peak,
+                  column::dBg_mid, column::dtheta_mid, column::dtheta_t_max, column::Bg_inverted,
+                  column::theta_inverted}};
+  return schema;
+}
+
+// The largest |error| of each error column, and the coning phase where it occurs.
+struct Largest {
+  RealColumn value, phase;
+};
+constexpr Largest largest_columns[] = {
+    {{"max_abs_dBg_peak_nT", "nT", "largest |dBg_peak|"},
+     {"phase_of_max_dBg_peak_deg", "deg", "its coning phase"}},
+    {{"max_abs_dtheta_peak_deg", "deg", "largest |dtheta_peak|"},
+     {"phase_of_max_dtheta_peak_deg", "deg", "its coning phase"}},
+    {{"max_abs_dBg_mid_nT", "nT", "largest |dBg_mid|"},
+     {"phase_of_max_dBg_mid_deg", "deg", "its coning phase"}},
+    {{"max_abs_dtheta_mid_deg", "deg", "largest |dtheta_mid|"},
+     {"phase_of_max_dtheta_mid_deg", "deg", "its coning phase"}},
+    {{"max_abs_dtheta_t_max_deg", "deg", "largest |dtheta_t_max|"},
+     {"phase_of_max_dtheta_t_max_deg", "deg", "its coning phase"}}};
+
+const Schema& summary_schema() {
+  static const Schema schema = [] {
+    Schema s{.name = "approximation summary",
+             .doc = "largest |errors| and the coning phases where they occur, one row"};
+    for (const auto& c : largest_columns) {
+      s.columns.push_back(c.value);
+      s.columns.push_back(c.phase);
+    }
+    s.columns.push_back(column::f_ref);
+    return s;
+  }();
+  return schema;
+}
+
+}  // namespace
+
 class ApproximationError final : public Stage {
  public:
-  Output<Table> errors{this, "errors",
-                       "inversion minus truth per coning phase: coning_phase_deg, t_peak_s, "
-                       "dBg_peak_nT, dtheta_peak_deg, dBg_mid_nT, dtheta_mid_deg, "
-                       "dtheta_t_max_deg, Bg_nT, theta_deg"};
-  Output<Table> summary{this, "summary", "largest |errors| and the coning phases where they occur"};
+  coned::PayloadInputs flight_products{this};
+  Output<Table> errors{this, "errors", "inversion minus truth per coning phase", errors_schema()};
+  Output<Table> summary{this, "summary", "largest |errors| and the coning phases where they occur",
+                        summary_schema()};
 
-  Param<double> Bg{this,
-                   {.name = "Bg_nT",
-                    .unit = "nT",
-                    .doc = "steady field magnitude (1978: about 50,000 nT mid-flight)",
-                    .default_value = 50000.0,
-                    .min = 1000.0,
-                    .max = 1e5}};
-  Param<double> theta_c{this,
-                        {.name = "theta_c_deg",
-                         .unit = "deg",
-                         .doc = "angle between the field's tail and the coning center",
-                         .default_value = 45.2,
-                         .min = 1.0,
-                         .max = 89.0}};
-  Param<double> rho{this,
-                    {.name = "rho_deg",
-                     .unit = "deg",
-                     .doc = "coning half-angle (1978: 0.22; earlier flights about 3)",
-                     .default_value = 0.22,
-                     .min = 0.0,
-                     .max = 20.0}};
-  Param<double> omega_c{this,
-                        {.name = "omega_c_deg_per_s",
-                         .unit = "deg/s",
-                         .doc = "coning rate (1978: 44.32; earlier flights about 9)",
-                         .default_value = 44.32,
-                         .min = 0.1,
-                         .max = 720.0}};
-  Param<double> omega_s{this,
-                        {.name = "omega_s_deg_per_s",
-                         .unit = "deg/s",
-                         .doc = "Euler spin rate",
-                         .default_value = 847.97,
-                         .min = 10.0,
-                         .max = 1e4}};
-  Param<double> B0{this,
-                   {.name = "B0_nT",
-                    .unit = "nT",
-                    .doc = "bias magnitude (1978 pre-flight)",
-                    .default_value = 9957.0,
-                    .min = 1.0,
-                    .max = 1e5}};
-  Param<double> gamma{this,
-                      {.name = "gamma_deg",
-                       .unit = "deg",
-                       .doc = "bias elevation towards -z_B (1978 pre-flight)",
-                       .default_value = 7.78,
-                       .min = -89.0,
-                       .max = 89.0}};
-  Param<double> psi0{this,
-                     {.name = "psi0_deg",
-                      .unit = "deg",
-                      .doc = "bias azimuth from +y_B (1978 pre-flight)",
-                      .default_value = 22.6,
-                      .min = -360.0,
-                      .max = 360.0}};
-  Param<double> K{this,
-                  {.name = "K_Hz_per_nT",
-                   .unit = "Hz/nT",
-                   .doc = "sensor scale factor (cesium)",
-                   .default_value = physics::kCesiumScaleFactor_Hz_per_nT,
-                   .min = 0.01,
-                   .max = 100.0}};
-  Param<double> f_R{this,
-                    {.name = "f_R_Hz",
-                     .unit = "Hz",
-                     .doc = "reference oscillator frequency",
-                     .default_value = 1e6,
-                     .min = 1e3,
-                     .max = 1e9}};
-  Param<double> f_ref_fraction{
-      this,
-      {.name = "f_ref_fraction",
-       .doc = "f_ref = lo + fraction (hi - lo), lo the largest per-spin minimum and hi the "
-              "smallest per-spin maximum of f (0.5: mid-way)",
-       .default_value = 0.5,
-       .min = 0.01,
-       .max = 0.99}};
-  Param<double> phase_step{this,
-                           {.name = "phase_step_deg",
-                            .unit = "deg",
-                            .doc = "step of the coning phase over 0-360 deg (one spin each)",
-                            .default_value = 15.0,
-                            .min = 0.5,
-                            .max = 180.0}};
+  coned::PayloadParams payload{this};
 
   void run(StageContext& context) override;
 };
 
 void ApproximationError::run(StageContext& context) {
+  const auto flight = coned::payload_values(payload, flight_products);
+  auto table = errors.make();
+  auto sum = summary.make();
+  for (auto* product : {static_cast<Product*>(table.get()), static_cast<Product*>(sum.get())})
+    for (const auto& source : flight.sources)
+      product->metadata["from_" + source.substr(0, source.find(':'))] =
+          source.substr(source.find(':') + 2);
+  if (!flight.omega_c || !flight.omega_s) {
+    context.warn(
+        "the flight does not determine {} (no measured coning): no coning phase to scan, so no "
+        "approximation error (it vanishes with rho, here at most {} deg)",
+        flight.omega_c ? "omega_s" : "omega_c", flight.rho / degree);
+    errors.put(std::move(table));
+    summary.put(std::move(sum));
+    return;
+  }
   ConedPayload p;
-  p.Bg_nT = Bg();
-  p.theta_c = theta_c() * degree;
-  p.rho = rho() * degree;
-  p.omega_c = omega_c() * degree;
-  p.omega_s = omega_s() * degree;
-  p.magnetometer.K_Hz_per_nT = K();
-  p.magnetometer.bias = {B0(), gamma() * degree, psi0() * degree};
-  p.f_R_Hz = f_R();
-  p.level_Hz = reference_level_Hz(p, f_ref_fraction());
-  const physics::InversionSetup setup{p.f_R_Hz, p.magnetometer.K_Hz_per_nT, B0(), gamma() * degree};
+  p.Bg_nT = flight.Bg_nT;
+  p.theta_c = flight.theta_c;
+  p.rho = flight.rho;
+  p.omega_c = *flight.omega_c;
+  p.omega_s = *flight.omega_s;
+  p.magnetometer.K_Hz_per_nT = flight.K_Hz_per_nT;
+  p.magnetometer.bias = flight.bias;
+  p.f_R_Hz = flight.f_R_Hz;
+  p.level_Hz = reference_level_Hz(p, payload.f_ref_fraction());
+  const physics::InversionSetup setup{p.f_R_Hz, p.magnetometer.K_Hz_per_nT, flight.bias.B0_nT,
+                                      flight.bias.gamma};
 
   std::vector<double> phase_deg, t_peak, dBg_peak, dtheta_peak, dBg_mid, dtheta_mid, dtheta_tmax,
       Bg_out, theta_out;
-  for (double phase = 0; phase < 360.0 - 1e-9; phase += phase_step()) {
+  for (double phase = 0; phase < 360.0 - 1e-9; phase += payload.phase_step()) {
     const auto spin = coned_spin(p, phase * degree);
     const auto inversion = physics::invert_spin(spin.counts, setup);
     if (inversion.status != physics::InversionStatus::ok)
@@ -180,44 +172,37 @@ void ApproximationError::run(StageContext& context) {
       if (std::abs(v[i]) > std::abs(v[at])) at = i;
     return std::pair{std::abs(v[at]), phase_deg[at]};
   };
-  auto sum = std::make_shared<Table>();
-  auto add_largest = [&](const std::string& name, const std::string& unit,
-                         const std::vector<double>& v) {
-    const auto [value, phase] = largest(v);
-    sum->add_column("max_abs_" + name + "_" + unit, unit, std::vector<double>{value});
-    sum->add_column("phase_of_max_" + name + "_deg", "deg", std::vector<double>{phase});
-  };
-  add_largest("dBg_peak", "nT", dBg_peak);
-  add_largest("dtheta_peak", "deg", dtheta_peak);
-  add_largest("dBg_mid", "nT", dBg_mid);
-  add_largest("dtheta_mid", "deg", dtheta_mid);
-  add_largest("dtheta_t_max", "deg", dtheta_tmax);
-  sum->add_column("f_ref_Hz", "Hz", std::vector<double>{p.level_Hz});
+  const std::vector<double>* columns[] = {&dBg_peak, &dtheta_peak, &dBg_mid, &dtheta_mid,
+                                          &dtheta_tmax};
+  for (std::size_t k = 0; k < std::size(largest_columns); ++k) {
+    const auto [value, phase] = largest(*columns[k]);
+    sum->set(largest_columns[k].value, {value}).set(largest_columns[k].phase, {phase});
+  }
+  sum->set(column::f_ref, {p.level_Hz});
 
   const auto [max_Bg, at_Bg] = largest(dBg_peak);
   const auto [max_th_peak, at_th_peak] = largest(dtheta_peak);
   const auto [max_th_mid, at_th_mid] = largest(dtheta_mid);
   context.info(
-      "rho {} deg, omega_c {} deg/s, omega_s {} deg/s, f_ref {:.3f} Hz: max |dBg| {:.4g} nT at "
-      "{} deg; max |dtheta| {:.4g} deg at {} deg (truth at the peak of f), {:.4g} deg at {} deg "
-      "(truth at the spin midpoint)",
-      rho(), omega_c(), omega_s(), p.level_Hz, max_Bg, at_Bg, max_th_peak, at_th_peak, max_th_mid,
-      at_th_mid);
+      "Bg {:.1f} nT, theta_c {:.4f} deg, rho {:.4f} deg, omega_c {:.4f} deg/s, omega_s {:.4f} "
+      "deg/s, f_ref {:.3f} Hz: max |dBg| {:.4g} nT at {} deg; max |dtheta| {:.4g} deg at {} deg "
+      "(truth at the peak of f), {:.4g} deg at {} deg (truth at the spin midpoint)",
+      p.Bg_nT, p.theta_c / degree, p.rho / degree, p.omega_c / degree, p.omega_s / degree,
+      p.level_Hz, max_Bg, at_Bg, max_th_peak, at_th_peak, max_th_mid, at_th_mid);
   context.info(
       "thesis sec. 3.2.3 (omega_s/omega_c ~ 20, rho ~ 0.2 deg): about 1 nT and 0.03 deg, largest "
       "near 90/270 deg; independent evaluation: 1.3 nT and 0.021 deg at the peak, 0.002-0.010 "
       "deg at the midpoint depending on f_ref");
 
-  auto table = std::make_shared<Table>();
-  table->add_column("coning_phase_deg", "deg", std::move(phase_deg));
-  table->add_column("t_peak_s", "s", std::move(t_peak));
-  table->add_column("dBg_peak_nT", "nT", std::move(dBg_peak));
-  table->add_column("dtheta_peak_deg", "deg", std::move(dtheta_peak));
-  table->add_column("dBg_mid_nT", "nT", std::move(dBg_mid));
-  table->add_column("dtheta_mid_deg", "deg", std::move(dtheta_mid));
-  table->add_column("dtheta_t_max_deg", "deg", std::move(dtheta_tmax));
-  table->add_column("Bg_nT", "nT", std::move(Bg_out));
-  table->add_column("theta_deg", "deg", std::move(theta_out));
+  table->set(column::coning_phase, std::move(phase_deg))
+      .set(column::t_peak, std::move(t_peak))
+      .set(column::dBg_peak, std::move(dBg_peak))
+      .set(column::dtheta_peak, std::move(dtheta_peak))
+      .set(column::dBg_mid, std::move(dBg_mid))
+      .set(column::dtheta_mid, std::move(dtheta_mid))
+      .set(column::dtheta_t_max, std::move(dtheta_tmax))
+      .set(column::Bg_inverted, std::move(Bg_out))
+      .set(column::theta_inverted, std::move(theta_out));
   for (auto* product : {static_cast<Product*>(table.get()), static_cast<Product*>(sum.get())}) {
     product->metadata["coning_phase"] =
         "omega_c (t - t_0), t_0 a maximum of theta (0 deg: theta max, 180 deg: theta min)";

@@ -138,104 +138,64 @@ physics::FieldBranch closed_form(
   return {std::hypot(S, P), std::atan2(S, P)};
 }
 
+namespace column {
+constexpr TextColumn s_quantity{"quantity", "", "the bias error"};
+constexpr RealColumn s_rho_deg{"rho_deg", "deg", "coning half-angle of the row"};
+constexpr RealColumn s_dBg_nT{"dBg_nT", "nT", "constant change of Bg"};
+constexpr RealColumn s_dtheta_deg{"dtheta_deg", "deg", "constant change of theta"};
+constexpr RealColumn s_modulation_Bg_nT{"modulation_Bg_nT", "nT",
+                                        "Bg modulation left at the recovered bias"};
+constexpr RealColumn s_modulation_theta_deg{"modulation_theta_deg", "deg",
+                                            "cos(coning phase) part of the theta change"};
+constexpr RealColumn s_quadrature_Bg_nT{"quadrature_Bg_nT", "nT",
+                                        "sin(coning phase) part of the Bg change"};
+constexpr RealColumn s_closed_form_dBg_nT{"closed_form_dBg_nT", "nT", "sec. 4.2 closed form, Bg"};
+constexpr RealColumn s_closed_form_dtheta_deg{"closed_form_dtheta_deg", "deg",
+                                              "sec. 4.2 closed form, theta"};
+constexpr TextColumn r_method{"method", "", "the estimate"};
+constexpr RealColumn r_B0_nT{"B0_nT", "nT", "recovered B0"};
+constexpr RealColumn r_gamma_deg{"gamma_deg", "deg", "recovered gamma"};
+constexpr RealColumn r_B0_resolution_nT{"B0_resolution_nT", "nT", "resolution of B0"};
+constexpr RealColumn r_gamma_resolution_deg{"gamma_resolution_deg", "deg", "resolution of gamma"};
+constexpr RealColumn r_modulation_Bg_nT{"modulation_Bg_nT", "nT",
+                                        "Bg modulation left at the recovered bias"};
+constexpr RealColumn r_start_modulation_Bg_nT{"start_modulation_Bg_nT", "nT",
+                                              "Bg modulation at the assumed bias"};
+}  // namespace column
+
+const Schema& sensitivity_schema() {
+  static const Schema schema{
+      .name = "bias sensitivity",
+      .doc = "changes of Bg and theta for each bias error",
+      .columns = {column::s_quantity, column::s_rho_deg, column::s_dBg_nT, column::s_dtheta_deg,
+                  column::s_modulation_Bg_nT, column::s_modulation_theta_deg,
+                  column::s_quadrature_Bg_nT, column::s_closed_form_dBg_nT,
+                  column::s_closed_form_dtheta_deg}};
+  return schema;
+}
+
+const Schema& recovered_schema() {
+  static const Schema schema{
+      .name = "recovered bias",
+      .doc = "bias from the vanishing of the coning-rate Bg modulation",
+      .columns = {column::r_method, column::r_B0_nT, column::r_gamma_deg,
+                  column::r_B0_resolution_nT, column::r_gamma_resolution_deg,
+                  column::r_modulation_Bg_nT, column::r_start_modulation_Bg_nT}};
+  return schema;
+}
+
 }  // namespace
 
 class BiasSensitivity final : public Stage {
  public:
-  Output<Table> sensitivity{
-      this, "sensitivity",
-      "changes of Bg and theta for each bias error: quantity, rho_deg, dBg_nT, dtheta_deg, "
-      "modulation_Bg_nT, modulation_theta_deg, quadrature_Bg_nT, closed_form_dBg_nT, "
-      "closed_form_dtheta_deg"};
-  Output<Table> recovered_bias{
-      this, "recovered_bias",
-      "bias from the vanishing of the coning-rate Bg modulation: method, B0_nT, gamma_deg, "
-      "B0_resolution_nT, gamma_resolution_deg, modulation_Bg_nT, start_modulation_Bg_nT"};
+  Output<Table> sensitivity{this, "sensitivity", "changes of Bg and theta for each bias error",
+                            sensitivity_schema()};
+  Output<Table> recovered_bias{this, "recovered_bias",
+                               "bias from the vanishing of the coning-rate Bg modulation",
+                               recovered_schema()};
 
-  Param<double> Bg{this,
-                   {.name = "Bg_nT",
-                    .unit = "nT",
-                    .doc = "steady field magnitude (1978: about 50,000 nT mid-flight)",
-                    .default_value = 50000.0,
-                    .min = 1000.0,
-                    .max = 1e5}};
-  Param<double> theta_c{this,
-                        {.name = "theta_c_deg",
-                         .unit = "deg",
-                         .doc = "angle between the field's tail and the coning center",
-                         .default_value = 45.2,
-                         .min = 1.0,
-                         .max = 89.0}};
-  Param<double> rho{this,
-                    {.name = "rho_deg",
-                     .unit = "deg",
-                     .doc = "coning half-angle of the sensitivity rows (1978: 0.22)",
-                     .default_value = 0.22,
-                     .min = 0.0,
-                     .max = 20.0}};
-  Param<double> omega_c{this,
-                        {.name = "omega_c_deg_per_s",
-                         .unit = "deg/s",
-                         .doc = "coning rate",
-                         .default_value = 44.32,
-                         .min = 0.1,
-                         .max = 720.0}};
-  Param<double> omega_s{this,
-                        {.name = "omega_s_deg_per_s",
-                         .unit = "deg/s",
-                         .doc = "Euler spin rate",
-                         .default_value = 847.97,
-                         .min = 10.0,
-                         .max = 1e4}};
-  Param<double> B0{this,
-                   {.name = "B0_nT",
-                    .unit = "nT",
-                    .doc = "true bias magnitude (1978 pre-flight)",
-                    .default_value = 9957.0,
-                    .min = 1.0,
-                    .max = 1e5}};
-  Param<double> gamma{this,
-                      {.name = "gamma_deg",
-                       .unit = "deg",
-                       .doc = "true bias elevation towards -z_B (1978 pre-flight)",
-                       .default_value = 7.78,
-                       .min = -89.0,
-                       .max = 89.0}};
-  Param<double> psi0{this,
-                     {.name = "psi0_deg",
-                      .unit = "deg",
-                      .doc = "bias azimuth from +y_B (1978 pre-flight)",
-                      .default_value = 22.6,
-                      .min = -360.0,
-                      .max = 360.0}};
-  Param<double> K{this,
-                  {.name = "K_Hz_per_nT",
-                   .unit = "Hz/nT",
-                   .doc = "sensor scale factor (cesium)",
-                   .default_value = physics::kCesiumScaleFactor_Hz_per_nT,
-                   .min = 0.01,
-                   .max = 100.0}};
-  Param<double> f_R{this,
-                    {.name = "f_R_Hz",
-                     .unit = "Hz",
-                     .doc = "reference oscillator frequency",
-                     .default_value = 1e6,
-                     .min = 1e3,
-                     .max = 1e9}};
-  Param<double> f_ref_fraction{this,
-                               {.name = "f_ref_fraction",
-                                .doc = "f_ref = lo + fraction (hi - lo) between the largest "
-                                       "per-spin minimum and the smallest per-spin maximum",
-                                .default_value = 0.5,
-                                .min = 0.01,
-                                .max = 0.99}};
-  Param<double> phase_step{this,
-                           {.name = "phase_step_deg",
-                            .unit = "deg",
-                            .doc = "step of the coning phase over 0-360 deg (one spin each)",
-                            .default_value = 15.0,
-                            .min = 1.0,
-                            .max = 90.0}};
+  coned::PayloadInputs flight_products{this};
+  coned::PayloadParams payload{this};
   Param<double> dB0{this,
                     {.name = "dB0_nT",
                      .unit = "nT",
@@ -261,8 +221,9 @@ class BiasSensitivity final : public Stage {
       this,
       {.name = "scan_theta_c2_deg",
        .unit = "deg",
-       .doc = "theta_c of the second epoch of the 2-D estimate (1978 end of data: about 41)",
-       .default_value = 41.0,
+       .doc = "theta_c of the second epoch of the 2-D estimate (default: the coning "
+              "parameters' theta_c at the last spin; 1978: about 41)",
+       .optional = true,
        .min = 1.0,
        .max = 89.0}};
   Param<double> B0_scan_half_width{this,
@@ -312,22 +273,43 @@ class BiasSensitivity final : public Stage {
 };
 
 void BiasSensitivity::run(StageContext& context) {
-  const physics::BiasField truth{B0(), gamma() * degree, psi0() * degree};
-  auto payload = [&](double rho_rad, double theta_c_rad, const physics::BiasField& bias) {
+  const auto flight = coned::payload_values(payload, flight_products);
+  auto table = sensitivity.make();
+  auto recovered = recovered_bias.make();
+  for (auto* product : {static_cast<Product*>(table.get()), static_cast<Product*>(recovered.get())})
+    for (const auto& source : flight.sources)
+      product->metadata["from_" + source.substr(0, source.find(':'))] =
+          source.substr(source.find(':') + 2);
+  if (!flight.omega_c || !flight.omega_s) {
+    context.warn(
+        "the flight does not determine {} (no measured coning): no coning cycle to model, so no "
+        "bias sensitivity",
+        flight.omega_c ? "omega_s" : "omega_c");
+    sensitivity.put(std::move(table));
+    recovered_bias.put(std::move(recovered));
+    return;
+  }
+  const double Bg_nT = flight.Bg_nT, theta_c_rad = flight.theta_c_first;
+  const double B0_true = flight.bias.B0_nT, gamma_true = flight.bias.gamma / degree;
+  const double theta_c2_rad =
+      scan_theta_c2.get() ? *scan_theta_c2.get() * degree : flight.theta_c_last;
+  const double K = flight.K_Hz_per_nT, f_R = flight.f_R_Hz;
+  const physics::BiasField truth = flight.bias;
+  auto payload_of = [&](double rho_rad, double theta_c_rad, const physics::BiasField& bias) {
     ConedPayload p;
-    p.Bg_nT = Bg();
+    p.Bg_nT = Bg_nT;
     p.theta_c = theta_c_rad;
     p.rho = rho_rad;
-    p.omega_c = omega_c() * degree;
-    p.omega_s = omega_s() * degree;
-    p.magnetometer.K_Hz_per_nT = K();
+    p.omega_c = *flight.omega_c;
+    p.omega_s = *flight.omega_s;
+    p.magnetometer.K_Hz_per_nT = K;
     p.magnetometer.bias = bias;
-    p.f_R_Hz = f_R();
-    p.level_Hz = reference_level_Hz(p, f_ref_fraction());
+    p.f_R_Hz = f_R;
+    p.level_Hz = reference_level_Hz(p, payload.f_ref_fraction());
     return p;
   };
   auto setup_of = [&](double B0_nT, double gamma_rad) {
-    return physics::InversionSetup{f_R(), K(), B0_nT, gamma_rad};
+    return physics::InversionSetup{f_R, K, B0_nT, gamma_rad};
   };
   auto invert_or_throw = [&](const Cycle& cycle, const physics::InversionSetup& setup) {
     auto inverted = invert_cycle(cycle, setup);
@@ -336,15 +318,15 @@ void BiasSensitivity::run(StageContext& context) {
                                   setup.B0_nT, setup.gamma / degree));
     return *inverted;
   };
-  const double step = phase_step() * degree;
-  const physics::InversionSetup true_setup = setup_of(B0(), gamma() * degree);
+  const double step = payload.phase_step() * degree;
+  const physics::InversionSetup true_setup = setup_of(B0_true, gamma_true * degree);
 
   // --- Sensitivity rows ---------------------------------------------------------------------
   std::vector<std::string> quantity;
   std::vector<double> rho_col, dBg, dtheta, mod_Bg, mod_theta, quad_Bg, cf_Bg, cf_theta;
   std::optional<Cycle> scan_cycle;
-  for (const double rho_deg : {rho(), scan_rho()}) {
-    const auto cycle = generate_cycle(payload(rho_deg * degree, theta_c() * degree, truth), step);
+  for (const double rho_deg : {flight.rho / degree, scan_rho()}) {
+    const auto cycle = generate_cycle(payload_of(rho_deg * degree, theta_c_rad, truth), step);
     if (rho_deg == scan_rho()) scan_cycle = cycle;
     const auto base = invert_or_throw(cycle, true_setup);
     struct Error {
@@ -352,12 +334,13 @@ void BiasSensitivity::run(StageContext& context) {
       double B0_nT, gamma_rad;
     };
     for (const auto& error :
-         {Error{fmt::format("B0 {:+g} nT", dB0()), B0() + dB0(), gamma() * degree},
-          Error{fmt::format("gamma {:+g} deg", dgamma()), B0(), (gamma() + dgamma()) * degree}}) {
+         {Error{fmt::format("B0 {:+g} nT", dB0()), B0_true + dB0(), gamma_true * degree},
+          Error{fmt::format("gamma {:+g} deg", dgamma()), B0_true,
+                (gamma_true + dgamma()) * degree}}) {
       const auto trial = invert_or_throw(cycle, setup_of(error.B0_nT, error.gamma_rad));
       const auto h_Bg = fit_harmonics(cycle.phase, minus(trial.Bg_nT, base.Bg_nT));
       const auto h_theta = fit_harmonics(cycle.phase, minus(trial.theta, base.theta));
-      const auto cf = closed_form(Bg(), theta_c() * degree, truth, error.B0_nT, error.gamma_rad);
+      const auto cf = closed_form(Bg_nT, theta_c_rad, truth, error.B0_nT, error.gamma_rad);
       quantity.push_back(error.name);
       rho_col.push_back(rho_deg);
       dBg.push_back(h_Bg.constant);
@@ -365,8 +348,8 @@ void BiasSensitivity::run(StageContext& context) {
       mod_Bg.push_back(h_Bg.cos1);
       mod_theta.push_back(h_theta.cos1 / degree);
       quad_Bg.push_back(h_Bg.sin1);
-      cf_Bg.push_back(cf.Bg_nT - Bg());
-      cf_theta.push_back((cf.theta - theta_c() * degree) / degree);
+      cf_Bg.push_back(cf.Bg_nT - Bg_nT);
+      cf_theta.push_back((cf.theta - theta_c_rad) / degree);
       context.info(
           "{} (rho {} deg): Bg {:+.3f} nT constant, {:+.3f} nT modulation; theta {:+.4f} deg "
           "constant, {:+.5f} deg modulation; closed form {:+.3f} nT, {:+.4f} deg",
@@ -376,9 +359,9 @@ void BiasSensitivity::run(StageContext& context) {
   }
 
   // --- Modulation test ----------------------------------------------------------------------
-  const double B0_assumed = B0() + dB0();
-  const double gamma_assumed = (gamma() + dgamma()) * degree;
-  const physics::BiasField assumed{B0_assumed, gamma_assumed, psi0() * degree};
+  const double B0_assumed = B0_true + dB0();
+  const double gamma_assumed = (gamma_true + dgamma()) * degree;
+  const physics::BiasField assumed{B0_assumed, gamma_assumed, flight.bias.psi0};
   struct Epoch {
     Cycle cycle;
     std::vector<double> correction;  // approximation error of Bg per spin, nT (or zeros)
@@ -386,19 +369,20 @@ void BiasSensitivity::run(StageContext& context) {
   auto make_epoch = [&](double theta_c_rad, std::optional<Cycle> cycle) {
     Epoch epoch;
     epoch.cycle = cycle ? std::move(*cycle)
-                        : generate_cycle(payload(scan_rho() * degree, theta_c_rad, truth), step);
+                        : generate_cycle(payload_of(scan_rho() * degree, theta_c_rad, truth), step);
     epoch.correction.assign(epoch.cycle.phase.size(), 0.0);
     if (correct_approximation_error()) {
       // Sandel's method with what a reduction knows: the assumed bias and typical field values.
-      const auto model = generate_cycle(payload(scan_rho() * degree, theta_c_rad, assumed), step);
+      const auto model =
+          generate_cycle(payload_of(scan_rho() * degree, theta_c_rad, assumed), step);
       const auto inverted = invert_or_throw(model, setup_of(B0_assumed, gamma_assumed));
       for (std::size_t i = 0; i < inverted.Bg_nT.size(); ++i)
-        epoch.correction[i] = inverted.Bg_nT[i] - Bg();
+        epoch.correction[i] = inverted.Bg_nT[i] - Bg_nT;
     }
     return epoch;
   };
-  const Epoch epoch1 = make_epoch(theta_c() * degree, scan_cycle);
-  const Epoch epoch2 = make_epoch(scan_theta_c2() * degree, std::nullopt);
+  const Epoch epoch1 = make_epoch(theta_c_rad, scan_cycle);
+  const Epoch epoch2 = make_epoch(theta_c2_rad, std::nullopt);
   // Coning-rate Bg modulation in phase with the theta extremes, nT (NaN if a spin fails).
   auto modulation = [&](const Epoch& epoch, double B0_nT, double gamma_rad) {
     const auto inverted = invert_cycle(epoch.cycle, setup_of(B0_nT, gamma_rad));
@@ -427,26 +411,26 @@ void BiasSensitivity::run(StageContext& context) {
   };
   {
     const double g =
-        scan([&](double v) { return modulation(epoch1, B0(), v * degree); }, gamma_assumed / degree,
-             gamma_scan_half_width(), gamma_scan_step(), "gamma");
+        scan([&](double v) { return modulation(epoch1, B0_true, v * degree); },
+             gamma_assumed / degree, gamma_scan_half_width(), gamma_scan_step(), "gamma");
     method.emplace_back("gamma scan (B0 true)");
-    rec_B0.push_back(B0());
+    rec_B0.push_back(B0_true);
     rec_gamma.push_back(g);
     res_B0.push_back(0.0);
     res_gamma.push_back(gamma_scan_step());
-    rec_mod.push_back(modulation(epoch1, B0(), g * degree));
-    start_mod.push_back(modulation(epoch1, B0(), gamma_assumed));
+    rec_mod.push_back(modulation(epoch1, B0_true, g * degree));
+    start_mod.push_back(modulation(epoch1, B0_true, gamma_assumed));
   }
   {
-    const double b0 = scan([&](double v) { return modulation(epoch1, v, gamma() * degree); },
+    const double b0 = scan([&](double v) { return modulation(epoch1, v, gamma_true * degree); },
                            B0_assumed, B0_scan_half_width(), B0_scan_step(), "B0");
     method.emplace_back("B0 scan (gamma true)");
     rec_B0.push_back(b0);
-    rec_gamma.push_back(gamma());
+    rec_gamma.push_back(gamma_true);
     res_B0.push_back(B0_scan_step());
     res_gamma.push_back(0.0);
-    rec_mod.push_back(modulation(epoch1, b0, gamma() * degree));
-    start_mod.push_back(modulation(epoch1, B0_assumed, gamma() * degree));
+    rec_mod.push_back(modulation(epoch1, b0, gamma_true * degree));
+    start_mod.push_back(modulation(epoch1, B0_assumed, gamma_true * degree));
   }
   {
     // Both unknowns from two epochs: Newton on (b1, b2) = 0 with a finite-difference Jacobian
@@ -478,8 +462,8 @@ void BiasSensitivity::run(StageContext& context) {
         J.determinant() != 0.0
             ? Eigen::Matrix2d(J.inverse())
             : Eigen::Matrix2d::Constant(std::numeric_limits<double>::quiet_NaN());
-    method.emplace_back(
-        fmt::format("2-D, two epochs (theta_c {} and {} deg)", theta_c(), scan_theta_c2()));
+    method.emplace_back(fmt::format("2-D, two epochs (theta_c {:.4g} and {:.4g} deg)",
+                                    theta_c_rad / degree, theta_c2_rad / degree));
     rec_B0.push_back(x(0));
     rec_gamma.push_back(x(1) / degree);
     res_B0.push_back(modulation_floor() * Jinv.row(0).norm());
@@ -491,8 +475,8 @@ void BiasSensitivity::run(StageContext& context) {
     context.info(
         "{}: B0 {:.2f} nT (resolution {:.3g}), gamma {:.4f} deg (resolution {:.3g}); true {} nT, "
         "{} deg; modulation {:.4f} nT (from {:.4f} nT at the assumed bias)",
-        method[i], rec_B0[i], res_B0[i], rec_gamma[i], res_gamma[i], B0(), gamma(), rec_mod[i],
-        start_mod[i]);
+        method[i], rec_B0[i], res_B0[i], rec_gamma[i], res_gamma[i], B0_true, gamma_true,
+        rec_mod[i], start_mod[i]);
 
   const std::string thesis =
       "1 deg gamma -> 100 nT constant in Bg, negligible in theta; 50 nT B0 -> 1 nT in Bg, 0.5 "
@@ -509,16 +493,15 @@ void BiasSensitivity::run(StageContext& context) {
   context.info("independent: {}", independent);
   context.info("differences: {}", differences);
 
-  auto table = std::make_shared<Table>();
-  table->add_column("quantity", "", std::move(quantity));
-  table->add_column("rho_deg", "deg", std::move(rho_col));
-  table->add_column("dBg_nT", "nT", std::move(dBg));
-  table->add_column("dtheta_deg", "deg", std::move(dtheta));
-  table->add_column("modulation_Bg_nT", "nT", std::move(mod_Bg));
-  table->add_column("modulation_theta_deg", "deg", std::move(mod_theta));
-  table->add_column("quadrature_Bg_nT", "nT", std::move(quad_Bg));
-  table->add_column("closed_form_dBg_nT", "nT", std::move(cf_Bg));
-  table->add_column("closed_form_dtheta_deg", "deg", std::move(cf_theta));
+  table->set(column::s_quantity, std::move(quantity));
+  table->set(column::s_rho_deg, std::move(rho_col));
+  table->set(column::s_dBg_nT, std::move(dBg));
+  table->set(column::s_dtheta_deg, std::move(dtheta));
+  table->set(column::s_modulation_Bg_nT, std::move(mod_Bg));
+  table->set(column::s_modulation_theta_deg, std::move(mod_theta));
+  table->set(column::s_quadrature_Bg_nT, std::move(quad_Bg));
+  table->set(column::s_closed_form_dBg_nT, std::move(cf_Bg));
+  table->set(column::s_closed_form_dtheta_deg, std::move(cf_theta));
   table->metadata["modulation"] =
       "cos(coning phase of the spin midpoint) amplitude, phase 0 = theta maximum: in phase with "
       "the theta extremes; quadrature_Bg_nT is the sin part";
@@ -526,16 +509,15 @@ void BiasSensitivity::run(StageContext& context) {
   table->metadata["independent_evaluation"] = independent;
   table->metadata["differences"] = differences;
 
-  auto recovered = std::make_shared<Table>();
-  recovered->add_column("method", "", std::move(method));
-  recovered->add_column("B0_nT", "nT", std::move(rec_B0));
-  recovered->add_column("gamma_deg", "deg", std::move(rec_gamma));
-  recovered->add_column("B0_resolution_nT", "nT", std::move(res_B0));
-  recovered->add_column("gamma_resolution_deg", "deg", std::move(res_gamma));
-  recovered->add_column("modulation_Bg_nT", "nT", std::move(rec_mod));
-  recovered->add_column("start_modulation_Bg_nT", "nT", std::move(start_mod));
-  recovered->metadata["true_B0_nT"] = fmt::format("{}", B0());
-  recovered->metadata["true_gamma_deg"] = fmt::format("{}", gamma());
+  recovered->set(column::r_method, std::move(method));
+  recovered->set(column::r_B0_nT, std::move(rec_B0));
+  recovered->set(column::r_gamma_deg, std::move(rec_gamma));
+  recovered->set(column::r_B0_resolution_nT, std::move(res_B0));
+  recovered->set(column::r_gamma_resolution_deg, std::move(res_gamma));
+  recovered->set(column::r_modulation_Bg_nT, std::move(rec_mod));
+  recovered->set(column::r_start_modulation_Bg_nT, std::move(start_mod));
+  recovered->metadata["true_B0_nT"] = fmt::format("{}", B0_true);
+  recovered->metadata["true_gamma_deg"] = fmt::format("{}", gamma_true);
   recovered->metadata["assumed_B0_nT"] = fmt::format("{}", B0_assumed);
   recovered->metadata["assumed_gamma_deg"] = fmt::format("{}", gamma_assumed / degree);
   recovered->metadata["scan_rho_deg"] = fmt::format("{}", scan_rho());

@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "larmor/flight/coning.hpp"
 #include "larmor/flight/flight.hpp"
 #include "larmor/sdk.hpp"
 #include "larmor/units.hpp"
@@ -150,21 +151,24 @@ inline double first_maximum_at_or_after(double t0, double omega_c, double t_firs
 }
 
 // The one-row `parameters` table (degrees, seconds) with the method in the metadata.
-inline std::shared_ptr<Table> parameters_table(const Parameters& p,
-                                               double residual_rms,
-                                               std::size_t n_spins,
-                                               const std::string& method) {
-  auto table = std::make_shared<Table>();
+// BRIDGE (helper a2, until helper a1's typed coning stages land): writes the ConingParameters
+// kind so that the coning-center and spin-phase stages can read it.
+inline std::shared_ptr<ConingParameters> parameters_table(const Parameters& p,
+                                                          double residual_rms,
+                                                          std::size_t n_spins,
+                                                          const std::string& method) {
+  auto table = std::make_shared<ConingParameters>();
+  table->set(ConingParameters::status, {std::string(coning_status::measured)});
   auto add = [&](const std::string& name, const std::string& unit, double value) {
     table->add_column(name, unit, std::vector<double>{value});
   };
-  add("omega_c_deg_per_s", "deg/s", p.omega_c / degree);
+  add("omega_theta_deg_per_s", "deg/s", p.omega_c / degree);
   add("rho_deg", "deg", p.rho0 / degree);
   add("rho_rate_deg_per_s", "deg/s", p.rho_rate / degree);
   add("t0_s", "s", p.t0);
   add("theta_c_deg", "deg", p.theta_c0 / degree);
   add("theta_c_rate_deg_per_s", "deg/s", p.theta_c_rate / degree);
-  add("sigma_omega_c_deg_per_s", "deg/s", p.sigma_omega_c / degree);
+  add("sigma_omega_theta_deg_per_s", "deg/s", p.sigma_omega_c / degree);
   add("sigma_rho_deg", "deg", p.sigma_rho0 / degree);
   add("sigma_rho_rate_deg_per_s", "deg/s", p.sigma_rho_rate / degree);
   add("sigma_t0_s", "s", p.sigma_t0);
@@ -191,14 +195,14 @@ inline Parameters read_parameters(const Table& table) {
     return table.doubles(name)[0];
   };
   Parameters p;
-  p.omega_c = get("omega_c_deg_per_s") * degree;
+  p.omega_c = get("omega_theta_deg_per_s") * degree;  // BRIDGE (a2)
   p.rho0 = get("rho_deg") * degree;
   p.rho_rate = get("rho_rate_deg_per_s") * degree;
   p.t0 = get("t0_s");
   p.theta_c0 = get("theta_c_deg") * degree;
   p.theta_c_rate = get("theta_c_rate_deg_per_s") * degree;
   if (!(p.omega_c > 0) || !std::isfinite(p.omega_c))
-    throw DataError(fmt::format("input 'parameters': omega_c_deg_per_s = {} must be positive",
+    throw DataError(fmt::format("input 'parameters': omega_theta_deg_per_s = {} must be positive",
                                 p.omega_c / degree));
   return p;
 }

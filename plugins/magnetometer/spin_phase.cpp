@@ -48,12 +48,17 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <optional>
 #include <string>
 #include <vector>
 
+#include "larmor/flight/coning.hpp"
 #include "larmor/flight/flight.hpp"
+#include "larmor/flight/quantities.hpp"
+#include "larmor/flight/spin.hpp"
+#include "larmor/geo/angles.hpp"
 #include "larmor/geo/fieldmodel.hpp"
 #include "larmor/geo/time.hpp"
 #include "larmor/physics/attitude.hpp"
@@ -72,35 +77,50 @@ constexpr double pi = std::numbers::pi;
 class SpinPhase final : public Stage {
  public:
   Input<PerSpinField> per_spin{
-      this, "per_spin",
-      "per-spin field (magnetometer.per_spin_elliptic): spin, t_max_s (peak of f), period_s"};
-  Input<Table> coning{this, "coning",
-                      "coning parameters, one row: omega_c_deg_per_s, rho_deg (at t = 0), "
-                      "rho_rate_deg_per_s, t0_s (a maximum of theta)"};
-  Input<Table> center{this, "center",
-                      "coning center, one row: RA_deg, DE_deg (J2000); optional "
-                      "RA_rate_deg_per_s, DE_rate_deg_per_s and their epoch t_s (default 0)"};
+      this,
+      "per_spin",
+      "per-spin field (magnetometer.per_spin_elliptic): spin, t_max_s (peak of f), period_s, "
+      "Bg_nT when present (the timing model scales the field to it)",
+      {PerSpinField::spin, PerSpinField::t_max_s, PerSpinField::period_s,
+       PerSpinField::Bg_nT.optional()}};
+  Input<ConingParameters> coning{
+      this,
+      "coning",
+      "coning parameters: coning_status, rho(t), t0 (a maximum of theta); at upper_limit only "
+      "CRA + SRA and omega_s + omega_c are determined",
+      {ConingParameters::status, ConingParameters::rho, ConingParameters::rho_rate,
+       ConingParameters::t0}};
+  Input<larmor::ConingCenter> center{
+      this,
+      "center",
+      "coning center (magnetometer.coning_center), first row: C(t) from RA/DE at t_s with their "
+      "rates, and the inertial omega_c",
+      {larmor::ConingCenter::method, larmor::ConingCenter::t_s, larmor::ConingCenter::ra,
+       larmor::ConingCenter::de, larmor::ConingCenter::ra_rate, larmor::ConingCenter::de_rate,
+       larmor::ConingCenter::omega_c}};
   Input<FieldModel> model{this, "model", "geomagnetic field model"};
   Input<Trajectory> trajectory{this, "trajectory", "payload track"};
   Input<FlightMeta> flight{this, "flight", "flight metadata (launch_utc, magnetometer K and bias)"};
 
-  Output<Table> spin_phase{this, "spin_phase",
-                           "per spin: spin, t_max_s, lambda_deg, SRA_deg, CRA_deg, "
-                           "omega_s_deg_per_s, timing_correction_deg, delta_phi_c_deg, "
-                           "model_phi_c_deg, delta_phi_c_corrected_deg"};
-  Output<Table> spin_fit{this, "spin_fit",
-                         "one row: omega_s polynomial coefficients in t with sigmas, "
-                         "residual RMS, fit span"};
-  Output<Table> rotation_angles{this, "rotation_angles",
-                                "one row: CRA and SRA (0-360 deg) at t_ref_s, with t0_s, "
-                                "CRA(t0) and phi_c(t0)"};
+  Output<larmor::SpinPhase> spin_phase{this, "spin_phase",
+                                       "per spin: SRA, CRA, lambda, omega_s, Delta phi_c"};
+  Output<SpinFit> spin_fit{this, "spin_fit",
+                           "one row: omega_s polynomial coefficients in t with sigmas, "
+                           "residual RMS, fit span"};
+  Output<RotationAngles> rotation_angles{this, "rotation_angles",
+                                         "one row: CRA and SRA (0-360 deg) at t_ref_s, with t0_s, "
+                                         "CRA(t0) and phi_c(t0)"};
+  Output<Quantities> quantities{
+      this, "quantities",
+      "CRA, SRA, CRA_plus_SRA, omega_s, omega_s_plus_omega_c at t_ref_s (CRA, SRA and omega_s "
+      "undetermined without measured coning)"};
 
   Param<std::int64_t> fit_degree{this,
                                  {.name = "omega_s_degree",
                                   .doc = "degree of the omega_s polynomial in flight time",
                                   .default_value = 2,
                                   .min = 0,
-                                  .max = 6}};
+                                  .max = 2}};
   Param<double> t_ref{this,
                       {.name = "t_ref_s",
                        .unit = "s",
@@ -145,8 +165,7 @@ class SpinPhase final : public Stage {
     std::size_t row = 0;  // in the input
     std::int64_t number = 0;
     double t_max = 0, period = 0;
-    Eigen::Vector3d field_I = Eigen::Vector3d::Zero();       // nT
-    Eigen::Vector3d field_rate_I = Eigen::Vector3d::Zero();  // nT/s
+    Eigen::Vector3d field_I = Eigen::Vector3d::Zero();  // nT
     Eigen::Matrix3d R_IK = Eigen::Matrix3d::Identity();
     double cra = 0, rho = 0;
     double lambda = 0;             // rad, unwrapped along the spins
@@ -157,23 +176,6 @@ class SpinPhase final : public Stage {
 };
 
 namespace {
-
-double required_value(const Table& table, const char* input, const std::string& name) {
-  if (!table.has_column(name))
-    throw DataError(fmt::format("input '{}' has no column {}", input, name));
-  const auto& column = table.column(name);
-  if (const auto* values = std::get_if<std::vector<double>>(&column.data)) return values->at(0);
-  if (const auto* values = std::get_if<std::vector<std::int64_t>>(&column.data))
-    return double(values->at(0));
-  throw DataError(fmt::format("input '{}': column {} is not numeric", input, name));
-}
-
-std::optional<double> optional_value(const Table& table,
-                                     const char* input,
-                                     const std::string& name) {
-  if (!table.has_column(name)) return std::nullopt;
-  return required_value(table, input, name);
-}
 
 // Bisection for a sign change of g on [a, b]; nullopt when g(a), g(b) have the same sign.
 template <class G>
@@ -210,13 +212,6 @@ double interpolate(const std::vector<double>& t, const std::vector<double>& y, d
   return y[k - 1] + s * (y[k] - y[k - 1]);
 }
 
-std::string coefficient_unit_suffix(int power) {
-  return power == 0 ? "deg_per_s" : fmt::format("deg_per_s{}", power + 1);
-}
-std::string coefficient_unit(int power) {
-  return power == 0 ? "deg/s" : fmt::format("deg/s^{}", power + 1);
-}
-
 }  // namespace
 
 void SpinPhase::run(StageContext& context) {
@@ -226,30 +221,35 @@ void SpinPhase::run(StageContext& context) {
   const int degree_of_fit = int(fit_degree());
 
   // --- Inputs ---------------------------------------------------------------------------
-  for (const char* name : {"spin", "t_max_s", "period_s"})
-    if (!input.has_column(name))
-      throw DataError(fmt::format("input 'per_spin' has no column {}", name));
   const auto& coning_table = coning.get();
   const auto& center_table = center.get();
-  if (coning_table.rows() == 0) throw DataError("input 'coning' has no rows");
-  if (center_table.rows() == 0) throw DataError("input 'center' has no rows");
   // magnetometer.coning_center puts its least-squares estimate first, then the alternatives.
   if (center_table.rows() > 1)
     context.info("input 'center' has {} rows; using the first ({})", center_table.rows(),
-                 center_table.has_column("method") ? center_table.strings("method")[0]
-                                                   : std::string("unnamed"));
-  const double omega_c = required_value(coning_table, "coning", "omega_c_deg_per_s") * degree;
-  const double rho_0 = required_value(coning_table, "coning", "rho_deg") * degree;
-  const double rho_rate = required_value(coning_table, "coning", "rho_rate_deg_per_s") * degree;
-  const double t0 = required_value(coning_table, "coning", "t0_s");
-  const double ra = required_value(center_table, "center", "RA_deg") * degree;
-  const double de = required_value(center_table, "center", "DE_deg") * degree;
-  const double ra_rate =
-      optional_value(center_table, "center", "RA_rate_deg_per_s").value_or(0) * degree;
-  const double de_rate =
-      optional_value(center_table, "center", "DE_rate_deg_per_s").value_or(0) * degree;
-  const double center_epoch = optional_value(center_table, "center", "t_s").value_or(0);
-  for (double v : {omega_c, rho_0, rho_rate, t0, ra, de, ra_rate, de_rate, center_epoch})
+                 center_table.value(larmor::ConingCenter::method));
+  // Without measured coning rho is at most its limit: the attitude is taken with rho = 0 and
+  // CRA = 0, so what is computed as SRA is CRA + SRA and its rate omega_s + omega_c.
+  const bool coning_measured = coning_table.coning_measured();
+  if (!coning_measured)
+    context.info(
+        "coning not measured (coning_status {}, rho below {} deg): CRA, SRA and omega_s are "
+        "undetermined; CRA + SRA, omega_s + omega_c and Delta phi_c are reported",
+        coning_table.value(ConingParameters::status), coning_table.value(ConingParameters::rho));
+  const double omega_c =
+      coning_measured ? center_table.value(larmor::ConingCenter::omega_c) * degree : 0.0;
+  const double rho_0 = coning_measured ? coning_table.value(ConingParameters::rho) * degree : 0.0;
+  const double rho_rate =
+      coning_measured ? coning_table.value(ConingParameters::rho_rate) * degree : 0.0;
+  const double center_epoch = center_table.value(larmor::ConingCenter::t_s);
+  const double ra = center_table.value(larmor::ConingCenter::ra) * degree;
+  const double de = center_table.value(larmor::ConingCenter::de) * degree;
+  const double ra_rate = center_table.value(larmor::ConingCenter::ra_rate) * degree;
+  const double de_rate = center_table.value(larmor::ConingCenter::de_rate) * degree;
+  if (coning_measured && !std::isfinite(omega_c))
+    throw DataError(
+        "input 'center' has no omega_c_deg_per_s (NaN): connect the coning center's 'coning' "
+        "input so that it reports the inertial coning rate");
+  for (double v : {omega_c, rho_0, rho_rate, ra, de, ra_rate, de_rate, center_epoch})
     if (!std::isfinite(v)) throw DataError("inputs 'coning' and 'center' must be finite");
 
   const double alpha_bias = pi / 2 + psi0.get().value_or(magnetometer_block.bias.psi0_deg) * degree;
@@ -258,9 +258,9 @@ void SpinPhase::run(StageContext& context) {
 
   // Good maxima: every row but those without a solution (T_n does not need one, but such
   // rows are dropped upstream), inside the trajectory with a margin for the field's rate.
-  const auto numbers = input.integers("spin");
-  const auto t_max = input.doubles("t_max_s");
-  const auto periods = input.doubles("period_s");
+  const auto numbers = input[PerSpinField::spin];
+  const auto t_max = input[PerSpinField::t_max_s];
+  const auto periods = input[PerSpinField::period_s];
   const auto flags = input.flags();
   const double margin_s = 0.05;
   std::vector<Spin> spins;
@@ -307,33 +307,26 @@ void SpinPhase::run(StageContext& context) {
           "spin counter does not count the maxima",
           spins[k].number, spins[k - 1].number, spins[k].t_max - spins[k - 1].t_max, expected));
   }
-  if (t0 < track.first_time_s() || t0 > track.last_time_s())
+  // CRA is anchored at t0, a maximum of theta; without coning CRA is held at 0.
+  const double t0 =
+      coning_measured ? coning_table.value(ConingParameters::t0) : spins.front().t_max;
+  if (!(t0 >= track.first_time_s() && t0 <= track.last_time_s()))
     throw DataError(fmt::format("t0_s = {} s lies outside the trajectory ({} to {} s)", t0,
                                 track.first_time_s(), track.last_time_s()));
 
   // --- Model field and attitude without the spin ------------------------------------------
-  geo::FlightClock clock = [&] {
-    try {
-      return geo::FlightClock(flight->launch_utc);
-    } catch (const std::invalid_argument& error) {
-      throw DataError(fmt::format("flight '{}': launch_utc: {}", flight->name, error.what()));
-    }
-  }();
   const double span_begin =
       std::max(track.first_time_s(), std::min(spins.front().t_max, t0) - 2 * margin_s);
   const double span_end =
       std::min(track.last_time_s(), std::max(spins.back().t_max, t0) + 2 * margin_s);
-  const FlightField field(model.get(), clock, span_begin, span_end, context);
-  auto field_at = [&](double t) {
-    const auto p = track.at(t);
-    return field.at(t, {p.lat_deg * degree, p.lon_deg * degree, p.height_m}).inertial_nT;
-  };
+  const FlightField field(model.get(), flight->clock(), span_begin, span_end, context);
+  auto field_at = [&](double t) { return field.at(t, track.geodetic_at(t)).inertial_nT; };
   auto coning_to_inertial = [&](double t) {
     return physics::coning_frame(
         geo::unit_vector({ra + ra_rate * (t - center_epoch), de + de_rate * (t - center_epoch)}));
   };
   const double phi_c_t0 = spin::tail_azimuth_in_coning_frame(field_at(t0), coning_to_inertial(t0));
-  const double cra_t0 = spin::coning_rotation_at_theta_maximum(phi_c_t0);
+  const double cra_t0 = coning_measured ? spin::coning_rotation_at_theta_maximum(phi_c_t0) : 0.0;
   auto cra_at = [&](double t) { return cra_t0 + omega_c * (t - t0); };
   auto rho_at = [&](double t) { return rho_0 + rho_rate * t; };
 
@@ -341,7 +334,6 @@ void SpinPhase::run(StageContext& context) {
   for (std::size_t k = 0; k < spins.size(); ++k) {
     auto& s = spins[k];
     s.field_I = field_at(s.t_max);
-    s.field_rate_I = (field_at(s.t_max + margin_s) - field_at(s.t_max - margin_s)) / (2 * margin_s);
     s.R_IK = coning_to_inertial(s.t_max);
     s.cra = cra_at(s.t_max);
     s.rho = rho_at(s.t_max);
@@ -352,14 +344,14 @@ void SpinPhase::run(StageContext& context) {
       s.lambda = lambda;
       s.model_phi_c = phi_c;
       // The spin counter's constant: SRA of the first maximum in [0, 2 pi).
-      s.sra = spin::wrap_2pi(lambda - alpha_bias);
+      s.sra = geo::wrap_2pi(lambda - alpha_bias);
       continue;
     }
     const auto& previous = spins[k - 1];
     // P turns with CRA, so lambda falls at about omega_c: unwrap about that prediction.
     const double predicted = previous.lambda - omega_c * (s.t_max - previous.t_max);
-    s.lambda = predicted + spin::wrap_pi(lambda - predicted);
-    s.model_phi_c = previous.model_phi_c + spin::wrap_pi(phi_c - previous.model_phi_c);
+    s.lambda = predicted + geo::wrap_pi(lambda - predicted);
+    s.model_phi_c = previous.model_phi_c + geo::wrap_pi(phi_c - previous.model_phi_c);
     s.sra = spins.front().sra + (s.lambda - spins.front().lambda) +
             2 * pi * double(s.number - spins.front().number);
   }
@@ -379,7 +371,7 @@ void SpinPhase::run(StageContext& context) {
         "parameter); modelling T_n as the peak of f instead");
     timing = "f_peak";
   }
-  const bool have_Bg = input.has_column("Bg_nT");
+  const auto measured_Bg = input.find(PerSpinField::Bg_nT);
   std::size_t uncorrected = 0;
   if (timing != "none") {
     const Eigen::Vector3d bias_B = bias.body_vector_nT();
@@ -388,11 +380,14 @@ void SpinPhase::run(StageContext& context) {
     for (std::size_t k = 0; k < spins.size(); ++k) rates[k] = local_rate(k);
     for (std::size_t k = 0; k < spins.size(); ++k) {
       auto& s = spins[k];
+      // The field's rate only serves the forward model of T_n.
+      const Eigen::Vector3d field_rate_I =
+          (field_at(s.t_max + margin_s) - field_at(s.t_max - margin_s)) / (2 * margin_s);
       const double apparent_rate = 2 * pi / s.period;
       // The crossings depend on |B| itself: use the measured magnitude where there is one.
       double scale = 1;
-      if (timing == "high_half_middle" && have_Bg) {
-        const double Bg = input.doubles("Bg_nT")[s.row];
+      if (timing == "high_half_middle" && measured_Bg) {
+        const double Bg = (*measured_Bg)[s.row];
         if (Bg > 0 && std::isfinite(Bg)) scale = Bg / s.field_I.norm();
       }
       for (int iteration = 0; iteration < 2; ++iteration) {
@@ -404,7 +399,7 @@ void SpinPhase::run(StageContext& context) {
                                        physics::rot_x(rho_at(t)) *
                                        physics::rot_z(s.sra + rates[k] * tau);
           return K *
-                 (R_IB.transpose() * (scale * (s.field_I + s.field_rate_I * tau)) + bias_B).norm();
+                 (R_IB.transpose() * (scale * (s.field_I + field_rate_I * tau)) + bias_B).norm();
         };
         const double h = 1e-5 * s.period;
         auto slope = [&](double tau) { return frequency(tau + h) - frequency(tau - h); };
@@ -472,50 +467,63 @@ void SpinPhase::run(StageContext& context) {
   const double model_phi_c_ref = interpolate(t_all, model_phi_c, t_ref());
 
   // --- Products ----------------------------------------------------------------------------
+  // Without measured coning the computed SRA is CRA + SRA (CRA held at 0, rho at 0).
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  auto part = [&](double value) { return coning_measured ? value : nan; };
   {
+    using Kind = larmor::SpinPhase;
     std::vector<std::int64_t> number;
-    std::vector<double> t, lambda, sra, cra, omega, correction, raw, model_abs, corrected;
+    std::vector<double> t, lambda, sra, cra, total, omega, omega_total, correction, raw, model_abs,
+        corrected;
     for (std::size_t k = 0; k < spins.size(); ++k) {
       const auto& s = spins[k];
       number.push_back(s.number);
       t.push_back(s.t_max);
-      lambda.push_back(spin::wrap_2pi(s.lambda) / degree);
-      sra.push_back(s.sra / degree);
-      cra.push_back(spin::wrap_2pi(s.cra) / degree);
-      omega.push_back(local_rate(k) / degree);
+      lambda.push_back(geo::wrap_2pi(s.lambda) / degree);
+      sra.push_back(part(s.sra / degree));
+      cra.push_back(part(geo::wrap_2pi(s.cra) / degree));
+      total.push_back((s.sra + s.cra) / degree);
+      omega.push_back(part(local_rate(k) / degree));
+      omega_total.push_back((local_rate(k) + omega_c) / degree);
       correction.push_back(s.timing_correction / degree);
       corrected.push_back(residual[k] - residual_ref);
       raw.push_back(corrected.back() + model_phi_c[k] - model_phi_c_ref);
-      model_abs.push_back(spin::wrap_2pi(s.model_phi_c) / degree);
+      model_abs.push_back(geo::wrap_2pi(s.model_phi_c) / degree);
     }
-    auto table = std::make_shared<Table>();
-    table->add_column("spin", "", std::move(number))
-        .add_column("t_max_s", "s", std::move(t))
-        .add_column("lambda_deg", "deg", std::move(lambda))
-        .add_column("SRA_deg", "deg", std::move(sra))
-        .add_column("CRA_deg", "deg", std::move(cra))
-        .add_column("omega_s_deg_per_s", "deg/s", std::move(omega))
-        .add_column("timing_correction_deg", "deg", std::move(correction))
-        .add_column("delta_phi_c_deg", "deg", std::move(raw))
-        .add_column("model_phi_c_deg", "deg", std::move(model_abs))
-        .add_column("delta_phi_c_corrected_deg", "deg", std::move(corrected));
+    auto table = spin_phase.make();
+    table->set(Kind::spin, std::move(number))
+        .set(Kind::t_max_s, std::move(t))
+        .set(Kind::lambda, std::move(lambda))
+        .set(Kind::sra, std::move(sra))
+        .set(Kind::cra, std::move(cra))
+        .set(Kind::cra_plus_sra, std::move(total))
+        .set(Kind::omega_s, std::move(omega))
+        .set(Kind::omega_s_plus_omega_c, std::move(omega_total))
+        .set(Kind::timing_correction, std::move(correction))
+        .set(Kind::delta_phi_c, std::move(raw))
+        .set(Kind::model_phi_c, std::move(model_abs))
+        .set(Kind::delta_phi_c_corrected, std::move(corrected));
     spin_phase.put(std::move(table));
   }
   {
-    auto table = std::make_shared<Table>();
-    table->add_column("degree", "", std::vector<std::int64_t>{degree_of_fit});
-    for (int i = 0; i <= degree_of_fit; ++i)
-      table->add_column(fmt::format("omega_s_a{}_{}", i, coefficient_unit_suffix(i)),
-                        coefficient_unit(i), std::vector<double>{fit.coefficients[std::size_t(i)]});
-    for (int i = 0; i <= degree_of_fit; ++i)
-      table->add_column(fmt::format("sigma_omega_s_a{}_{}", i, coefficient_unit_suffix(i)),
-                        coefficient_unit(i), std::vector<double>{fit.sigmas[std::size_t(i)]});
-    table->add_column("residual_rms_deg_per_s", "deg/s", std::vector<double>{fit.rms})
-        .add_column("phase_residual_rms_deg", "deg", std::vector<double>{phase_rms})
-        .add_column("fit_begin_s", "s", std::vector<double>{t_rate.front()})
-        .add_column("fit_end_s", "s", std::vector<double>{t_rate.back()})
-        .add_column("intervals", "", std::vector<std::int64_t>{std::int64_t(t_rate.size())})
-        .add_column("uncorrected_spins", "", std::vector<std::int64_t>{std::int64_t(uncorrected)});
+    // Without coning the rates fitted are those of CRA + SRA: omega_s + omega_c.
+    auto table = spin_fit.make();
+    table
+        ->set(SpinFit::rate,
+              {std::string(coning_measured ? spin_rate::omega_s : spin_rate::omega_s_plus_omega_c)})
+        .set(SpinFit::degree, {std::int64_t(degree_of_fit)});
+    const RealColumn coefficients[] = {SpinFit::a0, SpinFit::a1, SpinFit::a2};
+    const RealColumn sigmas[] = {SpinFit::sigma_a0, SpinFit::sigma_a1, SpinFit::sigma_a2};
+    for (int i = 0; i <= degree_of_fit; ++i) {
+      table->set(coefficients[i], {fit.coefficients[std::size_t(i)]});
+      table->set(sigmas[i], {fit.sigmas[std::size_t(i)]});
+    }
+    table->set(SpinFit::residual_rms, {fit.rms})
+        .set(SpinFit::phase_residual_rms, {phase_rms})
+        .set(SpinFit::fit_begin, {t_rate.front()})
+        .set(SpinFit::fit_end, {t_rate.back()})
+        .set(SpinFit::intervals, {std::int64_t(t_rate.size())})
+        .set(SpinFit::uncorrected_spins, {std::int64_t(uncorrected)});
     spin_fit.put(std::move(table));
   }
   // SRA at t_ref from the nearest maximum and the fitted spin (as thesis eq. 3-25 does).
@@ -526,27 +534,47 @@ void SpinPhase::run(StageContext& context) {
       spins[nearest].sra + (polynomial_integral(fit.coefficients, t_ref()) -
                             polynomial_integral(fit.coefficients, spins[nearest].t_max)) *
                                degree;
-  const double cra_ref = spin::wrap_2pi(cra_at(t_ref())) / degree;
-  const double sra_ref_deg = spin::wrap_2pi(sra_ref) / degree;
+  const double cra_ref = geo::wrap_2pi(cra_at(t_ref())) / degree;
+  const double sra_ref_deg = geo::wrap_2pi(sra_ref) / degree;
+  const double total_ref_deg = geo::wrap_2pi(sra_ref + cra_at(t_ref())) / degree;
+  const double rate_ref = physics::polynomial_value(fit.coefficients, t_ref());  // deg/s
   {
-    auto table = std::make_shared<Table>();
-    table->add_column("t_ref_s", "s", std::vector<double>{t_ref()})
-        .add_column("CRA_deg", "deg", std::vector<double>{cra_ref})
-        .add_column("SRA_deg", "deg", std::vector<double>{sra_ref_deg})
-        .add_column("omega_s_deg_per_s", "deg/s",
-                    std::vector<double>{physics::polynomial_value(fit.coefficients, t_ref())})
-        .add_column("omega_c_deg_per_s", "deg/s", std::vector<double>{omega_c / degree})
-        .add_column("t0_s", "s", std::vector<double>{t0})
-        .add_column("CRA_t0_deg", "deg", std::vector<double>{cra_t0 / degree})
-        .add_column("phi_c_t0_deg", "deg", std::vector<double>{spin::wrap_2pi(phi_c_t0) / degree})
-        .add_column("SRA_from_spin", "", std::vector<std::int64_t>{spins[nearest].number});
+    using Kind = RotationAngles;
+    auto table = rotation_angles.make();
+    table->set(Kind::t_ref_s, {t_ref()})
+        .set(Kind::cra, {part(cra_ref)})
+        .set(Kind::sra, {part(sra_ref_deg)})
+        .set(Kind::cra_plus_sra, {total_ref_deg})
+        .set(Kind::omega_s, {part(rate_ref)})
+        .set(Kind::omega_s_plus_omega_c, {rate_ref + omega_c / degree})
+        .set(Kind::omega_c, {part(omega_c / degree)})
+        .set(Kind::t0_s, {part(t0)})
+        .set(Kind::cra_t0, {part(cra_t0 / degree)})
+        .set(Kind::phi_c_t0, {part(geo::wrap_2pi(phi_c_t0) / degree)})
+        .set(Kind::sra_from_spin, {spins[nearest].number});
     rotation_angles.put(std::move(table));
   }
+  {
+    // The formal sigmas of the fit are lower bounds (correlated residuals), so none is given.
+    QuantitiesBuilder rows("magnetometer.spin_phase");
+    if (coning_measured)
+      rows.measured("CRA", cra_ref, no_value, "deg", t_ref())
+          .measured("SRA", sra_ref_deg, no_value, "deg", t_ref())
+          .measured("omega_s", rate_ref, no_value, "deg/s", t_ref());
+    else
+      rows.undetermined("CRA", "deg", t_ref())
+          .undetermined("SRA", "deg", t_ref())
+          .undetermined("omega_s", "deg/s", t_ref());
+    rows.measured("CRA_plus_SRA", total_ref_deg, no_value, "deg", t_ref())
+        .measured("omega_s_plus_omega_c", rate_ref + omega_c / degree, no_value, "deg/s", t_ref());
+    quantities.put(rows.build());
+  }
   context.info(
-      "omega_s = {:.4f} {:+.5e} t ... deg/s ({} intervals, RMS {:.4f} deg/s); phase "
-      "residual RMS {:.4f} deg; t_ref {} s: CRA {:.3f} deg, SRA {:.3f} deg",
-      fit.coefficients[0], fit.coefficients.size() > 1 ? fit.coefficients[1] : 0.0, t_rate.size(),
-      fit.rms, phase_rms, t_ref(), cra_ref, sra_ref_deg);
+      "{} = {:.4f} {:+.5e} t ... deg/s ({} intervals, RMS {:.4f} deg/s); phase "
+      "residual RMS {:.4f} deg; t_ref {} s: CRA {:.3f} deg, SRA {:.3f} deg, CRA + SRA {:.3f} deg",
+      coning_measured ? "omega_s" : "omega_s + omega_c", fit.coefficients[0],
+      fit.coefficients.size() > 1 ? fit.coefficients[1] : 0.0, t_rate.size(), fit.rms, phase_rms,
+      t_ref(), part(cra_ref), part(sra_ref_deg), total_ref_deg);
 }
 
 }  // namespace larmor::magnetometer

@@ -10,21 +10,11 @@
 #include <cmath>
 #include <numbers>
 
+#include "larmor/geo/angles.hpp"
 #include "larmor/physics/attitude.hpp"
+#include "larmor/physics/cone.hpp"
 
 namespace larmor::magnetometer::spin {
-
-// a wrapped to (-pi, pi].
-inline double wrap_pi(double a) {
-  const double w = std::remainder(a, 2 * std::numbers::pi);
-  return w <= -std::numbers::pi ? w + 2 * std::numbers::pi : w;
-}
-
-// a wrapped to [0, 2 pi).
-inline double wrap_2pi(double a) {
-  const double w = std::fmod(a, 2 * std::numbers::pi);
-  return w < 0 ? w + 2 * std::numbers::pi : w;
-}
 
 // R_IP: precessing-frame components to inertial components, for the coning frame R_IK and
 // the coning rotation angle CRA and coning angle rho (rad).
@@ -46,7 +36,7 @@ inline double field_azimuth_in_precessing_frame(const Eigen::Vector3d& field_ine
 // phi_c: azimuth of the field's TAIL u = -B/|B| about C, in K (rad, (-pi, pi]).
 inline double tail_azimuth_in_coning_frame(const Eigen::Vector3d& field_inertial_nT,
                                            const Eigen::Matrix3d& coning_to_inertial) {
-  return physics::azimuth(coning_to_inertial.transpose() * -field_inertial_nT);
+  return physics::tail_azimuth(-field_inertial_nT, coning_to_inertial);
 }
 
 // CRA at t_0, the time of a maximum of theta = angle(u, z_B).
@@ -58,7 +48,7 @@ inline double tail_azimuth_in_coning_frame(const Eigen::Vector3d& field_inertial
 // omega_c (t - t_0) this is physics.md's cos theta = cos theta_c cos rho -
 // sin theta_c sin rho cos(omega_c (t - t_0)). Result wrapped to [0, 2 pi).
 inline double coning_rotation_at_theta_maximum(double tail_azimuth_phi_c) {
-  return wrap_2pi(tail_azimuth_phi_c + std::numbers::pi / 2);
+  return geo::wrap_2pi(tail_azimuth_phi_c + std::numbers::pi / 2);
 }
 
 }  // namespace larmor::magnetometer::spin

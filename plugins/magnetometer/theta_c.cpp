@@ -32,10 +32,10 @@ class ThetaC final : public Stage {
                           "coning parameters (magnetometer.coning_fit or coning_extrema): "
                           "omega_c_deg_per_s, rho_deg, rho_rate_deg_per_s, t0_s, theta_c_deg, "
                           "theta_c_rate_deg_per_s"};
-  Output<Table> theta_c{this, "theta_c",
+  Output<ThetaCSeries> theta_c{this, "theta_c",  // BRIDGE (a2)
                         "per spin: spin, t_mid_s, theta_c_deg, residual_deg (from the line), "
                         "flag (1: no real root, clamped)"};
-  Output<Table> fit{this, "fit",
+  Output<ThetaCFit> fit{this, "fit",  // BRIDGE (a2)
                     "one row: theta_c0_deg (t = 0), theta_c_rate_deg_per_s, their sigma_, "
                     "rms_deg, modulation_deg at omega_c with sigma_modulation_deg and "
                     "modulation_phase_deg, n_spins"};
@@ -130,7 +130,7 @@ void ThetaC::run(StageContext& context) {
       std::sqrt(line.covariance(1, 1)) / degree, used.size(), line.residual_rms / degree,
       amplitude / degree, sigma_amplitude / degree);
 
-  auto per_spin_table = std::make_shared<Table>();
+  auto per_spin_table = theta_c.make();
   std::vector<double> t(s.t), theta_c_deg(s.size()), residual(s.size());
   for (std::size_t i = 0; i < s.size(); ++i) {
     theta_c_deg[i] = values[i] / degree;
@@ -146,7 +146,7 @@ void ThetaC::run(StageContext& context) {
       parameters->metadata.contains("method") ? parameters->metadata.at("method") : "unknown";
   theta_c.put(std::move(per_spin_table));
 
-  auto fit_table = std::make_shared<Table>();
+  auto fit_table = fit.make();
   auto add = [&](const std::string& name, const std::string& unit, double value) {
     fit_table->add_column(name, unit, std::vector<double>{value});
   };

@@ -159,7 +159,8 @@ void Summary::run(StageContext& context) {
     true_DE = physics::polynomial_value(polyfit(t, truth.doubles("DE_C_deg"), 1), t0);
   }
 
-  add("omega_c", "deg/s", true_omega_c, cell(coning, "omega_c_deg_per_s"), paper.omega_c_deg_per_s);
+  // BRIDGE (a2): the inertial omega_c comes from the coning center.
+  add("omega_c", "deg/s", true_omega_c, cell(center, "omega_c_deg_per_s"), paper.omega_c_deg_per_s);
   add("rho(0 s)", "deg", true_rho0, cell(coning, "rho_deg"), paper.rho0_deg);
   add("rho rate", "deg/s", true_rho_rate, cell(coning, "rho_rate_deg_per_s"),
       paper.rho_rate_deg_per_s);

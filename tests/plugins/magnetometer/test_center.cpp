@@ -20,7 +20,10 @@
 
 #include "flight_fixtures.hpp"
 #include "harness.hpp"
+#include "larmor/flight/coning.hpp"
 #include "larmor/flight/flight.hpp"
+#include "larmor/flight/quantities.hpp"
+#include "larmor/flight/spin.hpp"
 #include "larmor/geo/celestial.hpp"
 #include "larmor/geo/earth_rotation.hpp"
 #include "larmor/geo/fieldmodel.hpp"
@@ -108,24 +111,28 @@ struct Tails {
   }
 };
 
-std::shared_ptr<Table> theta_c_table(const std::vector<double>& t,
-                                     const std::vector<double>& theta_deg) {
+std::shared_ptr<ThetaCSeries> theta_c_table(const std::vector<double>& t,
+                                            const std::vector<double>& theta_deg) {
   std::vector<std::int64_t> spin(t.size());
   for (std::size_t i = 0; i < t.size(); ++i) spin[i] = static_cast<std::int64_t>(i);
-  auto table = std::make_shared<Table>();
-  table->add_column("spin", "", spin)
-      .add_column("t_mid_s", "s", t)
-      .add_column("theta_c_deg", "deg", theta_deg);
+  auto table = std::make_shared<ThetaCSeries>();
+  table->set(ThetaCSeries::spin, spin)
+      .set(ThetaCSeries::t_mid_s, t)
+      .set(ThetaCSeries::theta_c, theta_deg)
+      .set(ThetaCSeries::residual, std::vector<double>(t.size(), 0.0));
+  return table;
+}
+
+std::shared_ptr<ThetaCFit> line_fit(double theta_c0_deg, double rate_deg_per_s) {
+  auto table = std::make_shared<ThetaCFit>();
+  table->set(ThetaCFit::theta_c0, {theta_c0_deg}).set(ThetaCFit::theta_c_rate, {rate_deg_per_s});
   return table;
 }
 
 // The straight line through (t1, theta1) and (t2, theta2), as a one-row fit table.
-std::shared_ptr<Table> fit_through(double t1, double theta1_deg, double t2, double theta2_deg) {
+std::shared_ptr<ThetaCFit> fit_through(double t1, double theta1_deg, double t2, double theta2_deg) {
   const double rate = (theta2_deg - theta1_deg) / (t2 - t1);
-  auto table = std::make_shared<Table>();
-  table->add_column("theta_c0_deg", "deg", std::vector<double>{theta1_deg - rate * t1})
-      .add_column("theta_c_rate_deg_per_s", "deg/s", std::vector<double>{rate});
-  return table;
+  return line_fit(theta1_deg - rate * t1, rate);
 }
 
 struct Solution {
@@ -149,23 +156,25 @@ const Solution* find(const std::vector<Solution>& all, const std::string& method
 }
 
 harness::Products run_center(const std::map<std::string, std::string>& params,
-                             std::shared_ptr<Table> theta_c,
+                             std::shared_ptr<ThetaCSeries> theta_c,
                              std::shared_ptr<const FieldModel> model,
                              std::shared_ptr<Trajectory> track,
-                             std::shared_ptr<Table> fit,
-                             harness::RecordingContext& context) {
+                             std::shared_ptr<ThetaCFit> fit,
+                             harness::RecordingContext& context,
+                             std::shared_ptr<ConingParameters> coning = nullptr) {
   harness::Products inputs{{"theta_c", std::move(theta_c)},
                            {"model", std::move(model)},
                            {"trajectory", std::move(track)},
                            {"flight", test_fixtures::flight_1978()}};
   if (fit) inputs["fit"] = std::move(fit);
+  if (coning) inputs["coning"] = std::move(coning);
   return harness::run_stage("magnetometer.coning_center", params, inputs, context);
 }
 
 // A series of exact theta_c = angle(C, u(t)) at `times`.
-std::shared_ptr<Table> exact_series(const Tails& tails,
-                                    const Eigen::Vector3d& c,
-                                    const std::vector<double>& times) {
+std::shared_ptr<ThetaCSeries> exact_series(const Tails& tails,
+                                           const Eigen::Vector3d& c,
+                                           const std::vector<double>& times) {
   std::vector<double> theta;
   for (double t : times) theta.push_back(angle(c, tails(t)) / degree);
   return theta_c_table(times, theta);
@@ -404,6 +413,28 @@ TEST(ConingCenter, LeastSquaresWithDriftFollowsTheStarSensorTruth) {
   EXPECT_LT(std::abs(fit.de_rate + 1.49e-4), 5 * fit.sigma_de_rate);
 }
 
+// Precession J2000 -> date with the IAU 1976 angles (Lieske et al. 1977) written out here, as
+// an independent check of the of-date columns: P = R3(-z) R2(theta) R3(-zeta), R_i the frame
+// rotations. Nutation (at most 17" in longitude, 9" in obliquity) is left out: at DE 73 deg it
+// moves RA by up to 0.02 deg and DE by up to 0.005 deg.
+Eigen::Vector3d precessed(double decimal_year, const Eigen::Vector3d& c) {
+  const double T = (decimal_year - 2000.0) / 100.0, arcsec = degree / 3600;
+  const double zeta = (2306.2181 * T + 0.30188 * T * T + 0.017998 * T * T * T) * arcsec;
+  const double z = (2306.2181 * T + 1.09468 * T * T + 0.018203 * T * T * T) * arcsec;
+  const double theta = (2004.3109 * T - 0.42665 * T * T - 0.041833 * T * T * T) * arcsec;
+  auto R3 = [](double a) {
+    Eigen::Matrix3d m;
+    m << std::cos(a), std::sin(a), 0, -std::sin(a), std::cos(a), 0, 0, 0, 1;
+    return m;
+  };
+  auto R2 = [](double a) {
+    Eigen::Matrix3d m;
+    m << std::cos(a), 0, -std::sin(a), 0, 1, 0, std::sin(a), 0, std::cos(a);
+    return m;
+  };
+  return R3(-z) * R2(theta) * R3(-zeta) * c;
+}
+
 TEST(ConingCenter, LocalDirectionAndOfDateAgainstAFrameBuiltByHand) {
   harness::RecordingContext context;
   std::shared_ptr<const Table> table;
@@ -423,7 +454,7 @@ TEST(ConingCenter, LocalDirectionAndOfDateAgainstAFrameBuiltByHand) {
     double azimuth = std::atan2(local.y(), local.x()) / degree;
     if (azimuth < 0) azimuth += 360;
     const auto via_sdk = rotation.radec_to_local({ra * degree, de * degree}, site, t1);
-    const auto of_date = geo::radec_of(rotation.inertial_to_true_of_date(t1) * c);
+    const auto of_date = geo::radec_of(precessed(clock.decimal_year_utc(t1), c));
     std::cout << table->strings("method")[k] << ": RA " << ra << " DE " << de << " deg; zenith "
               << table->doubles("zenith_angle_deg")[k] << " (by hand " << zenith << ", SDK "
               << via_sdk.zenith_angle / degree << ") azimuth " << table->doubles("azimuth_deg")[k]
@@ -436,8 +467,8 @@ TEST(ConingCenter, LocalDirectionAndOfDateAgainstAFrameBuiltByHand) {
     EXPECT_NEAR(std::remainder(table->doubles("azimuth_deg")[k] - azimuth, 360.0), 0.0, 1e-7);
     EXPECT_NEAR(std::remainder(
                     table->doubles("RA_of_date_deg")[k] - of_date.right_ascension / degree, 360.0),
-                0.0, 1e-9);
-    EXPECT_NEAR(table->doubles("DE_of_date_deg")[k], of_date.declination / degree, 1e-9);
+                0.0, 0.03);
+    EXPECT_NEAR(table->doubles("DE_of_date_deg")[k], of_date.declination / degree, 0.007);
     // Precession from J2000 to 1978 moves RA by about -0.3 deg at this DE; it must show.
     EXPECT_GT(std::abs(table->doubles("RA_of_date_deg")[k] - ra), 0.05);
   }
@@ -452,7 +483,7 @@ TEST(ConingCenter, LocalDirectionAndOfDateAgainstAFrameBuiltByHand) {
 // --- Bad input ------------------------------------------------------------------------------
 
 std::string data_error(const std::map<std::string, std::string>& params,
-                       std::shared_ptr<Table> series) {
+                       std::shared_ptr<ThetaCSeries> series) {
   const auto model = std::make_shared<VerticalField>();
   const auto track = test_fixtures::trajectory_of(hand_made_position, 0, 600);
   harness::RecordingContext context;
@@ -475,14 +506,13 @@ TEST(ConingCenter, BadInputNamesTheParameter) {
   const std::string same = data_error({{"t1_s", "200"}, {"t2_s", "200"}}, good());
   const std::string early = data_error({{"t1_s", "-5"}}, good());
   const std::string late = data_error({{"t2_s", "700"}}, good());
-  const std::string column = data_error({{"time_column", "t_s"}}, good());
-  std::cout << few << "\n" << same << "\n" << early << "\n" << late << "\n" << column << "\n";
+  const std::string reference = data_error({{"t_ref_s", "-5"}}, good());
+  std::cout << few << "\n" << same << "\n" << early << "\n" << late << "\n" << reference << "\n";
   EXPECT_NE(few.find("theta_c: 2 usable spins"), std::string::npos);
   EXPECT_NE(same.find("t1_s and t2_s"), std::string::npos);
   EXPECT_NE(early.find("t1_s (-5 s) is outside the trajectory"), std::string::npos);
   EXPECT_NE(late.find("t2_s (700 s) is outside the trajectory"), std::string::npos);
-  EXPECT_NE(column.find("t_s"), std::string::npos);
-  EXPECT_NE(column.find("time_column"), std::string::npos);
+  EXPECT_NE(reference.find("t_ref_s (-5 s) is outside the trajectory"), std::string::npos);
 }
 
 }  // namespace
@@ -496,9 +526,7 @@ TEST(ConingCenter, ThesisThetaCFitInIgrf) {
   const auto track = test_fixtures::trajectory_of(position_1978, 0, 560);
   std::vector<double> t = times_between(70, 520, 0.4), theta;
   for (double s : t) theta.push_back(45.206 - 0.00801 * s);
-  auto fit = std::make_shared<Table>();
-  fit->add_column("theta_c_deg", "deg", std::vector<double>{45.206})
-      .add_column("theta_c_rate_deg_per_s", "deg/s", std::vector<double>{-0.00801});
+  auto fit = line_fit(45.206, -0.00801);
   harness::RecordingContext context;
   const auto out = run_center({{"t1_s", "90"}, {"t2_s", "490"}, {"trajectory_plane", "true"}},
                               theta_c_table(t, theta), igrf(), track, fit, context);
@@ -519,6 +547,97 @@ TEST(ConingCenter, ThesisThetaCFitInIgrf) {
   // curvature and the height change between t1 and t2), so C's azimuth is 28 or 208 deg.
   const double plane_azimuth = center.doubles("azimuth_deg").back();
   EXPECT_NEAR(std::remainder(plane_azimuth - 28.0, 180.0), 0.0, 0.5);
+}
+
+}  // namespace
+
+namespace {
+
+// The inertial coning rate (issue 8, sec. 5): omega_c = omega_theta + dphi_c/dt, with dphi_c/dt
+// the mean rate of the model tail's azimuth about C. Here C is fixed, so phi_c is measured from
+// any fixed axis perpendicular to C: a frame built by hand, and a straight line by hand.
+TEST(ConingCenter, InertialConingRateAddsTheTailAzimuthRate) {
+  const auto track = test_fixtures::trajectory_of(position_1978, 0, 560);
+  static const Tails tails(*igrf(), position_1978, 560);
+  const Eigen::Vector3d c = unit_radec_deg(243.75, 73.30);
+  const std::vector<double> t = times_between(70, 520, 0.4);
+  auto coning = std::make_shared<ConingParameters>();
+  const double omega_theta = 44.3173;
+  coning->set(ConingParameters::status, {std::string(coning_status::measured)})
+      .set(ConingParameters::omega_theta, {omega_theta})
+      .set(ConingParameters::sigma_omega_theta, {0.00085});
+  harness::RecordingContext context;
+  const auto out = run_center({{"t1_s", "90"}, {"t2_s", "490"}, {"t_ref_s", "200"}},
+                              exact_series(tails, c, t), igrf(), track, nullptr, context, coning);
+  const auto& center = harness::product<ConingCenter>(out, "center");
+
+  const Eigen::Vector3d x = Eigen::Vector3d::UnitZ().cross(c).normalized(), y = c.cross(x);
+  double n = 0, st = 0, sp = 0, stt = 0, stp = 0, previous = 0;
+  for (std::size_t i = 0; i < t.size(); ++i) {
+    const Eigen::Vector3d u = tails(t[i]);
+    double phi = std::atan2(u.dot(y), u.dot(x));
+    if (i > 0) phi = previous + std::remainder(phi - previous, 2 * std::numbers::pi);
+    previous = phi;
+    n += 1;
+    st += t[i];
+    sp += phi;
+    stt += t[i] * t[i];
+    stp += t[i] * phi;
+  }
+  const double rate = (n * stp - st * sp) / (n * stt - st * st) / degree;
+  const double omega_c = center.value(ConingCenter::omega_c);
+  std::cout << "dphi_c/dt " << rate << " deg/s (stage "
+            << center.value(ConingCenter::tail_azimuth_rate) << "); omega_c " << omega_c
+            << " deg/s from omega_theta " << omega_theta << "\n";
+  EXPECT_GT(std::abs(rate), 1e-3);  // the correction matters at the 1978 precision
+  EXPECT_NEAR(omega_c, omega_theta + rate, 1e-6);
+  EXPECT_NEAR(center.value(ConingCenter::sigma_omega_c), 0.00085, 1e-12);
+
+  const auto& rows = harness::product<Quantities>(out, "quantities");
+  bool found = false;
+  for (std::size_t k = 0; k < rows.rows(); ++k) {
+    const std::string name = rows.value(Quantities::quantity, k);
+    if (name == "omega_c") {
+      found = true;
+      EXPECT_EQ(rows.value(Quantities::status, k), quantity_status::measured);
+      EXPECT_NEAR(rows.value(Quantities::value, k), omega_c, 1e-12);
+    } else {
+      EXPECT_EQ(rows.value(Quantities::t_s, k), 200.0) << name;
+    }
+  }
+  EXPECT_TRUE(found);
+
+  // Without measured coning the rate is undetermined.
+  coning->set(ConingParameters::status, {std::string(coning_status::upper_limit)});
+  const auto limited = run_center({{"t1_s", "90"}, {"t2_s", "490"}}, exact_series(tails, c, t),
+                                  igrf(), track, nullptr, context, coning);
+  EXPECT_TRUE(
+      std::isnan(harness::product<ConingCenter>(limited, "center").value(ConingCenter::omega_c)));
+}
+
+// C at t_ref, not at t1 (issue 8, sec. 5): with drift the least-squares C moves, and every row
+// refers to t_ref_s. A fast drift (ten times the star sensor's) makes the difference plain.
+TEST(ConingCenter, DriftingCenterIsReportedAtTheReferenceTime) {
+  const auto track = test_fixtures::trajectory_of(position_1978, 0, 560);
+  static const Tails tails(*igrf(), position_1978, 560);
+  auto truth = [](double s) { return unit_radec_deg(243.75 - 1.72e-3 * s, 73.30 - 1.49e-3 * s); };
+  const std::vector<double> t = times_between(70, 520, 0.4);
+  std::vector<double> theta;
+  for (double s : t) theta.push_back(angle(truth(s), tails(s)) / degree);
+  harness::RecordingContext context;
+  const auto out =
+      run_center({{"t1_s", "90"}, {"t2_s", "490"}, {"t_ref_s", "300"}, {"drift", "true"}},
+                 theta_c_table(t, theta), igrf(), track, nullptr, context);
+  const auto& center = harness::product<ConingCenter>(out, "center");
+  const auto at_300 = geo::radec_of(truth(300));
+  std::cout << "drift, t_ref 300 s: RA " << center.value(ConingCenter::ra) << " DE "
+            << center.value(ConingCenter::de) << " deg (truth " << at_300.right_ascension / degree
+            << ", " << at_300.declination / degree << ")\n";
+  EXPECT_EQ(center.value(ConingCenter::t_s), 300.0);
+  EXPECT_NEAR(
+      std::remainder(center.value(ConingCenter::ra) - at_300.right_ascension / degree, 360.0), 0.0,
+      0.01);
+  EXPECT_NEAR(center.value(ConingCenter::de), at_300.declination / degree, 0.01);
 }
 
 }  // namespace

@@ -10,10 +10,15 @@
 #include <iomanip>
 #include <iostream>
 #include <numbers>
+#include <optional>
 
 #include "flight_fixtures.hpp"
 #include "harness.hpp"
+#include "larmor/flight/coning.hpp"
 #include "larmor/flight/flight.hpp"
+#include "larmor/flight/quantities.hpp"
+#include "larmor/flight/spin.hpp"
+#include "larmor/geo/angles.hpp"
 #include "larmor/geo/fieldmodel.hpp"
 #include "larmor/geo/geodesy.hpp"
 #include "larmor/geo/time.hpp"
@@ -62,8 +67,8 @@ class Forward {
   // Body azimuth of the field head minus the bias azimuth, (-pi, pi]; falls through 0 once
   // per magnetometer spin.
   double azimuth_offset(double t) const {
-    return larmor::magnetometer::spin::wrap_pi(
-        physics::azimuth(attitude.body_to_inertial(t).transpose() * field(t)) - bias.azimuth());
+    return geo::wrap_pi(physics::azimuth(attitude.body_to_inertial(t).transpose() * field(t)) -
+                        bias.azimuth());
   }
 
  private:
@@ -153,25 +158,28 @@ double geometric_t0(const Forward& forward, double t_first) {
   return 0.5 * (a + b);
 }
 
-std::shared_ptr<Table> coning_table(double t0) {
-  auto table = std::make_shared<Table>();
-  table->add_column("omega_c_deg_per_s", "deg/s", std::vector<double>{44.32})
-      .add_column("rho_deg", "deg", std::vector<double>{0.22})
-      .add_column("rho_rate_deg_per_s", "deg/s", std::vector<double>{0.000074})
-      .add_column("t0_s", "s", std::vector<double>{t0})
-      .add_column("theta_c_deg", "deg", std::vector<double>{45.2})
-      .add_column("theta_c_rate_deg_per_s", "deg/s", std::vector<double>{-0.008});
+// The coning parameters the stage reads (status, rho(t), t0), measured or (rho = 0) an upper limit.
+std::shared_ptr<ConingParameters> coning_table(double t0, bool measured = true) {
+  auto table = std::make_shared<ConingParameters>();
+  table
+      ->set(ConingParameters::status,
+            {std::string(measured ? coning_status::measured : coning_status::upper_limit)})
+      .set(ConingParameters::rho, {measured ? 0.22 : 0.05})
+      .set(ConingParameters::rho_rate, {measured ? 0.000074 : std::nan("")})
+      .set(ConingParameters::t0, {measured ? t0 : std::nan("")});
   return table;
 }
 
-std::shared_ptr<Table> center_table(bool with_drift) {
-  auto table = std::make_shared<Table>();
-  table->add_column("t_s", "s", std::vector<double>{0})
-      .add_column("RA_deg", "deg", std::vector<double>{243.75})
-      .add_column("DE_deg", "deg", std::vector<double>{73.30});
-  if (with_drift)
-    table->add_column("RA_rate_deg_per_s", "deg/s", std::vector<double>{-1.72e-4})
-        .add_column("DE_rate_deg_per_s", "deg/s", std::vector<double>{-1.49e-4});
+// The star sensor's C (physics.md sec. 5), at t_s = 0, with the inertial omega_c.
+std::shared_ptr<ConingCenter> center_table(bool with_drift, double omega_c = 44.32) {
+  auto table = std::make_shared<ConingCenter>();
+  table->set(ConingCenter::method, {std::string("least_squares")})
+      .set(ConingCenter::t_s, {0.0})
+      .set(ConingCenter::ra, {243.75})
+      .set(ConingCenter::de, {73.30})
+      .set(ConingCenter::ra_rate, {with_drift ? -1.72e-4 : 0.0})
+      .set(ConingCenter::de_rate, {with_drift ? -1.49e-4 : 0.0})
+      .set(ConingCenter::omega_c, {omega_c});
   return table;
 }
 
@@ -183,12 +191,16 @@ struct Flight {
   double t0 = 0;
 };
 
-Flight simulate(std::shared_ptr<const FieldModel> truth_model) {
+Flight simulate(std::shared_ptr<const FieldModel> truth_model,
+                std::optional<physics::ConingAttitude> attitude = std::nullopt) {
   Flight f;
   f.truth_model = std::move(truth_model);
   f.forward = std::make_unique<Forward>(*f.truth_model);
+  if (attitude) f.forward->attitude = *attitude;
   f.maxima = find_maxima(*f.forward, 70, 520, 419.0, 419.6);
-  f.t0 = geometric_t0(*f.forward, f.maxima.t_max.front());
+  // Without coning theta has no maximum to anchor CRA at.
+  f.t0 = f.forward->attitude.coning_angle_ref > 0 ? geometric_t0(*f.forward, f.maxima.t_max.front())
+                                                  : f.maxima.t_max.front();
   return f;
 }
 
@@ -196,12 +208,13 @@ Flight simulate(std::shared_ptr<const FieldModel> truth_model) {
 harness::Products run_spin_phase(const Flight& flight,
                                  std::shared_ptr<const FieldModel> model,
                                  std::map<std::string, std::string> params = {},
-                                 bool center_drift = true) {
+                                 bool center_drift = true,
+                                 bool coning_measured = true) {
   params.emplace("t_max_model", "f_peak");
   harness::RecordingContext context;
   auto out = harness::run_stage("magnetometer.spin_phase", params,
                                 {{"per_spin", per_spin_table(flight.maxima)},
-                                 {"coning", coning_table(flight.t0)},
+                                 {"coning", coning_table(flight.t0, coning_measured)},
                                  {"center", center_table(center_drift)},
                                  {"model", model},
                                  {"trajectory", track()},
@@ -257,7 +270,7 @@ TEST(SpinGeometry, LambdaIsTheHeadAzimuthInP) {
   const Eigen::Vector3d bias_direction_B(-std::sin(psi0), std::cos(psi0), 0.4);
   const double lambda = spin::field_azimuth_in_precessing_frame(
       R_KB * bias_direction_B, spin::precessing_to_inertial(K, 0.7, 0.3));
-  EXPECT_NEAR(spin::wrap_pi(lambda - sra - (pi / 2 + psi0)), 0, 1e-14);
+  EXPECT_NEAR(geo::wrap_pi(lambda - sra - (pi / 2 + psi0)), 0, 1e-14);
 }
 
 TEST(SpinGeometry, ConingRotationAtThetaMaximum) {
@@ -344,6 +357,55 @@ TEST(SpinPhase, MagnetometerOnlyAgainstTruth) {
   std::cout << "quiet flight: Delta phi_c (corrected) RMS " << std::sqrt(rms)
             << " deg; model phi_c change from t_ref up to " << model_change_max << " deg\n";
   EXPECT_LT(std::sqrt(rms), 0.005);
+}
+
+// rho = 0 (issue 8, sec. 5): the magnetometer still fixes CRA + SRA, its rate omega_s +
+// omega_c and Delta phi_c, not CRA, SRA and omega_s apart.
+TEST(SpinPhase, WithoutConingGivesCraPlusSraAndDeltaPhiC) {
+  auto attitude = physics::star_sensor_attitude_1978();
+  attitude.coning_angle_ref = 0;
+  attitude.coning_angle_rate = 0;
+  const Flight flight = simulate(dipole(), attitude);
+  const auto out = run_spin_phase(flight, flight.truth_model, {}, true, false);
+  const auto& phase = harness::product<Table>(out, "spin_phase");
+  const auto& angles = harness::product<Table>(out, "rotation_angles");
+  const auto& fit = harness::product<Table>(out, "spin_fit");
+  const auto& rows = harness::product<Quantities>(out, "quantities");
+
+  // The truth at 200 s: with rho = 0 the body frame is R_IK Rz(CRA + SRA - 180 deg).
+  const auto truth = attitude.angles(200);
+  const double total_truth = (truth.coning_rotation + truth.spin_rotation) / degree;
+  const double rate_truth = (attitude.spin_rate(200) + attitude.coning_rate) / degree;
+  const double total = angles.value(RotationAngles::cra_plus_sra);
+  const double rate = angles.value(RotationAngles::omega_s_plus_omega_c);
+  std::cout << "rho = 0: (CRA + SRA)(200 s) " << total << " deg (truth "
+            << geo::wrap_360(total_truth) << "), omega_s + omega_c " << rate << " deg/s (truth "
+            << rate_truth << ")\n";
+  EXPECT_NEAR(wrap_deg(total - total_truth), 0, 0.01);
+  EXPECT_NEAR(rate, rate_truth, 0.02);
+  EXPECT_TRUE(std::isnan(angles.value(RotationAngles::cra)));
+  EXPECT_TRUE(std::isnan(angles.value(RotationAngles::sra)));
+  EXPECT_TRUE(std::isnan(angles.value(RotationAngles::omega_s)));
+  EXPECT_EQ(fit.value(SpinFit::rate), spin_rate::omega_s_plus_omega_c);
+
+  std::map<std::string, std::string> status;
+  for (std::size_t k = 0; k < rows.rows(); ++k) {
+    status[rows.value(Quantities::quantity, k)] = rows.value(Quantities::status, k);
+    EXPECT_EQ(rows.value(Quantities::t_s, k), 200.0);
+  }
+  EXPECT_EQ(status["CRA"], quantity_status::undetermined);
+  EXPECT_EQ(status["SRA"], quantity_status::undetermined);
+  EXPECT_EQ(status["omega_s"], quantity_status::undetermined);
+  EXPECT_EQ(status["CRA_plus_SRA"], quantity_status::measured);
+  EXPECT_EQ(status["omega_s_plus_omega_c"], quantity_status::measured);
+
+  // Delta phi_c per spin: flat without currents, and every spin has one.
+  ASSERT_EQ(phase.rows(), flight.maxima.t_max.size());
+  double rms = 0;
+  for (double d : phase[SpinPhase::delta_phi_c_corrected]) rms += d * d / double(phase.rows());
+  std::cout << "rho = 0: Delta phi_c (corrected) RMS " << std::sqrt(rms) << " deg\n";
+  EXPECT_LT(std::sqrt(rms), 0.005);
+  EXPECT_TRUE(std::isnan(phase[SpinPhase::sra][0]));
 }
 
 TEST(SpinPhase, ConstantCenterAndShiftedT0) {
@@ -451,7 +513,10 @@ TEST(SpinPhase, SheetCurrentStepInDeltaPhiC) {
             << dB_east << " nT, I " << elements.I_rad / degree << " deg, alpha_c "
             << alpha_c / degree << " deg)\n";
   EXPECT_GT(expected, 0.2);  // upward current crossed northward: phi_c increases
-  EXPECT_GT(measured * expected, 0);
+  // A control: the same step measured across a quiet stretch is no step.
+  const double quiet = line_at(315, 340, 310) - line_at(280, 305, 310);
+  std::cout << "quiet stretch 280-340 s: step " << quiet << " deg\n";
+  EXPECT_LT(std::abs(quiet), 0.05 * std::abs(expected));
   EXPECT_NEAR(measured, expected, 0.1 * std::abs(expected));
   EXPECT_NEAR(formula, expected, 0.05 * std::abs(expected));
 }
@@ -530,8 +595,8 @@ TEST(SpinPhase, ExampleFlightEndToEnd) {
 // --- Bad input ----------------------------------------------------------------------------
 
 std::string stage_error(std::shared_ptr<PerSpinField> per_spin,
-                        std::shared_ptr<Table> coning,
-                        std::shared_ptr<Table> center,
+                        std::shared_ptr<ConingParameters> coning,
+                        std::shared_ptr<ConingCenter> center,
                         const std::map<std::string, std::string>& params = {}) {
   harness::RecordingContext context;
   try {
@@ -561,12 +626,9 @@ Maxima few_maxima(int count) {
 
 TEST(SpinPhase, BadInputIsADataError) {
   const auto good = few_maxima(40);
-  auto no_t_max = std::make_shared<PerSpinField>();
-  no_t_max->add_column("spin", "", good.spin).add_column("period_s", "s", good.period);
-  auto e = stage_error(no_t_max, coning_table(100), center_table(true));
-  std::cout << "missing column: " << e << "\n";
-  EXPECT_NE(e.find("no column t_max_s"), std::string::npos) << e;
-
+  // A missing column is a validation error of the connection now (the inputs declare what
+  // they read); the stage checks the values.
+  std::string e;
   e = stage_error(per_spin_table(few_maxima(4)), coning_table(100), center_table(true));
   std::cout << "too few spins: " << e << "\n";
   EXPECT_NE(e.find("needs at least 5"), std::string::npos) << e;
@@ -576,17 +638,10 @@ TEST(SpinPhase, BadInputIsADataError) {
             "no error");
 
   auto coning = coning_table(100);
-  auto no_t0 = std::make_shared<Table>();
-  no_t0->add_column("omega_c_deg_per_s", "deg/s", std::vector<double>{44.32})
-      .add_column("rho_deg", "deg", std::vector<double>{0.22})
-      .add_column("rho_rate_deg_per_s", "deg/s", std::vector<double>{0.0});
-  e = stage_error(per_spin_table(good), no_t0, center_table(true));
-  EXPECT_NE(e.find("'coning' has no column t0_s"), std::string::npos) << e;
-
-  auto no_de = std::make_shared<Table>();
-  no_de->add_column("RA_deg", "deg", std::vector<double>{243.75});
-  e = stage_error(per_spin_table(good), coning, no_de);
-  EXPECT_NE(e.find("'center' has no column DE_deg"), std::string::npos) << e;
+  // A center without the inertial omega_c (its coning input unconnected) is named.
+  e = stage_error(per_spin_table(good), coning, center_table(true, std::nan("")));
+  std::cout << "no omega_c: " << e << "\n";
+  EXPECT_NE(e.find("omega_c_deg_per_s"), std::string::npos) << e;
 
   // Consecutive spin numbers three periods apart: the counter does not count the maxima.
   auto skipped = few_maxima(40);
