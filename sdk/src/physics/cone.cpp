@@ -141,6 +141,9 @@ CenterFit solve(const std::vector<ConeSample>& samples, double t1_s, std::array<
 
   ceres::Covariance::Options covariance_options;
   covariance_options.algorithm_type = ceres::DENSE_SVD;
+  // C and its rates are strongly correlated along the tails' great circle (|corr| ~ 0.9999 in
+  // 1978): the normal matrix is ill-conditioned but not singular, so allow it.
+  covariance_options.min_reciprocal_condition_number = 1e-24;
   ceres::Covariance covariance(covariance_options);
   const std::vector<std::pair<const double*, const double*>> blocks{{p.data(), p.data()}};
   Eigen::Matrix<double, N, N, Eigen::RowMajor> unscaled;

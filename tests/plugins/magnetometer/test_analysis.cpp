@@ -12,7 +12,11 @@
 #include <span>
 #include <string>
 
+#include "flight_fixtures.hpp"
 #include "harness.hpp"
+#include "larmor/flight/coning.hpp"
+#include "larmor/flight/flight.hpp"
+#include "larmor/flight/spin.hpp"
 
 using namespace larmor;
 
@@ -20,9 +24,27 @@ namespace {
 
 constexpr double kDegree = 3.14159265358979323846 / 180.0;
 
-harness::Products run(const std::string& type, const std::map<std::string, std::string>& params) {
+// The 1978 flight's values (physics.md sec. 4, 5): the stages take a flight's own from its
+// products; standalone they are given as parameters.
+const std::map<std::string, std::string> flight_1978{{"Bg_nT", "50000"},
+                                                     {"theta_c_deg", "45.2"},
+                                                     {"rho_deg", "0.22"},
+                                                     {"omega_c_deg_per_s", "44.32"},
+                                                     {"omega_s_deg_per_s", "847.97"},
+                                                     {"B0_nT", "9957"},
+                                                     {"gamma_deg", "7.78"},
+                                                     {"psi0_deg", "22.6"},
+                                                     {"K_Hz_per_nT", "3.49854"},
+                                                     {"f_R_Hz", "1e6"}};
+
+harness::Products run(const std::string& type,
+                      std::map<std::string, std::string> params,
+                      const harness::Products& inputs = {}) {
   harness::RecordingContext context;
-  auto out = harness::run_stage(type, params, {}, context);
+  if (inputs.empty()) params.merge(std::map<std::string, std::string>(flight_1978));
+  if (type == "magnetometer.bias_sensitivity" && inputs.empty())
+    params.emplace("scan_theta_c2_deg", "41");
+  auto out = harness::run_stage(type, params, inputs, context);
   std::cout << context.text() << "\n";
   return out;
 }
@@ -235,3 +257,106 @@ TEST(BiasSensitivity, ApproximationErrorPullsTheScanWithoutCorrection) {
   const auto& r = harness::product<Table>(out, "recovered_bias");
   EXPECT_GT(std::abs(r.doubles("B0_nT")[1] - 9957), 3 * r.doubles("B0_resolution_nT")[1]);
 }
+
+namespace {
+
+// A flight that is not 1978 (issue 8, sec. 5): another bias, field, coning and spin, given as
+// products the way reduce-flight.yaml connects them.
+harness::Products other_flight() {
+  auto meta = test_fixtures::flight_1978();
+  meta->magnetometer =
+      FlightMeta::Magnetometer{3.49854, 2e6, std::nullopt, {8000, 5.0, 10.0, 0, 0}};
+  auto per_spin = std::make_shared<PerSpinField>();
+  std::vector<double> t, Bg;
+  for (int i = 0; i <= 100; ++i) {
+    t.push_back(100 + 4.0 * i);
+    Bg.push_back(47000 + 10.0 * i);  // median 47500 nT, at 300 s
+  }
+  per_spin->set(PerSpinField::t_mid_s, t).set(PerSpinField::Bg_nT, Bg);
+  auto coning = std::make_shared<ConingParameters>();
+  coning->set(ConingParameters::status, {std::string(coning_status::measured)})
+      .set(ConingParameters::rho, {2.9})
+      .set(ConingParameters::rho_rate, {1e-3 / 3})  // 3 deg at 300 s
+      .set(ConingParameters::theta_c, {41.0})
+      .set(ConingParameters::theta_c_rate, {-0.01});  // 38 deg at 300 s
+  auto center = std::make_shared<ConingCenter>();
+  center->set(ConingCenter::omega_c, {9.0});
+  auto fit = std::make_shared<SpinFit>();
+  fit->set(SpinFit::rate, {std::string(spin_rate::omega_s)})
+      .set(SpinFit::degree, {std::int64_t(1)})
+      .set(SpinFit::a0, {600.0})
+      .set(SpinFit::a1, {0.1});  // 630 deg/s at 300 s
+  return {{"flight", meta},
+          {"per_spin", per_spin},
+          {"coning", coning},
+          {"center", center},
+          {"spin_fit", fit}};
+}
+
+const std::map<std::string, std::string> other_flight_values{
+    {"Bg_nT", "47500"},         {"theta_c_deg", "38"},        {"rho_deg", "3"},
+    {"omega_c_deg_per_s", "9"}, {"omega_s_deg_per_s", "630"}, {"B0_nT", "8000"},
+    {"gamma_deg", "5"},         {"psi0_deg", "10"},           {"K_Hz_per_nT", "3.49854"},
+    {"f_R_Hz", "2e6"}};
+
+TEST(ApproximationError, TakesTheFlightsOwnValues) {
+  const auto from_products = run("magnetometer.approximation_error", {}, other_flight());
+  const auto given = run("magnetometer.approximation_error", other_flight_values);
+  const auto flight_1978_run = run("magnetometer.approximation_error", {});
+  const auto& a = harness::product<Table>(from_products, "summary");
+  const auto& b = harness::product<Table>(given, "summary");
+  const auto& c = harness::product<Table>(flight_1978_run, "summary");
+  EXPECT_EQ(a.metadata.at("from_B0_nT"), "flight.yaml magnetometer.bias.B0_nT");
+  EXPECT_EQ(a.metadata.at("from_omega_c_deg_per_s"), "the coning center's inertial omega_c");
+  for (const char* column : {"max_abs_dBg_peak_nT", "max_abs_dtheta_peak_deg"}) {
+    EXPECT_NEAR(a.doubles(column)[0], b.doubles(column)[0], 1e-9 * std::abs(b.doubles(column)[0]))
+        << column;
+    EXPECT_GT(std::abs(a.doubles(column)[0] - c.doubles(column)[0]),
+              0.1 * std::abs(c.doubles(column)[0]))
+        << column << ": the 1978 values would give nearly the same";
+  }
+  // A parameter still overrides the flight's value.
+  const auto overridden =
+      run("magnetometer.approximation_error", {{"rho_deg", "1.5"}}, other_flight());
+  EXPECT_EQ(harness::product<Table>(overridden, "summary").metadata.at("from_rho_deg"),
+            "parameter");
+}
+
+TEST(BiasSensitivity, TakesTheFlightsOwnValues) {
+  const auto from_products = run("magnetometer.bias_sensitivity", {}, other_flight());
+  // The epochs of the 2-D estimate: theta_c at the first and last spins (41 - 0.01 t).
+  auto given_values = other_flight_values;
+  given_values["theta_c_deg"] = "40";
+  given_values["scan_theta_c2_deg"] = "36";
+  given_values["rho_deg"] = "3";
+  const auto given = run("magnetometer.bias_sensitivity", given_values);
+  const auto& a = harness::product<Table>(from_products, "sensitivity");
+  const auto& b = harness::product<Table>(given, "sensitivity");
+  ASSERT_EQ(a.rows(), b.rows());
+  // The closed form depends on Bg, theta_c and the bias only: the flight's, not 1978's.
+  for (std::size_t k = 0; k < a.rows(); ++k)
+    EXPECT_NEAR(a.doubles("closed_form_dBg_nT")[k], b.doubles("closed_form_dBg_nT")[k], 1e-9);
+  EXPECT_EQ(harness::product<Table>(from_products, "recovered_bias").metadata.at("true_B0_nT"),
+            "8000");
+}
+
+// Without measured coning there is no coning phase to scan: the stage runs and says so.
+TEST(ApproximationError, WithoutConingWritesNoRows) {
+  auto inputs = other_flight();
+  auto coning = std::make_shared<ConingParameters>();
+  coning->set(ConingParameters::status, {std::string(coning_status::upper_limit)})
+      .set(ConingParameters::rho, {0.05})
+      .set(ConingParameters::rho_rate, {std::nan("")})
+      .set(ConingParameters::theta_c, {41.0})
+      .set(ConingParameters::theta_c_rate, {-0.01});
+  auto center = std::make_shared<ConingCenter>();
+  center->set(ConingCenter::omega_c, {std::nan("")});
+  inputs["coning"] = coning;
+  inputs["center"] = center;
+  const auto out = run("magnetometer.approximation_error", {}, inputs);
+  EXPECT_EQ(harness::product<Table>(out, "errors").rows(), 0u);
+  const auto bias = run("magnetometer.bias_sensitivity", {}, inputs);
+  EXPECT_EQ(harness::product<Table>(bias, "sensitivity").rows(), 0u);
+}
+
+}  // namespace

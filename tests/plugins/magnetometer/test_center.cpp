@@ -593,7 +593,8 @@ TEST(ConingCenter, InertialConingRateAddsTheTailAzimuthRate) {
   EXPECT_NEAR(omega_c, omega_theta + rate, 1e-6);
   EXPECT_NEAR(center.value(ConingCenter::sigma_omega_c), 0.00085, 1e-12);
 
-  const auto& rows = harness::product<Quantities>(out, "quantities");
+  // Quantities::value (a column key) hides Table::value: read through the base.
+  const Table& rows = harness::product<Quantities>(out, "quantities");
   bool found = false;
   for (std::size_t k = 0; k < rows.rows(); ++k) {
     const std::string name = rows.value(Quantities::quantity, k);
@@ -608,9 +609,12 @@ TEST(ConingCenter, InertialConingRateAddsTheTailAzimuthRate) {
   EXPECT_TRUE(found);
 
   // Without measured coning the rate is undetermined.
-  coning->set(ConingParameters::status, {std::string(coning_status::upper_limit)});
+  auto limit = std::make_shared<ConingParameters>();
+  limit->set(ConingParameters::status, {std::string(coning_status::upper_limit)})
+      .set(ConingParameters::omega_theta, {std::nan("")})
+      .set(ConingParameters::sigma_omega_theta, {std::nan("")});
   const auto limited = run_center({{"t1_s", "90"}, {"t2_s", "490"}}, exact_series(tails, c, t),
-                                  igrf(), track, nullptr, context, coning);
+                                  igrf(), track, nullptr, context, limit);
   EXPECT_TRUE(
       std::isnan(harness::product<ConingCenter>(limited, "center").value(ConingCenter::omega_c)));
 }
