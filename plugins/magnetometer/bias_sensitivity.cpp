@@ -144,7 +144,7 @@ constexpr RealColumn s_rho_deg{"rho_deg", "deg", "coning half-angle of the row"}
 constexpr RealColumn s_dBg_nT{"dBg_nT", "nT", "constant change of Bg"};
 constexpr RealColumn s_dtheta_deg{"dtheta_deg", "deg", "constant change of theta"};
 constexpr RealColumn s_modulation_Bg_nT{"modulation_Bg_nT", "nT",
-                                        "Bg modulation left at the recovered bias"};
+                                        "cos(coning phase) part of the Bg change"};
 constexpr RealColumn s_modulation_theta_deg{"modulation_theta_deg", "deg",
                                             "cos(coning phase) part of the theta change"};
 constexpr RealColumn s_quadrature_Bg_nT{"quadrature_Bg_nT", "nT",

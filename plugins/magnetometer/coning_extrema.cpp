@@ -32,10 +32,11 @@ class ConingExtrema final : public Stage {
  public:
   Input<PerSpinField> per_spin{this, "per_spin",
                                "per-spin theta_deg at t_mid_s (magnetometer.per_spin_elliptic)"};
-  Output<ConingParameters> parameters{this, "parameters",  // BRIDGE (a2)
-                           "one row: omega_c_deg_per_s, rho_deg, rho_rate_deg_per_s, t0_s, "
-                           "theta_c_deg, theta_c_rate_deg_per_s, sigma_* of each, "
-                           "residual_rms_deg, n_spins"};
+  Output<ConingParameters> parameters{
+      this, "parameters",  // BRIDGE (a2)
+      "one row: omega_c_deg_per_s, rho_deg, rho_rate_deg_per_s, t0_s, "
+      "theta_c_deg, theta_c_rate_deg_per_s, sigma_* of each, "
+      "residual_rms_deg, n_spins"};
   Output<Table> residuals{this, "residuals",
                           "per spin: spin, t_mid_s, theta_deg, theta_model_deg, residual_deg"};
   Output<Table> extrema{this, "extrema",

@@ -32,13 +32,14 @@ class ThetaC final : public Stage {
                           "coning parameters (magnetometer.coning_fit or coning_extrema): "
                           "omega_c_deg_per_s, rho_deg, rho_rate_deg_per_s, t0_s, theta_c_deg, "
                           "theta_c_rate_deg_per_s"};
-  Output<ThetaCSeries> theta_c{this, "theta_c",  // BRIDGE (a2)
-                        "per spin: spin, t_mid_s, theta_c_deg, residual_deg (from the line), "
-                        "flag (1: no real root, clamped)"};
+  Output<ThetaCSeries> theta_c{
+      this, "theta_c",  // BRIDGE (a2)
+      "per spin: spin, t_mid_s, theta_c_deg, residual_deg (from the line), "
+      "flag (1: no real root, clamped)"};
   Output<ThetaCFit> fit{this, "fit",  // BRIDGE (a2)
-                    "one row: theta_c0_deg (t = 0), theta_c_rate_deg_per_s, their sigma_, "
-                    "rms_deg, modulation_deg at omega_c with sigma_modulation_deg and "
-                    "modulation_phase_deg, n_spins"};
+                        "one row: theta_c0_deg (t = 0), theta_c_rate_deg_per_s, their sigma_, "
+                        "rms_deg, modulation_deg at omega_c with sigma_modulation_deg and "
+                        "modulation_phase_deg, n_spins"};
 
   Param<std::int64_t> skip_flags{
       this,

@@ -59,7 +59,8 @@ TEST(Summary, TruthComesFromTheSimulatorTableAndDifferencesAreReducedMinusTruth)
   const auto rows =
       run_summary({{"per_spin", per_spin},
                    {"truth_spins", flight.at("truth_spins")},
-                   {"coning", one_row({{"omega_c_deg_per_s", 44.33}, {"rho_deg", 0.22}})},
+                   {"coning", one_row({{"rho_deg", 0.22}})},
+                   {"center", one_row({{"omega_c_deg_per_s", 44.33}})},  // BRIDGE (a2)
                    {"spin_fit", one_row({{"omega_s_a0_deg_per_s", 847.97 + 4.6e-4 * t_ref},
                                          {"omega_s_a1_deg_per_s2", -4.6e-4}})}});
   auto number = [](const std::string& text) { return std::stod(text); };

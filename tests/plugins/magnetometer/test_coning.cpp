@@ -117,13 +117,13 @@ struct Recovered {
 
 Recovered read(const Table& p) {
   auto v = [&](const char* name) { return p.doubles(name)[0]; };
-  return {v("omega_c_deg_per_s"),
+  return {v("omega_theta_deg_per_s"),  // BRIDGE (a2): renamed
           v("rho_deg"),
           v("rho_rate_deg_per_s"),
           v("t0_s"),
           v("theta_c_deg"),
           v("theta_c_rate_deg_per_s"),
-          v("sigma_omega_c_deg_per_s"),
+          v("sigma_omega_theta_deg_per_s"),
           v("sigma_rho_deg"),
           v("sigma_rho_rate_deg_per_s"),
           v("sigma_t0_s"),
@@ -180,7 +180,7 @@ std::shared_ptr<Table> parameters_of(double omega_c_deg_s,
   auto add = [&](const char* name, const char* unit, double v) {
     p->add_column(name, unit, std::vector<double>{v});
   };
-  add("omega_c_deg_per_s", "deg/s", omega_c_deg_s);
+  add("omega_theta_deg_per_s", "deg/s", omega_c_deg_s);  // BRIDGE (a2)
   add("rho_deg", "deg", rho_deg);
   add("rho_rate_deg_per_s", "deg/s", rho_rate);
   add("t0_s", "s", t0_s);
@@ -515,7 +515,7 @@ TEST(ConingBadInput, MissingColumns) {
   Scenario sc;
   const auto s = make_series(sc);
   auto parameters = std::make_shared<Table>();
-  parameters->add_column("omega_c_deg_per_s", "deg/s", std::vector<double>{44.32});
+  parameters->add_column("omega_theta_deg_per_s", "deg/s", std::vector<double>{44.32});
   message = data_error_of([&] {
     harness::run_stage("magnetometer.theta_c", {},
                        {{"per_spin", s.per_spin}, {"parameters", parameters}}, context);
