@@ -3,11 +3,19 @@
 // Delta phi_c, and CRA/SRA at a reference time, from the magnetometer alone (physics.md
 // sec. 4.5; thesis eqs. 3-8, 3-16, 3-24 to 3-26).
 //
-// Attitude without the spin. C(t) comes from the coning-center table (RA/DE in J2000, with
-// optional linear drifts), rho(t) = rho_deg + rho_rate t and CRA(t) = CRA(t_0) + omega_c
-// (t - t_0) from the coning table. CRA(t_0) follows from the geometry (spin_phase.hpp): t_0 is
-// a maximum of theta, where the spin axis is farthest from the field's tail u, on the far side
-// of C, so CRA(t_0) = phi_c(t_0) + 90 deg with phi_c the model tail's azimuth about C in K.
+// Attitude without the spin. C(t) comes from the coning-center table (RA/DE in J2000 at its
+// t_s, with linear drifts), and so does the inertial coning rate omega_c = dCRA/dt (not the
+// coning stages' theta-modulation rate omega_theta = omega_c - dphi_c/dt); rho(t) = rho_deg +
+// rho_rate t and t_0 come from the coning table, and CRA(t) = CRA(t_0) + omega_c (t - t_0).
+// CRA(t_0) follows from the geometry (spin_phase.hpp): t_0 is a maximum of theta, where the
+// spin axis is farthest from the field's tail u, on the far side of C, so CRA(t_0) = phi_c(t_0)
+// + 90 deg with phi_c the model tail's azimuth about C in K.
+//
+// Without measured coning (coning_status upper_limit) the body frame is R_IK Rz(CRA + SRA -
+// 180 deg) to within rho: the stage holds CRA = 0 and rho = 0, so what it computes as SRA is
+// CRA + SRA and its rate omega_s + omega_c. It reports those (and Delta phi_c, which does not
+// need them apart) and leaves CRA, SRA and omega_s NaN (undetermined in its quantities); the
+// spin fit is then of omega_s + omega_c (SpinFit::rate says so).
 //
 // Spin angle. lambda(T_n) is the azimuth of the model field's head about z_B in the precessing
 // frame P = R_IK Rz(CRA - 180 deg) Rx(rho); SRA(T_n) = lambda(T_n) - alpha_bias + 2 pi n,
