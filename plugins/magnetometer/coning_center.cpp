@@ -377,6 +377,29 @@ class ConingCenter final : public Stage {
     return angle_between(plus, reference) <= angle_between(minus, reference) ? plus : minus;
   }
 
+  // The sigma of dphi_c/dt that C's covariance gives (rad/s): the rate's numerical gradient in
+  // the fitted parameters through their covariance; 0 for the fixed rows, which have none.
+  static double tail_rate_sigma(const Row& row,
+                                const std::vector<physics::ConeSample>& samples,
+                                double tail_rate) {
+    const auto n = row.covariance.rows();
+    if (n == 0) return 0.0;
+    Eigen::VectorXd gradient(n);
+    double* parameters[] = {nullptr, nullptr, nullptr, nullptr};
+    physics::CenterTrack moved = row.track;
+    parameters[0] = &moved.ra;
+    parameters[1] = &moved.de;
+    parameters[2] = &moved.ra_rate;
+    parameters[3] = &moved.de_rate;
+    for (Eigen::Index k = 0; k < n; ++k) {
+      const double step = k < 2 ? 1e-6 : 1e-9;  // rad, rad/s
+      *parameters[k] += step;
+      gradient[k] = (physics::tail_azimuth_rate(samples, moved) - tail_rate) / step;
+      *parameters[k] -= step;
+    }
+    return std::sqrt(gradient.dot(row.covariance * gradient));
+  }
+
   // RA/DE (rad) of the track at t and their 2x2 covariance (rad^2): the fitted parameters'
   // covariance carried from the epoch by RA(t) = RA + RA_rate (t - epoch), DE likewise.
   static Eigen::Matrix2d radec_covariance_at(const Row& row, double t_s) {
@@ -436,7 +459,8 @@ class ConingCenter final : public Stage {
       rms.push_back(std::sqrt(sum / static_cast<double>(row.series_residuals.size())) / degree);
       phi_rate.push_back(tail_rate / degree);
       omega_c.push_back((omega_theta + tail_rate) / degree);
-      sigma_omega_c.push_back(sigma_omega_theta / degree);
+      sigma_omega_c.push_back(
+          std::hypot(sigma_omega_theta, tail_rate_sigma(row, samples, tail_rate)) / degree);
     }
     table.set(Kind::method, std::move(method))
         .set(Kind::t_s, std::move(t_s))
