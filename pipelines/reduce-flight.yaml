@@ -29,18 +29,24 @@ stages:
   theta_c:
     use: magnetometer.theta_c
     in: { per_spin: per_spin.per_spin, parameters: coning.parameters }
-  center:
+  center:  # C at t_ref_s, and the inertial omega_c = omega_theta + dphi_c/dt
     use: magnetometer.coning_center
-    in: { theta_c: theta_c.theta_c, fit: theta_c.fit, model: igrf.model,
-          trajectory: flight.trajectory, flight: flight.meta }
+    with: { t_ref_s: 200 }  # the same reference time as spin's CRA and SRA
+    in: { theta_c: theta_c.theta_c, fit: theta_c.fit, coning: coning.parameters,
+          model: igrf.model, trajectory: flight.trajectory, flight: flight.meta }
   spin:
     use: magnetometer.spin_phase
+    with: { t_ref_s: 200 }
     in: { per_spin: per_spin.per_spin, coning: coning.parameters, center: center.center,
           model: igrf.model, trajectory: flight.trajectory, flight: flight.meta }
-  approximation:
+  approximation:  # the flight's own bias, field, coning and spin
     use: magnetometer.approximation_error
+    in: { flight: flight.meta, per_spin: per_spin.per_spin, coning: coning.parameters,
+          center: center.center, spin_fit: spin.spin_fit }
   bias:
     use: magnetometer.bias_sensitivity
+    in: { flight: flight.meta, per_spin: per_spin.per_spin, coning: coning.parameters,
+          center: center.center, spin_fit: spin.spin_fit }
 
   # --- The summary: every family's quantities, truth and scores, paired by quantity and time
   truth:  # the simulator's truth as quantities (no rows for a real flight)
@@ -50,15 +56,8 @@ stages:
   scores:  # the per-spin field and the spin fit against truth
     use: report.per_spin_scores
     in: { per_spin: per_spin.per_spin, spin_fit: spin.spin_fit, truth_spins: flight.truth_spins }
-  # BRIDGE until the magnetometer stages have `quantities` outputs (and center an input
-  # `coning: coning.parameters` for the inertial omega_c): then this stage goes and the summary
-  # reads [truth.quantities, scores.quantities, extrema.quantities, coning.quantities,
-  #        theta_c.quantities, center.quantities, spin.quantities].
-  magnetometer:
-    use: report.legacy_magnetometer_quantities
-    in: { coning: coning.parameters, theta_c_fit: theta_c.fit, spin_fit: spin.spin_fit,
-          rotation_angles: spin.rotation_angles, center: center.center }
   summary:
     use: report.summary
     # no reference file: a flight that is not 1978 has no thesis column
-    in: { quantities: [truth.quantities, scores.quantities, magnetometer.quantities] }
+    in: { quantities: [truth.quantities, scores.quantities, extrema.quantities, coning.quantities,
+                       theta_c.quantities, center.quantities, spin.quantities] }
