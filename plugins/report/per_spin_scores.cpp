@@ -13,18 +13,15 @@
 #include "larmor/flight/truth.hpp"
 #include "larmor/physics/polynomial.hpp"
 #include "larmor/sdk.hpp"
-#include "truth_input.hpp"
 
 namespace larmor::report {
 
 class PerSpinScores final : public Stage {
  public:
   Input<PerSpinField> per_spin{this, "per_spin", "the per-spin inversion (Bg_nT, theta_deg)"};
-  // A plain table until spin_phase writes a SpinFit (then Input<SpinFit>); read with the
-  // SpinFit keys.
-  OptionalInput<Table> spin_fit{this, "spin_fit", "omega_s polynomial (SpinFit), one row"};
-  Input<Table> truth_spins{this, "truth_spins",
-                           "simulator truth per spin (TruthSpins); no rows for a real flight"};
+  OptionalInput<SpinFit> spin_fit{this, "spin_fit", "the spin-rate polynomial, one row"};
+  Input<TruthSpins> truth_spins{this, "truth_spins",
+                                "simulator truth per spin; no rows for a real flight"};
   Output<Quantities> quantities{this, "quantities",
                                 "Bg_rms_vs_truth, theta_rms_vs_truth, omega_s_fit_max_error"};
   Param<double> spin_check_from{this,
@@ -68,7 +65,7 @@ std::vector<double> spin_coefficients(const Table& fit) {
 
 void PerSpinScores::run(StageContext& context) {
   QuantitiesBuilder rows{std::string(source)};
-  const auto truth = as_truth_spins(truth_spins.get());
+  const auto* truth = &truth_spins.get();
   if (truth->rows() == 0) {
     context.info("no simulator truth: no scores");
     quantities.put(rows.build());
@@ -104,7 +101,9 @@ void PerSpinScores::run(StageContext& context) {
   context.info("{} spins scored against the simulator's truth", matched);
 
   // The omega_s fit against the true omega_s(t), every second over the span.
-  if (const auto* fit = spin_fit.get(); fit != nullptr && fit->rows() > 0) {
+  // Scored only when the fit is of omega_s itself (without coning it is of omega_s + omega_c).
+  if (const auto* fit = spin_fit.get();
+      fit != nullptr && fit->rows() > 0 && fit->value(SpinFit::rate) == "omega_s") {
     std::vector<double> times;
     for (double t = spin_check_from(); t <= spin_check_to(); t += 1.0) times.push_back(t);
     const auto true_rows = truth_quantities(*truth, times);

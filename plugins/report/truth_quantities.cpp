@@ -7,14 +7,13 @@
 #include "larmor/flight/quantities.hpp"
 #include "larmor/flight/truth.hpp"
 #include "larmor/sdk.hpp"
-#include "truth_input.hpp"
 
 namespace larmor::report {
 
 class TruthQuantities final : public Stage {
  public:
-  Input<Table> truth_spins{this, "truth_spins",
-                           "simulator truth per spin (TruthSpins); no rows for a real flight"};
+  Input<TruthSpins> truth_spins{this, "truth_spins",
+                                "simulator truth per spin; no rows for a real flight"};
   Output<Quantities> quantities{this, "quantities",
                                 "canonical truth quantities, source truth, value = truth"};
   Param<std::string> times{this,
@@ -56,7 +55,7 @@ std::vector<double> parse_times(const std::string& text) {
 
 void TruthQuantities::run(StageContext& context) {
   const auto at = parse_times(times());
-  const auto truth = as_truth_spins(truth_spins.get());
+  const auto* truth = &truth_spins.get();
   auto rows = truth_quantities(*truth, at);
   if (rows->rows() == 0)
     context.info("no simulator truth ({} spins): no truth quantities", truth->rows());

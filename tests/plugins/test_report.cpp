@@ -13,6 +13,7 @@
 
 #include "harness.hpp"
 #include "larmor/flight/flight.hpp"
+#include "larmor/flight/spin.hpp"
 #include "larmor/flight/quantities.hpp"
 
 namespace fs = std::filesystem;
@@ -323,9 +324,10 @@ TEST(PerSpinScores, ScoreThePerSpinFieldAndTheSpinFitAgainstTruth) {
       .set(PerSpinField::Bg_nT, std::move(Bg))
       .set(PerSpinField::theta_deg, std::move(theta));
   // The true omega_s(t) = 847.97 - 4.6e-4 (t - 200), offset by 0.01 deg/s.
-  auto spin_fit = std::make_shared<Table>();
-  spin_fit->add_column("omega_s_a0_deg_per_s", "deg/s", std::vector<double>{847.97 + 0.092 + 0.01})
-      .add_column("omega_s_a1_deg_per_s2", "deg/s^2", std::vector<double>{-4.6e-4});
+  auto spin_fit = std::make_shared<SpinFit>();
+  spin_fit->set(SpinFit::rate, {"omega_s"})
+      .set(SpinFit::a0, {847.97 + 0.092 + 0.01})
+      .set(SpinFit::a1, {-4.6e-4});
   harness::RecordingContext context;
   const auto out = harness::run_stage(
       "report.per_spin_scores", {},
