@@ -26,7 +26,7 @@ larmor_add_plugin(fieldmodels
     uniform_perturbation.cpp
     composite.cpp
     compare.cpp
-  LIBRARIES Larmor::flight fieldmodels_casacore_igrf)
+  LIBRARIES Larmor::physics Larmor::flight fieldmodels_casacore_igrf)
 target_include_directories(fieldmodels PRIVATE ${GeographicLib_INCLUDE_DIRS})
 target_link_libraries(fieldmodels PRIVATE ${GeographicLib_LIBRARIES})
 install(TARGETS fieldmodels LIBRARY DESTINATION ${LARMOR_INSTALL_PLUGIN_DIR})

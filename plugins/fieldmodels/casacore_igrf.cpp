@@ -17,28 +17,6 @@
 namespace larmor::fieldmodels {
 namespace {
 
-class CasacoreIgrf final : public Stage {
- public:
-  Param<Path> path{this,
-                   {.name = "path",
-                    .doc = "casacore IGRF table folder (columns MJD, COEF, dCOEF)",
-                    .default_value = Path{"/usr/share/casacore/data/geodetic/IGRF"}}};
-  Param<bool> strict{this,
-                     {.name = "strict",
-                      .doc = "use outside the table's years is an error instead of a warning",
-                      .default_value = false}};
-  Output<FieldModel> model{this, "model", "the interpolated IGRF"};
-
-  void run(StageContext& context) override {
-    context.record_input_file(path().value / "table.dat");
-    auto result = read_casacore_igrf(path().value, strict());
-    const auto& info = result->info();
-    context.info("{}: degree {}, {:.1f} to {:.1f}", info.name, info.degree, info.first_year,
-                 info.last_year);
-    model.put(std::move(result));
-  }
-};
-
 // The table's MJDs are 1900.0 (MJD 15020) plus whole multiples of 5 Julian years of days
 // (1826.25), so this gives the epochs exactly.
 double decimal_year(double mjd) {
@@ -62,9 +40,8 @@ int degree_of_count(std::size_t count) {
   return n >= 1 && static_cast<std::size_t>(n * (n + 2)) == count ? n : -1;
 }
 
-}  // namespace
-
-std::shared_ptr<FieldModel> read_casacore_igrf(const std::filesystem::path& table, bool strict) {
+std::shared_ptr<FieldModel> read_casacore_igrf(const std::filesystem::path& table,
+                                               const FieldModelReadOptions& options) {
   casacore_igrf::Table contents;
   try {
     contents = casacore_igrf::read(table.string());
@@ -111,14 +88,33 @@ std::shared_ptr<FieldModel> read_casacore_igrf(const std::filesystem::path& tabl
   info.last_year = epochs.back() + 5;
   for (const auto& field : fields) info.degree = std::max(info.degree, field.nonzero_degree());
   info.has_secular_variation = true;
-  info.strict = strict;
+  info.strict = options.strict;
   return std::make_shared<SphericalHarmonicModel>(
       std::move(info), igrf_reference_radius_m,
       piecewise_linear_segments(epochs, fields, secular_variation));
 }
 
+// A folder with a casacore table's table.dat.
+bool is_casacore_table(const FieldModelFileHead& head) {
+  return head.is_directory && std::filesystem::exists(head.path / "table.dat");
+}
+
+const ModelFormat kCasacoreIgrf{
+    .reader = {.name = "igrf",
+               .doc = "a casacore IGRF table folder (with table.dat; columns MJD, COEF, dCOEF)",
+               .sniff = is_casacore_table,
+               .read = read_casacore_igrf,
+               .input_files =
+                   [](const std::filesystem::path& table) {
+                     return std::vector<std::filesystem::path>{table / "table.dat"};
+                   }},
+    .path_doc = "casacore IGRF table folder (columns MJD, COEF, dCOEF)",
+    .default_path = Path{"/usr/share/casacore/data/geodetic/IGRF"},
+    .validity_parameters = false};
+
+}  // namespace
 }  // namespace larmor::fieldmodels
 
-LARMOR_STAGE(larmor::fieldmodels::CasacoreIgrf,
-             "fieldmodels.igrf",
-             "IGRF from Debian's casacore table (IGRF-12 from casacore-data-igrf)");
+LARMOR_FIELD_MODEL_FORMAT(larmor::fieldmodels::kCasacoreIgrf,
+                          "fieldmodels.igrf",
+                          "IGRF from Debian's casacore table (IGRF-12 from casacore-data-igrf)")

@@ -4,6 +4,8 @@
 
 #include <fmt/format.h>
 
+#include <regex>
+
 #include "coefficient_text.hpp"
 #include "larmor/geo/fieldmodel.hpp"
 #include "larmor/sdk.hpp"
@@ -13,33 +15,10 @@
 namespace larmor::fieldmodels {
 namespace {
 
-class Cof final : public Stage {
- public:
-  Param<Path> path{this,
-                   {.name = "path",
-                    .doc = "NOAA .COF file (default: the WMM2020 Debian's acm package ships)",
-                    .default_value = Path{"/usr/share/games/acm/objects/WMM.COF"}}};
-  Param<bool> strict{this,
-                     {.name = "strict",
-                      .doc = "use outside epoch .. epoch + 5 is an error instead of a warning",
-                      .default_value = false}};
-  Output<FieldModel> model{this, "model", "the model with linear secular variation"};
-
-  void run(StageContext& context) override {
-    context.record_input_file(path().value);
-    auto result = read_cof(path().value, strict());
-    const auto& info = result->info();
-    context.info("{}: degree {}, {:.1f} to {:.1f}", info.name, info.degree, info.first_year,
-                 info.last_year);
-    model.put(std::move(result));
-  }
-};
-
 constexpr std::size_t kColumns = 6;  // n m g h gdot hdot
 
-}  // namespace
-
-std::shared_ptr<FieldModel> read_cof(const std::filesystem::path& file, bool strict) {
+std::shared_ptr<FieldModel> read_cof(const std::filesystem::path& file,
+                                     const FieldModelReadOptions& options) {
   const auto lines = read_lines(file);
   std::optional<double> epoch;
   std::string name;
@@ -95,14 +74,31 @@ std::shared_ptr<FieldModel> read_cof(const std::filesystem::path& file, bool str
   info.last_year = *epoch + 5;
   info.degree = main_field.nonzero_degree();
   info.has_secular_variation = true;
-  info.strict = strict;
+  info.strict = options.strict;
   return std::make_shared<SphericalHarmonicModel>(
       std::move(info), igrf_reference_radius_m,
       std::vector<TimeSegment>{{*epoch, {main_field, secular_variation}}});
 }
 
+// Its first row is "EPOCH NAME DATE".
+bool is_cof(const FieldModelFileHead& head) {
+  static const std::regex header(R"(\s*\d{4}(\.\d*)?\s+\S+\s+\S+\s*)");
+  return first_data_line_matches(head, header);
+}
+
+const ModelFormat kCof{
+    .reader = {.name = "cof",
+               .doc = "a NOAA .COF file (first row 'EPOCH NAME DATE')",
+               .sniff = is_cof,
+               .read = read_cof,
+               .input_files = {}},
+    .path_doc = "NOAA .COF file (default: the WMM2020 Debian's acm package ships)",
+    .default_path = Path{"/usr/share/games/acm/objects/WMM.COF"},
+    .validity_parameters = false};
+
+}  // namespace
 }  // namespace larmor::fieldmodels
 
-LARMOR_STAGE(larmor::fieldmodels::Cof,
-             "fieldmodels.cof",
-             "NOAA .COF coefficient file (World Magnetic Model) as a field model");
+LARMOR_FIELD_MODEL_FORMAT(larmor::fieldmodels::kCof,
+                          "fieldmodels.cof",
+                          "NOAA .COF coefficient file (World Magnetic Model) as a field model")

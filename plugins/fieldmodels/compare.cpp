@@ -11,13 +11,13 @@
 
 #include <algorithm>
 #include <cmath>
-#include <numbers>
 #include <vector>
 
+#include "comparison.hpp"
 #include "larmor/flight/flight.hpp"
+#include "larmor/geo/angles.hpp"
 #include "larmor/geo/fieldmodel.hpp"
-#include "larmor/geo/geodesy.hpp"
-#include "larmor/geo/time.hpp"
+#include "larmor/physics/polynomial.hpp"
 #include "larmor/sdk.hpp"
 #include "larmor/units.hpp"
 
@@ -26,28 +26,8 @@ namespace larmor::fieldmodels {
 namespace {
 
 using units::degree;
+namespace column = comparison;
 constexpr double most_samples_per_model = 1e6;
-
-geo::Geodetic geodetic_of(const Trajectory::Point& point) {
-  return {point.lat_deg * degree, point.lon_deg * degree, point.height_m};
-}
-
-// Least-squares slope of y(x); needs at least two distinct x.
-double least_squares_slope(const std::vector<double>& x, const std::vector<double>& y) {
-  double x_mean = 0, y_mean = 0;
-  for (std::size_t i = 0; i < x.size(); ++i) {
-    x_mean += x[i];
-    y_mean += y[i];
-  }
-  x_mean /= static_cast<double>(x.size());
-  y_mean /= static_cast<double>(y.size());
-  double sxy = 0, sxx = 0;
-  for (std::size_t i = 0; i < x.size(); ++i) {
-    sxy += (x[i] - x_mean) * (y[i] - y_mean);
-    sxx += (x[i] - x_mean) * (x[i] - x_mean);
-  }
-  return sxy / sxx;
-}
 
 // One model's values along the flight.
 struct Track {
@@ -62,12 +42,10 @@ class Compare final : public Stage {
                                "field models to compare; differences are from the first"};
   Input<Trajectory> trajectory{this, "trajectory", "payload track"};
   Input<FlightMeta> flight{this, "flight", "flight metadata (launch_utc, for the year)"};
-  Output<Table> comparison{this, "comparison",
-                           "model, model_name, t_s, year, lat_deg, lon_deg, height_m, F_nT, "
-                           "D_deg, I_deg, dI_dt_deg_per_s per model and time"};
-  Output<Table> differences{this, "differences",
-                            "model, model_name, t_s, dF_nT, dD_deg, dI_deg, d_dI_dt_deg_per_s: "
-                            "each model after the first minus the first"};
+  Output<Table> comparison{this, "comparison", "F, D, I and dip rate per model and time",
+                           column::values_schema()};
+  Output<Table> differences{this, "differences", "each model after the first minus the first",
+                            column::differences_schema()};
 
   Param<double> step{this,
                      {.name = "step_s",
@@ -98,7 +76,7 @@ class Compare final : public Stage {
     const double begin_s = t_begin.get().value_or(first);
     const double end_s = t_end.get().value_or(last);
     check_span(begin_s, end_s, first, last);
-    const geo::FlightClock clock = flight_clock();
+    const geo::FlightClock clock = flight->clock();
     const double half_width_s = dip_rate_step();
     // The dip rate's differences reach half_width_s beyond the rows, within the trajectory.
     const double field_begin_s = std::max(first, begin_s - half_width_s);
@@ -109,14 +87,14 @@ class Compare final : public Stage {
     std::vector<geo::Geodetic> positions(rows);
     for (std::size_t k = 0; k < rows; ++k) {
       times[k] = std::min(begin_s + static_cast<double>(k) * step(), end_s);
-      positions[k] = geodetic_of(track.at(times[k]));
+      positions[k] = track.geodetic_at(times[k]);
     }
 
     std::vector<Track> tracks;
     for (std::size_t i = 0; i < models.size(); ++i) {
       const FlightField field(models[i], clock, field_begin_s, field_end_s, context);
       auto dip_at = [&](double t) {
-        const auto sample = field.at(t, geodetic_of(track.at(t)));
+        const auto sample = field.at(t, track.geodetic_at(t));
         return field_elements(sample.field.ned_nT).I_rad;
       };
       Track values;
@@ -139,8 +117,8 @@ class Compare final : public Stage {
       tracks.push_back(std::move(values));
     }
 
-    auto table = std::make_shared<Table>();
-    auto difference_table = std::make_shared<Table>();
+    auto table = comparison.make();
+    auto difference_table = differences.make();
     fill_comparison(*table, times, positions, tracks);
     fill_differences(*difference_table, times, tracks);
     summarise(*table, times, tracks, context);
@@ -174,14 +152,6 @@ class Compare final : public Stage {
                       step(), most_samples_per_model, end_s - begin_s));
   }
 
-  geo::FlightClock flight_clock() const {
-    try {
-      return geo::FlightClock(flight->launch_utc);
-    } catch (const std::invalid_argument& error) {
-      throw DataError(fmt::format("flight '{}': launch_utc: {}", flight->name, error.what()));
-    }
-  }
-
   void fill_comparison(Table& table,
                        const std::vector<double>& times,
                        const std::vector<geo::Geodetic>& positions,
@@ -203,17 +173,17 @@ class Compare final : public Stage {
         dI_dt.push_back(tracks[i].dI_dt_deg_per_s[k]);
       }
     }
-    table.add_column("model", "", std::move(source))
-        .add_column("model_name", "", std::move(name))
-        .add_column("t_s", "s", std::move(t_s))
-        .add_column("year", "yr", std::move(year))
-        .add_column("lat_deg", "deg", std::move(lat))
-        .add_column("lon_deg", "deg", std::move(lon))
-        .add_column("height_m", "m", std::move(height))
-        .add_column("F_nT", "nT", std::move(F))
-        .add_column("D_deg", "deg", std::move(D))
-        .add_column("I_deg", "deg", std::move(I))
-        .add_column("dI_dt_deg_per_s", "deg/s", std::move(dI_dt));
+    table.set(column::model, std::move(source))
+        .set(column::model_name, std::move(name))
+        .set(column::t_s, std::move(t_s))
+        .set(column::year, std::move(year))
+        .set(column::lat_deg, std::move(lat))
+        .set(column::lon_deg, std::move(lon))
+        .set(column::height_m, std::move(height))
+        .set(column::F_nT, std::move(F))
+        .set(column::D_deg, std::move(D))
+        .set(column::I_deg, std::move(I))
+        .set(column::dI_dt_deg_per_s, std::move(dI_dt));
   }
 
   void fill_differences(Table& table,
@@ -228,18 +198,18 @@ class Compare final : public Stage {
         name.push_back(models[i].info().name);
         t_s.push_back(times[k]);
         dF.push_back(tracks[i].F_nT[k] - reference.F_nT[k]);
-        dD.push_back(std::remainder(tracks[i].D_deg[k] - reference.D_deg[k], 360.0));
+        dD.push_back(geo::wrap_180(tracks[i].D_deg[k] - reference.D_deg[k]));
         dI.push_back(tracks[i].I_deg[k] - reference.I_deg[k]);
         d_dI_dt.push_back(tracks[i].dI_dt_deg_per_s[k] - reference.dI_dt_deg_per_s[k]);
       }
     }
-    table.add_column("model", "", std::move(source))
-        .add_column("model_name", "", std::move(name))
-        .add_column("t_s", "s", std::move(t_s))
-        .add_column("dF_nT", "nT", std::move(dF))
-        .add_column("dD_deg", "deg", std::move(dD))
-        .add_column("dI_deg", "deg", std::move(dI))
-        .add_column("d_dI_dt_deg_per_s", "deg/s", std::move(d_dI_dt));
+    table.set(column::model, std::move(source))
+        .set(column::model_name, std::move(name))
+        .set(column::t_s, std::move(t_s))
+        .set(column::dF_nT, std::move(dF))
+        .set(column::dD_deg, std::move(dD))
+        .set(column::dI_deg, std::move(dI))
+        .set(column::d_dI_dt_deg_per_s, std::move(d_dI_dt));
   }
 
   void summarise(Table& table,
@@ -253,8 +223,13 @@ class Compare final : public Stage {
         for (double x : v) sum += x;
         return sum / static_cast<double>(v.size());
       };
+      // The least-squares line; through two rows it is the line through them (the SDK's fit
+      // wants a residual degree of freedom).
       const bool enough = times.size() >= 2;
-      const double slope = enough ? least_squares_slope(times, values.I_deg) : 0.0;
+      const double slope = !enough ? 0.0
+                           : times.size() == 2
+                               ? (values.I_deg[1] - values.I_deg[0]) / (times[1] - times[0])
+                               : physics::fit_polynomial(times, values.I_deg, 1).coefficients[1];
       const auto slope_text =
           enough ? fmt::format("{:.4e} deg/s", slope) : std::string("n/a (one row)");
       context.info(

@@ -1,7 +1,9 @@
 // fieldmodels.composite: a main field plus static perturbations (sheet currents, offsets),
 // itself a FieldModel, so every consumer of a model can take the perturbed field unchanged.
 // The perturbations are summed in ECEF (where they are defined) and the sum is rotated to the
-// local north-east-down basis once. The rate is the main field's: perturbations are static.
+// local north-east-down basis once; the position's ECEF form and local basis are computed
+// once per evaluation and shared by every perturbation (EarthFixedPoint). The rate is the main
+// field's: perturbations are static.
 
 #include <Eigen/Core>
 #include <memory>
@@ -39,12 +41,11 @@ class CompositeModel final : public FieldModel {
  private:
   [[nodiscard]] FieldVector with_perturbations(FieldVector field,
                                                const geo::Geodetic& position) const {
-    const Eigen::Vector3d position_ecef_m = geo::geodetic_to_ecef(position);
+    const EarthFixedPoint point(position);
     Eigen::Vector3d sum_ecef_nT = Eigen::Vector3d::Zero();
-    for (const auto& perturbation : perturbations_)
-      sum_ecef_nT += perturbation->ecef_nT(position_ecef_m);
+    for (const auto& perturbation : perturbations_) sum_ecef_nT += perturbation->ecef_nT(point);
     field.ecef_nT += sum_ecef_nT;
-    field.ned_nT += geo::ned_to_ecef(position).transpose() * sum_ecef_nT;
+    field.ned_nT += point.ned_to_ecef.transpose() * sum_ecef_nT;
     return field;
   }
 

@@ -16,14 +16,14 @@
 #include "larmor/geo/fieldmodel.hpp"
 #include "larmor/geo/geodesy.hpp"
 #include "larmor/sdk.hpp"
+#include "larmor/units.hpp"
 
 namespace larmor::fieldmodels {
 
 namespace {
 
 // The field depends on a^3 g only (the constant cancels); it matters for the moment reported.
-constexpr double mu0_over_4pi_T_m_per_A = 1e-7;
-constexpr double tesla_per_nT = 1e-9;
+constexpr double mu0_over_4pi_T_m_per_A = units::mu0_T_m_per_A / (4 * std::numbers::pi);
 
 // A point dipole in ECEF: the moment and its secular variation (A m^2, A m^2 per year).
 class DipoleModel final : public FieldModel {
@@ -60,7 +60,7 @@ class DipoleModel final : public FieldModel {
     const Eigen::Vector3d field_T = mu0_over_4pi_T_m_per_A *
                                     (3 * moment_A_m2.dot(direction) * direction - moment_A_m2) /
                                     (distance * distance * distance);
-    return field_T / tesla_per_nT;
+    return field_T * units::nT_per_T;
   }
 
   static FieldVector in_both_bases(const Eigen::Vector3d& ecef_nT, const geo::Geodetic& position) {
@@ -171,7 +171,7 @@ class Dipole final : public Stage {
 
     const double a_m = reference_radius() * 1e3;
     const double moment_per_gauss_nT =
-        a_m * a_m * a_m * tesla_per_nT / mu0_over_4pi_T_m_per_A;  // A m^2 per nT
+        a_m * a_m * a_m / units::nT_per_T / mu0_over_4pi_T_m_per_A;  // A m^2 per nT
     if (!std::isfinite(moment_per_gauss_nT * (gauss_nT.norm() + gauss_rate_nT_per_yr.norm())))
       throw DataError(
           "g10_nT, g11_nT, h11_nT and their rates make an infinite moment: expected "

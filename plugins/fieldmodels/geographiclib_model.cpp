@@ -12,41 +12,10 @@
 #include "larmor/geo/fieldmodel.hpp"
 #include "larmor/sdk.hpp"
 #include "larmor/units.hpp"
+#include "readers.hpp"
 
 namespace larmor::fieldmodels {
 namespace {
-
-std::shared_ptr<FieldModel> load_geographiclib_model(const std::string& name,
-                                                     const std::string& directory,
-                                                     bool strict);
-
-class GeographicLibModelStage final : public Stage {
- public:
-  Param<std::string> name{
-      this, {.name = "name", .doc = "model name: the file NAME.wmm (with NAME.wmm.cof beside it)"}};
-  Param<Path> directory{this,
-                        {.name = "directory",
-                         .doc = "folder of the model files (default: GeographicLib's magnetic "
-                                "path, $MAGNETIC_PATH or its installation's)",
-                         .optional = true}};
-  Param<bool> strict{this,
-                     {.name = "strict",
-                      .doc = "use outside the model's MinTime..MaxTime is an error",
-                      .default_value = false}};
-  Output<FieldModel> model{this, "model", "the GeographicLib magnetic model"};
-
-  void run(StageContext& context) override {
-    const auto folder = directory.get() ? directory.get()->value.string()
-                                        : GeographicLib::MagneticModel::DefaultMagneticPath();
-    auto result = load_geographiclib_model(name(), folder, strict());
-    context.record_input_file(std::filesystem::path(folder) / (name() + ".wmm"));
-    context.record_input_file(std::filesystem::path(folder) / (name() + ".wmm.cof"));
-    const auto& info = result->info();
-    context.info("{}: degree {}, {:.1f} to {:.1f}", info.name, info.degree, info.first_year,
-                 info.last_year);
-    model.put(std::move(result));
-  }
-};
 
 class GeographicLibMagneticModel final : public FieldModel {
  public:
@@ -84,9 +53,11 @@ class GeographicLibMagneticModel final : public FieldModel {
   std::unique_ptr<const GeographicLib::MagneticModel> model_;
 };
 
-std::shared_ptr<FieldModel> load_geographiclib_model(const std::string& name,
-                                                     const std::string& directory,
-                                                     bool strict) {
+// NAME.wmm (with NAME.wmm.cof beside it).
+std::shared_ptr<FieldModel> read_geographiclib_model(const std::filesystem::path& metadata,
+                                                     const FieldModelReadOptions& options) {
+  const auto name = metadata.stem().string();
+  const auto directory = metadata.parent_path().string();
   std::unique_ptr<const GeographicLib::MagneticModel> model;
   try {
     model = std::make_unique<const GeographicLib::MagneticModel>(name, directory);
@@ -103,9 +74,55 @@ std::shared_ptr<FieldModel> load_geographiclib_model(const std::string& name,
   info.last_year = model->MaxTime();
   info.degree = model->Degree();
   info.has_secular_variation = true;
-  info.strict = strict;
+  info.strict = options.strict;
   return std::make_shared<GeographicLibMagneticModel>(std::move(info), std::move(model));
 }
+
+// Its metadata file starts with the "WMMF-<version>" signature.
+bool is_geographiclib_model(const FieldModelFileHead& head) {
+  return !head.is_directory && head.path.extension() == ".wmm" && !head.lines.empty() &&
+         head.lines.front().starts_with("WMMF-");
+}
+
+const FieldModelReader kGeographicLibReader{
+    .name = "geographiclib",
+    .doc =
+        "a GeographicLib magnetic model NAME.wmm (first line 'WMMF-...', NAME.wmm.cof beside "
+        "it)",
+    .sniff = is_geographiclib_model,
+    .read = read_geographiclib_model,
+    .input_files = [](const std::filesystem::path& metadata) {
+      auto coefficients = metadata;
+      coefficients += ".cof";
+      return std::vector<std::filesystem::path>{metadata, coefficients};
+    }};
+const FieldModelReaderRegistration kRegistration{kGeographicLibReader};
+
+// The format's stage names the model as GeographicLib does, by name and folder, not by path.
+class GeographicLibModelStage final : public Stage {
+ public:
+  Param<std::string> name{
+      this, {.name = "name", .doc = "model name: the file NAME.wmm (with NAME.wmm.cof beside it)"}};
+  Param<Path> directory{this,
+                        {.name = "directory",
+                         .doc = "folder of the model files (default: GeographicLib's magnetic "
+                                "path, $MAGNETIC_PATH or its installation's)",
+                         .optional = true}};
+  Param<bool> strict{this,
+                     {.name = "strict",
+                      .doc = "use outside the model's MinTime..MaxTime is an error",
+                      .default_value = false}};
+  Output<FieldModel> model{this, "model", "the GeographicLib magnetic model"};
+
+  void run(StageContext& context) override {
+    const std::filesystem::path folder =
+        directory.get()
+            ? directory.get()->value
+            : std::filesystem::path(GeographicLib::MagneticModel::DefaultMagneticPath());
+    model.put(read_model(kGeographicLibReader, folder / (name() + ".wmm"), {.strict = strict()},
+                         context));
+  }
+};
 
 }  // namespace
 }  // namespace larmor::fieldmodels

@@ -18,28 +18,6 @@
 namespace larmor::fieldmodels {
 namespace {
 
-class IagaTable final : public Stage {
- public:
-  Param<Path> path{this,
-                   {.name = "path",
-                    .doc = "IAGA table: comment lines, 'c/s deg ord ...' and 'g/h n m EPOCH... "
-                           "YYYY-YY' header lines, then rows 'g|h n m value... sv' (nT, nT/yr)"}};
-  Param<bool> strict{this,
-                     {.name = "strict",
-                      .doc = "use outside the table's years is an error instead of a warning",
-                      .default_value = false}};
-  Output<FieldModel> model{this, "model", "the interpolated spherical-harmonic model"};
-
-  void run(StageContext& context) override {
-    context.record_input_file(path().value);
-    auto result = read_iaga_table(path().value, strict());
-    const auto& info = result->info();
-    context.info("{}: degree {}, {:.1f} to {:.1f}", info.name, info.degree, info.first_year,
-                 info.last_year);
-    model.put(std::move(result));
-  }
-};
-
 // "2025-30" -> 2030: the SV column's header names the interval it covers.
 std::optional<double> secular_variation_end(std::string_view header) {
   static const std::regex interval(R"((\d{4})-(\d{2,4}))");
@@ -62,8 +40,6 @@ std::string model_name(const std::filesystem::path& file) {
   if (std::regex_match(name, match, generation)) return "IGRF-" + match[1].str();
   return file.stem().string();
 }
-
-}  // namespace
 
 std::shared_ptr<FieldModel> read_iaga_table(const std::filesystem::path& file, bool strict) {
   const auto lines = read_lines(file);
@@ -181,8 +157,31 @@ std::shared_ptr<FieldModel> read_iaga_table(const std::filesystem::path& file, b
       piecewise_linear_segments(epochs, fields, secular_variation));
 }
 
+// Its header rows ("c/s deg ord ..." or "g/h n m ...") come before any other data row.
+bool is_iaga_table(const FieldModelFileHead& head) {
+  static const std::regex header(R"(\s*(c/s|g/h)\s.*)");
+  return first_data_line_matches(head, header);
+}
+
+const ModelFormat kIagaTable{
+    .reader = {.name = "iaga_table",
+               .doc = "an IAGA table ('c/s ...' and 'g/h ...' header rows, igrfNNcoeffs.txt)",
+               .sniff = is_iaga_table,
+               .read =
+                   [](const std::filesystem::path& file, const FieldModelReadOptions& options) {
+                     return read_iaga_table(file, options.strict);
+                   },
+               .input_files = {}},
+    .path_doc =
+        "IAGA table: comment lines, 'c/s deg ord ...' and 'g/h n m EPOCH... YYYY-YY' "
+        "header lines, then rows 'g|h n m value... sv' (nT, nT/yr)",
+    .default_path = std::nullopt,
+    .validity_parameters = false};
+
+}  // namespace
 }  // namespace larmor::fieldmodels
 
-LARMOR_STAGE(larmor::fieldmodels::IagaTable,
-             "fieldmodels.iaga_table",
-             "IAGA multi-epoch coefficient table (e.g. igrf14coeffs.txt) as a field model");
+LARMOR_FIELD_MODEL_FORMAT(
+    larmor::fieldmodels::kIagaTable,
+    "fieldmodels.iaga_table",
+    "IAGA multi-epoch coefficient table (e.g. igrf14coeffs.txt) as a field model")

@@ -16,50 +16,14 @@
 namespace larmor::fieldmodels {
 namespace {
 
-class SingleEpochTable final : public Stage {
- public:
-  Param<Path> path{this,
-                   {.name = "path",
-                    .doc = "table with '# model:', '# epoch:', '# reference_radius_km:', "
-                           "'# columns: n m g h gdot hdot [gddot hddot]' and '# units:' lines"}};
-  Param<double> valid_from_year{this,
-                                {.name = "valid_from_year",
-                                 .unit = "yr",
-                                 .doc = "start of validity (default: the epoch)",
-                                 .optional = true}};
-  Param<double> valid_to_year{this,
-                              {.name = "valid_to_year",
-                               .unit = "yr",
-                               .doc = "end of validity (default: epoch + 5)",
-                               .optional = true}};
-  Param<bool> strict{this,
-                     {.name = "strict",
-                      .doc = "use outside the validity is an error instead of a warning",
-                      .default_value = false}};
-  Output<FieldModel> model{this, "model", "the model with its polynomial time law"};
-
-  void run(StageContext& context) override {
-    context.record_input_file(path().value);
-    auto result = read_single_epoch_table(path().value,
-                                          {valid_from_year.get(), valid_to_year.get()}, strict());
-    const auto& info = result->info();
-    context.info("{}: degree {}, {:.1f} to {:.1f}", info.name, info.degree, info.first_year,
-                 info.last_year);
-    model.put(std::move(result));
-  }
-};
-
 // Column sets the format allows, by number of time derivatives.
 const std::vector<std::vector<std::string_view>> kColumnSets = {
     {"n", "m", "g", "h"},
     {"n", "m", "g", "h", "gdot", "hdot"},
     {"n", "m", "g", "h", "gdot", "hdot", "gddot", "hddot"}};
 
-}  // namespace
-
 std::shared_ptr<FieldModel> read_single_epoch_table(const std::filesystem::path& file,
-                                                    ValidityYears validity,
-                                                    bool strict) {
+                                                    const FieldModelReadOptions& options) {
   const auto lines = read_lines(file);
   // Only the leading run of "# key: value" lines is the header; later '#' lines are comments
   // (which often contain colons of their own).
@@ -169,20 +133,41 @@ std::shared_ptr<FieldModel> read_single_epoch_table(const std::filesystem::path&
   FieldModelInfo info;
   info.name = model_key.value;
   info.source = file.string();
-  info.first_year = validity.from.value_or(epoch);
-  info.last_year = validity.to.value_or(epoch + 5);
+  info.first_year = options.valid_from_year.value_or(epoch);
+  info.last_year = options.valid_to_year.value_or(epoch + 5);
   if (!(info.last_year > info.first_year))
     throw DataError(fmt::format("{}: valid_to_year {} must come after valid_from_year {}",
                                 file.string(), info.last_year, info.first_year));
   info.degree = segment.terms[0].nonzero_degree();
   info.has_secular_variation = derivatives > 0;
-  info.strict = strict;
+  info.strict = options.strict;
   return std::make_shared<SphericalHarmonicModel>(std::move(info), radius_km * 1e3,
                                                   std::vector<TimeSegment>{std::move(segment)});
 }
 
+// Its leading comment lines hold the "# epoch: ..." key.
+bool is_single_epoch_table(const FieldModelFileHead& head) {
+  static const std::regex epoch_key(R"(#\s*epoch\s*:.*)");
+  for (const auto line : leading_comments(head))
+    if (std::regex_match(line.begin(), line.end(), epoch_key)) return true;
+  return false;
+}
+
+const ModelFormat kSingleEpochTable{
+    .reader = {.name = "single_epoch_table",
+               .doc = "a single-epoch table ('# epoch: ...' header, formats.md)",
+               .sniff = is_single_epoch_table,
+               .read = read_single_epoch_table,
+               .input_files = {}},
+    .path_doc =
+        "table with '# model:', '# epoch:', '# reference_radius_km:', "
+        "'# columns: n m g h gdot hdot [gddot hddot]' and '# units:' lines",
+    .default_path = std::nullopt,
+    .validity_parameters = true};
+
+}  // namespace
 }  // namespace larmor::fieldmodels
 
-LARMOR_STAGE(larmor::fieldmodels::SingleEpochTable,
-             "fieldmodels.single_epoch_table",
-             "Single-epoch coefficient table with first and second time derivatives");
+LARMOR_FIELD_MODEL_FORMAT(larmor::fieldmodels::kSingleEpochTable,
+                          "fieldmodels.single_epoch_table",
+                          "Single-epoch coefficient table with first and second time derivatives")

@@ -18,8 +18,9 @@ class UniformNedField final : public FieldPerturbation {
   UniformNedField(std::string description, Eigen::Vector3d ned_nT)
       : FieldPerturbation(std::move(description)), ned_nT_(std::move(ned_nT)) {}
 
-  [[nodiscard]] Eigen::Vector3d ecef_nT(const Eigen::Vector3d& position_ecef_m) const override {
-    return geo::ned_to_ecef(geo::ecef_to_geodetic(position_ecef_m)) * ned_nT_;
+  using FieldPerturbation::ecef_nT;
+  [[nodiscard]] Eigen::Vector3d ecef_nT(const EarthFixedPoint& point) const override {
+    return point.ned_to_ecef * ned_nT_;
   }
 
  private:

@@ -3,12 +3,14 @@ add_executable(bench_inversion bench_inversion.cpp)
 target_link_libraries(bench_inversion PRIVATE
   larmor_physics benchmark::benchmark benchmark::benchmark_main)
 
-# Spherical-harmonic field models: the fieldmodels stages against GeographicLib
+# Spherical-harmonic field models: the fieldmodels stages against GeographicLib; the
+# composite model and the Earth rotation, old path against new path
 add_executable(bench_fieldmodels bench_fieldmodels.cpp)
 target_include_directories(bench_fieldmodels PRIVATE
   ${PROJECT_SOURCE_DIR}/tests/plugins/fieldmodels ${GeographicLib_INCLUDE_DIRS})
 target_link_libraries(bench_fieldmodels PRIVATE
-  larmor_test_support ${GeographicLib_LIBRARIES} benchmark::benchmark benchmark::benchmark_main)
+  larmor_test_support larmor_geo PkgConfig::ERFA ${GeographicLib_LIBRARIES}
+  benchmark::benchmark benchmark::benchmark_main)
 add_dependencies(bench_fieldmodels fieldmodels)
 
 # The simulation plugin's exact-count generator: simulated spins per second

@@ -4,20 +4,28 @@
 // (c) GeographicLib's SphericalHarmonic + Geocentric directly, on coefficients combined
 //     beforehand for one fixed year (a lower bound: no time law at all).
 // Target: (a) no slower than 1.2x the faster of (b) and (c).
+// Then, old path against new path in the same process (counter old_over_new): a composite
+// model's evaluation (the position converted once, not twice per perturbation) and
+// EarthRotation::ecef_to_inertial (no ERFA call per query).
 
 #include <benchmark/benchmark.h>
+#include <erfa.h>
 #include <unistd.h>
 
+#include <Eigen/Geometry>
 #include <GeographicLib/Geocentric.hpp>
 #include <GeographicLib/MagneticModel.hpp>
 #include <GeographicLib/SphericalHarmonic.hpp>
+#include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <numbers>
 
 #include "harness.hpp"
 #include "iaga_to_geographiclib.hpp"
+#include "larmor/geo/earth_rotation.hpp"
 #include "larmor/geo/fieldmodel.hpp"
+#include "larmor/geo/geodesy.hpp"
 
 namespace {
 
@@ -135,5 +143,166 @@ void BM_SphericalHarmonicDirect(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations() * std::int64_t(kPoints));
 }
 BENCHMARK(BM_SphericalHarmonicDirect)->Unit(benchmark::kMillisecond);
+
+// --- Work done once instead of twice: old path vs new path in the same process ------------
+//
+// Each benchmark below times the path the SDK took before and the one it takes now on the
+// same inputs, and reports old_over_new (how many times faster the new path is) and the
+// largest difference between the two results.
+
+namespace legacy {
+
+// The composite's former per-evaluation work for a perturbation given in NED: the position to
+// ECEF, then each perturbation back from ECEF to geodetic for its local basis, then the local
+// basis again for the sum.
+larmor::FieldVector composite_field(const larmor::FieldModel& main,
+                                    const std::vector<Eigen::Vector3d>& uniform_ned_nT,
+                                    double year,
+                                    const larmor::geo::Geodetic& position) {
+  auto field = main.field(year, position);
+  const Eigen::Vector3d position_ecef_m = larmor::geo::geodetic_to_ecef(position);
+  Eigen::Vector3d sum_ecef_nT = Eigen::Vector3d::Zero();
+  for (const auto& ned : uniform_ned_nT)
+    sum_ecef_nT += larmor::geo::ned_to_ecef(larmor::geo::ecef_to_geodetic(position_ecef_m)) * ned;
+  field.ecef_nT += sum_ecef_nT;
+  field.ned_nT += larmor::geo::ned_to_ecef(position).transpose() * sum_ecef_nT;
+  return field;
+}
+
+// EarthRotation::ecef_to_inertial as it was: C2I on a grid, interpolated along the rotation
+// (a geodesic), but the time scales, ERA and s' from ERFA on every call.
+class EarthRotation {
+ public:
+  EarthRotation(const larmor::geo::FlightClock& clock, double t_begin, double t_end, double step)
+      : clock_(clock), t_begin_(t_begin) {
+    intervals_ = static_cast<std::size_t>(std::ceil((t_end - t_begin) / step));
+    step_ = (t_end - t_begin) / static_cast<double>(intervals_);
+    for (std::size_t k = 0; k <= intervals_; ++k) {
+      const auto tt = clock_.tt(t_begin + static_cast<double>(k) * step_);
+      double m[3][3];
+      eraC2i06a(tt.jd1, tt.jd2, m);
+      Eigen::Matrix3d c2i;
+      for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) c2i(i, j) = m[i][j];
+      nodes_.push_back(c2i);
+    }
+    for (std::size_t k = 0; k < intervals_; ++k) {
+      const Eigen::AngleAxisd delta(Eigen::Matrix3d(nodes_[k].transpose() * nodes_[k + 1]));
+      steps_.push_back(delta.axis() * delta.angle());
+    }
+  }
+  [[nodiscard]] Eigen::Matrix3d ecef_to_inertial(double t) const {
+    const double x = (t - t_begin_) / step_;
+    const std::size_t k = std::min(static_cast<std::size_t>(x), intervals_ - 1);
+    const double s = x - static_cast<double>(k);
+    const Eigen::Vector3d& w = steps_[k];
+    const double angle = w.norm();
+    const Eigen::Matrix3d c2i =
+        angle == 0.0 ? nodes_[k]
+                     : Eigen::Matrix3d(nodes_[k] *
+                                       Eigen::AngleAxisd(s * angle, w / angle).toRotationMatrix());
+    const auto tt = clock_.tt(t);
+    const double era = clock_.earth_rotation_angle(t) + eraSp00(tt.jd1, tt.jd2);
+    const double c = std::cos(era), sn = std::sin(era);
+    Eigen::Matrix3d rz;
+    rz << c, -sn, 0.0, sn, c, 0.0, 0.0, 0.0, 1.0;
+    return c2i.transpose() * rz;
+  }
+
+ private:
+  larmor::geo::FlightClock clock_;
+  double t_begin_, step_ = 0;
+  std::size_t intervals_ = 1;
+  std::vector<Eigen::Matrix3d> nodes_;
+  std::vector<Eigen::Vector3d> steps_;
+};
+
+}  // namespace legacy
+
+// Runs `old_path` and `new_path` over the same inputs once per iteration, each timed on its
+// own, and reports their ratio.
+template <class Old, class New>
+void time_old_and_new(benchmark::State& state, Old old_path, New new_path) {
+  double old_s = 0, new_s = 0, largest_difference = 0;
+  for (auto _ : state) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const auto old_result = old_path();
+    const auto t1 = std::chrono::steady_clock::now();
+    const auto new_result = new_path();
+    const auto t2 = std::chrono::steady_clock::now();
+    old_s += std::chrono::duration<double>(t1 - t0).count();
+    new_s += std::chrono::duration<double>(t2 - t1).count();
+    for (std::size_t i = 0; i < old_result.size(); ++i)
+      largest_difference = std::max(largest_difference, (old_result[i] - new_result[i]).norm());
+  }
+  const double calls = static_cast<double>(state.iterations()) * static_cast<double>(kPoints);
+  state.counters["old_ns"] = 1e9 * old_s / calls;
+  state.counters["new_ns"] = 1e9 * new_s / calls;
+  state.counters["old_over_new"] = old_s / new_s;
+  state.counters["largest_difference"] = largest_difference;
+}
+
+void BM_CompositeOldVsNew(benchmark::State& state) {
+  // IGRF-14 plus two uniform offsets (one evaluation of the main field, so the ratio shows
+  // what the shared position saves in a realistic composite).
+  larmor::harness::RecordingContext context;
+  const auto main =
+      larmor::harness::run_stage("fieldmodels.iaga_table", {{"path", kTable}}, {}, context)
+          .at("model");
+  const std::vector<Eigen::Vector3d> offsets{{10, -20, 30}, {-5, 7, 1}};
+  larmor::harness::ProductLists parts{{"main", {main}}, {"perturbations", {}}};
+  for (const auto& ned : offsets)
+    parts["perturbations"].push_back(
+        larmor::harness::run_stage("fieldmodels.uniform_perturbation",
+                                   {{"north_nT", std::to_string(ned.x())},
+                                    {"east_nT", std::to_string(ned.y())},
+                                    {"down_nT", std::to_string(ned.z())}},
+                                   {}, context)
+            .at("perturbation"));
+  const auto composite =
+      larmor::harness::run_stage_with_lists("fieldmodels.composite", {}, parts, context)
+          .at("model");
+  const auto& main_model = dynamic_cast<const larmor::FieldModel&>(*main);
+  const auto& composite_model = dynamic_cast<const larmor::FieldModel&>(*composite);
+  const auto evaluate = [&](auto&& field_at) {
+    std::vector<Eigen::Vector3d> out;
+    out.reserve(kPoints);
+    for (const auto& s : track())
+      out.push_back(
+          field_at(s.year, larmor::geo::Geodetic{s.lat_deg * kDeg, s.lon_deg * kDeg, s.height_m})
+              .ned_nT);
+    return out;
+  };
+  time_old_and_new(
+      state,
+      [&] {
+        return evaluate([&](double year, const larmor::geo::Geodetic& p) {
+          return legacy::composite_field(main_model, offsets, year, p);
+        });
+      },
+      [&] {
+        return evaluate([&](double year, const larmor::geo::Geodetic& p) {
+          return composite_model.field(year, p);
+        });
+      });
+}
+BENCHMARK(BM_CompositeOldVsNew)->Unit(benchmark::kMillisecond);
+
+void BM_EcefToInertialOldVsNew(benchmark::State& state) {
+  const larmor::geo::FlightClock clock("1978-03-09T08:13:10Z");
+  const legacy::EarthRotation old_rotation(clock, 0.0, 600.0, 10.0);
+  const larmor::geo::EarthRotation new_rotation(clock, 0.0, 600.0, 10.0);
+  const Eigen::Vector3d east(0.0, 1.0, 0.0);
+  const auto evaluate = [&](const auto& rotation) {
+    std::vector<Eigen::Vector3d> out;
+    out.reserve(kPoints);
+    for (std::size_t i = 0; i < kPoints; ++i)
+      out.push_back(rotation.ecef_to_inertial(600.0 * double(i) / kPoints) * east);
+    return out;
+  };
+  time_old_and_new(
+      state, [&] { return evaluate(old_rotation); }, [&] { return evaluate(new_rotation); });
+}
+BENCHMARK(BM_EcefToInertialOldVsNew)->Unit(benchmark::kMillisecond);
 
 }  // namespace

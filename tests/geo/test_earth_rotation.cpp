@@ -10,6 +10,7 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <iostream>
 #include <numbers>
 #include <random>
 #include <stdexcept>
@@ -116,6 +117,29 @@ TEST_F(EarthRotationTest, CoarseGridStillMatches) {
   for (double t : {17.0, 151.5, 433.3}) {
     EXPECT_LT(rotation_angle(coarse.ecef_to_inertial(t) * direct_c2t(t)), 1e-12) << t;
   }
+}
+
+TEST_F(EarthRotationTest, InterpolationErrorAgainstTheExactErfaCallStaysAtRounding) {
+  // A query calls no ERFA function: ERA + s' are interpolated linearly (exact: both advance
+  // uniformly) and C2I element by element (off the rotation by (angle step)^2 / 8). The
+  // header states the error against eraC2t06a; check it at every step up to the 3600 s cap,
+  // at times spread over the intervals (the first half-way between nodes, where
+  // interpolation is worst), over two hours of flight.
+  // Bounds: rounding (~4e-14) up to 60 s, then nutation's curvature, growing as step^2.
+  const std::vector<std::pair<double, double>> bounds{
+      {10.0, 1e-13}, {60.0, 1e-13}, {300.0, 3e-13}, {3600.0, 4e-11}};
+  for (const auto& [step, bound] : bounds) {
+    const EarthRotation grid(clock_, 0.0, 7200.0, step);
+    double worst = 0.0;
+    for (double t = 0.5 * grid.grid_step(); t < 7200.0; t += 7.0 * grid.grid_step() + 0.37)
+      worst = std::max(worst, rotation_angle(grid.ecef_to_inertial(t) * direct_c2t(t)));
+    std::cout << "grid step " << step << " s: largest angle to eraC2t06a " << worst << " rad\n";
+    EXPECT_LT(worst, bound) << "step " << step;
+  }
+  // A larger step is capped, so the Earth's turn between nodes stays unambiguous.
+  EXPECT_DOUBLE_EQ(EarthRotation(clock_, 0.0, 7200.0, 1e6).grid_step(), 3600.0);
+  const EarthRotation capped(clock_, 0.0, 86400.0, 1e6);
+  EXPECT_LT(rotation_angle(capped.ecef_to_inertial(43210.0) * direct_c2t(43210.0)), 4e-11);
 }
 
 TEST_F(EarthRotationTest, MatricesAreOrthonormalRotations) {

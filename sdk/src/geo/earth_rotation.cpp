@@ -3,7 +3,9 @@
 #include <erfa.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <stdexcept>
 #include <string>
 
@@ -11,6 +13,9 @@ namespace larmor::geo {
 namespace {
 
 constexpr double kMaxNodes = 1e7;
+// The Earth turns 0.26 rad in an hour: well inside the half turn that makes the interval's
+// advance of ERA unambiguous.
+constexpr double kLargestStep = 3600.0;
 
 Eigen::Matrix3d from_erfa(const double m[3][3]) {
   Eigen::Matrix3d r;
@@ -22,22 +27,9 @@ Eigen::Matrix3d from_erfa(const double m[3][3]) {
 
 }  // namespace
 
-void EarthRotation::Track::finish() {
-  steps.clear();
-  steps.reserve(nodes.size() - 1);
-  for (std::size_t k = 0; k + 1 < nodes.size(); ++k) {
-    // Eigen goes through a quaternion built from off-diagonal differences, which keeps the
-    // tiny per-step angle (~1e-9 rad) to full relative precision.
-    const Eigen::AngleAxisd delta(Eigen::Matrix3d(nodes[k].transpose() * nodes[k + 1]));
-    steps.push_back(delta.axis() * delta.angle());
-  }
-}
-
 Eigen::Matrix3d EarthRotation::Track::at(std::size_t interval, double s) const {
-  const Eigen::Vector3d& w = steps[interval];
-  const double angle = w.norm();
-  if (angle == 0.0) return nodes[interval];
-  return nodes[interval] * Eigen::AngleAxisd(s * angle, w / angle).toRotationMatrix();
+  const Eigen::Matrix3d& low = nodes[interval];
+  return low + s * (nodes[interval + 1] - low);
 }
 
 EarthRotation::EarthRotation(const FlightClock& clock,
@@ -58,7 +50,7 @@ EarthRotation::EarthRotation(const FlightClock& clock,
         std::to_string(grid_step));
   }
   const double span = t_end - t_begin;
-  const double wanted = std::ceil(span / grid_step);
+  const double wanted = std::ceil(span / std::min(grid_step, kLargestStep));
   if (wanted + 1.0 > kMaxNodes) {
     throw std::invalid_argument("EarthRotation: span " + std::to_string(span) + " s with step " +
                                 std::to_string(grid_step) + " s needs " + std::to_string(wanted) +
@@ -67,8 +59,9 @@ EarthRotation::EarthRotation(const FlightClock& clock,
   intervals_ = wanted < 1.0 ? 1 : static_cast<std::size_t>(wanted);
   step_ = span / static_cast<double>(intervals_);
 
-  c2i_.nodes.reserve(intervals_ + 1);
+  i2c_.nodes.reserve(intervals_ + 1);
   npb_.nodes.reserve(intervals_ + 1);
+  angle_.reserve(intervals_ + 1);
   for (std::size_t k = 0; k <= intervals_; ++k) {
     const double t = k == intervals_ ? t_end : t_begin + static_cast<double>(k) * step_;
     const JulianDate tt = clock_.tt(t);
@@ -82,11 +75,16 @@ EarthRotation::EarthRotation(const FlightClock& clock,
     eraBpn2xy(rbpn, &x, &y);
     const double s = eraS06(tt.jd1, tt.jd2, x, y);
     eraC2ixys(x, y, s, rc2i);
-    c2i_.nodes.push_back(from_erfa(rc2i));
+    i2c_.nodes.push_back(from_erfa(rc2i).transpose());
     npb_.nodes.push_back(from_erfa(rbpn));
+    // ERFA: terrestrial = W * Rz_erfa(ERA) * C2I * celestial, Rz_erfa a frame rotation and
+    // W = Rz_erfa(s') for zero polar motion (s', the TIO locator, is ~5e-11 rad in 1978 and
+    // kept so that the result is eraC2t06a's).
+    angle_.push_back(clock_.earth_rotation_angle(t) + eraSp00(tt.jd1, tt.jd2));
   }
-  c2i_.finish();
-  npb_.finish();
+  angle_step_.reserve(intervals_);
+  for (std::size_t k = 0; k < intervals_; ++k)
+    angle_step_.push_back(std::remainder(angle_[k + 1] - angle_[k], 2 * std::numbers::pi));
 }
 
 std::pair<std::size_t, double> EarthRotation::locate(double t, const char* caller) const {
@@ -105,17 +103,13 @@ std::pair<std::size_t, double> EarthRotation::locate(double t, const char* calle
 
 Eigen::Matrix3d EarthRotation::ecef_to_inertial(double t) const {
   const auto [k, s] = locate(t, "ecef_to_inertial");
-  // ERFA: terrestrial = W * Rz_erfa(ERA) * C2I * celestial, Rz_erfa a frame rotation and
-  // W = Rz_erfa(s') for zero polar motion (s', the TIO locator, is ~5e-11 rad in 1978 and
-  // kept so that the result is eraC2t06a's). The inverse of Rz_erfa(a) is the active
-  // rotation by +a about z.
-  const JulianDate tt = clock_.tt(t);
-  const double angle = clock_.earth_rotation_angle(t) + eraSp00(tt.jd1, tt.jd2);
+  // The inverse of the frame rotation Rz_erfa(a) is the active rotation by +a about z.
+  const double angle = angle_[k] + s * angle_step_[k];
   const double c = std::cos(angle);
   const double sn = std::sin(angle);
   Eigen::Matrix3d rz;
   rz << c, -sn, 0.0, sn, c, 0.0, 0.0, 0.0, 1.0;
-  return c2i_.at(k, s).transpose() * rz;
+  return i2c_.at(k, s) * rz;
 }
 
 Eigen::Matrix3d EarthRotation::inertial_to_ecef(double t) const {

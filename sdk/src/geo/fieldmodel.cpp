@@ -2,7 +2,10 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
+#include <fstream>
+#include <mutex>
 #include <ostream>
 #include <stdexcept>
 
@@ -64,6 +67,105 @@ void FieldModel::check_years(double first_year, double last_year, StageContext& 
   if (problem.empty()) return;
   if (info_.strict) throw DataError(problem + " (strict: true)");
   context.warn("{} (results are extrapolated; set strict: true to make this an error)", problem);
+}
+
+EarthFixedPoint::EarthFixedPoint(const geo::Geodetic& position)
+    : geodetic(position),
+      ecef_m(geo::geodetic_to_ecef(position)),
+      ned_to_ecef(geo::ned_to_ecef(position)) {}
+
+EarthFixedPoint EarthFixedPoint::from_ecef(const Eigen::Vector3d& position_ecef_m) {
+  EarthFixedPoint point(geo::ecef_to_geodetic(position_ecef_m));
+  point.ecef_m = position_ecef_m;  // exactly the position asked for, not its round trip
+  return point;
+}
+
+namespace {
+
+// The registered readers. Plugins register from static initialisers while the host loads
+// them, and unregister when unloaded; a mutex keeps that safe whatever the order.
+struct ReaderRegistry {
+  std::mutex mutex;
+  std::vector<FieldModelReader> readers;
+};
+ReaderRegistry& registry() {
+  static ReaderRegistry instance;
+  return instance;
+}
+
+std::string reader_names(const std::vector<FieldModelReader>& readers) {
+  std::string names;
+  for (const auto& reader : readers) names += (names.empty() ? "" : ", ") + reader.name;
+  return names.empty() ? "none" : names;
+}
+
+}  // namespace
+
+FieldModelReaderRegistration::FieldModelReaderRegistration(FieldModelReader reader)
+    : name_(reader.name) {
+  if (reader.name.empty() || !reader.sniff || !reader.read)
+    throw std::logic_error(fmt::format(
+        "field-model reader '{}': expected a name, a sniff and a read function", reader.name));
+  auto& r = registry();
+  const std::lock_guard lock(r.mutex);
+  for (const auto& known : r.readers)
+    if (known.name == reader.name)
+      throw std::logic_error(
+          fmt::format("field-model reader '{}' is registered twice", reader.name));
+  r.readers.push_back(std::move(reader));
+}
+
+FieldModelReaderRegistration::~FieldModelReaderRegistration() {
+  auto& r = registry();
+  const std::lock_guard lock(r.mutex);
+  std::erase_if(r.readers, [&](const FieldModelReader& reader) { return reader.name == name_; });
+}
+
+std::vector<FieldModelReader> field_model_readers() {
+  auto& r = registry();
+  const std::lock_guard lock(r.mutex);
+  return r.readers;
+}
+
+FieldModelReader field_model_reader(std::string_view name) {
+  const auto readers = field_model_readers();
+  for (const auto& reader : readers)
+    if (reader.name == name) return reader;
+  throw std::out_of_range(fmt::format("no field-model reader '{}' is registered (known: {})", name,
+                                      reader_names(readers)));
+}
+
+FieldModelReader field_model_reader_for(const std::filesystem::path& path) {
+  FieldModelFileHead head{path, std::filesystem::is_directory(path), {}};
+  if (!head.is_directory) {
+    std::ifstream in(path);
+    if (!in) throw DataError(fmt::format("{}: cannot open the field-model file", path.string()));
+    std::string line;
+    while (head.lines.size() < field_model_sniff_lines && std::getline(in, line)) {
+      if (!line.empty() && line.back() == '\r') line.pop_back();
+      head.lines.push_back(line);
+    }
+  }
+  const auto readers = field_model_readers();
+  std::vector<const FieldModelReader*> matches;
+  for (const auto& reader : readers)
+    if (reader.sniff(head)) matches.push_back(&reader);
+  if (matches.size() == 1) return *matches.front();
+  if (matches.empty()) {
+    std::string expected;
+    for (const auto& reader : readers)
+      expected += fmt::format("{}{} ({})", expected.empty() ? "" : "; ", reader.doc, reader.name);
+    throw DataError(fmt::format(
+        "{}: not a field-model file this stage knows: no registered reader recognises this {}; "
+        "expected {}",
+        path.string(), head.is_directory ? "folder" : "file",
+        expected.empty() ? "a registered reader (none is)" : expected));
+  }
+  std::string names;
+  for (const auto* reader : matches) names += (names.empty() ? "" : " and ") + reader->name;
+  throw DataError(fmt::format(
+      "{}: recognised by more than one field-model reader ({}): use the format's own stage",
+      path.string(), names));
 }
 
 void FieldPerturbation::write(std::ostream& out) const {

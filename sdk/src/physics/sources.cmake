@@ -6,4 +6,5 @@ set(LARMOR_SDK_PHYSICS_SOURCES
     src/physics/rlcd.cpp
     src/physics/inversion.cpp
     src/physics/polynomial.cpp
+    src/physics/sheet_current.cpp
     src/physics/version.cpp)

@@ -7,6 +7,10 @@ foreach(test_name test_models test_perturbations test_compare)
   gtest_discover_tests(${test_name})
 endforeach()
 target_compile_definitions(test_models PRIVATE LARMOR_SOURCE_TEST_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+# A field-model format only this test knows, registered from its own file.
+target_sources(test_models PRIVATE toy_format_reader.cpp)
+# The comparison's column keys.
+target_include_directories(test_compare PRIVATE ${PROJECT_SOURCE_DIR}/plugins/fieldmodels)
 
 # The comparison pipeline end to end on the 1978 trajectory.
 add_test(NAME cli_runs_the_field_model_comparison

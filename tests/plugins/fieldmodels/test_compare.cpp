@@ -10,6 +10,7 @@
 #include <functional>
 #include <numbers>
 
+#include "comparison.hpp"
 #include "flight_fixtures.hpp"
 #include "harness.hpp"
 #include "larmor/flight/flight.hpp"
@@ -17,6 +18,7 @@
 #include "larmor/units.hpp"
 
 using namespace larmor;
+namespace comparison = larmor::fieldmodels::comparison;
 using namespace larmor::test_fixtures;
 
 namespace {
@@ -55,7 +57,7 @@ harness::Products compare(const std::vector<std::shared_ptr<const Product>>& mod
 
 std::vector<std::size_t> rows_of(const Table& table, const std::string& source) {
   std::vector<std::size_t> rows;
-  const auto models = table.strings("model");
+  const auto models = table[comparison::model];
   for (std::size_t i = 0; i < models.size(); ++i)
     if (models[i] == source) rows.push_back(i);
   return rows;
@@ -74,19 +76,19 @@ TEST(Compare, TableHoldsTheClosedFormDipoleAlongTheTrajectory) {
     EXPECT_TRUE(table.has_column(name)) << name;
   double worst_F = 0, worst_angle = 0;
   for (std::size_t i = 0; i < table.rows(); ++i) {
-    const double t = table.doubles("t_s")[i];
+    const double t = table[comparison::t_s][i];
     const auto expected = closed_form_dipole(igrf1975, smooth_1978_position(t));
-    worst_F = std::max(worst_F, std::abs(table.doubles("F_nT")[i] - expected.F_nT));
-    worst_angle = std::max({worst_angle, std::abs(table.doubles("D_deg")[i] - expected.D_deg),
-                            std::abs(table.doubles("I_deg")[i] - expected.I_deg)});
-    EXPECT_NEAR(table.doubles("F_nT")[i], expected.F_nT, 1e-6);
-    EXPECT_NEAR(table.doubles("D_deg")[i], expected.D_deg, 1e-9);
-    EXPECT_NEAR(table.doubles("I_deg")[i], expected.I_deg, 1e-9);
-    EXPECT_NEAR(table.doubles("height_m")[i], smooth_1978_position(t).height, 1e-6);
-    EXPECT_EQ(table.strings("model")[i], "models[0]");
+    worst_F = std::max(worst_F, std::abs(table[comparison::F_nT][i] - expected.F_nT));
+    worst_angle = std::max({worst_angle, std::abs(table[comparison::D_deg][i] - expected.D_deg),
+                            std::abs(table[comparison::I_deg][i] - expected.I_deg)});
+    EXPECT_NEAR(table[comparison::F_nT][i], expected.F_nT, 1e-6);
+    EXPECT_NEAR(table[comparison::D_deg][i], expected.D_deg, 1e-9);
+    EXPECT_NEAR(table[comparison::I_deg][i], expected.I_deg, 1e-9);
+    EXPECT_NEAR(table[comparison::height_m][i], smooth_1978_position(t).height, 1e-6);
+    EXPECT_EQ(table[comparison::model][i], "models[0]");
   }
   // 1978-03-09 08:13:10 UTC + t: day 67 of 365 plus the time of day.
-  EXPECT_NEAR(table.doubles("year")[0],
+  EXPECT_NEAR(table[comparison::year][0],
               1978 + (67 + (8 * 3600 + 13 * 60 + 10 + 90) / 86400.0) / 365, 1e-9);
   std::cout << "dipole table vs closed form: largest |dF| " << worst_F << " nT, |dD|, |dI| "
             << worst_angle << " deg\n";
@@ -104,8 +106,8 @@ TEST(Compare, DipRateIsTheTotalDerivativeAlongTheMovingPayload) {
   };
   double worst = 0, typical = 0;
   for (std::size_t i = 0; i < table.rows(); ++i) {
-    const double t = table.doubles("t_s")[i];
-    const double rate = table.doubles("dI_dt_deg_per_s")[i];
+    const double t = table[comparison::t_s][i];
+    const double rate = table[comparison::dI_dt_deg_per_s][i];
     // The exact derivative of the smooth flight (fine central difference of the closed form);
     // the stage differences the 1 Hz fixes, one-sided at the trajectory's ends.
     const double h = 1e-3;
@@ -125,8 +127,8 @@ TEST(Compare, DipRateIsTheTotalDerivativeAlongTheMovingPayload) {
   EXPECT_GT(typical, 1e-3);  // the motion makes it: a degree per few hundred seconds
 
   // The log's mean dip rate is the least-squares slope of I(t) over the rows.
-  const auto t_s = table.doubles("t_s");
-  const auto I = table.doubles("I_deg");
+  const auto t_s = table[comparison::t_s];
+  const auto I = table[comparison::I_deg];
   double tm = 0, Im = 0;
   for (std::size_t i = 0; i < t_s.size(); ++i) tm += t_s[i], Im += I[i];
   tm /= t_s.size(), Im /= t_s.size();
@@ -149,14 +151,14 @@ TEST(Compare, DipRateIncludesSecularVariationAtARestingPayload) {
   const auto out = compare({model}, resting, {{"t_begin_s", "100"}, {"t_end_s", "120"}}, context);
   const auto& table = harness::product<Table>(out, "comparison");
   const auto p = smooth_1978_position(150);
-  const auto with_rate = model->field_with_rate(table.doubles("year")[1], p);
+  const auto with_rate = model->field_with_rate(table[comparison::year][1], p);
   const double per_second = 1.0 / (365 * 86400.0);  // 1978 has 365 days
   const double expected = field_element_rates(with_rate.field.ned_nT, with_rate.rate.ned_nT).I_rad *
                           per_second / degree;
-  std::cout << "resting payload: dI/dt " << table.doubles("dI_dt_deg_per_s")[1]
+  std::cout << "resting payload: dI/dt " << table[comparison::dI_dt_deg_per_s][1]
             << " deg/s, from the secular variation " << expected << " deg/s\n";
   // A decimal year near 1978 resolves 7 us, which limits a 2 s difference to ~4e-6.
-  EXPECT_NEAR(table.doubles("dI_dt_deg_per_s")[1], expected, 2e-5 * std::abs(expected));
+  EXPECT_NEAR(table[comparison::dI_dt_deg_per_s][1], expected, 2e-5 * std::abs(expected));
   EXPECT_GT(std::abs(expected), 1e-6);
 }
 
@@ -171,26 +173,26 @@ TEST(Compare, DifferencesOfDipolesWhoseDifferenceIsKnown) {
   const auto axial = dipole({{"g11_nT", "0"}, {"h11_nT", "0"}});
   harness::RecordingContext context;
   const auto out = compare({reference, scaled, axial}, track, {{"step_s", "20"}}, context);
-  const auto& comparison = harness::product<Table>(out, "comparison");
+  const auto& values = harness::product<Table>(out, "comparison");
   const auto& differences = harness::product<Table>(out, "differences");
-  ASSERT_EQ(differences.rows(), 2 * rows_of(comparison, "models[0]").size());
+  ASSERT_EQ(differences.rows(), 2 * rows_of(values, "models[0]").size());
   const auto scaled_rows = rows_of(differences, "models[1]");
   const auto axial_rows = rows_of(differences, "models[2]");
   const Eigen::Vector3d axial_gauss(0, 0, -30186.0);
   double worst_dD = 0;
   for (std::size_t k = 0; k < scaled_rows.size(); ++k) {
     const std::size_t s = scaled_rows[k], x = axial_rows[k];
-    const double t = differences.doubles("t_s")[s];
+    const double t = differences[comparison::t_s][s];
     const auto ref = closed_form_dipole(igrf1975, smooth_1978_position(t));
-    EXPECT_NEAR(differences.doubles("dF_nT")[s], 0.01 * ref.F_nT, 1e-6);
-    EXPECT_NEAR(differences.doubles("dD_deg")[s], 0.0, 1e-10);
-    EXPECT_NEAR(differences.doubles("dI_deg")[s], 0.0, 1e-10);
-    EXPECT_NEAR(differences.doubles("d_dI_dt_deg_per_s")[s], 0.0, 1e-12);
+    EXPECT_NEAR(differences[comparison::dF_nT][s], 0.01 * ref.F_nT, 1e-6);
+    EXPECT_NEAR(differences[comparison::dD_deg][s], 0.0, 1e-10);
+    EXPECT_NEAR(differences[comparison::dI_deg][s], 0.0, 1e-10);
+    EXPECT_NEAR(differences[comparison::d_dI_dt_deg_per_s][s], 0.0, 1e-12);
     const auto ax = closed_form_dipole(axial_gauss, smooth_1978_position(t));
-    EXPECT_NEAR(differences.doubles("dF_nT")[x], ax.F_nT - ref.F_nT, 1e-6);
-    EXPECT_NEAR(differences.doubles("dD_deg")[x], ax.D_deg - ref.D_deg, 1e-9);
-    EXPECT_NEAR(differences.doubles("dI_deg")[x], ax.I_deg - ref.I_deg, 1e-9);
-    worst_dD = std::max(worst_dD, std::abs(differences.doubles("dD_deg")[x]));
+    EXPECT_NEAR(differences[comparison::dF_nT][x], ax.F_nT - ref.F_nT, 1e-6);
+    EXPECT_NEAR(differences[comparison::dD_deg][x], ax.D_deg - ref.D_deg, 1e-9);
+    EXPECT_NEAR(differences[comparison::dI_deg][x], ax.I_deg - ref.I_deg, 1e-9);
+    worst_dD = std::max(worst_dD, std::abs(differences[comparison::dD_deg][x]));
   }
   std::cout << "axial minus IGRF 1975 dipole along the flight: |dD| up to " << worst_dD << " deg\n";
   EXPECT_GT(worst_dD, 10.0);  // the 1975 dipole's declination at Poker Flat is ~ 20 deg
@@ -208,12 +210,12 @@ TEST(Compare, SwappingTheModelsNegatesTheDifferences) {
   const auto& d_ba = harness::product<Table>(ba, "differences");
   ASSERT_EQ(d_ab.rows(), d_ba.rows());
   ASSERT_GT(d_ab.rows(), 0u);
-  EXPECT_EQ(d_ab.strings("model_name")[0], b->info().name);
-  EXPECT_EQ(d_ba.strings("model_name")[0], a->info().name);
+  EXPECT_EQ(d_ab[comparison::model_name][0], b->info().name);
+  EXPECT_EQ(d_ba[comparison::model_name][0], a->info().name);
   for (const auto* column : {"dF_nT", "dD_deg", "dI_deg", "d_dI_dt_deg_per_s"})
     for (std::size_t i = 0; i < d_ab.rows(); ++i)
       EXPECT_NEAR(d_ab.doubles(column)[i], -d_ba.doubles(column)[i], 1e-12) << column;
-  EXPECT_GT(std::abs(d_ab.doubles("dF_nT")[0]), 100.0);
+  EXPECT_GT(std::abs(d_ab[comparison::dF_nT][0]), 100.0);
 }
 
 TEST(Compare, ASheetShowsOnlyAfterThePayloadEntersIt) {
@@ -231,14 +233,14 @@ TEST(Compare, ASheetShowsOnlyAfterThePayloadEntersIt) {
   const auto& d = harness::product<Table>(out, "differences");
   double dD_after = 0, dI_after = 0;
   for (std::size_t i = 0; i < d.rows(); ++i) {
-    const double t = d.doubles("t_s")[i];
+    const double t = d[comparison::t_s][i];
     if (t <= 120) {
-      EXPECT_EQ(d.doubles("dD_deg")[i], 0.0) << t;
-      EXPECT_EQ(d.doubles("dI_deg")[i], 0.0) << t;
+      EXPECT_EQ(d[comparison::dD_deg][i], 0.0) << t;
+      EXPECT_EQ(d[comparison::dI_deg][i], 0.0) << t;
     }
     if (t >= 180) {
-      dD_after = d.doubles("dD_deg")[i];
-      dI_after = d.doubles("dI_deg")[i];
+      dD_after = d[comparison::dD_deg][i];
+      dI_after = d[comparison::dI_deg][i];
       // The change is constant beyond the sheet only in the Earth-fixed vector; in D it is
       // the same to the field's own slow turn.
       EXPECT_GT(std::abs(dD_after), 0.3) << t;
@@ -248,7 +250,7 @@ TEST(Compare, ASheetShowsOnlyAfterThePayloadEntersIt) {
             << dI_after << " deg\n";
   // A magnetic east-west sheet turns the declination, barely the dip.
   EXPECT_LT(std::abs(dI_after), 0.05 * std::abs(dD_after));
-  EXPECT_NE(d.strings("model_name")[0].find("+ 1 perturbation"), std::string::npos);
+  EXPECT_NE(d[comparison::model_name][0].find("+ 1 perturbation"), std::string::npos);
 }
 
 TEST(Compare, WarnsOncePerModelOutsideItsValidityAndChecksItsSpan) {

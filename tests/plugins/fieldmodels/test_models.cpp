@@ -19,6 +19,7 @@
 #include "larmor/geo/geodesy.hpp"
 #include "larmor/geo/time.hpp"
 #include "larmor/units.hpp"
+#include "toy_format_reader.hpp"
 
 using namespace larmor;
 
@@ -637,4 +638,104 @@ TEST(PokerFlat1978, Igrf1975AgainstTheDefinitiveModel) {
     EXPECT_LE(difference, height_km == 0 ? kPokerFlatBound_nT : 160.0);
     EXPECT_LE(low_degree.norm(), 100.0);
   }
+}
+
+// --- The registry of readers behind fieldmodels.file ------------------------------------------
+
+namespace {
+
+std::filesystem::path write_toy_file(const std::string& name, const std::string& row) {
+  const auto file = temp_folder("toy") / name;
+  std::ofstream(file) << test_fixtures::toy_format_signature << "\n" << row << "\n";
+  return file;
+}
+
+std::string model_file_error(const std::filesystem::path& file) {
+  harness::RecordingContext context;
+  try {
+    load("fieldmodels.file", {{"path", file.string()}}, context);
+  } catch (const DataError& error) {
+    return error.what();
+  }
+  return "no error";
+}
+
+}  // namespace
+
+TEST(ModelFile, PicksUpAReaderRegisteredInATestOnlyFileByItsSniff) {
+  // toy_format_reader.cpp, compiled into this test alone, registered the "toy" format; the
+  // plugin's fieldmodels.file has never heard of it.
+  const auto file = write_toy_file("field.toy", "12000 -3000 51000");
+  harness::RecordingContext context;
+  const auto model = load("fieldmodels.file", {{"path", file.string()}}, context);
+  EXPECT_EQ(model->info().name, "toy");
+  const auto position = at(65.12, -147.48, 100);
+  EXPECT_EQ(model->field(1978.2, position).ned_nT, Eigen::Vector3d(12000, -3000, 51000));
+  ASSERT_EQ(context.files.size(), 1u);
+  EXPECT_EQ(context.files[0], file);
+  // A malformed toy file is the toy reader's DataError, with its line.
+  EXPECT_NE(model_file_error(write_toy_file("bad.toy", "12000 x")).find("bad.toy:2: expected"),
+            std::string::npos);
+}
+
+TEST(ModelFile, EachPluginFormatIsRecognisedByExactlyItsOwnReader) {
+  (void)harness::build_registry();  // loads the plugin, which registers its readers
+  const auto folder = temp_folder("magnetic-sniff");
+  model_files::write_geographiclib_model(model_files::read_iaga_coefficients(kIgrf14), folder,
+                                         "igrf14s", "IGRF14SN");
+  const std::vector<std::pair<std::filesystem::path, std::string>> cases{
+      {kIgrf14, "iaga_table"},
+      {kIgrf1975, "single_epoch_table"},
+      {kIgrf1965, "single_epoch_table"},
+      {"/usr/share/morse/data/WMM.COF", "cof"},
+      {"/usr/share/casacore/data/geodetic/IGRF", "igrf"},
+      {folder / "igrf14s.wmm", "geographiclib"},
+      {write_toy_file("again.toy", "1 2 3"), "toy"}};
+  for (const auto& [file, format] : cases)
+    EXPECT_EQ(field_model_reader_for(file).name, format) << file;
+  std::vector<std::string> names;
+  for (const auto& reader : field_model_readers()) names.push_back(reader.name);
+  for (const char* name : {"igrf", "iaga_table", "single_epoch_table", "cof", "geographiclib"})
+    EXPECT_NE(std::find(names.begin(), names.end(), name), names.end()) << name;
+  // Files of no format: named, with what each reader expects, the toy one included.
+  const auto unknown = model_file_error(kData / "igrf14-test-values-geodetic.txt");
+  EXPECT_NE(unknown.find("igrf14-test-values-geodetic.txt: not a field-model file"),
+            std::string::npos)
+      << unknown;
+  EXPECT_NE(unknown.find("a toy field model"), std::string::npos) << unknown;
+  EXPECT_NE(unknown.find("a NOAA .COF file"), std::string::npos) << unknown;
+  EXPECT_NE(model_file_error(folder).find("no registered reader recognises this folder"),
+            std::string::npos);
+}
+
+TEST(ModelFile, TwoReadersClaimingOneFileIsAnErrorUntilOneIsUnregistered) {
+  const auto file = write_toy_file("claimed.toy", "1 2 3");
+  {
+    const FieldModelReaderRegistration rival{
+        {.name = "rival",
+         .doc = "anything",
+         .sniff = [](const FieldModelFileHead&) { return true; },
+         .read = [](const std::filesystem::path&, const FieldModelReadOptions&)
+             -> std::shared_ptr<FieldModel> { throw std::logic_error("never read"); },
+         .input_files = {}}};
+    const auto message = model_file_error(file);
+    EXPECT_NE(message.find("more than one field-model reader (toy and rival)"), std::string::npos)
+        << message;
+    // A second reader of an existing name is refused, and so is a reader without a read.
+    const auto complete = [](std::string name) {
+      return FieldModelReader{.name = std::move(name),
+                              .doc = "again",
+                              .sniff = [](const FieldModelFileHead&) { return false; },
+                              .read = [](const std::filesystem::path&, const FieldModelReadOptions&)
+                                  -> std::shared_ptr<FieldModel> { return nullptr; },
+                              .input_files = {}};
+    };
+    EXPECT_THROW(FieldModelReaderRegistration{complete("rival")}, std::logic_error);
+    auto without_read = complete("incomplete");
+    without_read.read = nullptr;
+    EXPECT_THROW(FieldModelReaderRegistration{without_read}, std::logic_error);
+    EXPECT_THROW(field_model_reader("incomplete"), std::out_of_range);
+  }
+  EXPECT_EQ(model_file_error(file), "no error");
+  EXPECT_THROW(field_model_reader("rival"), std::out_of_range);
 }

@@ -56,6 +56,18 @@ const std::vector<geo::Geodetic> test_positions = {
     {10.0 * degree, 100.0 * degree, 2000e3},
 };
 
+// The local north, east, down unit vectors in ECEF, written out from latitude and longitude
+// (columns), independent of geo::ned_to_ecef.
+Eigen::Matrix3d hand_ned_axes(const geo::Geodetic& p) {
+  const double sl = std::sin(p.latitude), cl = std::cos(p.latitude);
+  const double so = std::sin(p.longitude), co = std::cos(p.longitude);
+  Eigen::Matrix3d axes;
+  axes.col(0) = Eigen::Vector3d(-sl * co, -sl * so, cl);
+  axes.col(1) = Eigen::Vector3d(-so, co, 0);
+  axes.col(2) = Eigen::Vector3d(-cl * co, -cl * so, -sl);
+  return axes;
+}
+
 // Numerical Jacobian of an ECEF vector field (column j = d/dx_j), central differences.
 template <class F>
 Eigen::Matrix3d jacobian(F field, const Eigen::Vector3d& r, double h) {
@@ -84,7 +96,7 @@ TEST(Dipole, CentredMatchesTheGradientOfTheDegreeOnePotential) {
         minus_gradient(igrf1975_gauss_nT, Eigen::Vector3d::Zero(), geo::geodetic_to_ecef(p));
     worst = std::max(worst, (B.ecef_nT - expected).norm());
     EXPECT_LT((B.ecef_nT - expected).norm(), 1e-4) << "lat " << p.latitude / degree;
-    EXPECT_LT((geo::ned_to_ecef(p) * B.ned_nT - B.ecef_nT).norm(), 1e-9);
+    EXPECT_LT((hand_ned_axes(p) * B.ned_nT - B.ecef_nT).norm(), 1e-9);
   }
   std::cout << "centred dipole vs -grad V: largest difference " << worst << " nT\n";
 }
@@ -435,17 +447,25 @@ TEST(Composite, AddsEveryPerturbationInBothBasesAndKeepsTheMainRateAndValidity) 
   EXPECT_TRUE(composite.info().strict);
   EXPECT_TRUE(composite.info().has_secular_variation);
   for (const double t : {90.0, 130.0, 200.0}) {
+    // Positions from the trajectory's own columns, so the composite's conversion of the
+    // position (geodetic -> ECEF once, shared by its parts) is checked against another route.
+    const auto fix = sheet.track->at(t);
+    const geo::Geodetic p{fix.lat_deg * degree, fix.lon_deg * degree, fix.height_m};
     const Eigen::Vector3d r = ecef_at(*sheet.track, t);
-    const auto p = geo::ecef_to_geodetic(r);
-    const Eigen::Vector3d expected_sheet_ned =
-        geo::ned_to_ecef(p).transpose() * sheet.field->ecef_nT(r);
+    const Eigen::Matrix3d axes = hand_ned_axes(p);
+    const Eigen::Vector3d expected_sheet_ned = axes.transpose() * sheet.field->ecef_nT(r);
     const auto total = composite.field_with_rate(1978.19, p);
     const auto base = main->field_with_rate(1978.19, p);
     EXPECT_LT(
         (total.field.ned_nT - base.field.ned_nT - expected_sheet_ned - Eigen::Vector3d(10, -20, 30))
             .norm(),
         1e-9);
-    EXPECT_LT((geo::ned_to_ecef(p) * total.field.ned_nT - total.field.ecef_nT).norm(), 1e-9);
+    // In ECEF: the main field, the sheet, and the uniform offset turned by the hand axes.
+    EXPECT_LT((total.field.ecef_nT - base.field.ecef_nT - sheet.field->ecef_nT(r) -
+               axes * Eigen::Vector3d(10, -20, 30))
+                  .norm(),
+              1e-9);
+    EXPECT_LT((axes * total.field.ned_nT - total.field.ecef_nT).norm(), 1e-9);
     EXPECT_EQ(total.rate.ned_nT, base.rate.ned_nT);
     EXPECT_LT((composite.field(1978.19, p).ecef_nT - total.field.ecef_nT).norm(), 1e-12);
   }

@@ -12,12 +12,18 @@
 //
 // Method: ECEF -> I = C2I(t)^T * Rz(ERA(t) + s'(t)), where C2I is ERFA's IAU 2006/2000A
 // celestial-to-intermediate matrix (as eraC2i06a), ERA the Earth rotation angle (eraEra00)
-// at UT1(t) and s' the TIO locator (eraSp00). C2I and the J2000 -> of-date matrix (as eraPnm06a)
-// are evaluated on a time grid at construction and interpolated along the rotation between grid
-// nodes (a geodesic on SO(3), so results are orthonormal to rounding); ERA is evaluated exactly per
-// call. The interpolation error grows as step^2 because the fastest nutation terms have
-// periods of days: measured against eraC2t06a it is 5e-16 rad at a 10 s step and 2e-13 rad at
-// 300 s, far below ERFA's own model accuracy.
+// at UT1(t) and s' the TIO locator (eraSp00). Everything ERFA computes is evaluated once, on a
+// time grid at construction: C2I, the J2000 -> of-date matrix (as eraPnm06a) and ERA + s'. A
+// query calls no ERFA function: it interpolates between the two grid nodes around t.
+// - ERA + s' linearly: ERA is linear in UT1 and s' in TT, and both advance uniformly with
+//   flight time (time.hpp), so this is exact to rounding.
+// - C2I and the of-date matrix element by element: they turn by at most ~1e-11 rad per second
+//   (precession and nutation), so between nodes the straight line stays on the rotation to
+//   (angle step)^2 / 8, 2e-16 rad at the largest step, 3600 s. What the grid misses is the
+//   curvature of nutation, whose fastest terms have periods of days: the error grows as step^2.
+// Measured against eraC2t06a (test_earth_rotation): 4e-14 rad at a 10 s step (rounding of
+// ERA's few radians), 1.5e-13 rad at 300 s and 2e-11 rad at 3600 s, all far below ERFA's own
+// model accuracy (~1e-9 rad).
 
 #pragma once
 
@@ -35,7 +41,8 @@ namespace larmor::geo {
 class EarthRotation {
  public:
   /// Builds the whole grid on [t_begin, t_end] (flight time, s) with nodes no more than
-  /// `grid_step` seconds apart (about 40 us of ERFA work per node). The span is fixed: any
+  /// `grid_step` seconds apart, nor more than 3600 s (about 40 us of ERFA work per node; the
+  /// cap keeps the Earth's turn between nodes unambiguous). The span is fixed: any
   /// later query outside it throws, so every const method is read-only and safe to call from
   /// several threads at once. Throws std::invalid_argument for a non-finite or reversed span,
   /// a non-positive step, or more than 10 million grid nodes.
@@ -67,12 +74,10 @@ class EarthRotation {
   RaDec radec_of_date_to_j2000(const RaDec& radec_of_date, double t) const;
 
  private:
-  // One matrix per grid node, plus per interval the rotation vector (axis * angle) taking
-  // node k to node k+1 in the node's own axes: M(t) = M_k * exp(s * [w_k]x), s in [0, 1].
+  // One matrix per grid node, interpolated element by element: M(t) = M_k + s (M_k+1 - M_k),
+  // s in [0, 1] (see the file comment for why that stays a rotation).
   struct Track {
     std::vector<Eigen::Matrix3d> nodes;
-    std::vector<Eigen::Vector3d> steps;
-    void finish();
     Eigen::Matrix3d at(std::size_t interval, double s) const;
   };
 
@@ -84,8 +89,11 @@ class EarthRotation {
   double t_end_;
   double step_ = 0.0;
   std::size_t intervals_ = 1;
-  Track c2i_;  // GCRS -> celestial intermediate system
+  Track i2c_;  // celestial intermediate system -> GCRS (C2I transposed)
   Track npb_;  // GCRS -> true equator and equinox of date
+  // ERA + s' at each node (rad), and its advance over each interval (rad, < pi).
+  std::vector<double> angle_;
+  std::vector<double> angle_step_;
 };
 
 }  // namespace larmor::geo

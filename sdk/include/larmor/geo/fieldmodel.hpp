@@ -12,8 +12,13 @@
 // Models are immutable and their evaluation is const and safe to call from several threads.
 
 #include <Eigen/Core>
+#include <filesystem>
+#include <functional>
+#include <memory>
+#include <optional>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "larmor/context.hpp"
 #include "larmor/geo/earth_rotation.hpp"
@@ -94,6 +99,75 @@ class FieldModel : public Product {
   FieldModelInfo info_;
 };
 
+/// What a field-model reader's sniff sees of a file: its path, whether it is a folder, and
+/// its first lines (at most field_model_sniff_lines; none for a folder).
+inline constexpr std::size_t field_model_sniff_lines = 50;
+struct FieldModelFileHead {
+  std::filesystem::path path;
+  bool is_directory = false;
+  std::vector<std::string> lines;  ///< without line ends ('\r' removed)
+};
+
+/// How a reader is asked to read a file.
+struct FieldModelReadOptions {
+  bool strict = false;  ///< use outside the validity is an error, not a warning
+  /// Validity in decimal years, for formats whose files state none (single-epoch tables
+  /// default to epoch .. epoch + 5); readers of files that state their own ignore these.
+  std::optional<double> valid_from_year, valid_to_year;
+};
+
+/// One field-model file format, as data: `fieldmodels.file` tries every registered reader's
+/// sniff on a file and reads it with the one that recognises it, so a new format is one file
+/// that registers its reader (FieldModelReaderRegistration). Any plugin may register one.
+struct FieldModelReader {
+  std::string name;  ///< e.g. "cof"; unique among the registered readers
+  std::string doc;   ///< what the files look like, for messages ("a NOAA .COF file (...)")
+  /// True when the file is in this format. Must not throw and must not claim another
+  /// format's files: two readers recognising one file is an error.
+  std::function<bool(const FieldModelFileHead&)> sniff;
+  /// The model; throws DataError naming file:line and what was expected for a malformed file.
+  std::function<std::shared_ptr<FieldModel>(const std::filesystem::path&,
+                                            const FieldModelReadOptions&)>
+      read;
+  /// The files a read depends on, for provenance; unset: the path itself.
+  std::function<std::vector<std::filesystem::path>(const std::filesystem::path&)> input_files;
+};
+
+/// Registers a reader for as long as this object lives (a static in the reader's file; it
+/// unregisters when its plugin is unloaded). Throws std::logic_error for a reader without a
+/// name, sniff or read, or with the name of one already registered.
+class FieldModelReaderRegistration {
+ public:
+  explicit FieldModelReaderRegistration(FieldModelReader reader);
+  ~FieldModelReaderRegistration();
+  FieldModelReaderRegistration(const FieldModelReaderRegistration&) = delete;
+  FieldModelReaderRegistration& operator=(const FieldModelReaderRegistration&) = delete;
+
+ private:
+  std::string name_;
+};
+
+/// The registered readers, in registration order (copies: safe while plugins load).
+std::vector<FieldModelReader> field_model_readers();
+/// The registered reader of that name; std::out_of_range naming the known ones when absent.
+FieldModelReader field_model_reader(std::string_view name);
+/// The one registered reader whose sniff recognises `path`. DataError naming the file when
+/// it cannot be opened, when no reader recognises it (listing what each expects), or when
+/// more than one does.
+FieldModelReader field_model_reader_for(const std::filesystem::path& path);
+
+/// A position in its geodetic and ECEF forms with its local basis, computed once and shared
+/// by every perturbation a composite model adds there (no conversion done twice).
+struct EarthFixedPoint {
+  explicit EarthFixedPoint(const geo::Geodetic& position);
+  /// From an ECEF position (converted to geodetic once).
+  static EarthFixedPoint from_ecef(const Eigen::Vector3d& position_ecef_m);
+
+  geo::Geodetic geodetic;
+  Eigen::Vector3d ecef_m;
+  Eigen::Matrix3d ned_to_ecef;  ///< columns: north, east, down in ECEF components
+};
+
 /// An additive, static perturbation of the main field (e.g. a field-aligned sheet current):
 /// a vector field fixed in the Earth-fixed frame.
 class FieldPerturbation : public Product {
@@ -109,8 +183,12 @@ class FieldPerturbation : public Product {
   [[nodiscard]] std::string_view file_extension() const override { return "yaml"; }
   [[nodiscard]] const std::string& description() const { return description_; }
 
-  /// The perturbation at an ECEF position (m), as ECEF components in nT.
-  [[nodiscard]] virtual Eigen::Vector3d ecef_nT(const Eigen::Vector3d& position_ecef_m) const = 0;
+  /// The perturbation at a point, as ECEF components in nT.
+  [[nodiscard]] virtual Eigen::Vector3d ecef_nT(const EarthFixedPoint& point) const = 0;
+  /// The same at an ECEF position (m).
+  [[nodiscard]] Eigen::Vector3d ecef_nT(const Eigen::Vector3d& position_ecef_m) const {
+    return ecef_nT(EarthFixedPoint::from_ecef(position_ecef_m));
+  }
 
  private:
   std::string description_;
