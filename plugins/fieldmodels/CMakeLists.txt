@@ -27,7 +27,7 @@ larmor_add_plugin(fieldmodels
     composite.cpp
     compare.cpp
     field_command.cpp
-  LIBRARIES Larmor::flight fieldmodels_casacore_igrf)
+  LIBRARIES Larmor::physics Larmor::flight fieldmodels_casacore_igrf)
 target_include_directories(fieldmodels PRIVATE ${GeographicLib_INCLUDE_DIRS})
 target_link_libraries(fieldmodels PRIVATE ${GeographicLib_LIBRARIES})
 install(TARGETS fieldmodels LIBRARY DESTINATION ${LARMOR_INSTALL_PLUGIN_DIR})

@@ -10,4 +10,5 @@ set(LARMOR_SDK_PHYSICS_SOURCES
     src/physics/inversion.cpp
     src/physics/polynomial.cpp
     src/physics/cone.cpp
+    src/physics/sheet_current.cpp
     src/physics/version.cpp)
