@@ -72,7 +72,7 @@ stages:
   truth:  # the simulator's truth as quantities (no rows for a real flight)
     use: report.truth_quantities
     with: { times_s: "90, 200" }
-    in: { truth_spins: flight.truth_spins }
+    in: { truth_spins: flight.truth_spins, times_from: [center.quantities, spin.quantities] }
   scores:  # the per-spin field and the spin fit against truth
     use: report.per_spin_scores
     in: { per_spin: per_spin.per_spin, spin_fit: spin.spin_fit, truth_spins: flight.truth_spins }

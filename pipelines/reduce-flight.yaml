@@ -29,14 +29,12 @@ stages:
   theta_c:
     use: magnetometer.theta_c
     in: { per_spin: per_spin.per_spin, parameters: coning.parameters }
-  center:  # C at t_ref_s, and the inertial omega_c = omega_theta + dphi_c/dt
+  center:  # C at its first spin (t_ref_s), and the inertial omega_c = omega_theta + dphi_c/dt
     use: magnetometer.coning_center
-    with: { t_ref_s: 200 }  # the same reference time as spin's CRA and SRA
     in: { theta_c: theta_c.theta_c, fit: theta_c.fit, coning: coning.parameters,
           model: igrf.model, trajectory: flight.trajectory, flight: flight.meta }
   spin:
     use: magnetometer.spin_phase
-    with: { t_ref_s: 200 }
     in: { per_spin: per_spin.per_spin, coning: coning.parameters, center: center.center,
           model: igrf.model, trajectory: flight.trajectory, flight: flight.meta }
   approximation:  # the flight's own bias, field, coning and spin
@@ -52,7 +50,7 @@ stages:
   truth:  # the simulator's truth as quantities (no rows for a real flight)
     use: report.truth_quantities
     with: { times_s: "200" }
-    in: { truth_spins: flight.truth_spins }
+    in: { truth_spins: flight.truth_spins, times_from: [center.quantities, spin.quantities] }
   scores:  # the per-spin field and the spin fit against truth
     use: report.per_spin_scores
     in: { per_spin: per_spin.per_spin, spin_fit: spin.spin_fit, truth_spins: flight.truth_spins }

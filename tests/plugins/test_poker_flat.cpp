@@ -112,7 +112,7 @@ TEST(PokerFlat1978, ReductionRecoversTheStarSensorAttitudeWithinTheIssueBounds) 
   // The thesis's magnetometer-only C was about 3 deg from the star sensor's; ours must do
   // no worse (the figure itself is reported in the closing note).
   using units::degree;
-  const auto ra_row = summary.at("RA_C", 200), de_row = summary.at("DE_C", 200);
+  const auto ra_row = summary.at("RA_C", 90), de_row = summary.at("DE_C", 90);
   const double ra = ra_row.value * degree, de = de_row.value * degree;
   const double ra0 = ra_row.truth * degree, de0 = de_row.truth * degree;
   const double cosine =
