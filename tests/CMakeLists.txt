@@ -45,13 +45,13 @@ add_test(NAME cli_simulates_and_reduces_a_flight_folder
           ${PROJECT_SOURCE_DIR}/pipelines/reduce-flight.yaml)
 set_tests_properties(cli_simulates_and_reduces_a_flight_folder PROPERTIES
   PASS_REGULAR_EXPRESSION "Bg_rms_vs_truth +nT +report\\.per_spin_scores +measured +0\\.[0-9]+ +0 +0\\.[0-9]")
-# A flight without coning (rho = 0) reduces: both coning stages report rho as an upper limit
-# and their rates as undetermined, and theta_c runs (--keep-going: stages that need omega_c may
-# still refuse; the products of the others are written).
+# A flight without coning (rho = 0) reduces completely, without --keep-going: both coning
+# stages report rho as an upper limit and their rates as undetermined, theta_c runs, and the
+# spin phase gives CRA + SRA and omega_s + omega_c while CRA, SRA, omega_s are undetermined.
 add_test(NAME cli_reduces_a_flight_without_coning
-  COMMAND sh -c "rm -rf \"$2\" \"$2.reduced\" && \"$1\" simulate \"$3\" --out \"$2\" >/dev/null && { \"$1\" run \"$4\" --set flight.path=\"$2\" --out \"$2.reduced\" --keep-going >/dev/null 2>&1; cd \"$2.reduced\" && cat extrema.quantities.csv coning.quantities.csv theta_c.quantities.csv; }"
+  COMMAND sh -c "rm -rf \"$2\" \"$2.reduced\" && \"$1\" simulate \"$3\" --out \"$2\" >/dev/null && { \"$1\" run \"$4\" --set flight.path=\"$2\" --out \"$2.reduced\" >/dev/null 2>&1 && cd \"$2.reduced\" && cat extrema.quantities.csv coning.quantities.csv theta_c.quantities.csv spin.quantities.csv; }"
           _ $<TARGET_FILE:larmor> ${CMAKE_CURRENT_BINARY_DIR}/no-coning-flight
           ${PROJECT_SOURCE_DIR}/pipelines/scenarios/no-coning.yaml
           ${PROJECT_SOURCE_DIR}/pipelines/reduce-flight.yaml)
 set_tests_properties(cli_reduces_a_flight_without_coning PROPERTIES
-  PASS_REGULAR_EXPRESSION "rho_0,,deg,,,upper_limit,0\\.0[0-9]+,magnetometer\\.coning_extrema.*omega_c,,deg/s,,,undetermined,,magnetometer\\.coning_extrema.*rho_0,,deg,,,upper_limit,0\\.0[0-9]+,magnetometer\\.coning_fit.*omega_theta,,deg/s,,,undetermined,,magnetometer\\.coning_fit.*theta_c_0,,deg,45\\.[0-9]+,[0-9.e-]+,measured,,magnetometer\\.theta_c")
+  PASS_REGULAR_EXPRESSION "rho_0,,deg,,,upper_limit,0\\.0[0-9]+,magnetometer\\.coning_extrema.*omega_c,,deg/s,,,undetermined,,magnetometer\\.coning_extrema.*rho_0,,deg,,,upper_limit,0\\.0[0-9]+,magnetometer\\.coning_fit.*omega_theta,,deg/s,,,undetermined,,magnetometer\\.coning_fit.*theta_c_0,,deg,45\\.[0-9]+,[0-9.e-]+,measured,,magnetometer\\.theta_c.*CRA,200,deg,,,undetermined,,magnetometer\\.spin_phase.*CRA_plus_SRA,200,deg,[0-9.]+,,measured.*omega_s_plus_omega_c,200,deg/s,89[0-9.]+,,measured")

@@ -172,8 +172,9 @@ void remove_previous_products(const fs::path& run_folder) {
   }
 }
 
-// A table output must follow the schema its port declares (names, types, units, flag bits).
-void check_output_schema(const ResolvedStage& stage,
+}  // namespace
+
+void check_output_schema(std::string_view stage_type,
                          const OutputBase& output,
                          const Product& product) {
   const auto* table = dynamic_cast<const Table*>(&product);
@@ -181,11 +182,9 @@ void check_output_schema(const ResolvedStage& stage,
   const auto problems = output.spec().schema->problems_of(*table);
   if (problems.empty()) return;
   throw std::logic_error(fmt::format("stage type {} wrote output '{}' against its schema {}: {}",
-                                     stage.type, output.spec().name, output.spec().schema->name,
+                                     stage_type, output.spec().name, output.spec().schema->name,
                                      fmt::join(problems, "; ")));
 }
-
-}  // namespace
 
 RunResult run_pipeline(ResolvedPipeline& pipeline, const RunOptions& options) {
   RunResult result;
@@ -223,7 +222,7 @@ RunResult run_pipeline(ResolvedPipeline& pipeline, const RunOptions& options) {
         if (!product)
           throw std::logic_error(fmt::format("stage type {} did not produce its output '{}'",
                                              stage.type, output->spec().name));
-        check_output_schema(stage, *output, *product);
+        check_output_schema(stage.type, *output, *product);
         produced.emplace_back(output->spec().name, std::move(product));
       }
       for (auto& [name, product] : produced) store[{stage.id, name}] = std::move(product);

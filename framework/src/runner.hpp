@@ -7,6 +7,7 @@
 
 #include <filesystem>
 #include <string>
+#include <string_view>
 
 #include "pipeline.hpp"
 
@@ -34,6 +35,12 @@ struct RunResult {
 };
 
 RunResult run_pipeline(ResolvedPipeline& pipeline, const RunOptions& options);
+
+// A table a stage wrote must follow the schema its output declares (names, types, units, flag
+// bits); throws std::logic_error naming the stage type, the output and every departure.
+void check_output_schema(std::string_view stage_type,
+                         const OutputBase& output,
+                         const Product& product);
 
 // SHA-256 of a file as lowercase hex; empty when the file cannot be read.
 std::string sha256_of_file(const std::filesystem::path& file);

@@ -123,6 +123,8 @@ void ApproximationError::run(StageContext& context) {
         "the flight does not determine {} (no measured coning): no coning phase to scan, so no "
         "approximation error (it vanishes with rho, here at most {} deg)",
         flight.omega_c ? "omega_s" : "omega_c", flight.rho / degree);
+    coned::add_declared_columns_without_rows(*table);
+    coned::add_declared_columns_without_rows(*sum);
     errors.put(std::move(table));
     summary.put(std::move(sum));
     return;

@@ -285,6 +285,8 @@ void BiasSensitivity::run(StageContext& context) {
         "the flight does not determine {} (no measured coning): no coning cycle to model, so no "
         "bias sensitivity",
         flight.omega_c ? "omega_s" : "omega_c");
+    coned::add_declared_columns_without_rows(*table);
+    coned::add_declared_columns_without_rows(*recovered);
     sensitivity.put(std::move(table));
     recovered_bias.put(std::move(recovered));
     return;

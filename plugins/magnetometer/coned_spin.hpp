@@ -18,6 +18,7 @@
 #include "larmor/flight/flight.hpp"
 #include "larmor/flight/spin.hpp"
 #include "larmor/parameter.hpp"
+#include "larmor/table.hpp"
 #include "larmor/physics/attitude.hpp"
 #include "larmor/physics/inversion.hpp"
 #include "larmor/physics/magnetometer.hpp"
@@ -212,5 +213,24 @@ struct PayloadValues {
   std::vector<std::string> sources;  // "name: where from", for the products' metadata
 };
 PayloadValues payload_values(const PayloadParams& params, const PayloadInputs& inputs);
+
+// A result table with every declared column and no row: what a stage writes when the flight
+// gives it nothing to compute (no measured coning), so its schema still holds.
+inline void add_declared_columns_without_rows(Table& table) {
+  for (const auto& column : table.schema().columns) {
+    if (!column.required || table.has_column(column.name)) continue;
+    switch (column.type) {
+      case ColumnType::real:
+        table.add_column(column.name, column.unit, std::vector<double>{});
+        break;
+      case ColumnType::integer:
+        table.add_column(column.name, column.unit, std::vector<std::int64_t>{});
+        break;
+      case ColumnType::text:
+        table.add_column(column.name, column.unit, std::vector<std::string>{});
+        break;
+    }
+  }
+}
 
 }  // namespace larmor::magnetometer::coned

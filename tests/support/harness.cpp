@@ -7,6 +7,7 @@
 
 #include "commands.hpp"
 #include "pipeline.hpp"
+#include "runner.hpp"
 
 namespace larmor::harness {
 
@@ -62,7 +63,11 @@ Products run_stage_with_lists(const std::string& type,
   }
   stage->run(context);
   Products outputs;
-  for (auto* output : stage->outputs()) outputs[output->spec().name] = output->take();
+  for (auto* output : stage->outputs()) {
+    auto product = output->take();
+    if (product) host::check_output_schema(type, *output, *product);  // as larmor run does
+    outputs[output->spec().name] = std::move(product);
+  }
   return outputs;
 }
 
