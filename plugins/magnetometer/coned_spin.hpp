@@ -18,11 +18,11 @@
 #include "larmor/flight/flight.hpp"
 #include "larmor/flight/spin.hpp"
 #include "larmor/parameter.hpp"
-#include "larmor/table.hpp"
 #include "larmor/physics/attitude.hpp"
 #include "larmor/physics/inversion.hpp"
 #include "larmor/physics/magnetometer.hpp"
 #include "larmor/port.hpp"
+#include "larmor/table.hpp"
 
 namespace larmor::magnetometer::coned {
 

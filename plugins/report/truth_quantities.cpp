@@ -18,8 +18,10 @@ class TruthQuantities final : public Stage {
                                 "simulator truth per spin; no rows for a real flight"};
   // Truth is also given at every time these tables report a timed quantity, so the rows pair
   // whatever reference time a stage chose (e.g. C at the first spin of any flight).
-  InputList<Quantities> times_from{this, "times_from",
-                                   "quantities whose timed rows' t_s are truth times too", true,
+  InputList<Quantities> times_from{this,
+                                   "times_from",
+                                   "quantities whose timed rows' t_s are truth times too",
+                                   true,
                                    {Quantities::t_s}};
   Output<Quantities> quantities{this, "quantities",
                                 "canonical truth quantities, source truth, value = truth"};

@@ -13,8 +13,8 @@
 
 #include "harness.hpp"
 #include "larmor/flight/flight.hpp"
-#include "larmor/flight/spin.hpp"
 #include "larmor/flight/quantities.hpp"
+#include "larmor/flight/spin.hpp"
 
 namespace fs = std::filesystem;
 using namespace larmor;
