@@ -1,3 +1,4 @@
+add_subdirectory(common)
 add_subdirectory(telemetry)
 add_subdirectory(magnetometer)
 add_subdirectory(fieldmodels)

@@ -10,6 +10,7 @@
 
 #include "larmor/context.hpp"
 #include "larmor/csv.hpp"
+#include "yaml_file.hpp"
 
 namespace larmor::report {
 
@@ -17,18 +18,9 @@ namespace {
 
 constexpr int format_version = 1;
 
-class Reader {
+class Reader : public plugin_support::YamlFile {
  public:
-  explicit Reader(std::filesystem::path file) : file_(std::move(file)) {}
-
-  [[nodiscard]] std::string where(const YAML::Node& node) const {
-    const auto mark = node.Mark();
-    return mark.line < 0 ? file_.string()
-                         : fmt::format("{}:{}:{}", file_.string(), mark.line + 1, mark.column + 1);
-  }
-  [[noreturn]] void fail(const YAML::Node& node, const std::string& what) const {
-    throw DataError(fmt::format("{}: {}", where(node), what));
-  }
+  using YamlFile::YamlFile;
   // Only these keys may appear in `map`.
   void only_keys(const YAML::Node& map, std::span<const std::string_view> allowed) const {
     for (const auto& item : map) {
@@ -56,24 +48,13 @@ class Reader {
     fail(node, fmt::format("'{}' must be a number, got '{}'", key,
                            node.IsScalar() ? node.Scalar() : std::string("a map or list")));
   }
-
- private:
-  std::filesystem::path file_;
 };
 
 }  // namespace
 
 References read_references(const std::filesystem::path& file) {
   const Reader reader(file);
-  YAML::Node root;
-  try {
-    root = YAML::LoadFile(file.string());
-  } catch (const YAML::BadFile&) {
-    throw DataError(fmt::format("{}: cannot read the reference file", file.string()));
-  } catch (const YAML::Exception& e) {
-    throw DataError(fmt::format("{}:{}:{}: not valid YAML: {}", file.string(), e.mark.line + 1,
-                                e.mark.column + 1, e.msg));
-  }
+  const YAML::Node root = reader.load("cannot read the reference file", "not valid YAML");
   if (!root.IsMap())
     reader.fail(root, "expected a map with larmor_references, name, doc and values");
   static constexpr std::array<std::string_view, 4> top_keys{"larmor_references", "name", "doc",

@@ -2,5 +2,5 @@
 # and simulation.flight.
 larmor_add_plugin(simulation
   SOURCES plugin.cpp scenario.cpp simulator.cpp stages.cpp simulate_command.cpp
-  LIBRARIES Larmor::physics yaml-cpp ${GeographicLib_LIBRARIES})
+  LIBRARIES Larmor::physics larmor_plugin_yaml ${GeographicLib_LIBRARIES})
 install(TARGETS simulation LIBRARY DESTINATION ${LARMOR_INSTALL_PLUGIN_DIR})

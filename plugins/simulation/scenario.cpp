@@ -12,6 +12,7 @@
 #include "larmor/context.hpp"
 #include "larmor/geo/time.hpp"
 #include "larmor/units.hpp"
+#include "yaml_file.hpp"
 
 namespace larmor::simulation {
 
@@ -20,18 +21,9 @@ namespace {
 using units::degree;
 
 // Reads one scenario file; keeps the file name so every message points at file:line:column.
-class Reader {
+class Reader : public plugin_support::YamlFile {
  public:
-  explicit Reader(std::filesystem::path file) : file_(std::move(file)) {}
-
-  [[nodiscard]] std::string where(const YAML::Node& node) const {
-    const auto mark = node.Mark();
-    return mark.line < 0 ? file_.string()
-                         : fmt::format("{}:{}:{}", file_.string(), mark.line + 1, mark.column + 1);
-  }
-  [[noreturn]] void fail(const YAML::Node& node, const std::string& message) const {
-    throw DataError(fmt::format("{}: {}", where(node), message));
-  }
+  using YamlFile::YamlFile;
 
   // A map whose keys must all be in `allowed`: a misspelt key is an error, not ignored.
   YAML::Node map(const YAML::Node& parent,
@@ -141,9 +133,6 @@ class Reader {
             bounded(node, "lon_deg", key + ".", -360, 360),
             bounded(node, "height_m", key + ".", -1e4, 1e5)};
   }
-
- private:
-  std::filesystem::path file_;
 };
 
 }  // namespace

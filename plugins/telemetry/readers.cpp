@@ -7,6 +7,8 @@
 #include <array>
 #include <cmath>
 
+#include "yaml_file.hpp"
+
 namespace larmor::telemetry {
 
 namespace fs = std::filesystem;
@@ -16,15 +18,9 @@ namespace fs = std::filesystem;
 
 namespace {
 
-class YamlFields {
+class YamlFields : public plugin_support::YamlFile {
  public:
-  explicit YamlFields(fs::path file) : file_(std::move(file)) {}
-
-  [[nodiscard]] std::string where(const YAML::Node& node) const {
-    const auto mark = node.Mark();
-    return mark.line < 0 ? file_.string()
-                         : fmt::format("{}:{}:{}", file_.string(), mark.line + 1, mark.column + 1);
-  }
+  using YamlFile::YamlFile;
 
   YAML::Node child(const YAML::Node& map,
                    const std::string& key,
@@ -65,24 +61,13 @@ class YamlFields {
       throw DataError(fmt::format("{}: '{}' must be a map", where(node), path + key));
     return node;
   }
-
- private:
-  fs::path file_;
 };
 
 }  // namespace
 
 std::shared_ptr<FlightMeta> read_flight_yaml(const fs::path& file) {
-  YAML::Node root;
-  try {
-    root = YAML::LoadFile(file.string());
-  } catch (const YAML::BadFile&) {
-    throw DataError(fmt::format("{}: cannot open flight metadata file", file.string()));
-  } catch (const YAML::ParserException& e) {
-    throw DataError(fmt::format("{}:{}:{}: YAML syntax: {}", file.string(), e.mark.line + 1,
-                                e.mark.column + 1, e.msg));
-  }
   const YamlFields fields(file);
+  const YAML::Node root = fields.load("cannot open flight metadata file", "YAML syntax");
   if (!root.IsMap())
     throw DataError(fmt::format("{}: expected a map of flight metadata", file.string()));
 
