@@ -68,12 +68,19 @@ QuantitiesBuilder& QuantitiesBuilder::add(QuantityRow row) {
   return *this;
 }
 
-QuantitiesBuilder& QuantitiesBuilder::measured(
-    std::string_view quantity, double value, double sigma, std::string_view unit, double t_s) {
+namespace {
+QuantityRow row_of(std::string_view quantity, std::string_view unit, double t_s) {
   QuantityRow row;
   row.quantity = quantity;
   row.t_s = t_s;
   row.unit = unit;
+  return row;
+}
+}  // namespace
+
+QuantitiesBuilder& QuantitiesBuilder::measured(
+    std::string_view quantity, double value, double sigma, std::string_view unit, double t_s) {
+  auto row = row_of(quantity, unit, t_s);
   row.value = value;
   row.sigma = sigma;
   return add(std::move(row));
@@ -83,10 +90,7 @@ QuantitiesBuilder& QuantitiesBuilder::upper_limit(std::string_view quantity,
                                                   double limit,
                                                   std::string_view unit,
                                                   double t_s) {
-  QuantityRow row;
-  row.quantity = quantity;
-  row.t_s = t_s;
-  row.unit = unit;
+  auto row = row_of(quantity, unit, t_s);
   row.status = quantity_status::upper_limit;
   row.limit = limit;
   return add(std::move(row));
@@ -95,10 +99,7 @@ QuantitiesBuilder& QuantitiesBuilder::upper_limit(std::string_view quantity,
 QuantitiesBuilder& QuantitiesBuilder::undetermined(std::string_view quantity,
                                                    std::string_view unit,
                                                    double t_s) {
-  QuantityRow row;
-  row.quantity = quantity;
-  row.t_s = t_s;
-  row.unit = unit;
+  auto row = row_of(quantity, unit, t_s);
   row.status = quantity_status::undetermined;
   return add(std::move(row));
 }
