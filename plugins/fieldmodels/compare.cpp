@@ -93,8 +93,9 @@ class Compare final : public Stage {
     std::vector<Track> tracks;
     for (std::size_t i = 0; i < models.size(); ++i) {
       const FlightField field(models[i], clock, field_begin_s, field_end_s, context);
+      const auto position = track.cursor();
       auto dip_at = [&](double t) {
-        const auto sample = field.at(t, track.geodetic_at(t));
+        const auto sample = field.at(t, position.geodetic_at(t));
         return field_elements(sample.field.ned_nT).I_rad;
       };
       Track values;

@@ -152,8 +152,9 @@ class ConingCenter final : public Stage {
     const double span_begin = std::min({t1_s, t2_s, t_ref_s, times.front()});
     const double span_end = std::max({t1_s, t2_s, t_ref_s, times.back()});
     const FlightField field(model.get(), flight->clock(), span_begin, span_end, context);
+    const auto position = track.cursor();
     auto tail_at = [&](double t) -> Eigen::Vector3d {
-      const Eigen::Vector3d b = field.at(t, track.geodetic_at(t)).inertial_nT;
+      const Eigen::Vector3d b = field.at(t, position.geodetic_at(t)).inertial_nT;
       if (!(b.norm() > 0) || !b.allFinite())
         throw DataError(fmt::format("field model '{}' gives no field direction at t = {} s",
                                     model->info().name, t));

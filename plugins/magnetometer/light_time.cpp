@@ -23,15 +23,12 @@ class LightTime final : public Stage {
   void run(StageContext& context) override {
     const auto& input = spins.get();
     const auto& track = trajectory.get();
+    const auto position = track.cursor();  // the spins come in time order
     const auto& station = flight->station;
     const Eigen::Vector3d station_ecef = geo::geodetic_to_ecef(
         {station.lat_deg * units::degree, station.lon_deg * units::degree, station.height_m});
     auto delay_at = [&](double t) {
-      const auto p = track.at(t);
-      return (geo::geodetic_to_ecef(
-                  {p.lat_deg * units::degree, p.lon_deg * units::degree, p.height_m}) -
-              station_ecef)
-                 .norm() /
+      return (geo::geodetic_to_ecef(position.geodetic_at(t)) - station_ecef).norm() /
              units::speed_of_light_m_per_s;
     };
 

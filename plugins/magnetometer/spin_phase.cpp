@@ -328,7 +328,8 @@ void SpinPhase::run(StageContext& context) {
   const double span_end =
       std::min(track.last_time_s(), std::max(spins.back().t_max, t0) + 2 * margin_s);
   const FlightField field(model.get(), flight->clock(), span_begin, span_end, context);
-  auto field_at = [&](double t) { return field.at(t, track.geodetic_at(t)).inertial_nT; };
+  const auto position = track.cursor();
+  auto field_at = [&](double t) { return field.at(t, position.geodetic_at(t)).inertial_nT; };
   auto coning_to_inertial = [&](double t) {
     return physics::coning_frame(
         geo::unit_vector({ra + ra_rate * (t - center_epoch), de + de_rate * (t - center_epoch)}));
