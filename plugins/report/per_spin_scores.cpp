@@ -110,7 +110,7 @@ void PerSpinScores::run(StageContext& context) {
     const auto coefficients = spin_coefficients(*fit);
     const auto names = (*true_rows)[Quantities::quantity];
     const auto at = (*true_rows)[Quantities::t_s];
-    const auto value = (*true_rows)[Quantities::value];
+    const auto value = (*true_rows)[Quantities::number];
     double worst = 0;
     for (std::size_t i = 0; i < names.size(); ++i)
       if (names[i] == "omega_s")

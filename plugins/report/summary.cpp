@@ -112,7 +112,7 @@ QuantityRow row_of(const Quantities& table, std::size_t i) {
   row.quantity = table[Quantities::quantity][i];
   row.t_s = table[Quantities::t_s][i];
   row.unit = table[Quantities::unit][i];
-  row.value = table[Quantities::value][i];
+  row.value = table[Quantities::number][i];
   row.sigma = table[Quantities::sigma][i];
   row.status = table[Quantities::status][i];
   row.limit = table[Quantities::limit][i];

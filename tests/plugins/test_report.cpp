@@ -265,8 +265,8 @@ TEST(TruthQuantities, GiveTheStarSensorAttitudeOfTheExampleFlight) {
       if (q[Quantities::quantity][i] == name &&
           (std::isnan(t_s) ? std::isnan(q[Quantities::t_s][i]) : q[Quantities::t_s][i] == t_s)) {
         EXPECT_EQ(q[Quantities::source][i], "truth");
-        EXPECT_EQ(q[Quantities::truth][i], q[Quantities::value][i]);
-        return q[Quantities::value][i];
+        EXPECT_EQ(q[Quantities::truth][i], q[Quantities::number][i]);
+        return q[Quantities::number][i];
       }
     ADD_FAILURE() << "no truth row " << name << " at " << t_s;
     return no_value;

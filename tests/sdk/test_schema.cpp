@@ -128,7 +128,7 @@ TEST(Quantities, BuilderWritesOneRowPerQuantityWithItsStatus) {
   ASSERT_EQ(table->rows(), 3u);
   EXPECT_EQ((*table)[Quantities::status][1], quantity_status::upper_limit);
   EXPECT_EQ((*table)[Quantities::limit][1], 0.01);
-  EXPECT_TRUE(std::isnan((*table)[Quantities::value][1]));
+  EXPECT_TRUE(std::isnan((*table)[Quantities::number][1]));
   EXPECT_EQ((*table)[Quantities::t_s][2], 200.0);
   EXPECT_TRUE(std::isnan((*table)[Quantities::t_s][0]));
   EXPECT_EQ((*table)[Quantities::source][0], "magnetometer.test");

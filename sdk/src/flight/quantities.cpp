@@ -49,7 +49,7 @@ const Schema& Quantities::kind_schema() {
   static const Schema schema{
       .name = "Quantities",
       .doc = "quantities of a flight, one per row (larmor/flight/quantities.hpp)",
-      .columns = {quantity, t_s, unit, value, sigma, status, limit, source, truth},
+      .columns = {quantity, t_s, unit, number, sigma, status, limit, source, truth},
       .flags = {},
       .pass_through = false};
   return schema;
@@ -123,7 +123,7 @@ std::shared_ptr<Quantities> QuantitiesBuilder::build() {
   table->set(Quantities::quantity, std::move(quantity));
   table->set(Quantities::t_s, std::move(t));
   table->set(Quantities::unit, std::move(unit));
-  table->set(Quantities::value, std::move(value));
+  table->set(Quantities::number, std::move(value));
   table->set(Quantities::sigma, std::move(sigma));
   table->set(Quantities::status, std::move(status));
   table->set(Quantities::limit, std::move(limit));

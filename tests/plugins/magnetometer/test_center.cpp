@@ -593,7 +593,7 @@ TEST(ConingCenter, InertialConingRateAddsTheTailAzimuthRate) {
   EXPECT_NEAR(omega_c, omega_theta + rate, 1e-6);
   EXPECT_GE(center.value(ConingCenter::sigma_omega_c), 0.00085);  // and C's share
 
-  // Quantities::value (a column key) hides Table::value: read through the base.
+  // Quantities::number (a column key) hides Table::value: read through the base.
   const Table& rows = harness::product<Quantities>(out, "quantities");
   bool found = false;
   for (std::size_t k = 0; k < rows.rows(); ++k) {
@@ -601,7 +601,7 @@ TEST(ConingCenter, InertialConingRateAddsTheTailAzimuthRate) {
     if (name == "omega_c") {
       found = true;
       EXPECT_EQ(rows.value(Quantities::status, k), quantity_status::measured);
-      EXPECT_NEAR(rows.value(Quantities::value, k), omega_c, 1e-12);
+      EXPECT_NEAR(rows.value(Quantities::number, k), omega_c, 1e-12);
     } else {
       EXPECT_EQ(rows.value(Quantities::t_s, k), 200.0) << name;
     }

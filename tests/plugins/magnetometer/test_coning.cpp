@@ -493,7 +493,7 @@ QuantityCells quantity_of(const harness::Products& out, const std::string& quant
   const auto names = q[Quantities::quantity];
   for (std::size_t i = 0; i < q.rows(); ++i)
     if (names[i] == quantity)
-      return {q[Quantities::status][i], q[Quantities::value][i], q[Quantities::limit][i]};
+      return {q[Quantities::status][i], q[Quantities::number][i], q[Quantities::limit][i]};
   ADD_FAILURE() << "no quantity " << quantity;
   return {"", no_value, no_value};
 }

@@ -370,7 +370,7 @@ TEST(SpinPhase, WithoutConingGivesCraPlusSraAndDeltaPhiC) {
   const auto& phase = harness::product<Table>(out, "spin_phase");
   const auto& angles = harness::product<Table>(out, "rotation_angles");
   const auto& fit = harness::product<Table>(out, "spin_fit");
-  // Quantities::value (a column key) hides Table::value: read through the base.
+  // Quantities::number (a column key) hides Table::value: read through the base.
   const Table& rows = harness::product<Quantities>(out, "quantities");
 
   // The truth at 200 s: with rho = 0 the body frame is R_IK Rz(CRA + SRA - 180 deg).

@@ -727,7 +727,7 @@ std::vector<double> unwrapped(std::span<const double> deg) {
 }
 
 // The rows of a Quantities table by (quantity, t_s); t_s NaN is keyed as -1. (Its cells are
-// read with Table::value: the column key Quantities::value hides the inherited member.)
+// read with Table::value: the column key Quantities::number hides the inherited member.)
 std::map<std::pair<std::string, double>, std::size_t> rows_of(const Quantities& q) {
   std::map<std::pair<std::string, double>, std::size_t> rows;
   for (std::size_t i = 0; i < q.rows(); ++i) {
@@ -785,11 +785,10 @@ TEST(TruthQuantities, RecoverTheParametersOfAKnownAttitude) {
   const auto value = [&](const std::string& name, double t = -1) {
     const auto it = rows.find({name, t});
     if (it == rows.end()) throw std::out_of_range("no row " + name);
-    EXPECT_EQ(q->Table::value(Quantities::source, it->second), "truth");
-    EXPECT_EQ(q->Table::value(Quantities::status, it->second), "measured");
-    EXPECT_EQ(q->Table::value(Quantities::truth, it->second),
-              q->Table::value(Quantities::value, it->second));
-    return q->Table::value(Quantities::value, it->second);
+    EXPECT_EQ(q->value(Quantities::source, it->second), "truth");
+    EXPECT_EQ(q->value(Quantities::status, it->second), "measured");
+    EXPECT_EQ(q->value(Quantities::truth, it->second), q->value(Quantities::number, it->second));
+    return q->value(Quantities::number, it->second);
   };
   EXPECT_NEAR(value("omega_c"), 40, 1e-9);
   EXPECT_NEAR(value("omega_theta"), 40 - 0.5, 1e-9);
@@ -836,7 +835,7 @@ TEST(SimulatedFlight, QuantitiesAreTheScenariosAttitude) {
   EXPECT_EQ(Quantities::kind_schema().problems_of(q), std::vector<std::string>{});
   const auto rows = rows_of(q);
   const auto value = [&](const std::string& name, double t = -1) {
-    return q.Table::value(Quantities::value, rows.at({name, t}));
+    return q.value(Quantities::number, rows.at({name, t}));
   };
   EXPECT_NEAR(value("omega_c"), 44.32, 1e-9);
   EXPECT_NEAR(value("rho_0"), 0.22, 1e-9);
@@ -875,8 +874,7 @@ TEST(SimulatedFlight, TruthTimesAreAParameter) {
   const auto& q = get<Quantities>(f.flight, "quantities");
   std::set<double> times;
   for (std::size_t i = 0; i < q.rows(); ++i)
-    if (q.Table::value(Quantities::quantity, i) == "SRA")
-      times.insert(q.Table::value(Quantities::t_s, i));
+    if (q.value(Quantities::quantity, i) == "SRA") times.insert(q.value(Quantities::t_s, i));
   EXPECT_EQ(times, (std::set<double>{101, 110.5, 119}));
   try {
     simulate(short_scenario("truth-times-bad"), false, "", {{"truth_times_s", "101, soon"}});

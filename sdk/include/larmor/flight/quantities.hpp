@@ -51,7 +51,8 @@ class Quantities : public Table {
   static constexpr TextColumn quantity{"quantity", "", "canonical name (or a family's own)"};
   static constexpr RealColumn t_s{"t_s", "s", "flight time it refers to; empty for none"};
   static constexpr TextColumn unit{"unit", "", "unit of value, sigma, limit and truth"};
-  static constexpr RealColumn value{"value", "", "the value (empty when undetermined)"};
+  // The key is `number` (the column is `value`), so it does not hide Table::value().
+  static constexpr RealColumn number{"value", "", "the value (empty when undetermined)"};
   static constexpr RealColumn sigma{"sigma", "", "one-sigma uncertainty; empty when unknown"};
   static constexpr TextColumn status{"status", "", "measured, upper_limit or undetermined"};
   static constexpr RealColumn limit{"limit", "", "the upper limit; empty unless upper_limit"};
