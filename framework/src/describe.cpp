@@ -3,12 +3,14 @@
 #include <fmt/format.h>
 #include <fmt/ostream.h>
 
+#include <algorithm>
+
 namespace larmor::host {
 
 namespace {
-std::string column_line(const ColumnSpec& c, bool show_required) {
+std::string column_line(const ColumnSpec& c, bool show_required, std::size_t name_width) {
   const std::string kind = std::string(to_string(c.type)) + (c.unit.empty() ? "" : ", " + c.unit);
-  return fmt::format("        {:<20} {:<14} {}{}\n", c.name, kind, c.doc,
+  return fmt::format("        {:<{}} {:<14} {}{}\n", c.name, name_width, kind, c.doc,
                      show_required && !c.required ? " (optional)" : "");
 }
 
@@ -25,9 +27,15 @@ void print_schema(const PortSpec& port, bool is_output, std::ostream& out) {
   } else {
     fmt::print(out, "      reads:\n");
   }
-  for (const auto& c : schema.columns) out << column_line(c, true);
+  // The names line up in one column, however long the longest is.
+  std::size_t name_width = 20;
+  for (const auto& c : schema.columns) name_width = std::max(name_width, c.name.size());
+  for (const auto& c : schema.columns) out << column_line(c, true, name_width);
+  std::size_t flag_width = 14;
+  for (const auto& f : schema.flags) flag_width = std::max(flag_width, f.name.size());
   for (const auto& f : schema.flags)
-    fmt::print(out, "        flag 0x{:<15x} {:<14} {}\n", f.mask, f.name, f.doc);
+    fmt::print(out, "        flag 0x{:<{}x} {:<{}} {}\n", f.mask, name_width - 5, f.name,
+               flag_width, f.doc);
 }
 
 std::string param_line(const ParamSpec& p) {
