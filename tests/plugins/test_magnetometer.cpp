@@ -285,4 +285,47 @@ TEST(PerSpinElliptic, DriftNeighboursDependOnlyOnTheFlagsBeforeThePass) {
   }
 }
 
+// A spin whose counts are spoiled (both halves scaled, so it still inverts, 30 % off) gives its
+// neighbours drift rates so large that their own drift correction fails and flags them. The
+// next spin must still take a flagged neighbour's raw value for its rates: its result is then
+// what it is in the unspoiled sequence (to the inversion's rounding). Before the fix the flag
+// set one iteration earlier made it fall back to a one-sided difference: 0.061 nT and
+// 0.00089 deg off here.
+TEST(PerSpinElliptic, ANeighbourWhoseCorrectionFailedStillGivesItsRawValueForTheRates) {
+  std::mt19937_64 random(7);
+  const auto clean = drifting_sequence(50000, 45 * degree, 40, 14, random);
+  auto spoiled = std::make_shared<TimedSpinCounts>(*clean.spins);
+  const std::size_t bad = 6;
+  auto scaled = [&](const char* name, double factor) {
+    std::vector<std::int64_t> v(spoiled->integers(name).begin(), spoiled->integers(name).end());
+    v[bad] = std::llround(double(v[bad]) * factor);
+    return v;
+  };
+  auto replace = [&](const char* name, std::vector<std::int64_t> values) {
+    TimedSpinCounts rebuilt;
+    for (const auto& column : spoiled->columns())
+      rebuilt.add_column(column.name == name ? Column{column.name, column.unit, values} : column);
+    spoiled = std::make_shared<TimedSpinCounts>(rebuilt);
+  };
+  replace("C1", scaled("C1", 1.3));
+  replace("C2", scaled("C2", 1.3));
+
+  harness::RecordingContext context;
+  const auto meta = test_fixtures::flight_1978_with_magnetometer();
+  const auto run = [&](std::shared_ptr<const Product> spins) {
+    return harness::run_stage("magnetometer.per_spin_elliptic", {},
+                              {{"spins", spins}, {"flight", meta}}, context);
+  };
+  const auto clean_out = run(clean.spins);
+  const auto spoiled_out = run(spoiled);
+  const auto& a = harness::product<PerSpinField>(clean_out, "per_spin");
+  const auto& b = harness::product<PerSpinField>(spoiled_out, "per_spin");
+  // The spoiled spin's neighbours could not be corrected...
+  ASSERT_NE(b.flags()[bad + 1] & per_spin_flag::drift_uncorrected, 0u);
+  // ...and the spin after them is corrected exactly as in the clean sequence.
+  EXPECT_EQ(b.flags()[bad + 2], 0u);
+  EXPECT_NEAR(b[PerSpinField::Bg_nT][bad + 2], a[PerSpinField::Bg_nT][bad + 2], 1e-6);
+  EXPECT_NEAR(b[PerSpinField::theta_deg][bad + 2], a[PerSpinField::theta_deg][bad + 2], 1e-9);
+}
+
 }  // namespace
