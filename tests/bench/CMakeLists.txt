@@ -19,3 +19,11 @@ target_compile_definitions(bench_simulation PRIVATE LARMOR_SOURCE_DIR="${PROJECT
 target_link_libraries(bench_simulation PRIVATE
   larmor_test_support benchmark::benchmark benchmark::benchmark_main)
 add_dependencies(bench_simulation simulation fieldmodels)
+
+# magnetometer.spin_phase without a timing model: the stage against the stage plus the field
+# rates the old code evaluated for every spin, in the same process
+add_executable(bench_spin_phase bench_spin_phase.cpp)
+target_compile_definitions(bench_spin_phase PRIVATE LARMOR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_link_libraries(bench_spin_phase PRIVATE
+  larmor_test_support benchmark::benchmark benchmark::benchmark_main)
+add_dependencies(bench_spin_phase simulation fieldmodels magnetometer)
