@@ -70,10 +70,6 @@ physics::FieldBranch nearest_branch(const physics::SpinInversion& inversion, dou
              : inversion.minus;
 }
 
-}  // namespace larmor::magnetometer::coned
-
-namespace larmor::magnetometer::coned {
-
 namespace {
 
 // The parameter when given, else `from_flight` (which says what it read), else a DataError.

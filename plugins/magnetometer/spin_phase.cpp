@@ -334,7 +334,7 @@ void SpinPhase::run(StageContext& context) {
     return physics::coning_frame(
         geo::unit_vector({ra + ra_rate * (t - center_epoch), de + de_rate * (t - center_epoch)}));
   };
-  const double phi_c_t0 = spin::tail_azimuth_in_coning_frame(field_at(t0), coning_to_inertial(t0));
+  const double phi_c_t0 = physics::tail_azimuth(-field_at(t0), coning_to_inertial(t0));
   const double cra_t0 = coning_measured ? spin::coning_rotation_at_theta_maximum(phi_c_t0) : 0.0;
   auto cra_at = [&](double t) { return cra_t0 + omega_c * (t - t0); };
   auto rho_at = [&](double t) { return rho_0 + rho_rate * t; };
@@ -348,7 +348,7 @@ void SpinPhase::run(StageContext& context) {
     s.rho = rho_at(s.t_max);
     const double lambda = spin::field_azimuth_in_precessing_frame(
         s.field_I, spin::precessing_to_inertial(s.R_IK, s.cra, s.rho));
-    const double phi_c = spin::tail_azimuth_in_coning_frame(s.field_I, s.R_IK);
+    const double phi_c = physics::tail_azimuth(-s.field_I, s.R_IK);
     if (k == 0) {
       s.lambda = lambda;
       s.model_phi_c = phi_c;

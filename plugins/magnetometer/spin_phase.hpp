@@ -33,12 +33,6 @@ inline double field_azimuth_in_precessing_frame(const Eigen::Vector3d& field_ine
   return physics::azimuth(precessing_to_inertial.transpose() * field_inertial_nT);
 }
 
-// phi_c: azimuth of the field's TAIL u = -B/|B| about C, in K (rad, (-pi, pi]).
-inline double tail_azimuth_in_coning_frame(const Eigen::Vector3d& field_inertial_nT,
-                                           const Eigen::Matrix3d& coning_to_inertial) {
-  return physics::tail_azimuth(-field_inertial_nT, coning_to_inertial);
-}
-
 // CRA at t_0, the time of a maximum of theta = angle(u, z_B).
 // In K, u = (sin theta_c cos phi_c, sin theta_c sin phi_c, cos theta_c) and
 // z_B = (-sin rho sin CRA, sin rho cos CRA, cos rho), so

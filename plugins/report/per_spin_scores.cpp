@@ -65,8 +65,8 @@ std::vector<double> spin_coefficients(const Table& fit) {
 
 void PerSpinScores::run(StageContext& context) {
   QuantitiesBuilder rows{std::string(source)};
-  const auto* truth = &truth_spins.get();
-  if (truth->rows() == 0) {
+  const auto& truth = truth_spins.get();
+  if (truth.rows() == 0) {
     context.info("no simulator truth: no scores");
     quantities.put(rows.build());
     return;
@@ -74,14 +74,14 @@ void PerSpinScores::run(StageContext& context) {
 
   // Per-spin field against the midpoint truth, joined on the spin counter.
   std::map<std::int64_t, std::size_t> truth_row;
-  const auto truth_spin = (*truth)[TruthSpins::spin];
+  const auto truth_spin = truth[TruthSpins::spin];
   for (std::size_t i = 0; i < truth_spin.size(); ++i) truth_row[truth_spin[i]] = i;
   const auto& field = per_spin.get();
   const auto spin = field[PerSpinField::spin];
   const auto Bg = field[PerSpinField::Bg_nT];
   const auto theta = field[PerSpinField::theta_deg];
-  const auto Bg_truth = (*truth)[TruthSpins::Bg_mid_nT];
-  const auto theta_truth = (*truth)[TruthSpins::theta_mid_deg];
+  const auto Bg_truth = truth[TruthSpins::Bg_mid_nT];
+  const auto theta_truth = truth[TruthSpins::theta_mid_deg];
   double sum_Bg = 0, sum_theta = 0;
   std::size_t matched = 0;
   for (std::size_t i = 0; i < spin.size(); ++i) {
@@ -106,7 +106,7 @@ void PerSpinScores::run(StageContext& context) {
       fit != nullptr && fit->rows() > 0 && fit->value(SpinFit::rate) == "omega_s") {
     std::vector<double> times;
     for (double t = spin_check_from(); t <= spin_check_to(); t += 1.0) times.push_back(t);
-    const auto true_rows = truth_quantities(*truth, times);
+    const auto true_rows = truth_quantities(truth, times);
     const auto coefficients = spin_coefficients(*fit);
     const auto names = (*true_rows)[Quantities::quantity];
     const auto at = (*true_rows)[Quantities::t_s];

@@ -13,6 +13,7 @@
 #include <tuple>
 
 #include "larmor/flight/quantities.hpp"
+#include "larmor/geo/angles.hpp"
 #include "larmor/sdk.hpp"
 #include "references.hpp"
 
@@ -67,7 +68,6 @@ class Summary final : public Stage {
 
 namespace {
 
-constexpr double full_turn_deg = 360.0;
 // Two rows refer to the same time when their t_s agree to this.
 constexpr double same_time_s = 1e-6;
 
@@ -101,10 +101,10 @@ std::tuple<std::size_t, std::string, double> order_of(const Key& key) {
           std::isnan(key.t_s) ? -1e300 : key.t_s};
 }
 
-// a - b, wrapped to [-180, 180) for angles in degrees; NaN when either is missing.
+// a - b, wrapped to (-180, 180] for angles in degrees; NaN when either is missing.
 double difference(double a, double b, const std::string& unit) {
   if (std::isnan(a) || std::isnan(b)) return no_value;
-  return unit == "deg" ? std::remainder(a - b, full_turn_deg) : a - b;
+  return unit == "deg" ? geo::wrap_180(a - b) : a - b;
 }
 
 QuantityRow row_of(const Quantities& table, std::size_t i) {

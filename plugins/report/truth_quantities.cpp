@@ -68,12 +68,12 @@ void TruthQuantities::run(StageContext& context) {
     for (const double t : times_from[i][Quantities::t_s])
       if (std::isfinite(t) && std::find(at.begin(), at.end(), t) == at.end()) at.push_back(t);
   std::sort(at.begin(), at.end());
-  const auto* truth = &truth_spins.get();
-  auto rows = truth_quantities(*truth, at);
+  const auto& truth = truth_spins.get();
+  auto rows = truth_quantities(truth, at);
   if (rows->rows() == 0)
-    context.info("no simulator truth ({} spins): no truth quantities", truth->rows());
+    context.info("no simulator truth ({} spins): no truth quantities", truth.rows());
   else
-    context.info("{} truth quantities from {} spins", rows->rows(), truth->rows());
+    context.info("{} truth quantities from {} spins", rows->rows(), truth.rows());
   quantities.put(std::move(rows));
 }
 

@@ -14,7 +14,14 @@ void write_file_atomically(const fs::path& file, const std::function<void(std::o
   {
     std::ofstream out(temporary, std::ios::binary | std::ios::trunc);
     if (!out) throw std::runtime_error(fmt::format("cannot write {}", temporary.string()));
-    writer(out);
+    try {
+      writer(out);
+    } catch (...) {  // a writer that throws leaves no temporary file behind either
+      out.close();
+      std::error_code ignored;
+      fs::remove(temporary, ignored);
+      throw;
+    }
     out.flush();
     if (!out) {
       std::error_code ignored;

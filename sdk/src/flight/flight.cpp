@@ -7,6 +7,7 @@
 #include <stdexcept>
 
 #include "larmor/context.hpp"
+#include "larmor/geo/angles.hpp"
 #include "larmor/units.hpp"
 
 namespace larmor {
@@ -163,12 +164,8 @@ Trajectory::Point Trajectory::Cursor::at(double time_s) const {
   }
   const double w = (time_s - t[i - 1]) / (t[i] - t[i - 1]);
   // Longitude is interpolated across the antimeridian by its shortest way round.
-  double dlon = lon_[i] - lon_[i - 1];
-  if (dlon > 180) dlon -= 360;
-  if (dlon < -180) dlon += 360;
-  double lon_t = lon_[i - 1] + w * dlon;
-  if (lon_t > 180) lon_t -= 360;
-  if (lon_t <= -180) lon_t += 360;
+  const double dlon = geo::wrap_180(lon_[i] - lon_[i - 1]);
+  const double lon_t = geo::wrap_180(lon_[i - 1] + w * dlon);
   return {lat_[i - 1] + w * (lat_[i] - lat_[i - 1]), lon_t,
           height_[i - 1] + w * (height_[i] - height_[i - 1])};
 }
