@@ -4,4 +4,6 @@ set(LARMOR_SDK_FLIGHT_SOURCES
     src/flight/flight.cpp
     src/flight/quantities.cpp
     src/flight/coning.cpp
-    src/flight/spin.cpp)
+    src/flight/spin.cpp
+    src/flight/stars.cpp
+    src/flight/star_attitude.cpp)

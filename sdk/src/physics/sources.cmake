@@ -11,4 +11,5 @@ set(LARMOR_SDK_PHYSICS_SOURCES
     src/physics/polynomial.cpp
     src/physics/cone.cpp
     src/physics/sheet_current.cpp
+    src/physics/star_sensor.cpp
     src/physics/version.cpp)
