@@ -11,6 +11,7 @@ gtest_discover_tests(test_magnetometer)
 add_subdirectory(fieldmodels)
 add_subdirectory(magnetometer)
 add_subdirectory(simulation)
+add_subdirectory(starsensor)
 
 add_executable(test_report test_report.cpp)
 target_link_libraries(test_report PRIVATE larmor_test_support GTest::gtest_main)
