@@ -55,3 +55,9 @@ add_test(NAME cli_reduces_a_flight_without_coning
           ${PROJECT_SOURCE_DIR}/pipelines/reduce-flight.yaml)
 set_tests_properties(cli_reduces_a_flight_without_coning PROPERTIES
   PASS_REGULAR_EXPRESSION "rho_0,,deg,,,upper_limit,0\\.0[0-9]+,magnetometer\\.coning_extrema.*omega_c,,deg/s,,,undetermined,,magnetometer\\.coning_extrema.*rho_0,,deg,,,upper_limit,0\\.0[0-9]+,magnetometer\\.coning_fit.*omega_theta,,deg/s,,,undetermined,,magnetometer\\.coning_fit.*theta_c_0,,deg,45\\.[0-9]+,[0-9.e-]+,measured,,magnetometer\\.theta_c.*CRA,200,deg,,,undetermined,,magnetometer\\.spin_phase.*CRA_plus_SRA,200,deg,[0-9.]+,,measured.*omega_s_plus_omega_c,200,deg/s,89[0-9.]+,,measured")
+# `larmor run --timings` reports every stage's time and the run's total.
+add_test(NAME cli_run_prints_stage_timings
+  COMMAND $<TARGET_FILE:larmor> run ${PROJECT_SOURCE_DIR}/pipelines/per-spin-field.yaml
+          --out ${CMAKE_CURRENT_BINARY_DIR}/cli-timings --timings)
+set_tests_properties(cli_run_prints_stage_timings PROPERTIES
+  PASS_REGULAR_EXPRESSION "field +magnetometer\\.per_spin_elliptic +[0-9]+\\.[0-9]{3}\n.*\\(run\\) +[0-9]+\\.[0-9]{3}")

@@ -112,6 +112,10 @@ int main(int argc, char** argv) {
   run->add_flag("--keep-going", keep_going,
                 "after a stage fails, still run every stage whose inputs exist and write their "
                 "products; the run is marked partial and larmor exits with 1");
+  bool timings = false;
+  run->add_flag("--timings", timings,
+                "print each stage's wall time (s), the time spent writing products and the "
+                "total, after the run");
   run->add_option("--print", printed,
                   "print an output table after the run, as STAGE.OUTPUT (e.g. summary.summary)");
   add_common(*run, common);
@@ -228,6 +232,7 @@ int main(int argc, char** argv) {
     if (!report_run(result, options, std::cerr)) return 1;
     std::cout << fmt::format("run folder: {}\n",
                              fs::absolute(options.run_folder).lexically_normal().string());
+    if (timings) print_timings(result, std::cout);
     for (const auto& product : printed)
       if (!print_table(options.run_folder / (product + ".csv"), std::cout)) {
         std::cerr << fmt::format("error: --print {}: the run wrote no table {}.csv\n", product,

@@ -120,6 +120,9 @@ nlohmann::json provenance(const ResolvedPipeline& pipeline,
                      {"sha256", sha256_of_file(pipeline.spec.file)}};
   doc["overrides"] = options.overrides;
   doc["stages"] = nlohmann::json::array();
+  std::map<std::string, double> seconds_of;
+  for (const auto& timing : result.timings) seconds_of[timing.stage] = timing.seconds;
+  doc["run_seconds"] = result.total_seconds;
   for (const auto& stage : pipeline.stages) {
     nlohmann::json params = nlohmann::json::object();
     for (const auto& p : stage.params) params[p.name] = {{"value", p.value}, {"source", p.source}};
@@ -129,6 +132,8 @@ nlohmann::json provenance(const ResolvedPipeline& pipeline,
                              {"plugin_version", stage.loaded->plugin_version},
                              {"plugin_file", stage.loaded->plugin_file.string()},
                              {"parameters", params}});
+    if (const auto found = seconds_of.find(stage.id); found != seconds_of.end())
+      doc["stages"].back()["seconds"] = found->second;
   }
   doc["input_files"] = nlohmann::json::array();
   for (const auto& file : input_files)
@@ -190,6 +195,7 @@ RunResult run_pipeline(ResolvedPipeline& pipeline, const RunOptions& options) {
   RunResult result;
   RunLog log(options.verbose);
   const auto started = utc_now();
+  const auto run_begin = std::chrono::steady_clock::now();
   std::set<fs::path> input_files;
   std::map<std::pair<std::string, std::string>, std::shared_ptr<const Product>> store;
 
@@ -237,6 +243,7 @@ RunResult run_pipeline(ResolvedPipeline& pipeline, const RunOptions& options) {
     const double seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - begin).count();
     log.write(LogLevel::debug, stage.id, fmt::format("done in {:.3f} s", seconds));
+    result.timings.push_back({stage.id, stage.type, seconds});
   }
   result.ok = result.failures.empty();
   if (!result.ok) {
@@ -246,6 +253,7 @@ RunResult run_pipeline(ResolvedPipeline& pipeline, const RunOptions& options) {
 
   fs::create_directories(options.run_folder);
   remove_previous_products(options.run_folder);
+  const auto write_begin = std::chrono::steady_clock::now();
   if (result.ok || options.keep_going) {
     for (const auto& [stage_id, output_name] : pipeline.outputs) {
       const auto found = store.find({stage_id, output_name});
@@ -260,6 +268,10 @@ RunResult run_pipeline(ResolvedPipeline& pipeline, const RunOptions& options) {
         LogLevel::info, "larmor",
         fmt::format("wrote {} products to {}", result.written.size(), options.run_folder.string()));
   }
+  const auto seconds_since = [](std::chrono::steady_clock::time_point begin) {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - begin).count();
+  };
+  result.write_seconds = seconds_since(write_begin);
   if (!result.ok) {
     std::vector<std::string> failed;
     for (const auto& failure : result.failures) failed.push_back(failure.stage);
@@ -269,10 +281,31 @@ RunResult run_pipeline(ResolvedPipeline& pipeline, const RunOptions& options) {
                                  : fmt::format("run stopped in stage '{}'; no product was written",
                                                result.failed_stage));
   }
+  result.total_seconds = seconds_since(run_begin);
   write_file_atomically(options.run_folder / "provenance.json",
                         provenance(pipeline, options, input_files, started, result).dump(2) + "\n");
   write_file_atomically(options.run_folder / "larmor.log", log.text());
   return result;
+}
+
+void print_timings(const RunResult& result, std::ostream& out) {
+  std::size_t id_width = 9, type_width = 4;  // "(writing)"
+  for (const auto& timing : result.timings) {
+    id_width = std::max(id_width, timing.stage.size());
+    type_width = std::max(type_width, timing.type.size());
+  }
+  out << fmt::format("{:<{}}  {:<{}}  {:>9}\n", "stage", id_width, "type", type_width, "time_s");
+  double stages = 0;
+  for (const auto& timing : result.timings) {
+    out << fmt::format("{:<{}}  {:<{}}  {:>9.3f}\n", timing.stage, id_width, timing.type,
+                       type_width, timing.seconds);
+    stages += timing.seconds;
+  }
+  out << fmt::format("{:<{}}  {:<{}}  {:>9.3f}\n", "(stages)", id_width, "", type_width, stages);
+  out << fmt::format("{:<{}}  {:<{}}  {:>9.3f}\n", "(writing)", id_width, "", type_width,
+                     result.write_seconds);
+  out << fmt::format("{:<{}}  {:<{}}  {:>9.3f}\n", "(run)", id_width, "", type_width,
+                     result.total_seconds);
 }
 
 }  // namespace larmor::host

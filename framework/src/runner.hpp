@@ -25,6 +25,12 @@ struct StageProblem {
   std::string message;
 };
 
+// Wall time of one stage's run() and the check of its outputs.
+struct StageTiming {
+  std::string stage, type;
+  double seconds = 0;
+};
+
 struct RunResult {
   bool ok = false;
   std::string failed_stage;  // the first failure
@@ -32,7 +38,13 @@ struct RunResult {
   std::vector<StageProblem> failures;
   std::vector<StageProblem> skipped;  // not run: an input came from a failed stage
   std::vector<std::filesystem::path> written;
+  std::vector<StageTiming> timings;  // every stage that ran, in run order
+  double write_seconds = 0;          // writing the products into the run folder
+  double total_seconds = 0;          // the whole run, from the first stage to provenance.json
 };
+
+// A table of the run's stage times (stage, type, s) with the write time and the total.
+void print_timings(const RunResult& result, std::ostream& out);
 
 RunResult run_pipeline(ResolvedPipeline& pipeline, const RunOptions& options);
 
