@@ -60,4 +60,4 @@ add_test(NAME cli_run_prints_stage_timings
   COMMAND $<TARGET_FILE:larmor> run ${PROJECT_SOURCE_DIR}/pipelines/per-spin-field.yaml
           --out ${CMAKE_CURRENT_BINARY_DIR}/cli-timings --timings)
 set_tests_properties(cli_run_prints_stage_timings PROPERTIES
-  PASS_REGULAR_EXPRESSION "field +magnetometer\\.per_spin_elliptic +[0-9]+\\.[0-9]{3}\n.*\\(run\\) +[0-9]+\\.[0-9]{3}")
+  PASS_REGULAR_EXPRESSION "field +magnetometer\\.per_spin_elliptic +[0-9]+\\.[0-9][0-9][0-9]\n.*\\(run\\) +[0-9]+\\.[0-9][0-9][0-9]")
