@@ -29,10 +29,13 @@ stages:
   field:
     use: fieldmodels.composite
     in: { main: igrf.model, perturbations: [sheet_down.perturbation, sheet_up.perturbation] }
+  stars:  # BSC5 (Debian's xplanet) to V 6.5, the stars the simulated sensor sees
+    use: starsensor.catalogue
   flight:
     use: simulation.flight
     with: { scenario: scenarios/poker-flat-1978.yaml }
-    in: { field: field.model, trajectory: scenario.trajectory, flight: scenario.meta }
+    in: { field: field.model, trajectory: scenario.trajectory, flight: scenario.meta,
+          catalogue: stars.catalogue }
 
   # --- The reduction (the same stages as reduce-flight.yaml) ------------------------------
   timing:

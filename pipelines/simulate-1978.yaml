@@ -30,9 +30,12 @@ stages:
     in:
       main: igrf.model
       perturbations: [sheet_down.perturbation, sheet_up.perturbation]
+  stars:  # BSC5 (Debian's xplanet) to V 6.5, the stars the simulated sensor sees
+    use: starsensor.catalogue
   sim:
     use: simulation.flight
     with:
       scenario: scenarios/poker-flat-1978.yaml
       output_folder: ../runs/simulated-1978-flight
-    in: { field: field.model, trajectory: flight.trajectory, flight: flight.meta }
+    in: { field: field.model, trajectory: flight.trajectory, flight: flight.meta,
+          catalogue: stars.catalogue }

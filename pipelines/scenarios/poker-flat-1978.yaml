@@ -64,8 +64,49 @@ telemetry:
   dropouts:
     - { start_rx_s: 419, duration_spins: 1.5 }
 
-# Seed of the random phases of the Larmor and reference counters.
+# Seed of the random phases of the Larmor and reference counters (the star sensor has its own).
 seed: 1978
+
+# The slit star sensor (physics.md sec. 5, 5.1; every default of sec. 5.1 is a key here, and
+# every key is required). It flies the attitude above, the magnetometer truth's. Angles in
+# degrees; times are payload flight time except the pulse list's, which is on receiver time
+# (t_rx = t + R/c, the light-time model of the magnetometer's time codes).
+star_sensor:
+  eta_deg: 45                # optical axis from the spin axis z_B
+  fov_deg: 30                # along the slit (polar angles 30-60 deg)
+  slit_width_deg: 0.1        # across the slit: pulse width = slit width / angular speed
+  slit_tilt_deg: 0           # rotation of the slit about the optical axis
+  window_s: [70, 520]        # transits simulated, and the raw stream's span (t0_s = 70)
+  zero_point_A0: 1.0e-3      # pulse area A0 10^(-0.4 V), detector units x s
+  seed: 19780309             # noise of the pulse list and the raw stream
+  # The ground station's list (star_pulses.csv: t_rx_s, amplitude): every transit of a star
+  # to limiting_magnitude, its receiver time with Gaussian jitter, its area with noise of
+  # area_noise_fraction of the area plus A0 10^(-0.4 area_noise_floor_V_mag) (independent
+  # Gaussians; a draw <= 0 is drawn again); false pulses (Poisson, at the area of a star at
+  # the limiting magnitude) and missed transits (a random fraction) as set.
+  pulse_list:
+    limiting_magnitude: 5.0
+    timing_jitter_s: 2.0e-5
+    area_noise_fraction: 0.05
+    area_noise_floor_V_mag: 5.5
+    false_pulses_per_s: 0
+    missed_fraction: 0
+  # The raw stream (star_detector.f32, float32 at sample_rate_Hz from window_s[0]): sample i
+  # is the mean over its interval of the boxcar pulses of every catalogue star to
+  # faintest_V_mag, a background level wandering within background_range (smooth steps
+  # between random levels at intervals drawn from background_time_scale_s), white Gaussian
+  # noise of sigma white_noise, and single-sample spikes (Poisson at spike_rate_per_s,
+  # amplitude uniform in spike_amplitude_range). write: false simulates the list alone, and
+  # truth_stars.csv then goes to limiting_magnitude + 0.5 instead of faintest_V_mag.
+  raw_stream:
+    write: true
+    sample_rate_Hz: 50000
+    faintest_V_mag: 6.5
+    white_noise: 0.05
+    background_range: [0, 0.2]
+    background_time_scale_s: [10, 60]
+    spike_rate_per_s: 2
+    spike_amplitude_range: [0.3, 3]
 
 # field_step_s: the field model is evaluated on this grid and interpolated (cubic) in between
 # (0: at every sample, slow); search_steps_per_spin: crossing search grid per spin period.

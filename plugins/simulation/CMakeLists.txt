@@ -1,6 +1,6 @@
 # The simulation plugin: scenario reader, forward model, and the stages simulation.trajectory
 # and simulation.flight.
 larmor_add_plugin(simulation
-  SOURCES plugin.cpp scenario.cpp simulator.cpp stages.cpp simulate_command.cpp
+  SOURCES plugin.cpp scenario.cpp simulator.cpp star_simulation.cpp stages.cpp simulate_command.cpp
   LIBRARIES Larmor::physics larmor_plugin_yaml ${GeographicLib_LIBRARIES})
 install(TARGETS simulation LIBRARY DESTINATION ${LARMOR_INSTALL_PLUGIN_DIR})

@@ -7,9 +7,11 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <numbers>
 #include <sstream>
 
 #include "larmor/context.hpp"
+#include "larmor/geo/earth_rotation.hpp"
 #include "larmor/geo/time.hpp"
 #include "larmor/units.hpp"
 #include "yaml_file.hpp"
@@ -127,6 +129,48 @@ class Reader : public plugin_support::YamlFile {
     return terms;
   }
 
+  // A list [low, high] of two numbers with low <= high, each within [min, max].
+  std::pair<double, double> range(const YAML::Node& parent,
+                                  const std::string& key,
+                                  const std::string& path,
+                                  double min,
+                                  double max) const {
+    const YAML::Node node = parent[key];
+    if (!node)
+      fail(parent, fmt::format("missing required '{}{}': expected [low, high]", path, key));
+    if (!node.IsSequence() || node.size() != 2)
+      fail(node, fmt::format("'{}{}' must be a list [low, high] of two numbers", path, key));
+    const double low = scalar_number(node[0], fmt::format("{}{}[0]", path, key));
+    const double high = scalar_number(node[1], fmt::format("{}{}[1]", path, key));
+    if (!(low >= min && high <= max && low <= high))
+      fail(node, fmt::format("'{}{}' = [{}, {}]: expected {} <= low <= high <= {}", path, key, low,
+                             high, min, max));
+    return {low, high};
+  }
+
+  bool boolean(const YAML::Node& parent, const std::string& key, const std::string& path) const {
+    const YAML::Node node = parent[key];
+    if (!node) fail(parent, fmt::format("missing required '{}{}' (true or false)", path, key));
+    bool value = false;
+    if (!node.IsScalar() || !YAML::convert<bool>::decode(node, value))
+      fail(node, fmt::format("'{}{}' must be true or false", path, key));
+    return value;
+  }
+
+  std::uint64_t seed(const YAML::Node& parent,
+                     const std::string& key,
+                     const std::string& path) const {
+    const YAML::Node node = parent[key];
+    if (!node)
+      fail(parent, fmt::format("missing required '{}{}' (a non-negative integer)", path, key));
+    try {
+      return node.as<std::uint64_t>();
+    } catch (const YAML::BadConversion&) {
+      fail(node, fmt::format("'{}{}' must be a non-negative integer, got '{}'", path, key,
+                             node.IsScalar() ? node.Scalar() : "a map or list"));
+    }
+  }
+
   FlightMeta::Station position(const YAML::Node& parent, const std::string& key) const {
     const auto node = map(parent, key, "", {"lat_deg", "lon_deg", "height_m"});
     return {bounded(node, "lat_deg", key + ".", -90, 90),
@@ -135,13 +179,114 @@ class Reader : public plugin_support::YamlFile {
   }
 };
 
+// The star sensor's block (physics.md sec. 5.1). Every key is required, so a scenario states
+// each of the simulated sensor's settings; unknown keys are errors as everywhere.
+StarSensorScenario read_star_sensor(const Reader& r, const YAML::Node& root, const Scenario& s) {
+  const std::string p = "star_sensor.";
+  const auto node = r.map(root, "star_sensor", "",
+                          {"eta_deg", "fov_deg", "slit_width_deg", "slit_tilt_deg", "window_s",
+                           "zero_point_A0", "seed", "pulse_list", "raw_stream"});
+  StarSensorScenario star;
+  star.sensor.optical_axis_angle = r.bounded(node, "eta_deg", p, 0, 180, true) * degree;
+  star.sensor.field_of_view = r.bounded(node, "fov_deg", p, 0, 180, true) * degree;
+  star.sensor.width = r.bounded(node, "slit_width_deg", p, 0, 10, true) * degree;
+  star.sensor.tilt = r.bounded(node, "slit_tilt_deg", p, -45, 45) * degree;
+  const auto [begin, end] = r.range(node, "window_s", p, 0, 1e5);
+  if (!(end > begin))
+    r.fail(node["window_s"], fmt::format("'star_sensor.window_s' = [{}, {}]: expected begin < end "
+                                         "(payload flight times in s)",
+                                         begin, end));
+  if (end + s.margin_s >= 2 * s.apogee_time_s)
+    r.fail(node["window_s"],
+           fmt::format("'star_sensor.window_s' ends at {} s: the trajectory (with margin_s {} s) "
+                       "must end before the payload falls back to the site height at {} s",
+                       end, s.margin_s, 2 * s.apogee_time_s));
+  star.window_begin_s = begin;
+  star.window_end_s = end;
+  star.zero_point = r.bounded(node, "zero_point_A0", p, 0, 1e12, true);
+  star.seed = r.seed(node, "seed", p);
+
+  const std::string lp = p + "pulse_list.";
+  const auto list = r.map(node, "pulse_list", p,
+                          {"limiting_magnitude", "timing_jitter_s", "area_noise_fraction",
+                           "area_noise_floor_V_mag", "false_pulses_per_s", "missed_fraction"});
+  star.limiting_magnitude = r.bounded(list, "limiting_magnitude", lp, -2, 20);
+  star.timing_jitter_s = r.bounded(list, "timing_jitter_s", lp, 0, 1);
+  star.area_noise_fraction = r.bounded(list, "area_noise_fraction", lp, 0, 10);
+  star.area_noise_floor_V_mag = r.bounded(list, "area_noise_floor_V_mag", lp, -2, 40);
+  star.false_pulses_per_s = r.bounded(list, "false_pulses_per_s", lp, 0, 1e4);
+  star.missed_fraction = r.bounded(list, "missed_fraction", lp, 0, 1);
+
+  const std::string rp = p + "raw_stream.";
+  const auto raw =
+      r.map(node, "raw_stream", p,
+            {"write", "sample_rate_Hz", "faintest_V_mag", "white_noise", "background_range",
+             "background_time_scale_s", "spike_rate_per_s", "spike_amplitude_range"});
+  star.raw_stream = r.boolean(raw, "write", rp);
+  star.sample_rate_Hz = r.bounded(raw, "sample_rate_Hz", rp, 0, 1e8, true);
+  star.raw_faintest_V_mag = r.bounded(raw, "faintest_V_mag", rp, -2, 20);
+  star.white_noise = r.bounded(raw, "white_noise", rp, 0, 1e6);
+  std::tie(star.background_low, star.background_high) =
+      r.range(raw, "background_range", rp, -1e6, 1e6);
+  std::tie(star.background_time_scale_min_s, star.background_time_scale_max_s) =
+      r.range(raw, "background_time_scale_s", rp, 1e-3, 1e5);
+  star.spike_rate_per_s = r.bounded(raw, "spike_rate_per_s", rp, 0, 1e6);
+  std::tie(star.spike_amplitude_min, star.spike_amplitude_max) =
+      r.range(raw, "spike_amplitude_range", rp, -1e6, 1e6);
+  if (star.raw_stream && (end - begin) * star.sample_rate_Hz > 4e9)
+    r.fail(raw["sample_rate_Hz"],
+           fmt::format("'{}sample_rate_Hz' = {} Hz over the {} s window is more than 4e9 samples",
+                       rp, star.sample_rate_Hz, end - begin));
+  return star;
+}
+
 }  // namespace
 
+double StarSensorScenario::truth_faintest_V_mag() const {
+  return raw_stream ? std::max(raw_faintest_V_mag, limiting_magnitude) : limiting_magnitude + 0.5;
+}
+
 double Scenario::trajectory_first_s() const {
-  return std::max(0.0, std::floor(data_begin_rx_s - margin_s));
+  double first = data_begin_rx_s;
+  if (star_sensor) first = std::min(first, star_sensor->window_begin_s);
+  return std::max(0.0, std::floor(first - margin_s));
 }
 double Scenario::trajectory_last_s() const {
-  return std::ceil(data_end_rx_s + margin_s);
+  double last = data_end_rx_s;
+  if (star_sensor) last = std::max(last, star_sensor->window_end_s);
+  return std::ceil(last + margin_s);
+}
+
+void apply_overrides(Scenario& s, const ScenarioOverrides& overrides) {
+  if (overrides.seed) {
+    if (*overrides.seed < 0)
+      throw DataError(
+          fmt::format("parameter seed = {}: expected a non-negative integer", *overrides.seed));
+    s.seed = static_cast<std::uint64_t>(*overrides.seed);
+    if (s.star_sensor) s.star_sensor->seed = s.seed;
+  }
+  if (overrides.launch_utc && *overrides.launch_utc != s.launch_utc) {
+    const geo::FlightClock old_clock(s.launch_utc);
+    std::optional<geo::FlightClock> new_clock;
+    try {
+      new_clock.emplace(*overrides.launch_utc);
+    } catch (const std::invalid_argument& error) {
+      throw DataError(
+          fmt::format("parameter launch_utc = '{}': {}", *overrides.launch_utc, error.what()));
+    }
+    // The Earth-fixed x axis in I at t_ref under each clock: C turns by the difference of its
+    // right ascensions.
+    const double t = s.attitude.t_ref_s;
+    const auto ra_of_greenwich = [&](const geo::FlightClock& clock) {
+      const geo::EarthRotation earth(clock, t, t + 1);
+      const Eigen::Vector3d x = earth.ecef_to_inertial(t) * Eigen::Vector3d::UnitX();
+      return std::atan2(x.y(), x.x());
+    };
+    const double turn = ra_of_greenwich(*new_clock) - ra_of_greenwich(old_clock);
+    s.attitude.coning_center_ra_ref =
+        std::remainder(s.attitude.coning_center_ra_ref + turn, 2 * std::numbers::pi);
+    s.launch_utc = *overrides.launch_utc;
+  }
 }
 
 Scenario read_scenario(const std::filesystem::path& file) {
@@ -172,7 +317,7 @@ Scenario read_scenario(const std::filesystem::path& file) {
            "(pipelines/simulate-1978.yaml)");
   r.check_keys(root, "",
                {"name", "launch_utc", "site", "station", "trajectory", "attitude", "magnetometer",
-                "telemetry", "seed", "numerics"});
+                "telemetry", "seed", "star_sensor", "numerics"});
 
   s.name = r.text(root, "name");
   s.launch_utc = r.text(root, "launch_utc");
@@ -273,14 +418,8 @@ Scenario read_scenario(const std::filesystem::path& file) {
     }
   }
 
-  const auto seed = root["seed"];
-  if (!seed) r.fail(root, "missing required 'seed' (a non-negative integer)");
-  try {
-    s.seed = seed.as<std::uint64_t>();
-  } catch (const YAML::BadConversion&) {
-    r.fail(seed, fmt::format("'seed' must be a non-negative integer, got '{}'",
-                             seed.IsScalar() ? seed.Scalar() : "a map or list"));
-  }
+  s.seed = r.seed(root, "seed", "");
+  if (root["star_sensor"]) s.star_sensor = read_star_sensor(r, root, s);
 
   if (const auto num =
           r.map(root, "numerics", "", {"field_step_s", "search_steps_per_spin"}, false)) {

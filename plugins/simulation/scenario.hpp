@@ -15,8 +15,40 @@
 #include "larmor/flight/flight.hpp"
 #include "larmor/geo/geodesy.hpp"
 #include "larmor/physics/attitude.hpp"
+#include "larmor/physics/star_sensor.hpp"
 
 namespace larmor::simulation {
+
+// The simulated slit star sensor (physics.md sec. 5.1; every default there is a key of the
+// scenario's `star_sensor:` block, documented in pipelines/scenarios/poker-flat-1978.yaml).
+struct StarSensorScenario {
+  physics::SlitSensor sensor;                   // eta, fov, slit width, tilt (rad)
+  double window_begin_s = 0, window_end_s = 0;  // payload flight time
+  double zero_point = 0;                        // A0: the area of a V = 0 star, detector*s
+  std::uint64_t seed = 0;
+
+  // The ground station's pulse list (star_pulses.csv, receiver time).
+  double limiting_magnitude = 0;
+  double timing_jitter_s = 0;         // sigma of the listed receiver time
+  double area_noise_fraction = 0;     // relative sigma of the listed area
+  double area_noise_floor_V_mag = 0;  // absolute sigma: A0 10^(-0.4 m)
+  double false_pulses_per_s = 0;
+  double missed_fraction = 0;
+
+  // The raw detector stream (star_detector.f32, payload time).
+  bool raw_stream = false;
+  double sample_rate_Hz = 0;
+  double raw_faintest_V_mag = 0;  // catalogue stars put into the stream
+  double white_noise = 0;         // sigma per sample, detector units
+  double background_low = 0, background_high = 0;
+  double background_time_scale_min_s = 0, background_time_scale_max_s = 0;
+  double spike_rate_per_s = 0;
+  double spike_amplitude_min = 0, spike_amplitude_max = 0;
+
+  // truth_stars.csv lists every transit to this magnitude (sec. 5.1): the raw stream's stars
+  // when it is written (and at least the pulse list's), else limiting_magnitude + 0.5.
+  [[nodiscard]] double truth_faintest_V_mag() const;
+};
 
 struct Scenario {
   std::filesystem::path file;
@@ -52,6 +84,8 @@ struct Scenario {
   std::vector<Dropout> dropouts;
 
   std::uint64_t seed = 0;
+  std::optional<StarSensorScenario> star_sensor;  // no `star_sensor:` block: no star data
+
   // Numerics: the field model is evaluated on a grid of this step and interpolated (cubic
   // Lagrange) in between; 0 evaluates it at every sample (slow, for checking the grid).
   double field_step_s = 0.02;
@@ -60,6 +94,17 @@ struct Scenario {
   [[nodiscard]] double trajectory_first_s() const;
   [[nodiscard]] double trajectory_last_s() const;
 };
+
+// Stage parameters that override a scenario (a Monte Carlo run of many flights of one
+// scenario). `seed` replaces both `seed` and `star_sensor.seed`. `launch_utc` moves the launch:
+// the attitude keeps its orientation relative to the Earth (the RA of C turns with the Earth by
+// the change of the Earth's orientation at t_ref_s), so the magnetometer sees the same geometry
+// (and the scenario's f_ref_Hz stays valid) while the star sensor sees another sky.
+struct ScenarioOverrides {
+  std::optional<std::int64_t> seed;
+  std::optional<std::string> launch_utc;
+};
+void apply_overrides(Scenario& scenario, const ScenarioOverrides& overrides);
 
 // Reads and checks a scenario file. Every problem is a DataError with file:line:column and
 // what was expected (unknown keys, missing keys, wrong types, contradictions).

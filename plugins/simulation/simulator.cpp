@@ -100,7 +100,17 @@ std::shared_ptr<FlightMeta> make_meta(const Scenario& s, std::optional<double> f
   meta->station = s.station;
   meta->magnetometer = s.magnetometer;
   meta->magnetometer->f_ref_Hz = f_ref_Hz;
+  if (s.star_sensor) {
+    const auto& star = *s.star_sensor;
+    meta->star_sensor = FlightMeta::StarSensor{.eta_deg = star.sensor.optical_axis_angle / degree,
+                                               .fov_deg = star.sensor.field_of_view / degree,
+                                               .slit_width_deg = star.sensor.width / degree,
+                                               .sample_rate_Hz = star.sample_rate_Hz,
+                                               .t0_s = star.window_begin_s,
+                                               .limiting_magnitude = star.limiting_magnitude};
+  }
   meta->metadata["scenario"] = s.file.string();
+  meta->metadata["seed"] = std::to_string(s.seed);
   return meta;
 }
 
@@ -220,17 +230,28 @@ double seconds_since(std::chrono::steady_clock::time_point start) {
 
 }  // namespace
 
-SimulatedFlight simulate(const Scenario& s, const FieldModel& model, StageContext& context) {
+SimulatedFlight simulate(const Scenario& s,
+                         const FieldModel& model,
+                         StageContext& context,
+                         const StarCatalogue* catalogue,
+                         unsigned threads) {
   const TrajectoryModel track(s);
-  return simulate(s, track, make_trajectory(s, track), model, context);
+  return simulate(s, track, make_trajectory(s, track), model, context, catalogue, threads);
 }
 
 SimulatedFlight simulate(const Scenario& s,
                          const TrajectoryModel& track,
                          std::shared_ptr<Trajectory> trajectory,
                          const FieldModel& model,
-                         StageContext& context) {
+                         StageContext& context,
+                         const StarCatalogue* catalogue,
+                         unsigned threads) {
   const auto start = std::chrono::steady_clock::now();
+  if (s.star_sensor && catalogue == nullptr)
+    throw DataError(fmt::format(
+        "{}: the scenario has a star_sensor block, but no star catalogue is connected: connect "
+        "a starsensor.catalogue stage's catalogue to simulation.flight's input 'catalogue'",
+        s.file.string()));
   auto meta = make_meta(s, std::nullopt);  // f_ref_Hz once it is known
   const geo::FlightClock clock = meta->clock();
   const auto& attitude = s.attitude;
@@ -449,6 +470,10 @@ SimulatedFlight simulate(const Scenario& s,
   spins->metadata["source"] = s.file.string();
   out.spins = spins;
 
+  // The star sensor, in the same light-time model as the counts.
+  out.stars = s.star_sensor ? simulate_stars(s, *catalogue, light_time_s, threads, context)
+                            : no_star_data();
+
   // truth_params.yaml: what the run used, then the scenario verbatim.
   std::string dropped_text;
   for (std::size_t i = 0; i < dropped_spins.size(); ++i)
@@ -463,6 +488,8 @@ SimulatedFlight simulate(const Scenario& s,
       "# Simulator truth (formats.md): the parameters of simulation.flight's run.\n"
       "scenario_file: {}\n"
       "seed: {}\n"
+      "launch_utc: {}  # the scenario's unless a stage parameter moved it\n"
+      "RA_C_ref_deg: {}  # RA of C at t_ref_s (it turns with the Earth when the launch moves)\n"
       "larmor_phase_cycles: {}\n"
       "reference_phase_cycles: {}\n"
       "field_model:\n  name: \"{}\"\n  source: \"{}\"\n"
@@ -473,11 +500,13 @@ SimulatedFlight simulate(const Scenario& s,
       "dropped_spins: [{}]\n"
       "numerics:\n  field_step_s: {}\n  field_interpolation_max_error_nT: {:.3e}\n"
       "  search_step_s: {}\n"
+      "{}"
       "scenario: |\n{}",
-      s.file.string(), s.seed, settings.larmor_phase_cycles, settings.reference_phase_cycles,
-      yaml_quoted(model.info().name), yaml_quoted(model.info().source), f_ref, highest_min,
-      lowest_max, out.spins_counted, windows_text, dropped_text, s.field_step_s,
-      out.field_interpolation_error_nT, settings.search_step_s, scenario_block);
+      s.file.string(), s.seed, s.launch_utc, s.attitude.coning_center_ra_ref / degree,
+      settings.larmor_phase_cycles, settings.reference_phase_cycles, yaml_quoted(model.info().name),
+      yaml_quoted(model.info().source), f_ref, highest_min, lowest_max, out.spins_counted,
+      windows_text, dropped_text, s.field_step_s, out.field_interpolation_error_nT,
+      settings.search_step_s, out.stars.truth_params_yaml, scenario_block);
 
   // A count is one Larmor cycle in a half spin: the field error's worth is K dB T/2.
   const double error_cycles = K * out.field_interpolation_error_nT * 0.5 * shortest_period_s;
@@ -545,6 +574,7 @@ void write_flight_folder(const SimulatedFlight& flight, const fs::path& target) 
     write_csv(building / "magnetometer_spins.csv", *flight.spins, header);
     write_csv(building / "truth_spins.csv", *flight.truth, header);
     write_file_atomically(building / "truth_params.yaml", flight.truth_params_yaml);
+    if (flight.stars.simulated) write_star_files(flight.stars, building, header);
     if (fs::exists(folder)) fs::rename(folder, previous);
     fs::rename(building, folder);
     fs::remove_all(previous);

@@ -13,6 +13,7 @@
 #include "larmor/flight/flight.hpp"
 #include "larmor/geo/fieldmodel.hpp"
 #include "scenario.hpp"
+#include "star_simulation.hpp"
 
 namespace larmor::simulation {
 
@@ -48,6 +49,7 @@ struct SimulatedFlight {
   double f_ref_low_Hz = 0, f_ref_high_Hz = 0;  // the allowed range (exclusive)
   double field_interpolation_error_nT = 0;     // max at every grid interval's midpoint
   std::size_t spins_counted = 0, spins_dropped = 0;
+  StarSimulation stars;  // empty products when the scenario has no star sensor
 };
 
 // The flight metadata of a scenario (f_ref_Hz when known) and its trajectory rows, sampled
@@ -58,18 +60,26 @@ std::shared_ptr<Trajectory> make_trajectory(const Scenario& scenario);
 
 // Runs the whole forward model with `field` (nT, any FieldModel: main field plus sheets) along
 // `model`, the scenario's trajectory model, whose rows are `trajectory` (make_trajectory): the
-// trajectory is built once and handed on as the flight's.
+// trajectory is built once and handed on as the flight's. A scenario with a star sensor needs
+// `catalogue` (else a DataError); its simulation uses `threads` threads.
 SimulatedFlight simulate(const Scenario& scenario,
                          const TrajectoryModel& model,
                          std::shared_ptr<Trajectory> trajectory,
                          const FieldModel& field,
-                         StageContext& context);
+                         StageContext& context,
+                         const StarCatalogue* catalogue = nullptr,
+                         unsigned threads = 2);
 // The same, building the scenario's trajectory model and rows.
-SimulatedFlight simulate(const Scenario& scenario, const FieldModel& field, StageContext& context);
+SimulatedFlight simulate(const Scenario& scenario,
+                         const FieldModel& field,
+                         StageContext& context,
+                         const StarCatalogue* catalogue = nullptr,
+                         unsigned threads = 2);
 
 // Writes flight.yaml, trajectory.csv, magnetometer_spins.csv, truth_spins.csv and
-// truth_params.yaml into `folder`: each file through a temporary name, the whole folder built
-// beside it and renamed into place, so `folder` is complete or absent (an earlier flight
+// truth_params.yaml, and with a star sensor star_pulses.csv, truth_stars.csv and (with a raw
+// stream) star_detector.f32, into `folder`: each file through a temporary name, the whole folder
+// built beside it and renamed into place, so `folder` is complete or absent (an earlier flight
 // folder there is replaced; any other existing content is refused).
 void write_flight_folder(const SimulatedFlight& flight, const std::filesystem::path& folder);
 

@@ -16,6 +16,7 @@
 
 #include "larmor/flight/flight.hpp"
 #include "larmor/flight/quantities.hpp"
+#include "larmor/flight/stars.hpp"
 #include "larmor/flight/truth.hpp"
 #include "larmor/geo/fieldmodel.hpp"
 #include "larmor/sdk.hpp"
@@ -26,9 +27,30 @@ namespace larmor::simulation {
 
 namespace {
 
-Scenario load(const Param<Path>& scenario, StageContext& context) {
+// The parameters that override a scenario, shared by simulation.trajectory and
+// simulation.flight: a pipeline that sets one sets it on both (simulation.flight checks that
+// the flight it is given has the same launch and seed).
+struct OverrideParams : ParamGroup {
+  using ParamGroup::ParamGroup;
+  Param<std::int64_t> seed{owner(),
+                           {.name = "seed",
+                            .doc = "replaces the scenario's seed and star_sensor.seed (a Monte "
+                                   "Carlo run of one scenario)",
+                            .optional = true,
+                            .min = 0}};
+  Param<std::string> launch_utc{
+      owner(),
+      {.name = "launch_utc",
+       .doc = "replaces the scenario's launch (ISO 8601 UTC); the attitude keeps its "
+              "orientation relative to the Earth (RA of C turns with it), so the magnetometer "
+              "sees the same geometry and the star sensor another sky",
+       .optional = true}};
+};
+
+Scenario load(const Param<Path>& scenario, const OverrideParams& overrides, StageContext& context) {
   auto s = read_scenario(scenario().value);
   context.record_input_file(scenario().value);
+  apply_overrides(s, {.seed = overrides.seed.get(), .launch_utc = overrides.launch_utc.get()});
   return s;
 }
 
@@ -57,9 +79,10 @@ class SimulatedTrajectory final : public Stage {
   Output<Trajectory> trajectory{this, "trajectory",
                                 "t_s, lat_deg, lon_deg, height_m at the scenario's row interval"};
   Param<Path> scenario{this, {.name = "scenario", .doc = "scenario YAML file"}};
+  OverrideParams overrides{this};
 
   void run(StageContext& context) override {
-    const auto s = load(scenario, context);
+    const auto s = load(scenario, overrides, context);
     auto track = make_trajectory(s);
     context.info("scenario '{}': trajectory {}-{} s, {} rows", s.name, track->first_time_s(),
                  track->last_time_s(), track->rows());
@@ -77,12 +100,24 @@ class SimulatedFlightStage final : public Stage {
       this, "trajectory", "simulation.trajectory's trajectory of the same scenario (checked)"};
   OptionalInput<FlightMeta> flight_in{
       this, "flight", "simulation.trajectory's flight metadata of the same scenario (checked)"};
+  OptionalInput<StarCatalogue> catalogue{
+      this, "catalogue",
+      "the stars to simulate (starsensor.catalogue; needed when the scenario has a "
+      "star_sensor block)"};
   Output<FlightMeta> meta{this, "meta", "flight.yaml of the simulated flight (with f_ref_Hz)"};
   Output<Trajectory> trajectory{this, "trajectory", "trajectory.csv of the simulated flight"};
   Output<SpinCounts> spins{this, "spins",
                            "magnetometer_spins.csv as telemetry.flight_folder reads it: spin, "
                            "t1_rx_s, R1, R2, C1, C2"};
   Output<TruthSpins> truth_spins{this, "truth_spins", "truth per spin (formats.md)"};
+  Output<StarPulses> star_pulses{
+      this, "star_pulses",
+      "star_pulses.csv: t_rx_s, amplitude of every transit to the limiting magnitude, with the "
+      "ground station's noise (no rows without a star sensor)"};
+  Output<DetectorStream> detector{
+      this, "detector", "the raw star-sensor stream (star_detector.f32), empty without one"};
+  Output<TruthStars> truth_stars{this, "truth_stars",
+                                 "truth per simulated transit (truth_stars.csv of formats.md)"};
   Output<Quantities> quantities{this, "quantities",
                                 "the scenario's true quantities (source truth): omega_c, "
                                 "omega_theta, rho_0, rho_rate, theta_c_0, theta_c_rate, and RA_C, "
@@ -95,6 +130,14 @@ class SimulatedFlightStage final : public Stage {
        .doc = "also write the flight folder (formats.md) with truth_spins.csv and "
               "truth_params.yaml here; complete or absent, never half-written",
        .optional = true}};
+  OverrideParams overrides{this};
+  Param<std::int64_t> threads{this,
+                              {.name = "threads",
+                               .doc = "threads of the star simulation (the results do not depend "
+                                      "on it)",
+                               .default_value = 2,
+                               .min = 1,
+                               .max = 64}};
   Param<std::string> truth_times{
       this,
       {.name = "truth_times_s",
@@ -105,7 +148,7 @@ class SimulatedFlightStage final : public Stage {
 
   void run(StageContext& context) override {
     const auto start = std::chrono::steady_clock::now();
-    const auto s = load(scenario, context);
+    const auto s = load(scenario, overrides, context);
     const auto times = times_of(truth_times);
     const TrajectoryModel track(s);
     auto expected = make_trajectory(s, track);
@@ -115,10 +158,20 @@ class SimulatedFlightStage final : public Stage {
         (given_flight->launch_utc != s.launch_utc || given_flight->name != s.name))
       throw DataError(fmt::format(
           "input 'flight' is flight '{}' launched {}, but scenario {} is '{}' launched {}: "
-          "expected simulation.trajectory's meta of the same scenario",
+          "expected simulation.trajectory's meta of the same scenario (with the same "
+          "launch_utc parameter)",
           given_flight->name, given_flight->launch_utc, s.file.string(), s.name, s.launch_utc));
+    if (given_flight != nullptr) {
+      const auto seed = given_flight->metadata.find("seed");
+      if (seed != given_flight->metadata.end() && seed->second != std::to_string(s.seed))
+        throw DataError(fmt::format(
+            "input 'flight' was made with seed {}, but this stage simulates seed {}: set the "
+            "same seed parameter on simulation.trajectory and simulation.flight",
+            seed->second, s.seed));
+    }
 
-    auto result = simulate(s, track, std::move(expected), field.get(), context);
+    auto result = simulate(s, track, std::move(expected), field.get(), context, catalogue.get(),
+                           static_cast<unsigned>(threads()));
     if (output_folder.get()) {
       const auto folder = output_folder().value;
       result.spins->metadata["source"] = (folder / "magnetometer_spins.csv").string();
@@ -133,6 +186,9 @@ class SimulatedFlightStage final : public Stage {
     spins.put(result.spins);
     quantities.put(truth_quantities(*result.truth, times));
     truth_spins.put(result.truth);
+    star_pulses.put(result.stars.pulses);
+    detector.put(result.stars.detector);
+    truth_stars.put(result.stars.truth);
   }
 
  private:

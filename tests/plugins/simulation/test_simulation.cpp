@@ -55,11 +55,28 @@ std::string read_text(const fs::path& file) {
   return s.str();
 }
 
-// A copy of a scenario with text substitutions, for the short and the broken scenarios.
+// The scenario text without its `star_sensor:` block (the block and its indented lines).
+std::string without_star_sensor(const std::string& text) {
+  std::istringstream lines(text);
+  std::string out;
+  bool inside = false;
+  for (std::string line; std::getline(lines, line);) {
+    if (line.rfind("star_sensor:", 0) == 0)
+      inside = true;
+    else if (inside && !line.empty() && line[0] != ' ' && line[0] != '#')
+      inside = false;
+    if (!inside) out += line + "\n";
+  }
+  return out;
+}
+
+// A copy of a scenario with text substitutions, for the short and the broken scenarios. The
+// magnetometer's tests leave the star sensor out (its tests are in test_star_simulation.cpp),
+// so each test process simulates no transit.
 fs::path edited_scenario(const fs::path& source,
                          const std::string& name,
                          const std::vector<std::pair<std::string, std::string>>& edits) {
-  std::string text = read_text(source);
+  std::string text = without_star_sensor(read_text(source));
   for (const auto& [from, to] : edits) {
     const auto at = text.find(from);
     if (at == std::string::npos) throw std::logic_error("edit not found: " + from);
@@ -125,9 +142,11 @@ Flight simulate(const fs::path& scenario,
   return f;
 }
 
-// The whole 1978 flight, once per test binary.
+// The whole 1978 flight (its magnetometer: the scenario without the star sensor), once per
+// test process.
 const Flight& flight_1978() {
-  static const Flight flight = simulate(k1978, true, "poker-flat-1978");
+  static const Flight flight =
+      simulate(edited_scenario(k1978, "poker-flat-1978-magnetometer", {}), true, "poker-flat-1978");
   return flight;
 }
 
