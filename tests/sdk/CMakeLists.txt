@@ -6,7 +6,8 @@ add_executable(test_physics
   test_inversion.cpp
   test_rlcd.cpp
   test_round_trip.cpp
-  test_polynomial.cpp)
+  test_polynomial.cpp
+  test_star_sensor.cpp)
 target_link_libraries(test_physics PRIVATE larmor_physics GTest::gtest_main)
 target_compile_definitions(test_physics PRIVATE
   LARMOR_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")

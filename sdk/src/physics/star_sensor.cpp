@@ -308,17 +308,25 @@ std::vector<SlitTransit> slit_transits(const ConingAttitude& attitude,
       curvature = std::max(3 * estimate, 1e-3);
     }
     if (crossing >= t_begin) {
-      // The state at the crossing, to first order from the last evaluation.
+      // The state at the crossing from the last evaluation (dt ~ 1e-5 s), to second order in
+      // the spin: with b' = R q' + w J b (J b = (b_y, -b_x, 0), R = Rz(-SRA), w = omega_s),
+      // b'' = 2 w J b' + w^2 (b_x, b_y, 0) + R q'' + w' J b, the last two negligible here
+      // (coning: q'' ~ omega_c^2, under 1e-9 rad over dt).
       const double dt = crossing - solution.t_evaluated;
+      const auto& state = solution.state;
+      const double w = state.spin_rate;
+      const Eigen::Vector3d turn =
+          2 * w * Eigen::Vector3d(state.body_rate.y(), -state.body_rate.x(), 0.0) +
+          w * w * Eigen::Vector3d(state.body.x(), state.body.y(), 0.0);
       const Eigen::Vector3d body =
-          (solution.state.body + dt * solution.state.body_rate).normalized();
+          (state.body + dt * state.body_rate + 0.5 * dt * dt * turn).normalized();
       const double on_axis = axis.dot(body), along_axis = along.dot(body);
       if (on_axis > 0 && std::abs(std::atan2(along_axis, on_axis)) <= half_fov) {
         SlitTransit transit;
         transit.t_s = crossing;
         transit.polar = std::acos(std::clamp(body.z(), -1.0, 1.0));
         transit.along = std::atan2(along_axis, on_axis);
-        transit.cross_rate = std::abs(normal.dot(solution.state.body_rate));
+        transit.cross_rate = std::abs(normal.dot(state.body_rate + dt * turn));
         transit.width_s = sensor.width / transit.cross_rate;
         found.push_back(transit);
       }
