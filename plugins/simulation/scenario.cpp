@@ -187,9 +187,12 @@ StarSensorScenario read_star_sensor(const Reader& r, const YAML::Node& root, con
                           {"eta_deg", "fov_deg", "slit_width_deg", "slit_tilt_deg", "window_s",
                            "zero_point_A0", "seed", "pulse_list", "raw_stream"});
   StarSensorScenario star;
-  star.sensor.optical_axis_angle = r.bounded(node, "eta_deg", p, 0, 180, true) * degree;
-  star.sensor.field_of_view = r.bounded(node, "fov_deg", p, 0, 180, true) * degree;
-  star.sensor.width = r.bounded(node, "slit_width_deg", p, 0, 10, true) * degree;
+  star.eta_deg = r.bounded(node, "eta_deg", p, 0, 180, true);
+  star.fov_deg = r.bounded(node, "fov_deg", p, 0, 180, true);
+  star.slit_width_deg = r.bounded(node, "slit_width_deg", p, 0, 10, true);
+  star.sensor.optical_axis_angle = star.eta_deg * degree;
+  star.sensor.field_of_view = star.fov_deg * degree;
+  star.sensor.width = star.slit_width_deg * degree;
   star.sensor.tilt = r.bounded(node, "slit_tilt_deg", p, -45, 45) * degree;
   const auto [begin, end] = r.range(node, "window_s", p, 0, 1e5);
   if (!(end > begin))

@@ -22,9 +22,10 @@ namespace larmor::simulation {
 // The simulated slit star sensor (physics.md sec. 5.1; every default there is a key of the
 // scenario's `star_sensor:` block, documented in pipelines/scenarios/poker-flat-1978.yaml).
 struct StarSensorScenario {
-  physics::SlitSensor sensor;                   // eta, fov, slit width, tilt (rad)
-  double window_begin_s = 0, window_end_s = 0;  // payload flight time
-  double zero_point = 0;                        // A0: the area of a V = 0 star, detector*s
+  physics::SlitSensor sensor;                           // eta, fov, slit width, tilt (rad)
+  double eta_deg = 0, fov_deg = 0, slit_width_deg = 0;  // as written, for flight.yaml
+  double window_begin_s = 0, window_end_s = 0;          // payload flight time
+  double zero_point = 0;                                // A0: the area of a V = 0 star, detector*s
   std::uint64_t seed = 0;
 
   // The ground station's pulse list (star_pulses.csv, receiver time).

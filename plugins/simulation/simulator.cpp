@@ -102,9 +102,9 @@ std::shared_ptr<FlightMeta> make_meta(const Scenario& s, std::optional<double> f
   meta->magnetometer->f_ref_Hz = f_ref_Hz;
   if (s.star_sensor) {
     const auto& star = *s.star_sensor;
-    meta->star_sensor = FlightMeta::StarSensor{.eta_deg = star.sensor.optical_axis_angle / degree,
-                                               .fov_deg = star.sensor.field_of_view / degree,
-                                               .slit_width_deg = star.sensor.width / degree,
+    meta->star_sensor = FlightMeta::StarSensor{.eta_deg = star.eta_deg,
+                                               .fov_deg = star.fov_deg,
+                                               .slit_width_deg = star.slit_width_deg,
                                                .sample_rate_Hz = star.sample_rate_Hz,
                                                .t0_s = star.window_begin_s,
                                                .limiting_magnitude = star.limiting_magnitude};
