@@ -251,12 +251,12 @@ double StarSensorScenario::truth_faintest_V_mag() const {
 
 double Scenario::trajectory_first_s() const {
   double first = data_begin_rx_s;
-  if (star_sensor) first = std::min(first, star_sensor->window_begin_s);
+  if (star_window_s) first = std::min(first, star_window_s->first);
   return std::max(0.0, std::floor(first - margin_s));
 }
 double Scenario::trajectory_last_s() const {
   double last = data_end_rx_s;
-  if (star_sensor) last = std::max(last, star_sensor->window_end_s);
+  if (star_window_s) last = std::max(last, star_window_s->second);
   return std::ceil(last + margin_s);
 }
 
@@ -422,7 +422,10 @@ Scenario read_scenario(const std::filesystem::path& file) {
   }
 
   s.seed = r.seed(root, "seed", "");
-  if (root["star_sensor"]) s.star_sensor = read_star_sensor(r, root, s);
+  if (root["star_sensor"]) {
+    s.star_sensor = read_star_sensor(r, root, s);
+    s.star_window_s = {s.star_sensor->window_begin_s, s.star_sensor->window_end_s};
+  }
 
   if (const auto num =
           r.map(root, "numerics", "", {"field_step_s", "search_steps_per_spin"}, false)) {

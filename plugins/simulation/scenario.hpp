@@ -86,6 +86,9 @@ struct Scenario {
 
   std::uint64_t seed = 0;
   std::optional<StarSensorScenario> star_sensor;  // no `star_sensor:` block: no star data
+  // star_sensor.window_s, which the trajectory rows cover too (kept when a stage leaves the
+  // star sensor out, so its trajectory stays the scenario's).
+  std::optional<std::pair<double, double>> star_window_s;
 
   // Numerics: the field model is evaluated on a grid of this step and interpolated (cubic
   // Lagrange) in between; 0 evaluates it at every sample (slow, for checking the grid).

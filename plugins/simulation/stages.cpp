@@ -131,6 +131,12 @@ class SimulatedFlightStage final : public Stage {
               "truth_params.yaml here; complete or absent, never half-written",
        .optional = true}};
   OverrideParams overrides{this};
+  Param<bool> star_sensor{
+      this,
+      {.name = "star_sensor",
+       .doc = "simulate the scenario's star sensor; false leaves it out (empty star products, "
+              "no catalogue needed), for magnetometer-only runs and benchmarks",
+       .default_value = true}};
   Param<std::int64_t> threads{this,
                               {.name = "threads",
                                .doc = "threads of the star simulation (the results do not depend "
@@ -148,7 +154,8 @@ class SimulatedFlightStage final : public Stage {
 
   void run(StageContext& context) override {
     const auto start = std::chrono::steady_clock::now();
-    const auto s = load(scenario, overrides, context);
+    auto s = load(scenario, overrides, context);
+    if (!star_sensor()) s.star_sensor.reset();
     const auto times = times_of(truth_times);
     const TrajectoryModel track(s);
     auto expected = make_trajectory(s, track);

@@ -62,31 +62,56 @@ class Random {
   // Uniform in [0, 1).
   double uniform() { return static_cast<double>(bits() >> 11) * 0x1.0p-53; }
   double uniform(double low, double high) { return low + (high - low) * uniform(); }
-  // Standard normal (Marsaglia's polar method; the second value of each pair is kept).
-  double gaussian() {
-    if (has_spare_) {
-      has_spare_ = false;
-      return spare_;
-    }
-    double u = 0, v = 0, s = 0;
-    do {
-      u = 2 * uniform() - 1;
-      v = 2 * uniform() - 1;
-      s = u * u + v * v;
-    } while (s >= 1 || s == 0);
-    const double factor = std::sqrt(-2 * std::log(s) / s);
-    spare_ = v * factor;
-    has_spare_ = true;
-    return u * factor;
-  }
+  // Standard normal by the ziggurat method (Marsaglia and Tsang 2000, 256 layers): exact,
+  // and about four times faster than the polar method, which matters for 22.5 M samples.
+  double gaussian();
   // Waiting time of a Poisson process of `rate` per unit time.
   double exponential(double rate) { return -std::log1p(-uniform()) / rate; }
 
  private:
   std::uint64_t state_;
-  double spare_ = 0;
-  bool has_spare_ = false;
 };
+
+// The ziggurat's layers: x[0] = v / f(r) (the base layer with the tail), x[1] = r, then
+// x[i+1] = f^-1(f(x[i]) + v / x[i]) down to x[256] = 0, for f(x) = exp(-x^2 / 2); every
+// layer has the area v.
+struct Ziggurat {
+  static constexpr int layers = 256;
+  static constexpr double r = 3.6541528853610088, v = 4.92867323399e-3;
+  double x[layers + 1], f[layers + 1];
+  Ziggurat() {
+    x[0] = v / std::exp(-0.5 * r * r);
+    x[1] = r;
+    for (int i = 1; i < layers - 1; ++i)
+      x[i + 1] = std::sqrt(-2 * std::log(v / x[i] + std::exp(-0.5 * x[i] * x[i])));
+    x[layers] = 0;
+    for (int i = 0; i <= layers; ++i) f[i] = std::exp(-0.5 * x[i] * x[i]);
+  }
+};
+const Ziggurat ziggurat;
+
+double Random::gaussian() {
+  for (;;) {
+    const std::uint64_t b = bits();
+    const auto i = static_cast<int>(b & 0xff);
+    const double u = static_cast<double>(b >> 11) * 0x1.0p-53;  // [0, 1)
+    const double sign = (b & 0x100) ? -1.0 : 1.0;
+    const double x = u * ziggurat.x[i];
+    if (x < ziggurat.x[i + 1]) return sign * x;  // inside the layer's part under the curve
+    if (i == 0) {
+      // The tail beyond r (Marsaglia 1964).
+      double a = 0, c = 0;
+      do {
+        a = -std::log1p(-uniform()) / Ziggurat::r;
+        c = -std::log1p(-uniform());
+      } while (2 * c < a * a);
+      return sign * (Ziggurat::r + a);
+    }
+    // The wedge between the curve and the layer's rectangle.
+    if (ziggurat.f[i] + uniform() * (ziggurat.f[i + 1] - ziggurat.f[i]) < std::exp(-0.5 * x * x))
+      return sign * x;
+  }
+}
 
 // --- Helpers -------------------------------------------------------------------------------
 
@@ -171,6 +196,7 @@ struct Star {
   std::size_t row;  // catalogue row
   double V_mag;
   Eigen::Vector3d direction;
+  double area;  // A0 10^(-0.4 V)
 };
 
 // Every transit of every star, in (time, star) order. Stars are handed to the threads in
@@ -206,7 +232,7 @@ std::vector<Transit> all_transits(const std::vector<Star>& stars,
       }
   });
 
-  constexpr double bin_s = 0.05;
+  constexpr double bin_s = 0.005;  // ~20 transits a bin in 1978
   const auto bins = static_cast<std::size_t>(std::ceil((t_end - t_begin) / bin_s)) + 1;
   const auto bin_of = [&](double t) {
     return std::min(bins - 1, static_cast<std::size_t>(std::max(0.0, (t - t_begin) / bin_s)));
@@ -368,7 +394,8 @@ StarSimulation simulate_stars(const Scenario& scenario,
   std::vector<Star> stars;
   for (std::size_t i = 0; i < catalogue.rows(); ++i) {
     if (V[i] <= truth_limit)
-      stars.push_back({i, V[i], geo::unit_vector({ra[i] * degree, de[i] * degree})});
+      stars.push_back({i, V[i], geo::unit_vector({ra[i] * degree, de[i] * degree}),
+                       physics::pulse_area(sensor.zero_point, V[i])});
   }
   if (const auto limit = catalogue.metadata.find("faintest_V_mag");
       limit != catalogue.metadata.end() && std::stod(limit->second) < truth_limit)
@@ -423,7 +450,7 @@ StarSimulation simulate_stars(const Scenario& scenario,
       mag[k] = V[row];
       ra_deg[k] = ra[row];
       de_deg[k] = de[row];
-      amplitude_true[k] = physics::pulse_area(sensor.zero_point, V[row]);
+      amplitude_true[k] = stars[transit.star].area;
     }
   });
 

@@ -27,3 +27,11 @@ target_compile_definitions(bench_spin_phase PRIVATE LARMOR_SOURCE_DIR="${PROJECT
 target_link_libraries(bench_spin_phase PRIVATE
   larmor_test_support benchmark::benchmark benchmark::benchmark_main)
 add_dependencies(bench_spin_phase simulation fieldmodels magnetometer)
+
+# The star simulation: slit transits of the 1978 sky (old search against new, same process)
+# and simulation.flight with its star sensor on 1 and 2 threads
+add_executable(bench_star_simulation bench_star_simulation.cpp)
+target_compile_definitions(bench_star_simulation PRIVATE LARMOR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_link_libraries(bench_star_simulation PRIVATE
+  larmor_test_support benchmark::benchmark benchmark::benchmark_main)
+add_dependencies(bench_star_simulation simulation fieldmodels starsensor)

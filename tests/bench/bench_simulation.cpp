@@ -64,7 +64,8 @@ void run(benchmark::State& state, const fs::path& scenario, bool sheets) {
   }
   std::int64_t spins = 0;
   for (auto _ : state) {
-    const auto out = harness::run_stage("simulation.flight", {{"scenario", scenario.string()}},
+    const auto out = harness::run_stage("simulation.flight",
+                                        {{"scenario", scenario.string()}, {"star_sensor", "false"}},
                                         {{"field", field}}, context);
     spins += static_cast<std::int64_t>(harness::product<SpinCounts>(out, "spins").rows());
   }

@@ -44,7 +44,8 @@ const Reduced& reduced() {
     harness::RecordingContext context;
     Reduced out;
     out.model = harness::run_stage("fieldmodels.igrf", {}, {}, context).at("model");
-    out.flight = harness::run_stage("simulation.flight", {{"scenario", file.string()}},
+    out.flight = harness::run_stage("simulation.flight",
+                                    {{"scenario", file.string()}, {"star_sensor", "false"}},
                                     {{"field", out.model}}, context);
     fs::remove(file);
     const auto meta = out.flight.at("meta"), track = out.flight.at("trajectory");

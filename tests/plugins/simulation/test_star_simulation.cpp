@@ -354,6 +354,14 @@ TEST(StarSimulation, StreamNoiseLevelAndSpikeRateAreTheScenarios) {
   }
   EXPECT_NEAR(mean(noise), 0.1, 3e-4);
   EXPECT_NEAR(standard_deviation(noise), 0.05, 5e-4);
+  // Gaussian tails (below the mean, where no spike lands): P(z < -2) = 0.02275,
+  // P(z < -3) = 1.35e-3, P(z < -4) = 3.17e-5 of 500,000 samples, within 4 sigma of Poisson.
+  for (const auto& [z, p] : {std::pair{2.0, 0.02275}, {3.0, 1.35e-3}, {4.0, 3.17e-5}}) {
+    const double expected = p * static_cast<double>(rest.size());
+    const auto below = static_cast<double>(
+        std::count_if(rest.begin(), rest.end(), [&](double x) { return x < 0.1 - z * 0.05; }));
+    EXPECT_NEAR(below, expected, 4 * std::sqrt(expected) + 1) << "z < -" << z;
+  }
   // Poisson: 400 +- 20 spikes in 10 s (a few fall below 0.3 with the noise: < 1 %).
   EXPECT_NEAR(static_cast<double>(spikes), 400, 70);
   // The spike amplitudes are uniform in 0.3-3: half of them above 1.65.
