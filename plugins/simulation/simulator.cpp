@@ -9,6 +9,7 @@
 #include <cmath>
 #include <numbers>
 #include <sstream>
+#include <thread>
 
 #include "larmor/atomic_file.hpp"
 #include "larmor/geo/angles.hpp"
@@ -230,6 +231,67 @@ double seconds_since(std::chrono::steady_clock::time_point start) {
 
 }  // namespace
 
+namespace {
+
+// A StageContext that keeps the messages of a worker thread for the stage's own context.
+class BufferedContext final : public StageContext {
+ public:
+  explicit BufferedContext(std::string id) : id_(std::move(id)) {}
+  [[nodiscard]] std::string_view stage_id() const override { return id_; }
+  void log(LogLevel level, std::string message) override {
+    messages_.emplace_back(level, std::move(message));
+  }
+  void progress(double) override {}
+  void record_input_file(const std::filesystem::path& file) override { files_.push_back(file); }
+  void replay(StageContext& context) const {
+    for (const auto& [level, message] : messages_) context.log(level, message);
+    for (const auto& file : files_) context.record_input_file(file);
+  }
+
+ private:
+  std::string id_;
+  std::vector<std::pair<LogLevel, std::string>> messages_;
+  std::vector<std::filesystem::path> files_;
+};
+
+// simulate_stars on a thread started at construction; result() joins it, replays its log and
+// rethrows what it threw. The destructor joins too, so an error in the magnetometer part
+// never leaves the thread running on a destroyed frame.
+class StarSimulationThread {
+ public:
+  StarSimulationThread(const Scenario& s,
+                       const StarCatalogue* catalogue,
+                       const std::function<double(double)>& light_time_s,
+                       unsigned threads)
+      : context_("stars") {
+    if (!s.star_sensor) {
+      result_ = no_star_data();
+      return;
+    }
+    worker_ = std::jthread([this, &s, catalogue, light_time_s, threads] {
+      try {
+        result_ = simulate_stars(s, *catalogue, light_time_s, threads, context_);
+      } catch (...) {
+        error_ = std::current_exception();
+      }
+    });
+  }
+  StarSimulation result(StageContext& context) {
+    if (worker_.joinable()) worker_.join();
+    context_.replay(context);
+    if (error_) std::rethrow_exception(error_);
+    return std::move(result_);
+  }
+
+ private:
+  BufferedContext context_;
+  StarSimulation result_;
+  std::exception_ptr error_;
+  std::jthread worker_;  // last: joined before the members it writes are destroyed
+};
+
+}  // namespace
+
 SimulatedFlight simulate(const Scenario& s,
                          const FieldModel& model,
                          StageContext& context,
@@ -264,6 +326,11 @@ SimulatedFlight simulate(const Scenario& s,
   auto light_time_s = [&](double t) {
     return geo::straight_line_distance(track.at(t), station) / units::speed_of_light_m_per_s;
   };
+
+  // The star sensor, in the same light-time model as the counts, on threads of its own while
+  // this one counts the magnetometer's spins: they share nothing but the (const) trajectory
+  // model and the scenario.
+  StarSimulationThread star_simulation(s, catalogue, light_time_s, threads);
 
   // Payload-time span: the receiver window moved back by the light time (plus 1 ms, so no
   // spin of the window is lost; spins are then selected on their receiver times).
@@ -470,9 +537,8 @@ SimulatedFlight simulate(const Scenario& s,
   spins->metadata["source"] = s.file.string();
   out.spins = spins;
 
-  // The star sensor, in the same light-time model as the counts.
-  out.stars = s.star_sensor ? simulate_stars(s, *catalogue, light_time_s, threads, context)
-                            : no_star_data();
+  // The star sensor (started at the top).
+  out.stars = star_simulation.result(context);
 
   // truth_params.yaml: what the run used, then the scenario verbatim.
   std::string dropped_text;
