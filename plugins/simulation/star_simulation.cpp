@@ -219,7 +219,11 @@ std::vector<Transit> all_transits(const std::vector<Star>& stars,
   constexpr std::size_t chunk = 32;
   in_parallel(threads, [&](unsigned w) {
     auto& mine = found[w];
-    reserve_big(mine, most_per_star * ((stars.size() + threads - 1) / threads + chunk));
+    // Reserved, not touched: only the pages the transits fill cost anything. Capped (1 GiB)
+    // for long windows and fast spins, beyond which the buffer grows by doubling.
+    reserve_big(mine, std::min<std::size_t>(
+                          most_per_star * ((stars.size() + threads - 1) / threads + chunk),
+                          std::size_t{1} << 25));
     for (std::size_t first; (first = next.fetch_add(chunk)) < stars.size();)
       for (std::size_t i = first; i < std::min(stars.size(), first + chunk); ++i) {
         const auto transits =
