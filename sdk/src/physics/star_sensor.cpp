@@ -320,12 +320,13 @@ std::vector<SlitTransit> slit_transits(const ConingAttitude& attitude,
           w * w * Eigen::Vector3d(state.body.x(), state.body.y(), 0.0);
       const Eigen::Vector3d body =
           (state.body + dt * state.body_rate + 0.5 * dt * dt * turn).normalized();
-      const double on_axis = axis.dot(body), along_axis = along.dot(body);
-      if (on_axis > 0 && std::abs(std::atan2(along_axis, on_axis)) <= half_fov) {
+      const double on_axis = axis.dot(body);
+      const double along_angle = std::atan2(along.dot(body), on_axis);
+      if (on_axis > 0 && std::abs(along_angle) <= half_fov) {
         SlitTransit transit;
         transit.t_s = crossing;
         transit.polar = std::acos(std::clamp(body.z(), -1.0, 1.0));
-        transit.along = std::atan2(along_axis, on_axis);
+        transit.along = along_angle;
         transit.cross_rate = std::abs(normal.dot(state.body_rate + dt * turn));
         transit.width_s = sensor.width / transit.cross_rate;
         found.push_back(transit);
