@@ -1,7 +1,11 @@
 // telemetry.flight_folder: reads a flight folder (docs/formats.md) into flight metadata,
-// the trajectory, the per-spin magnetometer counts and, beside a simulated flight, its truth.
+// the trajectory, the per-spin magnetometer counts, the star sensor's pulse list and raw
+// stream when the folder has them and, beside a simulated flight, its truth.
+
+#include <fmt/format.h>
 
 #include "larmor/flight/flight.hpp"
+#include "larmor/flight/stars.hpp"
 #include "larmor/sdk.hpp"
 #include "readers.hpp"
 
@@ -20,6 +24,16 @@ class FlightFolder final : public Stage {
   Output<TruthSpins> truth_spins{this, "truth_spins",
                                  "truth_spins.csv of a simulated flight (formats.md); the columns "
                                  "with no row and metadata truth: none when the folder has none"};
+  Output<StarPulses> star_pulses{this, "star_pulses",
+                                 "star_pulses.csv on receiver time: t_rx_s, amplitude (+ the "
+                                 "file's optional columns), flag; no row without the file"};
+  Output<DetectorStream> detector{
+      this, "detector",
+      "star_detector.f32 memory-mapped (star_sensor sample_rate_Hz and t0_s); empty without "
+      "the file"};
+  Output<TruthStars> truth_stars{this, "truth_stars",
+                                 "truth_stars.csv of a simulated flight (one row per transit); "
+                                 "the columns with no row and truth: none without it"};
 
   Param<Path> path{this,
                    {.name = "path",
@@ -57,6 +71,31 @@ class FlightFolder final : public Stage {
       context.info("{}: simulator truth for {} spins", (folder / "truth_spins.csv").string(),
                    truth->rows());
     }
+
+    const auto pulse_file = folder / "star_pulses.csv";
+    const auto stream_file = folder / "star_detector.f32";
+    const auto truth_file = folder / "truth_stars.csv";
+    if ((fs::exists(pulse_file) || fs::exists(stream_file)) && !flight->star_sensor)
+      throw DataError(
+          fmt::format("{}: the folder has star data ({}) but flight.yaml has no star_sensor: block",
+                      (folder / "flight.yaml").string(),
+                      fs::exists(stream_file) ? stream_file.filename().string()
+                                              : pulse_file.filename().string()));
+    auto pulses = fs::exists(pulse_file) ? read_star_pulses(pulse_file, context) : no_star_pulses();
+    auto stream = fs::exists(stream_file)
+                      ? map_detector_stream(stream_file, *flight, folder / "flight.yaml", context)
+                      : std::make_shared<DetectorStream>();
+    auto transits = no_truth_stars();
+    if (fs::exists(truth_file)) {
+      transits = read_truth_stars(truth_file, context);
+      context.info("{}: simulator truth for {} star transits", truth_file.string(),
+                   transits->rows());
+    }
+    if (!fs::exists(pulse_file) && !fs::exists(stream_file))
+      context.info("{}: no star data (no star_pulses.csv, no star_detector.f32)", folder.string());
+    star_pulses.put(std::move(pulses));
+    detector.put(std::move(stream));
+    truth_stars.put(std::move(transits));
     meta.put(std::move(flight));
     truth_spins.put(std::move(truth));
     trajectory.put(std::move(track));
@@ -66,6 +105,8 @@ class FlightFolder final : public Stage {
 
 }  // namespace larmor::telemetry
 
-LARMOR_STAGE(larmor::telemetry::FlightFolder,
-             "telemetry.flight_folder",
-             "Reads a flight folder: flight.yaml, trajectory.csv, magnetometer_spins.csv");
+LARMOR_STAGE(
+    larmor::telemetry::FlightFolder,
+    "telemetry.flight_folder",
+    "Reads a flight folder: flight.yaml, trajectory.csv, magnetometer_spins.csv, and the star "
+    "sensor's star_pulses.csv and star_detector.f32 when present");

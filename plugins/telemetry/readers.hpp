@@ -6,6 +6,7 @@
 #include <memory>
 
 #include "larmor/flight/flight.hpp"
+#include "larmor/flight/stars.hpp"
 #include "larmor/sdk.hpp"
 
 namespace larmor::telemetry {
@@ -48,5 +49,31 @@ std::size_t flag_running_median_outliers(std::span<const double> position,
                                          std::vector<std::uint32_t>& flags,
                                          std::uint32_t bit,
                                          const OutlierRule& rule);
+
+// star_pulses.csv (formats.md): t_rx_s and amplitude required (a missing one is a DataError
+// naming file:line and the column), sigma_t_s, sigma_amplitude, width_s, snr when present,
+// other columns passed on. Rows out of order or duplicated (against the last good row), with a
+// NaN/inf value or a non-positive amplitude are flagged (star_pulse_flag) and counted in the
+// log; an unreadable row is excluded and counted.
+std::shared_ptr<StarPulses> read_star_pulses(const std::filesystem::path& file,
+                                             StageContext& context);
+// A flight without a pulse list: the columns with no row.
+std::shared_ptr<StarPulses> no_star_pulses();
+
+// truth_stars.csv beside a simulated flight: every TruthStars column, other columns passed
+// on; any bad row is an error (truth is the simulator's own output). A fast path: about
+// 1.8 million rows for the 1978 flight.
+std::shared_ptr<TruthStars> read_truth_stars(const std::filesystem::path& file,
+                                             StageContext& context);
+// No truth: the TruthStars columns with no row, metadata `truth: none`.
+std::shared_ptr<TruthStars> no_truth_stars();
+
+// star_detector.f32, memory-mapped with flight.yaml's star_sensor sample_rate_Hz and t0_s
+// (a DataError naming flight.yaml when the block or the rate is missing). Trailing bytes and
+// NaN/inf samples are warned with their counts, not fatal.
+std::shared_ptr<DetectorStream> map_detector_stream(const std::filesystem::path& file,
+                                                    const FlightMeta& flight,
+                                                    const std::filesystem::path& flight_yaml,
+                                                    StageContext& context);
 
 }  // namespace larmor::telemetry

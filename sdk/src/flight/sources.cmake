@@ -6,4 +6,5 @@ set(LARMOR_SDK_FLIGHT_SOURCES
     src/flight/coning.cpp
     src/flight/spin.cpp
     src/flight/stars.cpp
-    src/flight/star_attitude.cpp)
+    src/flight/star_attitude.cpp
+    src/flight/light_time.cpp)
