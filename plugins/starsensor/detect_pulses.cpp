@@ -1,1 +1,673 @@
-// (being written)
+// starsensor.detect_pulses: star transits found in the raw detector stream (physics.md sec. 5.1
+// "Detection"): payload time of each pulse centre with its sigma, area, width and SNR.
+//
+// The pulse of a star is a boxcar of width w = slit_width / (omega sin polar) and area A. In
+// white noise of sigma per sample at fs, the matched filter of a boxcar of u samples is the
+// background-subtracted sum of u samples over sigma sqrt(u); for u = w fs it reaches
+// SNR = (A / w) sqrt(w fs) / sigma. The width depends on the spin rate and the star's polar
+// angle, so the filter is a bank of widths from the flight.yaml star_sensor block (eta, fov,
+// slit width) and a spin-rate range (parameters; 1-5 rev/s by default).
+//
+// The method, built to run at memory speed (the stream is tens of millions of samples):
+//
+// 1. Background and noise per chunk of `background_chunk_s` (0.1 s): the median of a strided
+//    subset of the chunk's samples, and the noise from its median absolute deviation (both
+//    robust to star pulses, which fill about 1 % of the samples, and to spikes). The noise is
+//    smoothed over five chunks; the background is interpolated linearly between chunk
+//    centres (it wanders by 0.2 over 10-60 s: 0.002 per chunk, 0.04 sigma).
+// 2. A cheap first stage: a pyramid of sums of 2, 4, 8, ... samples and, on each level of unit
+//    U, windows of 2U and 3U samples stepping by U. A boxcar of any width between U and 2U
+//    puts at least three quarters of its matched-filter SNR into one of them. A window whose
+//    background-subtracted sum exceeds `first_stage_sigma` (3) marks a candidate region.
+//    This pass is a few vector additions and compares per sample; everything else runs on
+//    the candidates only.
+// 3. In each candidate region: single-sample spikes are removed (a sample above both
+//    neighbours by more than `spike_sigma` noise sigmas: a boxcar of three or more samples
+//    has a neighbour at least as high for every sample, so its samples are never taken for
+//    spikes, while a spike of 0.3-3 (6-60 sigma) stands alone), then the bank of boxcars is
+//    evaluated at every sample offset from prefix sums. The best (offset, width) above the
+//    threshold is a pulse; its two edges are fitted to the samples (each sample is the mean
+//    of the boxcar over its interval, so the partly covered sample at an edge fixes the edge
+//    to a fraction of a sample), the fitted pulse is subtracted and the region is searched
+//    again (blends and close pairs). NaN/inf samples are gaps: the region is cut at them and
+//    no window spans one.
+//
+// Sub-sample timing. With height h = A/w and left and right edges a, b (in samples), the
+// partly covered edge sample k has mean h (k + 1 - a) (left) or h (b - k) (right) plus noise
+// sigma, so each edge has sigma sigma / h samples and the centre (a + b)/2 has
+// sigma_t = sigma / (h sqrt 2) / fs. The width (b - a)/fs and the area h (b - a)/fs follow,
+// sigma_amplitude = sigma sqrt(b - a) / fs.
+//
+// The threshold. `false_alarm_rate_per_s` F (default 0.1/s) sets the matched-filter threshold
+// t. On pure white noise the filter output X_i of width u is a unit Gaussian sequence whose
+// steps X_{i+1} - X_i = (y_{i+u} - y_i)/(sigma sqrt u) have variance 2/u. A false alarm is an
+// up-crossing of t, and the rate of up-crossings per sample is (Rice's formula for a sampled
+// process) phi(t) E[max(step, 0)] = phi(t) sqrt(2/u) / sqrt(2 pi) = phi(t) / sqrt(pi u), phi the
+// unit Gaussian density. Outputs of widths in a ratio of 4 or more are nearly independent
+// (correlation sqrt(1/4) = 0.5), narrower ones count double: so the bank counts as the widths
+// w_min, 4 w_min, 16 w_min, ... each with its own crossings, and
+//   F = fs phi(t) sum_k 1/sqrt(pi 4^k w_min)  ~=  2 fs phi(t) / sqrt(pi w_min)
+// is solved for t. (1978 defaults: w_min = 3.2 samples, t = 4.9.) The test on pure noise with
+// background wander and spikes checks the rate this gives against the setting.
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstring>
+#include <numbers>
+
+#include "larmor/flight/flight.hpp"
+#include "larmor/flight/quantities.hpp"
+#include "larmor/flight/stars.hpp"
+#include "larmor/sdk.hpp"
+#include "larmor/units.hpp"
+
+namespace larmor::starsensor {
+
+namespace {
+
+// --- The matched-filter bank -----------------------------------------------------------------
+
+struct Bank {
+  std::vector<int> widths;              // boxcar widths in samples, increasing
+  double min_width = 0, max_width = 0;  // expected pulse widths in samples
+};
+
+// Widths from the narrowest to the widest expected pulse, in steps of at most 20 % (a boxcar
+// of u samples on a pulse of w loses the factor sqrt(min(u,w)/max(u,w)): under 5 %).
+Bank make_bank(const FlightMeta::StarSensor& sensor,
+               double fs,
+               double spin_min_rev_per_s,
+               double spin_max_rev_per_s) {
+  const double polar_low = std::max(1e-3, (sensor.eta_deg - sensor.fov_deg / 2) * units::degree);
+  const double polar_high =
+      std::min(std::numbers::pi - 1e-3, (sensor.eta_deg + sensor.fov_deg / 2) * units::degree);
+  const double sin_max = (polar_low <= std::numbers::pi / 2 && polar_high >= std::numbers::pi / 2)
+                             ? 1.0
+                             : std::max(std::sin(polar_low), std::sin(polar_high));
+  const double sin_min = std::min(std::sin(polar_low), std::sin(polar_high));
+  const double slit = sensor.slit_width_deg * units::degree;
+  Bank bank;
+  bank.min_width = slit / (2 * std::numbers::pi * spin_max_rev_per_s * sin_max) * fs;
+  bank.max_width = slit / (2 * std::numbers::pi * spin_min_rev_per_s * sin_min) * fs;
+  double u = std::max(1.0, std::floor(bank.min_width));
+  while (true) {
+    const int width = static_cast<int>(std::lround(u));
+    if (bank.widths.empty() || width > bank.widths.back()) bank.widths.push_back(width);
+    if (u >= bank.max_width) break;
+    u = std::min(u * 1.2, std::max(u + 1, bank.max_width * 1.0001));
+  }
+  return bank;
+}
+
+// Rice's up-crossing rate of the bank (see the file's head) at threshold t, per second.
+double false_alarm_rate(double t, double fs, double min_width, double max_width) {
+  const double density = std::exp(-0.5 * t * t) / std::sqrt(2 * std::numbers::pi);
+  double rate = 0;
+  for (double u = std::max(1.0, min_width); u <= std::max(max_width, min_width) * 1.0001; u *= 4)
+    rate += fs * density / std::sqrt(std::numbers::pi * u);
+  return rate;
+}
+
+double threshold_for(double rate_per_s, double fs, double min_width, double max_width) {
+  double low = 0.5, high = 40;
+  for (int i = 0; i < 200; ++i) {
+    const double mid = 0.5 * (low + high);
+    if (false_alarm_rate(mid, fs, min_width, max_width) > rate_per_s)
+      low = mid;
+    else
+      high = mid;
+  }
+  return 0.5 * (low + high);
+}
+
+// --- Background and noise per chunk ----------------------------------------------------------
+
+struct Level {
+  double background = 0;  // per sample
+  double sigma = 0;       // white-noise sigma per sample
+  bool usable = false;    // enough finite samples
+};
+
+Level robust_level(std::span<const float> chunk, std::vector<float>& scratch) {
+  constexpr std::size_t wanted = 512;
+  const std::size_t stride = std::max<std::size_t>(1, chunk.size() / wanted);
+  scratch.clear();
+  for (std::size_t i = 0; i < chunk.size(); i += stride)
+    if (std::isfinite(chunk[i])) scratch.push_back(chunk[i]);
+  Level level;
+  if (scratch.size() < 32) return level;
+  auto middle = scratch.begin() + static_cast<std::ptrdiff_t>(scratch.size() / 2);
+  std::nth_element(scratch.begin(), middle, scratch.end());
+  level.background = *middle;
+  for (auto& value : scratch) value = std::abs(value - static_cast<float>(level.background));
+  std::nth_element(scratch.begin(), middle, scratch.end());
+  level.sigma = 1.4826 * *middle;
+  level.usable = level.sigma > 0;
+  return level;
+}
+
+// --- The first stage -------------------------------------------------------------------------
+
+using Vector4 = float __attribute__((vector_size(16)));
+using Mask4 = int __attribute__((vector_size(16)));
+
+inline Vector4 load4(const float* p) {
+  Vector4 v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+
+// out[k] = in[2k] + in[2k+1] for k < n (in has 2n values).
+void pair_sums(const float* in, float* out, std::size_t n) {
+  std::size_t k = 0;
+  for (; k + 4 <= n; k += 4) {
+    const Vector4 a = load4(in + 2 * k), b = load4(in + 2 * k + 4);
+#if defined(__clang__)
+    const Vector4 even = __builtin_shufflevector(a, b, 0, 2, 4, 6);
+    const Vector4 odd = __builtin_shufflevector(a, b, 1, 3, 5, 7);
+#else
+    const Vector4 even = __builtin_shuffle(a, b, Mask4{0, 2, 4, 6});
+    const Vector4 odd = __builtin_shuffle(a, b, Mask4{1, 3, 5, 7});
+#endif
+    const Vector4 sum = even + odd;
+    std::memcpy(out + k, &sum, sizeof sum);
+  }
+  for (; k < n; ++k) out[k] = in[2 * k] + in[2 * k + 1];
+}
+
+// Marks in `hit` (one byte per unit) the units k where the window of 2 or 3 units starting at
+// k exceeds its threshold. `units` has n + 2 values. NaN never exceeds: a gap marks nothing.
+void mark_windows(
+    const float* units, std::size_t n, float threshold2, float threshold3, std::uint8_t* hit) {
+  const Vector4 t2{threshold2, threshold2, threshold2, threshold2};
+  const Vector4 t3{threshold3, threshold3, threshold3, threshold3};
+  std::size_t k = 0;
+  for (; k + 4 <= n; k += 4) {
+    const Vector4 two = load4(units + k) + load4(units + k + 1);
+    const Vector4 three = two + load4(units + k + 2);
+    const Mask4 over = (two > t2) | (three > t3);
+    for (int lane = 0; lane < 4; ++lane) hit[k + static_cast<std::size_t>(lane)] = over[lane] != 0;
+  }
+  for (; k < n; ++k) {
+    const float two = units[k] + units[k + 1];
+    hit[k] = (two > threshold2) || (two + units[k + 2] > threshold3);
+  }
+}
+
+// --- The candidate stage ---------------------------------------------------------------------
+
+struct Pulse {
+  double centre = 0;  // sample-index coordinate (sample j covers [j, j+1))
+  double width = 0;   // samples
+  double height = 0;
+  double snr = 0;
+};
+
+// Coverage of sample j by the boxcar [a, b).
+inline double coverage(double a, double b, double j) {
+  return std::max(0.0, std::min(b, j + 1) - std::max(a, j));
+}
+
+// The left edge a of a boxcar of height h whose interior starts near `start`: least squares
+// over samples start-2 .. start+1 of y_j = h coverage_j, cell by cell (in cell [k, k+1) only
+// sample k is partly covered, so the best a in the cell is closed-form).
+double fit_left_edge(std::span<const double> y, int start, double h) {
+  double best_cost = INFINITY, best_a = start;
+  const int first = std::max(0, start - 2),
+            last = std::min<int>(static_cast<int>(y.size()) - 1, start + 1);
+  for (int k = std::max(first, start - 1); k <= std::min(last, start + 1); ++k) {
+    const double f = std::clamp(y[static_cast<std::size_t>(k)] / h, 0.0, 1.0);
+    double cost = 0;
+    for (int j = first; j <= last; ++j) {
+      const double model = j < k ? 0.0 : j > k ? h : h * f;
+      const double r = y[static_cast<std::size_t>(j)] - model;
+      cost += r * r;
+    }
+    if (cost < best_cost) {
+      best_cost = cost;
+      best_a = k + 1 - f;
+    }
+  }
+  return best_a;
+}
+
+// The right edge b near `end` (the first sample past the interior), as fit_left_edge.
+double fit_right_edge(std::span<const double> y, int end, double h) {
+  double best_cost = INFINITY, best_b = end;
+  const int first = std::max(0, end - 2),
+            last = std::min<int>(static_cast<int>(y.size()) - 1, end + 1);
+  for (int k = std::max(first, end - 1); k <= std::min(last, end + 1); ++k) {
+    const double f = std::clamp(y[static_cast<std::size_t>(k)] / h, 0.0, 1.0);
+    double cost = 0;
+    for (int j = first; j <= last; ++j) {
+      const double model = j > k ? 0.0 : j < k ? h : h * f;
+      const double r = y[static_cast<std::size_t>(j)] - model;
+      cost += r * r;
+    }
+    if (cost < best_cost) {
+      best_cost = cost;
+      best_b = k + f;
+    }
+  }
+  return best_b;
+}
+
+struct Counters {
+  std::size_t candidates = 0, spikes = 0, pulses = 0;
+};
+
+// Searches one gap-free stretch of background-subtracted samples for pulses.
+class SegmentSearch {
+ public:
+  SegmentSearch(const std::vector<int>& widths,
+                double threshold,
+                double spike_sigma,
+                std::size_t max_pulses)
+      : widths_(widths),
+        threshold_(threshold),
+        spike_sigma_(spike_sigma),
+        max_pulses_(max_pulses) {}
+
+  // y: the samples minus the background (modified: spikes and found pulses removed).
+  void run(std::vector<double>& y,
+           double sigma,
+           int min_width,
+           int max_width,
+           std::vector<Pulse>& found,
+           Counters& counters) {
+    const int n = static_cast<int>(y.size());
+    if (n < 3) return;
+    // Spikes: a sample above both neighbours by more than spike_sigma (at the ends: above its
+    // one neighbour and the background).
+    const double jump = spike_sigma_ * sigma;
+    for (int i = 0; i < n; ++i) {
+      const double left = i > 0 ? y[static_cast<std::size_t>(i - 1)] : 0.0;
+      const double right = i + 1 < n ? y[static_cast<std::size_t>(i + 1)] : 0.0;
+      const double here = y[static_cast<std::size_t>(i)];
+      if (here - left > jump && here - right > jump) {
+        y[static_cast<std::size_t>(i)] = i == 0 ? right : i + 1 == n ? left : 0.5 * (left + right);
+        ++counters.spikes;
+      }
+    }
+    prefix_.resize(y.size() + 1);
+    for (std::size_t pass = 0; pass < max_pulses_; ++pass) {
+      prefix_[0] = 0;
+      for (std::size_t i = 0; i < y.size(); ++i) prefix_[i + 1] = prefix_[i] + y[i];
+      double best = threshold_;
+      int best_start = -1, best_width = 0;
+      for (const int u : widths_) {
+        if (u < min_width || u > max_width || u > n) continue;
+        const double scale = 1.0 / (sigma * std::sqrt(static_cast<double>(u)));
+        for (int i = 0; i + u <= n; ++i) {
+          const double statistic =
+              (prefix_[static_cast<std::size_t>(i + u)] - prefix_[static_cast<std::size_t>(i)]) *
+              scale;
+          if (statistic > best) {
+            best = statistic;
+            best_start = i;
+            best_width = u;
+          }
+        }
+      }
+      if (best_start < 0) return;
+      const Pulse pulse = fit(y, best_start, best_width, best);
+      found.push_back(pulse);
+      ++counters.pulses;
+      // Remove the fitted pulse and look again (a close neighbour, the other star of a blend).
+      const double a = pulse.centre - pulse.width / 2, b = pulse.centre + pulse.width / 2;
+      for (int j = std::max(0, static_cast<int>(std::floor(a)));
+           j <= std::min(n - 1, static_cast<int>(std::floor(b))); ++j)
+        y[static_cast<std::size_t>(j)] -= pulse.height * coverage(a, b, j);
+    }
+  }
+
+ private:
+  // Edges and height by alternating least squares from the best boxcar.
+  Pulse fit(std::span<const double> y, int start, int width, double snr) const {
+    double a = start, b = start + width;
+    double h = (prefix_[static_cast<std::size_t>(start + width)] -
+                prefix_[static_cast<std::size_t>(start)]) /
+               width;
+    for (int iteration = 0; iteration < 3 && h > 0; ++iteration) {
+      const int interior_start = static_cast<int>(std::ceil(a));
+      const int interior_end = static_cast<int>(std::floor(b));
+      a = fit_left_edge(y, interior_start, h);
+      b = fit_right_edge(y, interior_end, h);
+      if (b - a < 1) {
+        const double centre = 0.5 * (a + b);
+        a = centre - 0.5;
+        b = centre + 0.5;
+      }
+      double numerator = 0, denominator = 0;
+      for (int j = std::max(0, static_cast<int>(std::floor(a)));
+           j <= std::min<int>(static_cast<int>(y.size()) - 1, static_cast<int>(std::floor(b)));
+           ++j) {
+        const double c = coverage(a, b, j);
+        numerator += c * y[static_cast<std::size_t>(j)];
+        denominator += c * c;
+      }
+      if (denominator > 0 && numerator > 0) h = numerator / denominator;
+    }
+    return {.centre = 0.5 * (a + b), .width = b - a, .height = h, .snr = snr};
+  }
+
+  const std::vector<int>& widths_;
+  double threshold_, spike_sigma_;
+  std::size_t max_pulses_;
+  std::vector<double> prefix_;
+};
+
+}  // namespace
+
+class DetectPulses final : public Stage {
+ public:
+  Input<DetectorStream> detector{this, "detector", "the raw star-sensor stream (payload time)"};
+  Input<FlightMeta> flight{this, "flight", "flight metadata: the star_sensor block"};
+  Output<TimedStarPulses> pulses{this, "pulses",
+                                 "detected pulses: t_s, sigma_t_s, amplitude, sigma_amplitude, "
+                                 "width_s, snr (payload time)"};
+  Output<Quantities> quantities{this, "quantities",
+                                "pulses_detected, spikes_rejected, gap_samples, threshold_snr, "
+                                "false_alarm_rate_setting"};
+
+  Param<double> false_alarm_rate_per_s{
+      this,
+      {.name = "false_alarm_rate_per_s",
+       .unit = "1/s",
+       .doc = "rate of noise detections on white noise that sets the matched-filter threshold",
+       .default_value = 0.1,
+       .min = 1e-9}};
+  Param<double> spin_min{this,
+                         {.name = "spin_rate_min_rev_per_s",
+                          .unit = "rev/s",
+                          .doc = "slowest spin the filter bank covers (the widest pulse)",
+                          .default_value = 1.0,
+                          .min = 0.01}};
+  Param<double> spin_max{this,
+                         {.name = "spin_rate_max_rev_per_s",
+                          .unit = "rev/s",
+                          .doc = "fastest spin the filter bank covers (the narrowest pulse)",
+                          .default_value = 5.0,
+                          .min = 0.01}};
+  Param<double> chunk_s{this,
+                        {.name = "background_chunk_s",
+                         .unit = "s",
+                         .doc = "stretch of stream over which background and noise are taken "
+                                "as one robust median and deviation",
+                         .default_value = 0.1,
+                         .min = 1e-3}};
+  Param<double> first_stage_sigma{
+      this,
+      {.name = "first_stage_sigma",
+       .unit = "sigma",
+       .doc = "threshold of the cheap first stage (coarse windows) that selects candidates",
+       .default_value = 3.0,
+       .min = 0.0}};
+  Param<double> spike_sigma{this,
+                            {.name = "spike_sigma",
+                             .unit = "sigma",
+                             .doc = "a sample above both neighbours by this many noise sigmas is "
+                                    "a single-sample spike and is removed",
+                             .default_value = 5.0,
+                             .min = 1.0}};
+
+  void run(StageContext& context) override {
+    const auto& stream = detector.get();
+    auto table = pulses.make();
+    QuantitiesBuilder report("starsensor.detect_pulses");
+    if (stream.empty()) {
+      context.info("no star data: the detector stream is empty");
+      set_columns(*table, {});
+      table->metadata["star_data"] = "none";
+      pulses.put(std::move(table));
+      quantities.put(
+          report.undetermined("pulses_detected", "")
+              .measured("false_alarm_rate_setting", false_alarm_rate_per_s(), no_value, "1/s")
+              .build());
+      return;
+    }
+    if (!flight->star_sensor)
+      throw DataError(fmt::format(
+          "flight '{}': the detector stream needs the flight.yaml star_sensor: block (slit "
+          "width, eta, fov)",
+          flight->name));
+    if (spin_min() > spin_max())
+      throw DataError(fmt::format("spin_rate_min_rev_per_s {} exceeds spin_rate_max_rev_per_s {}",
+                                  spin_min(), spin_max()));
+    const double fs = stream.sample_rate_Hz();
+    const Bank bank = make_bank(*flight->star_sensor, fs, spin_min(), spin_max());
+    const double threshold =
+        threshold_for(false_alarm_rate_per_s(), fs, bank.min_width, bank.max_width);
+    if (bank.min_width < 2.5)
+      context.warn(
+          "the narrowest expected pulse is {:.2f} samples: pulses under about 3 samples look "
+          "like single-sample spikes and may be removed as spikes",
+          bank.min_width);
+    context.info(
+        "filter bank {} widths, {}-{} samples (pulses of {:.2f}-{:.2f} samples for spin "
+        "{}-{} rev/s); threshold {:.3f} sigma for {} false alarms/s",
+        bank.widths.size(), bank.widths.front(), bank.widths.back(), bank.min_width, bank.max_width,
+        spin_min(), spin_max(), threshold, false_alarm_rate_per_s());
+
+    const auto found = detect(stream, bank, threshold, context);
+    set_columns(*table, found);
+    table->metadata["threshold_snr"] = fmt::format("{}", threshold);
+    table->metadata["false_alarm_rate_per_s"] = fmt::format("{}", false_alarm_rate_per_s());
+    pulses.put(std::move(table));
+    const double duration = static_cast<double>(stream.samples().size()) / fs;
+    quantities.put(
+        report.measured("pulses_detected", static_cast<double>(found.t.size()), no_value, "")
+            .measured("pulses_per_s", static_cast<double>(found.t.size()) / duration, no_value,
+                      "1/s")
+            .measured("spikes_rejected", static_cast<double>(found.spikes), no_value, "")
+            .measured("gap_samples", static_cast<double>(stream.non_finite_samples()), no_value, "")
+            .measured("threshold_snr", threshold, no_value, "")
+            .measured("false_alarm_rate_setting", false_alarm_rate_per_s(), no_value, "1/s")
+            .build());
+  }
+
+ private:
+  struct Found {
+    std::vector<double> t, sigma_t, area, sigma_area, width, snr;
+    std::size_t spikes = 0;
+  };
+
+  static void set_columns(TimedStarPulses& table, Found found) {
+    table.set(TimedStarPulses::t_s, std::move(found.t));
+    table.set(TimedStarPulses::sigma_t_s, std::move(found.sigma_t));
+    table.set(TimedStarPulses::amplitude, std::move(found.area));
+    table.set(TimedStarPulses::sigma_amplitude, std::move(found.sigma_area));
+    table.set(TimedStarPulses::width_s, std::move(found.width));
+    table.set(TimedStarPulses::snr, std::move(found.snr));
+  }
+
+  Found detect(const DetectorStream& stream,
+               const Bank& bank,
+               double threshold,
+               StageContext& context) const {
+    const auto x = stream.samples();
+    const std::size_t n = x.size();
+    const double fs = stream.sample_rate_Hz();
+
+    // First-stage levels: units of U = 2, 4, 8, ... samples with windows of 2U and 3U, from
+    // the level whose windows fit the narrowest pulse to the one that holds the widest.
+    std::vector<std::size_t> unit_sizes;
+    for (std::size_t unit = 1; unit <= 1024; unit *= 2) {
+      if (3.0 * static_cast<double>(unit) < bank.min_width) continue;
+      unit_sizes.push_back(unit);
+      if (2.0 * static_cast<double>(unit) >= bank.max_width) break;
+    }
+    const std::size_t largest_unit = unit_sizes.back();
+    const std::size_t chunk = std::max<std::size_t>(
+        largest_unit,
+        static_cast<std::size_t>(std::llround(chunk_s() * fs / static_cast<double>(largest_unit))) *
+            largest_unit);
+    const std::size_t chunks = (n + chunk - 1) / chunk;
+
+    // 1. Background and noise per chunk.
+    std::vector<Level> levels(chunks);
+    std::vector<float> scratch;
+    for (std::size_t c = 0; c < chunks; ++c)
+      levels[c] = robust_level(x.subspan(c * chunk, std::min(chunk, n - c * chunk)), scratch);
+    std::vector<double> sigma(chunks, 0.0);
+    std::size_t unusable = 0;
+    for (std::size_t c = 0; c < chunks; ++c) {
+      double sum = 0;
+      int count = 0;
+      for (std::size_t d = c >= 2 ? c - 2 : 0; d <= std::min(chunks - 1, c + 2); ++d)
+        if (levels[d].usable) {
+          sum += levels[d].sigma;
+          ++count;
+        }
+      sigma[c] = count > 0 ? sum / count : 0.0;
+      unusable += levels[c].usable ? 0 : 1;
+    }
+    auto background_at = [&](double sample) {
+      const double position = sample / static_cast<double>(chunk) - 0.5;
+      auto c0 = static_cast<std::ptrdiff_t>(std::floor(position));
+      const double f = position - static_cast<double>(c0);
+      auto level_of = [&](std::ptrdiff_t c) {
+        c = std::clamp<std::ptrdiff_t>(c, 0, static_cast<std::ptrdiff_t>(chunks) - 1);
+        return levels[static_cast<std::size_t>(c)];
+      };
+      const Level l0 = level_of(c0), l1 = level_of(c0 + 1);
+      if (!l0.usable) return l1.background;
+      if (!l1.usable) return l0.background;
+      return (1 - f) * l0.background + f * l1.background;
+    };
+
+    // 2. First stage, chunk by chunk, into candidate intervals [begin, end) of samples.
+    std::vector<std::pair<std::size_t, std::size_t>> intervals;
+    const std::size_t overhang = 3 * largest_unit;
+    std::vector<float> level_buffer, next_buffer;
+    std::vector<std::uint8_t> hit;
+    for (std::size_t c = 0; c < chunks; ++c) {
+      if (!levels[c].usable || sigma[c] <= 0) continue;
+      const std::size_t begin = c * chunk;
+      const std::size_t stop = std::min(n, begin + chunk + overhang);
+      const std::size_t length = stop - begin;
+      const double bg = levels[c].background;
+      const double s = sigma[c];
+      const float* units = x.data() + begin;
+      std::size_t unit = 1, count = length;
+      // Pad so every window near the chunk's end reads defined values (NaN: never a hit).
+      level_buffer.assign(units, units + length);
+      level_buffer.resize(length + 4, NAN);
+      for (const std::size_t wanted : unit_sizes) {
+        while (unit < wanted) {
+          const std::size_t half = count / 2;
+          next_buffer.resize(half + 4);
+          pair_sums(level_buffer.data(), next_buffer.data(), half);
+          std::fill(next_buffer.begin() + static_cast<std::ptrdiff_t>(half), next_buffer.end(),
+                    NAN);
+          std::swap(level_buffer, next_buffer);
+          count = half;
+          unit *= 2;
+        }
+        // Windows starting inside this chunk only (the overhang belongs to the next).
+        const std::size_t starts = std::min(count, (std::min(n, begin + chunk) - begin) / unit);
+        if (starts == 0) continue;
+        const double u = static_cast<double>(unit);
+        const auto t2 = static_cast<float>(2 * u * bg + first_stage_sigma() * s * std::sqrt(2 * u));
+        const auto t3 = static_cast<float>(3 * u * bg + first_stage_sigma() * s * std::sqrt(3 * u));
+        hit.resize(starts);
+        mark_windows(level_buffer.data(), starts, t2, t3, hit.data());
+        for (std::size_t k = 0; k < starts; ++k) {
+          if (hit[k] == 0) continue;
+          const std::size_t from = begin + k * unit;
+          intervals.emplace_back(from, std::min(n, from + 3 * unit));
+        }
+      }
+    }
+
+    // 3. Candidate regions: the intervals widened by the widest pulse and merged.
+    const auto margin = static_cast<std::size_t>(std::ceil(bank.max_width)) + 2;
+    std::sort(intervals.begin(), intervals.end());
+    std::vector<std::pair<std::size_t, std::size_t>> regions;
+    for (const auto& [from, to] : intervals) {
+      const std::size_t a = from > margin ? from - margin : 0;
+      const std::size_t b = std::min(n, to + margin);
+      if (!regions.empty() && a <= regions.back().second)
+        regions.back().second = std::max(regions.back().second, b);
+      else
+        regions.emplace_back(a, b);
+    }
+
+    Found found;
+    Counters counters;
+    counters.candidates = regions.size();
+    SegmentSearch search(bank.widths, threshold, spike_sigma(), 16);
+    std::vector<double> y;
+    std::vector<Pulse> in_segment;
+    const int min_width = bank.widths.front(), max_width = bank.widths.back();
+    for (const auto& [from, to] : regions) {
+      const double bg = background_at(0.5 * static_cast<double>(from + to));
+      const std::size_t c = std::min(chunks - 1, (from + to) / 2 / chunk);
+      const double s = sigma[c];
+      if (!(s > 0)) continue;
+      // Gap-free segments of the region.
+      std::size_t i = from;
+      while (i < to) {
+        while (i < to && !std::isfinite(x[i])) ++i;
+        std::size_t j = i;
+        while (j < to && std::isfinite(x[j])) ++j;
+        if (j > i) {
+          y.resize(j - i);
+          for (std::size_t k = i; k < j; ++k) y[k - i] = static_cast<double>(x[k]) - bg;
+          in_segment.clear();
+          search.run(y, s, min_width, max_width, in_segment, counters);
+          for (const auto& pulse : in_segment) {
+            const double area = pulse.height * pulse.width / fs;
+            found.t.push_back(stream.t0_s() + (static_cast<double>(i) + pulse.centre) / fs);
+            found.sigma_t.push_back(s / (pulse.height * std::sqrt(2.0)) / fs);
+            found.area.push_back(area);
+            found.sigma_area.push_back(s * std::sqrt(pulse.width) / fs);
+            found.width.push_back(pulse.width / fs);
+            found.snr.push_back(pulse.snr);
+          }
+        }
+        i = j;
+      }
+    }
+    // Regions are in time order, pulses within a region are not: sort by time.
+    std::vector<std::size_t> order(found.t.size());
+    for (std::size_t k = 0; k < order.size(); ++k) order[k] = k;
+    std::sort(order.begin(), order.end(), [&](auto p, auto q) { return found.t[p] < found.t[q]; });
+    auto reorder = [&](std::vector<double>& v) {
+      std::vector<double> sorted(v.size());
+      for (std::size_t k = 0; k < order.size(); ++k) sorted[k] = v[order[k]];
+      v = std::move(sorted);
+    };
+    for (auto* column :
+         {&found.t, &found.sigma_t, &found.area, &found.sigma_area, &found.width, &found.snr})
+      reorder(*column);
+    found.spikes = counters.spikes;
+
+    const double duration = static_cast<double>(n) / fs;
+    context.info(
+        "{} samples ({} s): {} candidate regions, {} pulses ({:.1f}/s), {} single-sample "
+        "spikes removed",
+        n, duration, counters.candidates, found.t.size(),
+        static_cast<double>(found.t.size()) / duration, counters.spikes);
+    if (stream.non_finite_samples() > 0)
+      context.warn("{} NaN/inf samples treated as gaps (no detection straddles one)",
+                   stream.non_finite_samples());
+    if (stream.trailing_bytes() > 0)
+      context.warn("{} trailing bytes of the stream (not a whole sample) ignored",
+                   stream.trailing_bytes());
+    if (unusable > 0)
+      context.warn("{} of {} background chunks had too few finite samples and were skipped",
+                   unusable, chunks);
+    return found;
+  }
+};
+
+}  // namespace larmor::starsensor
+
+LARMOR_STAGE(larmor::starsensor::DetectPulses,
+             "starsensor.detect_pulses",
+             "Star pulses from the raw detector stream: matched-filter bank, robust background, "
+             "spike rejection, threshold at a false-alarm rate, sub-sample timing");
