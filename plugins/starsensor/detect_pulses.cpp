@@ -39,16 +39,19 @@
 // sigma_amplitude = sigma sqrt(b - a) / fs.
 //
 // The threshold. `false_alarm_rate_per_s` F (default 0.1/s) sets the matched-filter threshold
-// t. On pure white noise the filter output X_i of width u is a unit Gaussian sequence whose
-// steps X_{i+1} - X_i = (y_{i+u} - y_i)/(sigma sqrt u) have variance 2/u. A false alarm is an
-// up-crossing of t, and the rate of up-crossings per sample is (Rice's formula for a sampled
-// process) phi(t) E[max(step, 0)] = phi(t) sqrt(2/u) / sqrt(2 pi) = phi(t) / sqrt(pi u), phi the
-// unit Gaussian density. Outputs of widths in a ratio of 4 or more are nearly independent
-// (correlation sqrt(1/4) = 0.5), narrower ones count double: so the bank counts as the widths
-// w_min, 4 w_min, 16 w_min, ... each with its own crossings, and
-//   F = fs phi(t) sum_k 1/sqrt(pi 4^k w_min)  ~=  2 fs phi(t) / sqrt(pi w_min)
-// is solved for t. (1978 defaults: w_min = 3.2 samples, t = 4.9.) The test on pure noise with
-// background wander and spikes checks the rate this gives against the setting.
+// t. On white noise the bank's output Z(i, u) = (sum of samples i .. i+u-1) / (sigma sqrt u)
+// is a unit Gaussian field over position and width; a false alarm is an excursion of its
+// maximum above t. For this scan statistic of a Gaussian random walk Siegmund and Yakir give
+// (The Statistics of Gene Mapping, 2007, ch. 7; discrete sampling through the overshoot
+// function nu of Siegmund 1985) the rate of excursions per sample
+//   t^3 phi(t) / 2  integral_{w0}^{w1} nu^2(t / sqrt(w)) / w^2 dw,
+// phi the unit Gaussian density, widths w in samples: each of the window's two ends is a random
+// walk of step variance 1/w in Z with drift -t/(2w) near the maximum, hence nu's argument
+// t/sqrt(w). Times fs, equal to F, this is solved for t. The integral runs over the widths
+// continuously, while the bank has widths 20 % apart: on pure noise with the background wander
+// and spikes (test_detection.cpp) the measured rate is 0.55-0.6 of the formula at settings of
+// 10, 1 and 0.1/s, so the threshold is on the safe side by about 0.1 sigma. (1978 defaults,
+// bank 3-28 samples: t = 5.08; bank narrowed to the pulses, 6-12 samples: t = 4.8.)
 
 #include <fmt/format.h>
 
@@ -56,7 +59,9 @@
 #include <array>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <numbers>
+#include <optional>
 
 #include "larmor/flight/flight.hpp"
 #include "larmor/flight/quantities.hpp"
@@ -75,6 +80,8 @@ struct Bank {
   double min_width = 0, max_width = 0;  // expected pulse widths in samples
 };
 
+Bank bank_between(double min_width, double max_width);
+
 // Widths from the narrowest to the widest expected pulse, in steps of at most 20 % (a boxcar
 // of u samples on a pulse of w loses the factor sqrt(min(u,w)/max(u,w)): under 5 %).
 Bank make_bank(const FlightMeta::StarSensor& sensor,
@@ -89,9 +96,14 @@ Bank make_bank(const FlightMeta::StarSensor& sensor,
                              : std::max(std::sin(polar_low), std::sin(polar_high));
   const double sin_min = std::min(std::sin(polar_low), std::sin(polar_high));
   const double slit = sensor.slit_width_deg * units::degree;
+  return bank_between(slit / (2 * std::numbers::pi * spin_max_rev_per_s * sin_max) * fs,
+                      slit / (2 * std::numbers::pi * spin_min_rev_per_s * sin_min) * fs);
+}
+
+Bank bank_between(double min_width, double max_width) {
   Bank bank;
-  bank.min_width = slit / (2 * std::numbers::pi * spin_max_rev_per_s * sin_max) * fs;
-  bank.max_width = slit / (2 * std::numbers::pi * spin_min_rev_per_s * sin_min) * fs;
+  bank.min_width = min_width;
+  bank.max_width = max_width;
   double u = std::max(1.0, std::floor(bank.min_width));
   while (true) {
     const int width = static_cast<int>(std::lround(u));
@@ -102,13 +114,30 @@ Bank make_bank(const FlightMeta::StarSensor& sensor,
   return bank;
 }
 
-// Rice's up-crossing rate of the bank (see the file's head) at threshold t, per second.
+// Siegmund's overshoot correction nu(x) of a Gaussian random walk (Siegmund, Sequential
+// Analysis, 1985; the approximation of Siegmund and Yakir 2007, The Statistics of Gene Mapping).
+double overshoot(double x) {
+  if (x <= 0) return 1.0;
+  const double half = 0.5 * x;
+  const double cdf = 0.5 * std::erfc(-half / std::numbers::sqrt2);
+  const double density = std::exp(-0.5 * half * half) / std::sqrt(2 * std::numbers::pi);
+  return (2 / x) * (cdf - 0.5) / (half * cdf + density);
+}
+
+// The rate of false alarms per second of the scan over positions and widths [w0, w1] (in
+// samples) at threshold t (see the file's head).
 double false_alarm_rate(double t, double fs, double min_width, double max_width) {
   const double density = std::exp(-0.5 * t * t) / std::sqrt(2 * std::numbers::pi);
-  double rate = 0;
-  for (double u = std::max(1.0, min_width); u <= std::max(max_width, min_width) * 1.0001; u *= 4)
-    rate += fs * density / std::sqrt(std::numbers::pi * u);
-  return rate;
+  const double w0 = std::max(1.0, min_width), w1 = std::max(w0 * 1.0001, max_width);
+  constexpr int steps = 200;
+  double integral = 0;  // over log w: nu^2(t / sqrt w) / w^2 dw = nu^2 / w d(log w)
+  const double step = std::log(w1 / w0) / steps;
+  for (int k = 0; k < steps; ++k) {
+    const double w = w0 * std::exp((k + 0.5) * step);
+    const double nu = overshoot(t / std::sqrt(w));
+    integral += nu * nu / w * step;
+  }
+  return fs * 0.5 * t * t * t * density * integral;
 }
 
 double threshold_for(double rate_per_s, double fs, double min_width, double max_width) {
@@ -141,10 +170,28 @@ Level robust_level(std::span<const float> chunk, std::vector<float>& scratch) {
   if (scratch.size() < 32) return level;
   auto middle = scratch.begin() + static_cast<std::ptrdiff_t>(scratch.size() / 2);
   std::nth_element(scratch.begin(), middle, scratch.end());
-  level.background = *middle;
-  for (auto& value : scratch) value = std::abs(value - static_cast<float>(level.background));
+  const double median = *middle;
+  for (auto& value : scratch) value = std::abs(value - static_cast<float>(median));
   std::nth_element(scratch.begin(), middle, scratch.end());
-  level.sigma = 1.4826 * *middle;
+  const double mad_sigma = 1.4826 * *middle;
+  // The level is the mean of the values within 3 sigma of the median, not the median: the
+  // sea of faint stars below the noise makes the samples skewed, and a boxcar of u samples
+  // sums the mean, so a median baseline would bias every long window upwards. Spikes and the
+  // bright pulses stay out of the clipped mean.
+  double sum = 0, sum2 = 0;
+  std::size_t kept = 0;
+  for (std::size_t i = 0; i < chunk.size(); i += stride) {
+    const double value = chunk[i];
+    if (!std::isfinite(value) || std::abs(value - median) > 3 * mad_sigma) continue;
+    sum += value;
+    sum2 += value * value;
+    ++kept;
+  }
+  if (kept < 16) return level;
+  level.background = sum / static_cast<double>(kept);
+  // The standard deviation of a Gaussian clipped at +-3 sigma is 0.9866 sigma.
+  const double variance = sum2 / static_cast<double>(kept) - level.background * level.background;
+  level.sigma = std::sqrt(std::max(0.0, variance)) / 0.9866;
   level.usable = level.sigma > 0;
   return level;
 }
@@ -204,6 +251,7 @@ struct Pulse {
   double width = 0;   // samples
   double height = 0;
   double snr = 0;
+  double sigma_centre = 0;  // samples
 };
 
 // Coverage of sample j by the boxcar [a, b).
@@ -211,78 +259,62 @@ inline double coverage(double a, double b, double j) {
   return std::max(0.0, std::min(b, j + 1) - std::max(a, j));
 }
 
-// The left edge a of a boxcar of height h whose interior starts near `start`: least squares
-// over samples start-2 .. start+1 of y_j = h coverage_j, cell by cell (in cell [k, k+1) only
-// sample k is partly covered, so the best a in the cell is closed-form).
-double fit_left_edge(std::span<const double> y, int start, double h) {
-  double best_cost = INFINITY, best_a = start;
-  const int first = std::max(0, start - 2),
-            last = std::min<int>(static_cast<int>(y.size()) - 1, start + 1);
-  for (int k = std::max(first, start - 1); k <= std::min(last, start + 1); ++k) {
-    const double f = std::clamp(y[static_cast<std::size_t>(k)] / h, 0.0, 1.0);
+// One edge of a boxcar between level `outside` and level `inside`, near sample boundary
+// `boundary`: least squares over the samples boundary-2 .. boundary+1, cell by cell (with the
+// edge in the cell of sample k only sample k is partly covered, so the best position in the
+// cell is closed-form). `rising`: the edge opens the pulse (outside to the left). Returns the
+// edge position in samples.
+double fit_edge(
+    std::span<const double> y, int boundary, double inside, double outside, bool rising) {
+  const int first = std::max(0, boundary - 2);
+  const int last = std::min<int>(static_cast<int>(y.size()) - 1, boundary + 1);
+  const double step = inside - outside;
+  if (std::abs(step) <= 0 || first > last) return boundary;
+  double best_cost = INFINITY, best = boundary;
+  for (int k = std::max(first, boundary - 1); k <= std::min(last, boundary + 1); ++k) {
+    // f: the fraction of sample k inside the pulse.
+    const double f = std::clamp((y[static_cast<std::size_t>(k)] - outside) / step, 0.0, 1.0);
     double cost = 0;
     for (int j = first; j <= last; ++j) {
-      const double model = j < k ? 0.0 : j > k ? h : h * f;
+      const bool in = rising ? j > k : j < k;
+      const double model = j == k ? outside + step * f : in ? inside : outside;
       const double r = y[static_cast<std::size_t>(j)] - model;
       cost += r * r;
     }
     if (cost < best_cost) {
       best_cost = cost;
-      best_a = k + 1 - f;
+      best = rising ? k + 1 - f : k + f;
     }
   }
-  return best_a;
-}
-
-// The right edge b near `end` (the first sample past the interior), as fit_left_edge.
-double fit_right_edge(std::span<const double> y, int end, double h) {
-  double best_cost = INFINITY, best_b = end;
-  const int first = std::max(0, end - 2),
-            last = std::min<int>(static_cast<int>(y.size()) - 1, end + 1);
-  for (int k = std::max(first, end - 1); k <= std::min(last, end + 1); ++k) {
-    const double f = std::clamp(y[static_cast<std::size_t>(k)] / h, 0.0, 1.0);
-    double cost = 0;
-    for (int j = first; j <= last; ++j) {
-      const double model = j > k ? 0.0 : j < k ? h : h * f;
-      const double r = y[static_cast<std::size_t>(j)] - model;
-      cost += r * r;
-    }
-    if (cost < best_cost) {
-      best_cost = cost;
-      best_b = k + f;
-    }
-  }
-  return best_b;
+  return best;
 }
 
 struct Counters {
-  std::size_t candidates = 0, spikes = 0, pulses = 0;
+  std::size_t candidates = 0, spikes = 0, pulses = 0, splits = 0;
+};
+
+struct SearchSettings {
+  std::vector<int> widths;  // the bank
+  double threshold = 5;     // matched-filter SNR
+  double spike_sigma = 5;
+  double max_single_width = 0;  // samples: a wider fit is two pulses side by side
+  double split_chi2 = 25;       // chi^2 gain of two levels over one that splits a pulse
+  std::size_t max_pulses = 16;  // per segment
 };
 
 // Searches one gap-free stretch of background-subtracted samples for pulses.
 class SegmentSearch {
  public:
-  SegmentSearch(const std::vector<int>& widths,
-                double threshold,
-                double spike_sigma,
-                std::size_t max_pulses)
-      : widths_(widths),
-        threshold_(threshold),
-        spike_sigma_(spike_sigma),
-        max_pulses_(max_pulses) {}
+  explicit SegmentSearch(const SearchSettings& settings) : settings_(settings) {}
 
   // y: the samples minus the background (modified: spikes and found pulses removed).
-  void run(std::vector<double>& y,
-           double sigma,
-           int min_width,
-           int max_width,
-           std::vector<Pulse>& found,
-           Counters& counters) {
+  void run(std::vector<double>& y, double sigma, std::vector<Pulse>& found, Counters& counters) {
     const int n = static_cast<int>(y.size());
     if (n < 3) return;
+    sigma_ = sigma;
     // Spikes: a sample above both neighbours by more than spike_sigma (at the ends: above its
     // one neighbour and the background).
-    const double jump = spike_sigma_ * sigma;
+    const double jump = settings_.spike_sigma * sigma;
     for (int i = 0; i < n; ++i) {
       const double left = i > 0 ? y[static_cast<std::size_t>(i - 1)] : 0.0;
       const double right = i + 1 < n ? y[static_cast<std::size_t>(i + 1)] : 0.0;
@@ -293,27 +325,18 @@ class SegmentSearch {
       }
     }
     prefix_.resize(y.size() + 1);
-    for (std::size_t pass = 0; pass < max_pulses_; ++pass) {
+    for (std::size_t pass = 0; pass < settings_.max_pulses; ++pass) {
       prefix_[0] = 0;
       for (std::size_t i = 0; i < y.size(); ++i) prefix_[i + 1] = prefix_[i] + y[i];
-      double best = threshold_;
-      int best_start = -1, best_width = 0;
-      for (const int u : widths_) {
-        if (u < min_width || u > max_width || u > n) continue;
-        const double scale = 1.0 / (sigma * std::sqrt(static_cast<double>(u)));
-        for (int i = 0; i + u <= n; ++i) {
-          const double statistic =
-              (prefix_[static_cast<std::size_t>(i + u)] - prefix_[static_cast<std::size_t>(i)]) *
-              scale;
-          if (statistic > best) {
-            best = statistic;
-            best_start = i;
-            best_width = u;
-          }
-        }
+      const auto [start, width, statistic] = best_window(0, n);
+      if (start < 0) return;
+      Pulse pulse = fit(y, start, width, 0.0, 0.0, statistic);
+      if (const auto part = split_pair(y, pulse)) {
+        // Two pulses side by side: keep the stronger; the other is found on the next pass
+        // once this one is subtracted.
+        ++counters.splits;
+        pulse = *part;
       }
-      if (best_start < 0) return;
-      const Pulse pulse = fit(y, best_start, best_width, best);
       found.push_back(pulse);
       ++counters.pulses;
       // Remove the fitted pulse and look again (a close neighbour, the other star of a blend).
@@ -325,17 +348,120 @@ class SegmentSearch {
   }
 
  private:
-  // Edges and height by alternating least squares from the best boxcar.
-  Pulse fit(std::span<const double> y, int start, int width, double snr) const {
+  struct Window {
+    int start = -1, width = 0;
+    double statistic = 0;
+  };
+
+  [[nodiscard]] double sum(int from, int to) const {
+    return prefix_[static_cast<std::size_t>(to)] - prefix_[static_cast<std::size_t>(from)];
+  }
+  [[nodiscard]] double mean(int from, int to) const {
+    return to > from ? sum(from, to) / (to - from) : 0.0;
+  }
+
+  // The bank's best window inside [from, to) above the threshold (start -1: none).
+  [[nodiscard]] Window best_window(int from, int to) const {
+    Window best{.start = -1, .width = 0, .statistic = settings_.threshold};
+    for (const int u : settings_.widths) {
+      if (u > to - from) continue;
+      const double scale = 1.0 / (sigma_ * std::sqrt(static_cast<double>(u)));
+      for (int i = from; i + u <= to; ++i) {
+        const double statistic = sum(i, i + u) * scale;
+        if (statistic > best.statistic) best = {.start = i, .width = u, .statistic = statistic};
+      }
+    }
+    return best;
+  }
+
+  // A fitted pulse wider than one pulse can be, or whose interior holds two levels (a step
+  // of more than split_chi2 in chi^2), is tried as two pulses side by side: for each split
+  // point inside it, each side's best boxcar fitted on that side alone. The split that lowers
+  // the chi^2 of the samples most wins when the gain exceeds split_chi2 (or always, for a too
+  // wide pulse); its stronger side is returned when it passes the threshold.
+  [[nodiscard]] std::optional<Pulse> split_pair(std::span<const double> y,
+                                                const Pulse& merged) const {
+    const int n = static_cast<int>(y.size());
+    const double a = merged.centre - merged.width / 2, b = merged.centre + merged.width / 2;
+    const int inner_a = static_cast<int>(std::ceil(a)), inner_b = static_cast<int>(std::floor(b));
+    if (inner_b - inner_a < 4) return std::nullopt;
+    const bool too_wide =
+        settings_.max_single_width > 0 && merged.width > settings_.max_single_width;
+    if (!too_wide && two_level_gain(inner_a, inner_b) <= settings_.split_chi2) return std::nullopt;
+    const int from = std::max(0, static_cast<int>(std::floor(a)) - 2);
+    const int to = std::min(n, static_cast<int>(std::ceil(b)) + 2);
+    auto chi2_of = [&](std::initializer_list<const Pulse*> pulses) {
+      double chi2 = 0;
+      for (int j = from; j < to; ++j) {
+        double model = 0;
+        for (const Pulse* p : pulses)
+          model += p->height * coverage(p->centre - p->width / 2, p->centre + p->width / 2, j);
+        const double r = y[static_cast<std::size_t>(j)] - model;
+        chi2 += r * r;
+      }
+      return chi2 / (sigma_ * sigma_);
+    };
+    const double single = chi2_of({&merged});
+    double best = too_wide ? INFINITY : single - settings_.split_chi2;
+    std::optional<Pulse> stronger;
+    for (int split = inner_a + 2; split <= inner_b - 2; ++split) {
+      const auto left = fit_part(y, from, split);
+      const auto right = fit_part(y, split, to);
+      if (!left || !right) continue;
+      const double chi2 = chi2_of({&*left, &*right});
+      if (chi2 < best) {
+        best = chi2;
+        stronger = left->snr >= right->snr ? *left : *right;
+      }
+    }
+    if (stronger && stronger->snr < settings_.threshold) return std::nullopt;
+    return stronger;
+  }
+
+  // chi^2 gain of two means over one inside [a, b), at the best split.
+  [[nodiscard]] double two_level_gain(int a, int b) const {
+    double best = 0;
+    for (int split = a + 2; split <= b - 2; ++split) {
+      const double n1 = split - a, n2 = b - split;
+      const double difference = mean(a, split) - mean(split, b);
+      best = std::max(best, n1 * n2 / (n1 + n2) * difference * difference / (sigma_ * sigma_));
+    }
+    return best;
+  }
+
+  // The best boxcar of samples [from, to) alone (edges fitted against zero outside).
+  [[nodiscard]] std::optional<Pulse> fit_part(std::span<const double> y, int from, int to) const {
+    Window best{.start = -1, .width = 0, .statistic = 0};
+    for (const int u : settings_.widths) {
+      if (u > to - from) continue;
+      const double scale = 1.0 / (sigma_ * std::sqrt(static_cast<double>(u)));
+      for (int i = from; i + u <= to; ++i) {
+        const double statistic = sum(i, i + u) * scale;
+        if (statistic > best.statistic) best = {.start = i, .width = u, .statistic = statistic};
+      }
+    }
+    if (best.start < 0) return std::nullopt;
+    const auto part =
+        y.subspan(static_cast<std::size_t>(from), static_cast<std::size_t>(to - from));
+    Pulse pulse = fit(part, best.start - from, best.width, 0.0, 0.0, best.statistic);
+    pulse.centre += from;
+    return pulse;
+  }
+
+  // Edges and height by alternating least squares from the window [start, start + width).
+  Pulse fit(std::span<const double> y,
+            int start,
+            int width,
+            double left_outside,
+            double right_outside,
+            double snr) const {
     double a = start, b = start + width;
-    double h = (prefix_[static_cast<std::size_t>(start + width)] -
-                prefix_[static_cast<std::size_t>(start)]) /
-               width;
+    double h = 0;
+    for (int j = start; j < start + width; ++j) h += y[static_cast<std::size_t>(j)];
+    h /= width;
     for (int iteration = 0; iteration < 3 && h > 0; ++iteration) {
-      const int interior_start = static_cast<int>(std::ceil(a));
-      const int interior_end = static_cast<int>(std::floor(b));
-      a = fit_left_edge(y, interior_start, h);
-      b = fit_right_edge(y, interior_end, h);
+      a = fit_edge(y, static_cast<int>(std::lround(a)), h, left_outside, true);
+      b = fit_edge(y, static_cast<int>(std::lround(b)), h, right_outside, false);
       if (b - a < 1) {
         const double centre = 0.5 * (a + b);
         a = centre - 0.5;
@@ -346,17 +472,26 @@ class SegmentSearch {
            j <= std::min<int>(static_cast<int>(y.size()) - 1, static_cast<int>(std::floor(b)));
            ++j) {
         const double c = coverage(a, b, j);
-        numerator += c * y[static_cast<std::size_t>(j)];
+        const double outside = j < a + 0.5 * (b - a) ? left_outside : right_outside;
+        numerator += c * (y[static_cast<std::size_t>(j)] - (1 - c) * outside);
         denominator += c * c;
       }
       if (denominator > 0 && numerator > 0) h = numerator / denominator;
     }
-    return {.centre = 0.5 * (a + b), .width = b - a, .height = h, .snr = snr};
+    // Each edge's sigma is sigma / |step| samples (one partly covered sample fixes it).
+    const double left_step = std::max(std::abs(h - left_outside), 1e-300);
+    const double right_step = std::max(std::abs(h - right_outside), 1e-300);
+    const double sigma_centre =
+        0.5 * sigma_ * std::sqrt(1 / (left_step * left_step) + 1 / (right_step * right_step));
+    return {.centre = 0.5 * (a + b),
+            .width = b - a,
+            .height = h,
+            .snr = snr,
+            .sigma_centre = sigma_centre};
   }
 
-  const std::vector<int>& widths_;
-  double threshold_, spike_sigma_;
-  std::size_t max_pulses_;
+  const SearchSettings& settings_;
+  double sigma_ = 1;
   std::vector<double> prefix_;
 };
 
@@ -406,6 +541,24 @@ class DetectPulses final : public Stage {
        .doc = "threshold of the cheap first stage (coarse windows) that selects candidates",
        .default_value = 3.0,
        .min = 0.0}};
+  Param<bool> narrow_bank{this,
+                          {.name = "narrow_bank",
+                           .doc = "narrow the filter bank to the widths of the clear pulses of "
+                                  "the first probe_s seconds",
+                           .default_value = true}};
+  Param<double> probe_s{this,
+                        {.name = "probe_s",
+                         .unit = "s",
+                         .doc = "stretch of stream searched with the whole bank to find the "
+                                "pulse widths",
+                         .default_value = 10.0,
+                         .min = 0.1}};
+  Param<double> split_chi2{this,
+                           {.name = "split_chi2",
+                            .doc = "chi^2 gain of two levels over one inside a fitted pulse that "
+                                   "makes it two pulses side by side",
+                            .default_value = 25.0,
+                            .min = 1.0}};
   Param<double> spike_sigma{this,
                             {.name = "spike_sigma",
                              .unit = "sigma",
@@ -438,31 +591,38 @@ class DetectPulses final : public Stage {
       throw DataError(fmt::format("spin_rate_min_rev_per_s {} exceeds spin_rate_max_rev_per_s {}",
                                   spin_min(), spin_max()));
     const double fs = stream.sample_rate_Hz();
-    const Bank bank = make_bank(*flight->star_sensor, fs, spin_min(), spin_max());
-    const double threshold =
-        threshold_for(false_alarm_rate_per_s(), fs, bank.min_width, bank.max_width);
+    Bank bank = make_bank(*flight->star_sensor, fs, spin_min(), spin_max());
     if (bank.min_width < 2.5)
       context.warn(
           "the narrowest expected pulse is {:.2f} samples: pulses under about 3 samples look "
           "like single-sample spikes and may be removed as spikes",
           bank.min_width);
     context.info(
-        "filter bank {} widths, {}-{} samples (pulses of {:.2f}-{:.2f} samples for spin "
-        "{}-{} rev/s); threshold {:.3f} sigma for {} false alarms/s",
-        bank.widths.size(), bank.widths.front(), bank.widths.back(), bank.min_width, bank.max_width,
-        spin_min(), spin_max(), threshold, false_alarm_rate_per_s());
+        "filter bank for spin {}-{} rev/s: {} widths, {}-{} samples (pulses of {:.2f}-{:.2f} "
+        "samples)",
+        spin_min(), spin_max(), bank.widths.size(), bank.widths.front(), bank.widths.back(),
+        bank.min_width, bank.max_width);
+    if (narrow_bank()) bank = narrowed_bank(stream, bank, context);
+    const double threshold =
+        threshold_for(false_alarm_rate_per_s(), fs, bank.min_width, bank.max_width);
+    context.info("threshold {:.3f} sigma for {} false alarms/s (bank {}-{} samples)", threshold,
+                 false_alarm_rate_per_s(), bank.widths.front(), bank.widths.back());
 
-    const auto found = detect(stream, bank, threshold, context);
-    set_columns(*table, found);
+    auto found = detect(stream, bank, threshold, context);
+    const double noise = found.noise;
+    const std::size_t detections = found.t.size(), spikes = found.spikes;
+    set_columns(*table, std::move(found));
+    table->metadata["noise_per_sample"] = fmt::format("{}", noise);
+    table->metadata["sample_rate_Hz"] = fmt::format("{}", fs);
     table->metadata["threshold_snr"] = fmt::format("{}", threshold);
     table->metadata["false_alarm_rate_per_s"] = fmt::format("{}", false_alarm_rate_per_s());
     pulses.put(std::move(table));
     const double duration = static_cast<double>(stream.samples().size()) / fs;
     quantities.put(
-        report.measured("pulses_detected", static_cast<double>(found.t.size()), no_value, "")
-            .measured("pulses_per_s", static_cast<double>(found.t.size()) / duration, no_value,
-                      "1/s")
-            .measured("spikes_rejected", static_cast<double>(found.spikes), no_value, "")
+        report.measured("pulses_detected", static_cast<double>(detections), no_value, "")
+            .measured("pulses_per_s", static_cast<double>(detections) / duration, no_value, "1/s")
+            .measured("spikes_rejected", static_cast<double>(spikes), no_value, "")
+            .measured("noise_per_sample", noise, no_value, "")
             .measured("gap_samples", static_cast<double>(stream.non_finite_samples()), no_value, "")
             .measured("threshold_snr", threshold, no_value, "")
             .measured("false_alarm_rate_setting", false_alarm_rate_per_s(), no_value, "1/s")
@@ -473,7 +633,50 @@ class DetectPulses final : public Stage {
   struct Found {
     std::vector<double> t, sigma_t, area, sigma_area, width, snr;
     std::size_t spikes = 0;
+    double noise = NAN;  // median noise sigma per sample over the stream
   };
+
+  // The widths the pulses actually have. A bank much wider than the pulses costs more than
+  // threshold: in a sky as dense as the 1978 one (a V < 5.5 pulse is present a quarter of the
+  // time) a long boxcar sums a bright pulse with its faint neighbours and wins, misplacing the
+  // centre. So the first `probe_s` seconds are searched with the whole bank, and the widths of
+  // the clear pulses (SNR >= 15: their fitted widths are good to a few per cent) set the bank:
+  // from 0.85 times their 2nd percentile to 1.15 times their 98th. Too few clear pulses (a
+  // sensor that saw little) leave the whole bank.
+  Bank narrowed_bank(const DetectorStream& stream, const Bank& full, StageContext& context) const {
+    const double fs = stream.sample_rate_Hz();
+    const auto limit =
+        std::min(stream.samples().size(), static_cast<std::size_t>(std::max(1.0, probe_s() * fs)));
+    const double threshold =
+        threshold_for(false_alarm_rate_per_s(), fs, full.min_width, full.max_width);
+    const auto probe = detect(stream, full, threshold, context, limit, true);
+    std::vector<double> widths;
+    for (std::size_t k = 0; k < probe.t.size(); ++k)
+      if (probe.snr[k] >= 15) widths.push_back(probe.width[k] * fs);
+    if (widths.size() < 30) {
+      context.info(
+          "{} clear pulses (SNR >= 15) in the first {} s: too few to narrow the filter bank",
+          widths.size(), probe_s());
+      return full;
+    }
+    std::sort(widths.begin(), widths.end());
+    const auto quantile = [&](double q) {
+      return widths[static_cast<std::size_t>(q * static_cast<double>(widths.size() - 1))];
+    };
+    // The narrowest pulses are the stars at the polar angle nearest 90 deg; the widest can be
+    // sin_max / sin_min times wider (the field of view's polar range). Composite pulses (two
+    // stars side by side) make the widest fitted widths unreliable, so the range is anchored
+    // on the narrow end.
+    const double low = std::max(full.min_width, 0.9 * quantile(0.05));
+    const double high =
+        std::min(full.max_width, std::max(low, 1.1 * quantile(0.05) * full.max_width /
+                                                   full.min_width * spin_min() / spin_max()));
+    context.info(
+        "{} clear pulses in the first {} s have widths {:.2f}-{:.2f} samples (5th-98th "
+        "percentile): filter bank narrowed to pulses of {:.2f}-{:.2f} samples",
+        widths.size(), probe_s(), quantile(0.05), quantile(0.98), low, high);
+    return bank_between(low, high);
+  }
 
   static void set_columns(TimedStarPulses& table, Found found) {
     table.set(TimedStarPulses::t_s, std::move(found.t));
@@ -484,11 +687,14 @@ class DetectPulses final : public Stage {
     table.set(TimedStarPulses::snr, std::move(found.snr));
   }
 
+  // Searches the first `limit` samples (quiet: no log, for the bank probe).
   Found detect(const DetectorStream& stream,
                const Bank& bank,
                double threshold,
-               StageContext& context) const {
-    const auto x = stream.samples();
+               StageContext& context,
+               std::size_t limit = std::numeric_limits<std::size_t>::max(),
+               bool quiet = false) const {
+    const auto x = stream.samples().first(std::min(limit, stream.samples().size()));
     const std::size_t n = x.size();
     const double fs = stream.sample_rate_Hz();
 
@@ -599,10 +805,15 @@ class DetectPulses final : public Stage {
     Found found;
     Counters counters;
     counters.candidates = regions.size();
-    SegmentSearch search(bank.widths, threshold, spike_sigma(), 16);
+    const SearchSettings settings{.widths = bank.widths,
+                                  .threshold = threshold,
+                                  .spike_sigma = spike_sigma(),
+                                  .max_single_width = 1.1 * bank.max_width + 1,
+                                  .split_chi2 = split_chi2(),
+                                  .max_pulses = 16};
+    SegmentSearch search(settings);
     std::vector<double> y;
     std::vector<Pulse> in_segment;
-    const int min_width = bank.widths.front(), max_width = bank.widths.back();
     for (const auto& [from, to] : regions) {
       const double bg = background_at(0.5 * static_cast<double>(from + to));
       const std::size_t c = std::min(chunks - 1, (from + to) / 2 / chunk);
@@ -618,11 +829,11 @@ class DetectPulses final : public Stage {
           y.resize(j - i);
           for (std::size_t k = i; k < j; ++k) y[k - i] = static_cast<double>(x[k]) - bg;
           in_segment.clear();
-          search.run(y, s, min_width, max_width, in_segment, counters);
+          search.run(y, s, in_segment, counters);
           for (const auto& pulse : in_segment) {
             const double area = pulse.height * pulse.width / fs;
             found.t.push_back(stream.t0_s() + (static_cast<double>(i) + pulse.centre) / fs);
-            found.sigma_t.push_back(s / (pulse.height * std::sqrt(2.0)) / fs);
+            found.sigma_t.push_back(pulse.sigma_centre / fs);
             found.area.push_back(area);
             found.sigma_area.push_back(s * std::sqrt(pulse.width) / fs);
             found.width.push_back(pulse.width / fs);
@@ -645,7 +856,16 @@ class DetectPulses final : public Stage {
          {&found.t, &found.sigma_t, &found.area, &found.sigma_area, &found.width, &found.snr})
       reorder(*column);
     found.spikes = counters.spikes;
+    std::vector<double> usable_sigma;
+    for (std::size_t c = 0; c < chunks; ++c)
+      if (sigma[c] > 0) usable_sigma.push_back(sigma[c]);
+    if (!usable_sigma.empty()) {
+      auto middle = usable_sigma.begin() + static_cast<std::ptrdiff_t>(usable_sigma.size() / 2);
+      std::nth_element(usable_sigma.begin(), middle, usable_sigma.end());
+      found.noise = *middle;
+    }
 
+    if (quiet) return found;
     const double duration = static_cast<double>(n) / fs;
     context.info(
         "{} samples ({} s): {} candidate regions, {} pulses ({:.1f}/s), {} single-sample "
