@@ -15,12 +15,11 @@
 //    robust to star pulses, which fill about 1 % of the samples, and to spikes). The noise is
 //    smoothed over five chunks; the background is interpolated linearly between chunk
 //    centres (it wanders by 0.2 over 10-60 s: 0.002 per chunk, 0.04 sigma).
-// 2. A cheap first stage: a pyramid of sums of 2, 4, 8, ... samples and, on each level of unit
-//    U, windows of 2U and 3U samples stepping by U. A boxcar of any width between U and 2U
-//    puts at least three quarters of its matched-filter SNR into one of them. A window whose
-//    background-subtracted sum exceeds `first_stage_sigma` (3) marks a candidate region.
-//    This pass is a few vector additions and compares per sample; everything else runs on
-//    the candidates only.
+// 2. The bank over the whole stream in blocks of 1024 positions: a vectorised prefix sum of the
+//    background-subtracted samples, then for every position and width one subtraction, one
+//    multiplication and one maximum. A position whose best width is within 0.3 sigma of the
+//    threshold is a hit; runs of hits, with the widest window and four samples either side,
+//    are the candidate regions (only there does anything else run: a few hundred per second).
 // 3. In each candidate region: single-sample spikes are removed (a sample above both
 //    neighbours by more than `spike_sigma` noise sigmas: a boxcar of three or more samples
 //    has a neighbour at least as high for every sample, so its samples are never taken for
@@ -196,7 +195,7 @@ Level robust_level(std::span<const float> chunk, std::vector<float>& scratch) {
   return level;
 }
 
-// --- The first stage -------------------------------------------------------------------------
+// --- The streaming bank ----------------------------------------------------------------------
 
 using Vector4 = float __attribute__((vector_size(16)));
 using Mask4 = int __attribute__((vector_size(16)));
@@ -206,41 +205,59 @@ inline Vector4 load4(const float* p) {
   std::memcpy(&v, p, sizeof v);
   return v;
 }
-
-// out[k] = in[2k] + in[2k+1] for k < n (in has 2n values).
-void pair_sums(const float* in, float* out, std::size_t n) {
-  std::size_t k = 0;
-  for (; k + 4 <= n; k += 4) {
-    const Vector4 a = load4(in + 2 * k), b = load4(in + 2 * k + 4);
-#if defined(__clang__)
-    const Vector4 even = __builtin_shufflevector(a, b, 0, 2, 4, 6);
-    const Vector4 odd = __builtin_shufflevector(a, b, 1, 3, 5, 7);
-#else
-    const Vector4 even = __builtin_shuffle(a, b, Mask4{0, 2, 4, 6});
-    const Vector4 odd = __builtin_shuffle(a, b, Mask4{1, 3, 5, 7});
-#endif
-    const Vector4 sum = even + odd;
-    std::memcpy(out + k, &sum, sizeof sum);
-  }
-  for (; k < n; ++k) out[k] = in[2 * k] + in[2 * k + 1];
+inline Vector4 splat4(float v) {
+  return Vector4{v, v, v, v};
 }
 
-// Marks in `hit` (one byte per unit) the units k where the window of 2 or 3 units starting at
-// k exceeds its threshold. `units` has n + 2 values. NaN never exceeds: a gap marks nothing.
-void mark_windows(
-    const float* units, std::size_t n, float threshold2, float threshold3, std::uint8_t* hit) {
-  const Vector4 t2{threshold2, threshold2, threshold2, threshold2};
-  const Vector4 t3{threshold3, threshold3, threshold3, threshold3};
+// The bank on one block of the stream: for the `count` positions i of `x` (which holds
+// count + widest samples, all finite), whether any width u of the bank has
+// (sum of x[i .. i+u) - u bg) / (sigma sqrt u) above `threshold`; the positions that do are
+// appended to `hits` (offset by `first`). `prefix` is scratch. Vectorised over positions; the
+// prefix sum is the only serial step.
+void scan_block(const float* x,
+                std::size_t count,
+                float background,
+                std::span<const int> widths,
+                std::span<const float> scales,  // 1 / (sigma sqrt u)
+                float threshold,
+                std::size_t first,
+                std::vector<float>& prefix,
+                std::vector<std::size_t>& hits) {
+  const std::size_t widest = static_cast<std::size_t>(widths.back());
+  const std::size_t length = count + widest;
+  prefix.resize(length + 8);
+  prefix[0] = 0;
+  const Vector4 bg = splat4(background), zero{};
+  Vector4 carry{};
   std::size_t k = 0;
-  for (; k + 4 <= n; k += 4) {
-    const Vector4 two = load4(units + k) + load4(units + k + 1);
-    const Vector4 three = two + load4(units + k + 2);
-    const Mask4 over = (two > t2) | (three > t3);
-    for (int lane = 0; lane < 4; ++lane) hit[k + static_cast<std::size_t>(lane)] = over[lane] != 0;
+  for (; k + 4 <= length; k += 4) {
+    Vector4 v = load4(x + k) - bg;
+#if defined(__clang__)
+    v += __builtin_shufflevector(zero, v, 0, 4, 5, 6);
+    v += __builtin_shufflevector(zero, v, 0, 1, 4, 5);
+#else
+    v += __builtin_shuffle(zero, v, Mask4{0, 4, 5, 6});
+    v += __builtin_shuffle(zero, v, Mask4{0, 1, 4, 5});
+#endif
+    v += carry;
+    std::memcpy(prefix.data() + k + 1, &v, sizeof v);
+    carry = splat4(v[3]);
   }
-  for (; k < n; ++k) {
-    const float two = units[k] + units[k + 1];
-    hit[k] = (two > threshold2) || (two + units[k + 2] > threshold3);
+  for (; k < length; ++k) prefix[k + 1] = prefix[k] + (x[k] - background);
+  const Vector4 limit = splat4(threshold);
+  const float* p = prefix.data();
+  for (std::size_t i = 0; i < count; i += 4) {
+    const Vector4 start = load4(p + i);
+    Vector4 best = (load4(p + i + static_cast<std::size_t>(widths[0])) - start) * splat4(scales[0]);
+    for (std::size_t w = 1; w < widths.size(); ++w) {
+      const Vector4 statistic =
+          (load4(p + i + static_cast<std::size_t>(widths[w])) - start) * splat4(scales[w]);
+      best = statistic > best ? statistic : best;
+    }
+    const Mask4 over = best > limit;
+    if ((over[0] | over[1] | over[2] | over[3]) == 0) continue;
+    for (std::size_t lane = 0; lane < 4 && i + lane < count; ++lane)
+      if (over[lane] != 0) hits.push_back(first + i + lane);
   }
 }
 
@@ -498,6 +515,10 @@ class SegmentSearch {
 }  // namespace
 
 class DetectPulses final : public Stage {
+  // The stream scan keeps the positions within this of the threshold for the candidate stage
+  // (its background is the block's, the candidate stage's is interpolated per region).
+  static constexpr double scan_slack_sigma = 0.3;
+
  public:
   Input<DetectorStream> detector{this, "detector", "the raw star-sensor stream (payload time)"};
   Input<FlightMeta> flight{this, "flight", "flight metadata: the star_sensor block"};
@@ -534,13 +555,6 @@ class DetectPulses final : public Stage {
                                 "as one robust median and deviation",
                          .default_value = 0.1,
                          .min = 1e-3}};
-  Param<double> first_stage_sigma{
-      this,
-      {.name = "first_stage_sigma",
-       .unit = "sigma",
-       .doc = "threshold of the cheap first stage (coarse windows) that selects candidates",
-       .default_value = 3.0,
-       .min = 0.0}};
   Param<bool> narrow_bank{this,
                           {.name = "narrow_bank",
                            .doc = "narrow the filter bank to the widths of the clear pulses of "
@@ -698,19 +712,8 @@ class DetectPulses final : public Stage {
     const std::size_t n = x.size();
     const double fs = stream.sample_rate_Hz();
 
-    // First-stage levels: units of U = 2, 4, 8, ... samples with windows of 2U and 3U, from
-    // the level whose windows fit the narrowest pulse to the one that holds the widest.
-    std::vector<std::size_t> unit_sizes;
-    for (std::size_t unit = 1; unit <= 1024; unit *= 2) {
-      if (3.0 * static_cast<double>(unit) < bank.min_width) continue;
-      unit_sizes.push_back(unit);
-      if (2.0 * static_cast<double>(unit) >= bank.max_width) break;
-    }
-    const std::size_t largest_unit = unit_sizes.back();
-    const std::size_t chunk = std::max<std::size_t>(
-        largest_unit,
-        static_cast<std::size_t>(std::llround(chunk_s() * fs / static_cast<double>(largest_unit))) *
-            largest_unit);
+    const std::size_t chunk =
+        std::max<std::size_t>(1024, static_cast<std::size_t>(std::llround(chunk_s() * fs)));
     const std::size_t chunks = (n + chunk - 1) / chunk;
 
     // 1. Background and noise per chunk.
@@ -745,57 +748,55 @@ class DetectPulses final : public Stage {
       return (1 - f) * l0.background + f * l1.background;
     };
 
-    // 2. First stage, chunk by chunk, into candidate intervals [begin, end) of samples.
-    std::vector<std::pair<std::size_t, std::size_t>> intervals;
-    const std::size_t overhang = 3 * largest_unit;
-    std::vector<float> level_buffer, next_buffer;
-    std::vector<std::uint8_t> hit;
-    for (std::size_t c = 0; c < chunks; ++c) {
-      if (!levels[c].usable || sigma[c] <= 0) continue;
-      const std::size_t begin = c * chunk;
-      const std::size_t stop = std::min(n, begin + chunk + overhang);
-      const std::size_t length = stop - begin;
-      const double bg = levels[c].background;
-      const double s = sigma[c];
-      const float* units = x.data() + begin;
-      std::size_t unit = 1, count = length;
-      // Pad so every window near the chunk's end reads defined values (NaN: never a hit).
-      level_buffer.assign(units, units + length);
-      level_buffer.resize(length + 4, NAN);
-      for (const std::size_t wanted : unit_sizes) {
-        while (unit < wanted) {
-          const std::size_t half = count / 2;
-          next_buffer.resize(half + 4);
-          pair_sums(level_buffer.data(), next_buffer.data(), half);
-          std::fill(next_buffer.begin() + static_cast<std::ptrdiff_t>(half), next_buffer.end(),
-                    NAN);
-          std::swap(level_buffer, next_buffer);
-          count = half;
-          unit *= 2;
-        }
-        // Windows starting inside this chunk only (the overhang belongs to the next).
-        const std::size_t starts = std::min(count, (std::min(n, begin + chunk) - begin) / unit);
-        if (starts == 0) continue;
-        const double u = static_cast<double>(unit);
-        const auto t2 = static_cast<float>(2 * u * bg + first_stage_sigma() * s * std::sqrt(2 * u));
-        const auto t3 = static_cast<float>(3 * u * bg + first_stage_sigma() * s * std::sqrt(3 * u));
-        hit.resize(starts);
-        mark_windows(level_buffer.data(), starts, t2, t3, hit.data());
-        for (std::size_t k = 0; k < starts; ++k) {
-          if (hit[k] == 0) continue;
-          const std::size_t from = begin + k * unit;
-          intervals.emplace_back(from, std::min(n, from + 3 * unit));
+    // 2. The bank over the whole stream, block by block, at a threshold a little below the
+    // final one (the candidate stage's own background and prefix sums decide), into hits.
+    const auto widest = static_cast<std::size_t>(bank.widths.back());
+    constexpr std::size_t block = 1024;
+    std::vector<std::size_t> hits;
+    std::vector<float> prefix, scales(bank.widths.size());
+    const auto scan_threshold = static_cast<float>(threshold - scan_slack_sigma);
+    for (std::size_t begin = 0; begin < n; begin += block) {
+      const std::size_t count = std::min(block, n - begin);
+      if (begin + count + widest > n) {
+        // The stream's end: fewer than `widest` samples after the block. The last windows
+        // are left to the candidate stage of a hit before them, or to nothing (a pulse cut
+        // by the end of the stream).
+        if (n - begin <= widest) break;
+      }
+      const std::size_t positions = std::min(count, n - widest - begin);
+      const auto c = std::min(chunks - 1, (begin + block / 2) / chunk);
+      if (!(sigma[c] > 0)) continue;
+      const double bg = background_at(static_cast<double>(begin + block / 2));
+      for (std::size_t w = 0; w < bank.widths.size(); ++w)
+        scales[w] = static_cast<float>(1.0 / (sigma[c] * std::sqrt(bank.widths[w])));
+      // A block with a NaN or inf sample: its windows that touch one are skipped (gaps).
+      bool finite = true;
+      for (std::size_t i = begin; i < begin + positions + widest && finite; ++i)
+        finite = std::isfinite(x[i]);
+      if (finite) {
+        scan_block(x.data() + begin, positions, static_cast<float>(bg), bank.widths, scales,
+                   scan_threshold, begin, prefix, hits);
+        continue;
+      }
+      for (std::size_t i = begin; i < begin + positions; ++i) {
+        double sum = 0;
+        for (std::size_t u = 0, w = 0; w < bank.widths.size(); ++w) {
+          for (; u < static_cast<std::size_t>(bank.widths[w]); ++u) sum += x[i + u] - bg;
+          if (sum * scales[w] > scan_threshold) {  // NaN compares false: a gap never hits
+            hits.push_back(i);
+            break;
+          }
         }
       }
     }
 
-    // 3. Candidate regions: the intervals widened by the widest pulse and merged.
-    const auto margin = static_cast<std::size_t>(std::ceil(bank.max_width)) + 2;
-    std::sort(intervals.begin(), intervals.end());
+    // 3. Candidate regions: runs of hits (a hit less than the widest window after the last)
+    // with the widest window and a few samples of margin for the edge fits, merged.
+    const std::size_t margin = 4;
     std::vector<std::pair<std::size_t, std::size_t>> regions;
-    for (const auto& [from, to] : intervals) {
-      const std::size_t a = from > margin ? from - margin : 0;
-      const std::size_t b = std::min(n, to + margin);
+    for (const std::size_t i : hits) {
+      const std::size_t a = i > margin ? i - margin : 0;
+      const std::size_t b = std::min(n, i + widest + margin);
       if (!regions.empty() && a <= regions.back().second)
         regions.back().second = std::max(regions.back().second, b);
       else
@@ -805,6 +806,8 @@ class DetectPulses final : public Stage {
     Found found;
     Counters counters;
     counters.candidates = regions.size();
+    std::size_t region_samples = 0;
+    for (const auto& [from, to] : regions) region_samples += to - from;
     const SearchSettings settings{.widths = bank.widths,
                                   .threshold = threshold,
                                   .spike_sigma = spike_sigma(),
@@ -868,9 +871,10 @@ class DetectPulses final : public Stage {
     if (quiet) return found;
     const double duration = static_cast<double>(n) / fs;
     context.info(
-        "{} samples ({} s): {} candidate regions, {} pulses ({:.1f}/s), {} single-sample "
-        "spikes removed",
-        n, duration, counters.candidates, found.t.size(),
+        "{} samples ({} s): {} candidate regions ({:.1f} % of the samples), {} pulses "
+        "({:.1f}/s), {} single-sample spikes removed",
+        n, duration, counters.candidates,
+        100.0 * static_cast<double>(region_samples) / static_cast<double>(n), found.t.size(),
         static_cast<double>(found.t.size()) / duration, counters.spikes);
     if (stream.non_finite_samples() > 0)
       context.warn("{} NaN/inf samples treated as gaps (no detection straddles one)",

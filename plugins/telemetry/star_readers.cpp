@@ -1,16 +1,23 @@
 // Readers of the star-sensor files of a flight folder (formats.md): star_pulses.csv, the raw
 // stream star_detector.f32 and the simulator's truth_stars.csv.
 //
-// truth_stars.csv has about 1.8 million rows for the 1978 flight (every transit to V 6.5), so
-// the CSV files here are read by a fast path: the whole file in one buffer, fields as views
-// into it, numbers by std::from_chars. It follows the same rules as read_csv (one header
+// truth_stars.csv has about 1.8 million rows for the 1978 flight (every transit to V 6.5, some
+// 300 MB), so the CSV files here are read by a fast path: the file memory-mapped (no copy, no
+// zero-filled buffer), fields as views into it, numbers by std::from_chars, columns reserved
+// from the file size. It follows the same rules as read_csv (one header
 // row, `,` separators, `#` comment lines, blank lines ignored, RFC 4180 quotes) but makes no
 // string per field.
 
+#include <fcntl.h>
 #include <fmt/format.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
+#include <cerrno>
 #include <charconv>
 #include <cmath>
+#include <cstring>
 #include <fstream>
 #include <limits>
 #include <string_view>
@@ -34,12 +41,27 @@ std::string_view trimmed(std::string_view s) {
 class FastCsv {
  public:
   explicit FastCsv(const fs::path& file) : file_(file) {
-    std::ifstream in(file, std::ios::binary);
-    if (!in) throw DataError(fmt::format("{}: cannot open file", file.string()));
-    in.seekg(0, std::ios::end);
-    text_.resize(static_cast<std::size_t>(in.tellg()));
-    in.seekg(0);
-    in.read(text_.data(), static_cast<std::streamsize>(text_.size()));
+    const int descriptor = ::open(file.c_str(), O_RDONLY | O_CLOEXEC);
+    if (descriptor < 0)
+      throw DataError(fmt::format("{}: cannot open file: {}", file.string(), std::strerror(errno)));
+    struct stat status {};
+    if (::fstat(descriptor, &status) != 0 || !S_ISREG(status.st_mode)) {
+      ::close(descriptor);
+      throw DataError(fmt::format("{}: not a regular file", file.string()));
+    }
+    bytes_ = static_cast<std::size_t>(status.st_size);
+    if (bytes_ > 0) {
+      mapping_ = ::mmap(nullptr, bytes_, PROT_READ, MAP_PRIVATE, descriptor, 0);
+      if (mapping_ == MAP_FAILED) {
+        const int error = errno;
+        ::close(descriptor);
+        throw DataError(
+            fmt::format("{}: cannot map the file: {}", file.string(), std::strerror(error)));
+      }
+      ::madvise(mapping_, bytes_, MADV_SEQUENTIAL);
+      text_ = std::string_view(static_cast<const char*>(mapping_), bytes_);
+    }
+    ::close(descriptor);
     while (next_line()) {
       if (line_text_.empty() || line_text_.front() == '#') continue;
       header_ = split_csv_fields(line_text_);
@@ -48,6 +70,19 @@ class FastCsv {
     }
     throw DataError(
         fmt::format("{}: no header row (expected column names on the first line)", file.string()));
+  }
+
+  ~FastCsv() {
+    if (mapping_ != nullptr && mapping_ != MAP_FAILED) ::munmap(mapping_, bytes_);
+  }
+  FastCsv(const FastCsv&) = delete;
+  FastCsv& operator=(const FastCsv&) = delete;
+
+  // Rows to expect: the bytes after the header over the length of the next line.
+  [[nodiscard]] std::size_t estimated_rows() const {
+    const auto end = text_.find('\n', position_);
+    const auto line = (end == std::string_view::npos ? text_.size() : end) - position_ + 1;
+    return (text_.size() - position_) / std::max<std::size_t>(line, 1) + 1;
   }
 
   [[nodiscard]] const std::vector<std::string>& header() const { return header_; }
@@ -67,7 +102,34 @@ class FastCsv {
   // The next data row (false at the end). Quoted fields with doubled quotes inside are
   // unquoted into a scratch buffer, so their views stay valid until the next call.
   bool next_row() {
-    while (next_line()) {
+    while (position_ < text_.size()) {
+      // One pass over the line: the commas of a line without quotes split it; a quote, a
+      // comment or a blank line take the general path.
+      const std::size_t begin = position_;
+      std::size_t field_begin = begin, i = begin;
+      bool plain = true;
+      fields_.clear();
+      for (; i < text_.size(); ++i) {
+        const char c = text_[i];
+        if (c == ',') {
+          fields_.push_back(trimmed(text_.substr(field_begin, i - field_begin)));
+          field_begin = i + 1;
+        } else if (c == '\n') {
+          break;
+        } else if (c == '"' || (c == '#' && i == field_begin && fields_.empty())) {
+          plain = false;
+        }
+      }
+      if (plain && (i > begin) &&
+          !(fields_.empty() && trimmed(text_.substr(begin, i - begin)).empty())) {
+        fields_.push_back(trimmed(text_.substr(field_begin, i - field_begin)));
+        position_ = i + 1;
+        ++line_;
+        if (fields_.size() == 1 && (fields_[0].empty() || fields_[0].front() == '#')) continue;
+        return true;
+      }
+      // The general path for this line.
+      if (!next_line()) return false;
       if (line_text_.empty() || line_text_.front() == '#') continue;
       split(line_text_);
       return true;
@@ -81,8 +143,8 @@ class FastCsv {
   bool next_line() {
     if (position_ >= text_.size()) return false;
     const auto end = text_.find('\n', position_);
-    const auto stop = end == std::string::npos ? text_.size() : end;
-    line_text_ = trimmed(std::string_view(text_).substr(position_, stop - position_));
+    const auto stop = end == std::string_view::npos ? text_.size() : end;
+    line_text_ = trimmed(text_.substr(position_, stop - position_));
     position_ = stop + 1;
     ++line_;
     return true;
@@ -107,7 +169,9 @@ class FastCsv {
   }
 
   fs::path file_;
-  std::string text_;
+  void* mapping_ = nullptr;
+  std::size_t bytes_ = 0;
+  std::string_view text_;
   std::size_t position_ = 0, line_ = 0, header_line_ = 0;
   std::string_view line_text_;
   std::vector<std::string> header_;
@@ -282,6 +346,10 @@ std::shared_ptr<TruthStars> read_truth_stars(const fs::path& file, StageContext&
   std::vector<std::int64_t> numbers;
   std::vector<std::string> names;
   std::vector<std::vector<double>> reals(real_keys.size());
+  const std::size_t expected_rows = csv.estimated_rows();
+  numbers.reserve(expected_rows);
+  names.reserve(expected_rows);
+  for (auto& column : reals) column.reserve(expected_rows);
   PassedOnColumns passed_on(csv, TruthStars::kind_schema());
 
   // Truth is the simulator's own output: any bad row is an error.

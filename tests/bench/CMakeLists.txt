@@ -27,3 +27,11 @@ target_compile_definitions(bench_spin_phase PRIVATE LARMOR_SOURCE_DIR="${PROJECT
 target_link_libraries(bench_spin_phase PRIVATE
   larmor_test_support benchmark::benchmark benchmark::benchmark_main)
 add_dependencies(bench_spin_phase simulation fieldmodels magnetometer)
+
+# starsensor.detect_pulses over 450 s of a 50 kHz stream of the 1978 sky (22.5 M samples),
+# beside a vectorised streaming sum of the same buffer; truth_stars.csv read (1.8 M rows)
+add_executable(bench_detect_pulses bench_detect_pulses.cpp)
+target_include_directories(bench_detect_pulses PRIVATE ${PROJECT_SOURCE_DIR}/tests/plugins/starsensor)
+target_link_libraries(bench_detect_pulses PRIVATE
+  larmor_test_support Larmor::physics benchmark::benchmark benchmark::benchmark_main)
+add_dependencies(bench_detect_pulses starsensor telemetry)

@@ -11,6 +11,7 @@
 
 #include "harness.hpp"
 #include "larmor/flight/flight.hpp"
+#include "larmor/flight/stars.hpp"
 
 namespace fs = std::filesystem;
 using namespace larmor;
@@ -267,4 +268,162 @@ TEST(FlightFolder, SimulatorTruthIsReadWhenPresentAndEmptyOtherwise) {
   bad.write("truth_spins.csv", "spin,t_mid_s,Bg_mid_nT,theta_mid_deg\n0,1.5,5e4,45\n");
   EXPECT_NE(error_of(bad.dir()).find(":1: missing required column 't_max_s'"), std::string::npos)
       << error_of(bad.dir());
+}
+
+// --- The star sensor's files ----------------------------------------------------------------
+
+namespace {
+
+const std::string kStarBlock =
+    "star_sensor:\n"
+    "  eta_deg: 45\n"
+    "  fov_deg: 30\n"
+    "  slit_width_deg: 0.1\n"
+    "  sample_rate_Hz: 50000\n"
+    "  t0_s: 70.0\n"
+    "  limiting_magnitude: 5.0\n";
+
+std::string example_flight_yaml() {
+  std::ifstream in(kExample / "flight.yaml");
+  std::stringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+}  // namespace
+
+TEST(FlightFolder, StarPulsesAreReadWithBadRowsFlaggedAndCounted) {
+  const FlightCopy flight("star-pulses");
+  flight.write("flight.yaml", example_flight_yaml() + kStarBlock);
+  flight.write("star_pulses.csv",
+               "# ground station list\n"
+               "t_rx_s,amplitude,sigma_t_s,station_note\n"
+               "70.10,2.5e-5,2e-5,a\n"    // good
+               "70.20,3.0e-5,2e-5,b\n"    // good
+               "70.15,3.0e-5,2e-5,c\n"    // out of order
+               "70.20,3.0e-5,2e-5,d\n"    // duplicate of 70.20
+               "70.30,nan,2e-5,e\n"       // not finite
+               "70.35,-1e-6,2e-5,f\n"     // non-positive
+               "70.40,0,2e-5,g\n"         // non-positive
+               "70.45,1e-5,inf,h\n"       // not finite (sigma)
+               "70.50,x,2e-5,i\n"         // unreadable: excluded
+               "70.60,4.0e-5,2e-5,j\n");  // good
+  harness::RecordingContext context;
+  const auto products = read_folder(flight.dir(), context);
+  const auto& pulses = harness::product<StarPulses>(products, "star_pulses");
+  ASSERT_EQ(pulses.rows(), 9U);
+  using namespace star_pulse_flag;
+  const std::vector<std::uint32_t> expected{
+      0, 0, out_of_order, duplicate, not_finite, non_positive, non_positive, not_finite, 0};
+  EXPECT_EQ(std::vector<std::uint32_t>(pulses.flags().begin(), pulses.flags().end()), expected);
+  EXPECT_NEAR(pulses.value(StarPulses::t_rx_s, 8), 70.60, 1e-12);
+  EXPECT_NEAR(pulses.value(StarPulses::sigma_t_s, 0), 2e-5, 1e-18);
+  EXPECT_EQ(pulses.strings("station_note")[8], "j");  // the file's own column is passed on
+  const auto log = context.text();
+  EXPECT_NE(log.find("star_pulses.csv:11: row excluded: field 'amplitude' is not a number"),
+            std::string::npos)
+      << log;
+  EXPECT_NE(log.find("2 rows flagged and excluded: amplitude is not positive"), std::string::npos)
+      << log;
+  EXPECT_NE(log.find("1 rows flagged and excluded: time not increasing"), std::string::npos);
+  EXPECT_NE(log.find("9 star pulses read, 3 usable, 6 flagged"), std::string::npos) << log;
+
+  flight.write("star_pulses.csv", "t_rx_s,area\n70.1,1e-5\n");
+  EXPECT_NE(error_of(flight.dir()).find("star_pulses.csv:1: missing required column 'amplitude'"),
+            std::string::npos)
+      << error_of(flight.dir());
+}
+
+TEST(FlightFolder, TheDetectorStreamIsMappedAndItsDefectsCounted) {
+  const FlightCopy flight("star-stream");
+  flight.write("flight.yaml", example_flight_yaml() + kStarBlock);
+  std::vector<float> samples(1000, 0.25f);
+  samples[10] = NAN;
+  samples[11] = INFINITY;
+  {
+    std::ofstream out(flight.dir() / "star_detector.f32", std::ios::binary);
+    out.write(reinterpret_cast<const char*>(samples.data()),
+              static_cast<std::streamsize>(samples.size() * sizeof(float)));
+    out.write("\x01\x02", 2);  // a truncated last sample
+  }
+  harness::RecordingContext context;
+  const auto products = read_folder(flight.dir(), context);
+  const auto& stream = harness::product<DetectorStream>(products, "detector");
+  EXPECT_EQ(stream.samples().size(), 1000U);
+  EXPECT_EQ(stream.trailing_bytes(), 2U);
+  EXPECT_EQ(stream.non_finite_samples(), 2U);
+  EXPECT_EQ(stream.sample_rate_Hz(), 50000);
+  EXPECT_EQ(stream.t0_s(), 70.0);
+  EXPECT_EQ(stream.samples()[999], 0.25f);
+  EXPECT_EQ(stream.source(), (flight.dir() / "star_detector.f32").string());  // mapped, not copied
+  const auto log = context.text();
+  EXPECT_NE(log.find("2 trailing bytes"), std::string::npos) << log;
+  EXPECT_NE(log.find("2 NaN or inf samples"), std::string::npos) << log;
+  // A pulse list is not needed beside the stream: it is empty, with its columns.
+  EXPECT_EQ(harness::product<StarPulses>(products, "star_pulses").rows(), 0U);
+
+  // The stream needs the sample rate.
+  std::string yaml = example_flight_yaml() + kStarBlock;
+  yaml.replace(yaml.find("  sample_rate_Hz: 50000\n"), 24, "");
+  flight.write("flight.yaml", yaml);
+  EXPECT_NE(error_of(flight.dir()).find("star_sensor.sample_rate_Hz is missing"), std::string::npos)
+      << error_of(flight.dir());
+  // Star data without the star_sensor block: a clear error.
+  flight.write("flight.yaml", example_flight_yaml());
+  EXPECT_NE(error_of(flight.dir()).find("has no star_sensor: block"), std::string::npos)
+      << error_of(flight.dir());
+}
+
+TEST(FlightFolder, AStarSensorBlockMissingAKeyNamesFileLineAndKey) {
+  const FlightCopy flight("star-block");
+  std::string block = kStarBlock;
+  block.replace(block.find("  slit_width_deg: 0.1\n"), 21, "");
+  const std::string yaml = example_flight_yaml();
+  flight.write("flight.yaml", yaml + block);
+  const auto block_line = std::count(yaml.begin(), yaml.end(), '\n') + 2;  // its first key
+  const auto error = error_of(flight.dir());
+  EXPECT_NE(error.find((flight.dir() / "flight.yaml").string() + ":" + std::to_string(block_line)),
+            std::string::npos)
+      << error;
+  EXPECT_NE(error.find("missing required field 'star_sensor.slit_width_deg'"), std::string::npos)
+      << error;
+}
+
+TEST(FlightFolder, TruthStarsAreReadWhenPresentAndAFolderWithoutStarDataGivesEmptyProducts) {
+  const FlightCopy flight("truth-stars");
+  harness::RecordingContext context;
+  {
+    const auto products = read_folder(flight.dir(), context);
+    const auto& pulses = harness::product<StarPulses>(products, "star_pulses");
+    EXPECT_EQ(pulses.rows(), 0U);
+    EXPECT_TRUE(pulses.has(StarPulses::t_rx_s) && pulses.has(StarPulses::amplitude));
+    EXPECT_TRUE(harness::product<DetectorStream>(products, "detector").empty());
+    const auto& truth = harness::product<TruthStars>(products, "truth_stars");
+    EXPECT_EQ(truth.rows(), 0U);
+    EXPECT_EQ(truth.metadata.at("truth"), "none");
+    EXPECT_EQ(TruthStars::kind_schema().problems_of(truth), std::vector<std::string>{});
+    EXPECT_NE(context.text().find("no star data"), std::string::npos);
+  }
+  flight.write("flight.yaml", example_flight_yaml() + kStarBlock);
+  const std::string header =
+      "bsn,name,mag,ra_deg,de_deg,t_s,t_rx_s,t_rx_noisy_s,polar_deg,amplitude_true,"
+      "amplitude_noisy,width_s\n";
+  flight.write("truth_stars.csv",
+               "# truth\n" + header +
+                   "2491,9Alp CMa,-1.46,101.287,-16.716,70.5,70.5000031,70.5000102,44.1,3.8e-3,"
+                   "3.9e-3,1.9e-4\n"
+                   "0,\"false, pulse\",0,0,0,71.25,71.25,71.25,0,1e-5,1e-5,2e-4\n");
+  const auto products = read_folder(flight.dir(), context);
+  const auto& truth = harness::product<TruthStars>(products, "truth_stars");
+  ASSERT_EQ(truth.rows(), 2U);
+  EXPECT_EQ(truth.value(TruthStars::bsn, 0), 2491);
+  EXPECT_EQ(truth.value(TruthStars::name, 0), "9Alp CMa");
+  EXPECT_EQ(truth.value(TruthStars::name, 1), "false, pulse");
+  EXPECT_DOUBLE_EQ(truth.value(TruthStars::t_rx_s, 0), 70.5000031);
+  EXPECT_DOUBLE_EQ(truth.value(TruthStars::width_s, 1), 2e-4);
+  flight.write("truth_stars.csv", header + "1,a,1,2,3,4,5,6,7,8,9,x\n");
+  EXPECT_NE(
+      error_of(flight.dir()).find("truth_stars.csv:2: field 'width_s' is not a finite number"),
+      std::string::npos)
+      << error_of(flight.dir());
 }
