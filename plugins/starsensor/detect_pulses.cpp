@@ -10,11 +10,13 @@
 //
 // The method, built to run at memory speed (the stream is tens of millions of samples):
 //
-// 1. Background and noise per chunk of `background_chunk_s` (0.1 s): the median of a strided
-//    subset of the chunk's samples, and the noise from its median absolute deviation (both
-//    robust to star pulses, which fill about 1 % of the samples, and to spikes). The noise is
-//    smoothed over five chunks; the background is interpolated linearly between chunk
-//    centres (it wanders by 0.2 over 10-60 s: 0.002 per chunk, 0.04 sigma).
+// 1. Background and noise per chunk of `background_chunk_s` (0.1 s), from 512 of its samples
+//    (8 runs of 64): the median and the median absolute deviation, then the mean and the
+//    standard deviation of the samples within 3 MAD-sigma of the median (robust to the
+//    bright pulses and the spikes; the mean, not the median, because the faint stars below
+//    the noise skew the samples and a boxcar sums the mean). The noise is smoothed over five
+//    chunks; the background is interpolated linearly between chunk centres (it wanders by 0.2
+//    over 10-60 s: at most 0.002 per chunk, 0.04 sigma).
 // 2. The bank over the whole stream in blocks of 1024 positions: a vectorised prefix sum of the
 //    background-subtracted samples, then for every position and width one subtraction, one
 //    multiplication and one maximum. A position whose best width is within 0.3 sigma of the
@@ -160,11 +162,17 @@ struct Level {
 };
 
 Level robust_level(std::span<const float> chunk, std::vector<float>& scratch) {
-  constexpr std::size_t wanted = 512;
-  const std::size_t stride = std::max<std::size_t>(1, chunk.size() / wanted);
+  // 8 groups of 64 consecutive samples spread over the chunk: the statistics of 512 samples
+  // for a tenth of the memory traffic of a strided subset (white noise: neighbours are as
+  // good as any).
+  constexpr std::size_t groups = 8, group = 64;
   scratch.clear();
-  for (std::size_t i = 0; i < chunk.size(); i += stride)
-    if (std::isfinite(chunk[i])) scratch.push_back(chunk[i]);
+  const std::size_t step = chunk.size() > group ? (chunk.size() - group) / (groups - 1) : 0;
+  for (std::size_t g = 0; g < groups; ++g) {
+    const std::size_t from = std::min(g * step, chunk.size());
+    for (std::size_t i = from; i < std::min(chunk.size(), from + group); ++i)
+      if (std::isfinite(chunk[i])) scratch.push_back(chunk[i]);
+  }
   Level level;
   if (scratch.size() < 32) return level;
   auto middle = scratch.begin() + static_cast<std::ptrdiff_t>(scratch.size() / 2);
@@ -179,12 +187,15 @@ Level robust_level(std::span<const float> chunk, std::vector<float>& scratch) {
   // bright pulses stay out of the clipped mean.
   double sum = 0, sum2 = 0;
   std::size_t kept = 0;
-  for (std::size_t i = 0; i < chunk.size(); i += stride) {
-    const double value = chunk[i];
-    if (!std::isfinite(value) || std::abs(value - median) > 3 * mad_sigma) continue;
-    sum += value;
-    sum2 += value * value;
-    ++kept;
+  for (std::size_t g = 0; g < groups; ++g) {
+    const std::size_t from = std::min(g * step, chunk.size());
+    for (std::size_t i = from; i < std::min(chunk.size(), from + group); ++i) {
+      const double value = chunk[i];
+      if (!std::isfinite(value) || std::abs(value - median) > 3 * mad_sigma) continue;
+      sum += value;
+      sum2 += value * value;
+      ++kept;
+    }
   }
   if (kept < 16) return level;
   level.background = sum / static_cast<double>(kept);
@@ -769,15 +780,14 @@ class DetectPulses final : public Stage {
       const double bg = background_at(static_cast<double>(begin + block / 2));
       for (std::size_t w = 0; w < bank.widths.size(); ++w)
         scales[w] = static_cast<float>(1.0 / (sigma[c] * std::sqrt(bank.widths[w])));
-      // A block with a NaN or inf sample: its windows that touch one are skipped (gaps).
-      bool finite = true;
-      for (std::size_t i = begin; i < begin + positions + widest && finite; ++i)
-        finite = std::isfinite(x[i]);
-      if (finite) {
-        scan_block(x.data() + begin, positions, static_cast<float>(bg), bank.widths, scales,
-                   scan_threshold, begin, prefix, hits);
-        continue;
-      }
+      // A NaN or inf sample makes the block's prefix sum non-finite from there on: then the
+      // block is scanned again window by window, and the windows that touch one are skipped
+      // (gaps).
+      const std::size_t hits_before = hits.size();
+      scan_block(x.data() + begin, positions, static_cast<float>(bg), bank.widths, scales,
+                 scan_threshold, begin, prefix, hits);
+      if (std::isfinite(prefix[positions + widest])) continue;
+      hits.resize(hits_before);
       for (std::size_t i = begin; i < begin + positions; ++i) {
         double sum = 0;
         for (std::size_t u = 0, w = 0; w < bank.widths.size(); ++w) {
