@@ -175,6 +175,10 @@ Level robust_level(std::span<const float> chunk, std::vector<float>& scratch) {
   }
   Level level;
   if (scratch.size() < 32) return level;
+  // The median and MAD only place the clip, so every fourth value is enough for them.
+  std::size_t kept_for_median = 0;
+  for (std::size_t i = 0; i < scratch.size(); i += 4) scratch[kept_for_median++] = scratch[i];
+  scratch.resize(kept_for_median);
   auto middle = scratch.begin() + static_cast<std::ptrdiff_t>(scratch.size() / 2);
   std::nth_element(scratch.begin(), middle, scratch.end());
   const double median = *middle;
@@ -353,10 +357,15 @@ class SegmentSearch {
       }
     }
     prefix_.resize(y.size() + 1);
+    prefix_[0] = 0;
+    for (std::size_t i = 0; i < y.size(); ++i) prefix_[i + 1] = prefix_[i] + y[i];
+    position_best_.assign(y.size(), Window{});
+    update_positions(0, n);
     for (std::size_t pass = 0; pass < settings_.max_pulses; ++pass) {
-      prefix_[0] = 0;
-      for (std::size_t i = 0; i < y.size(); ++i) prefix_[i + 1] = prefix_[i] + y[i];
-      const auto [start, width, statistic] = best_window(0, n);
+      Window best{.start = -1, .width = 0, .statistic = settings_.threshold};
+      for (const auto& window : position_best_)
+        if (window.statistic > best.statistic) best = window;
+      const auto [start, width, statistic] = best;
       if (start < 0) return;
       Pulse pulse = fit(y, start, width, 0.0, 0.0, statistic);
       if (const auto part = split_pair(y, pulse)) {
@@ -369,9 +378,15 @@ class SegmentSearch {
       ++counters.pulses;
       // Remove the fitted pulse and look again (a close neighbour, the other star of a blend).
       const double a = pulse.centre - pulse.width / 2, b = pulse.centre + pulse.width / 2;
-      for (int j = std::max(0, static_cast<int>(std::floor(a)));
-           j <= std::min(n - 1, static_cast<int>(std::floor(b))); ++j)
+      const int first = std::max(0, static_cast<int>(std::floor(a)));
+      const int last = std::min(n - 1, static_cast<int>(std::floor(b)));
+      for (int j = first; j <= last; ++j)
         y[static_cast<std::size_t>(j)] -= pulse.height * coverage(a, b, j);
+      // Only the windows over the changed samples change.
+      for (int j = first; j < n; ++j)
+        prefix_[static_cast<std::size_t>(j + 1)] =
+            prefix_[static_cast<std::size_t>(j)] + y[static_cast<std::size_t>(j)];
+      update_positions(std::max(0, first - settings_.widths.back()), std::min(n, last + 1));
     }
   }
 
@@ -381,25 +396,27 @@ class SegmentSearch {
     double statistic = 0;
   };
 
+  // The best width of each window start in [from, to).
+  void update_positions(int from, int to) {
+    const int n = static_cast<int>(position_best_.size());
+    for (int i = from; i < to; ++i)
+      position_best_[static_cast<std::size_t>(i)] = {
+          .start = i, .width = 0, .statistic = -INFINITY};
+    for (const int u : settings_.widths) {
+      const double scale = 1.0 / (sigma_ * std::sqrt(static_cast<double>(u)));
+      for (int i = from; i < to && i + u <= n; ++i) {
+        const double statistic = sum(i, i + u) * scale;
+        auto& best = position_best_[static_cast<std::size_t>(i)];
+        if (statistic > best.statistic) best = {.start = i, .width = u, .statistic = statistic};
+      }
+    }
+  }
+
   [[nodiscard]] double sum(int from, int to) const {
     return prefix_[static_cast<std::size_t>(to)] - prefix_[static_cast<std::size_t>(from)];
   }
   [[nodiscard]] double mean(int from, int to) const {
     return to > from ? sum(from, to) / (to - from) : 0.0;
-  }
-
-  // The bank's best window inside [from, to) above the threshold (start -1: none).
-  [[nodiscard]] Window best_window(int from, int to) const {
-    Window best{.start = -1, .width = 0, .statistic = settings_.threshold};
-    for (const int u : settings_.widths) {
-      if (u > to - from) continue;
-      const double scale = 1.0 / (sigma_ * std::sqrt(static_cast<double>(u)));
-      for (int i = from; i + u <= to; ++i) {
-        const double statistic = sum(i, i + u) * scale;
-        if (statistic > best.statistic) best = {.start = i, .width = u, .statistic = statistic};
-      }
-    }
-    return best;
   }
 
   // A fitted pulse wider than one pulse can be, or whose interior holds two levels (a step
@@ -449,12 +466,16 @@ class SegmentSearch {
   // chi^2 gain of two means over one inside [a, b), at the best split.
   [[nodiscard]] double two_level_gain(int a, int b) const {
     double best = 0;
+    // n1 n2 / (n1 + n2) (m1 - m2)^2 = (n2 S1 - n1 S2)^2 / (n1 n2 (n1 + n2)): one division.
+    const double total = sum(a, b);
+    const double n = b - a;
     for (int split = a + 2; split <= b - 2; ++split) {
       const double n1 = split - a, n2 = b - split;
-      const double difference = mean(a, split) - mean(split, b);
-      best = std::max(best, n1 * n2 / (n1 + n2) * difference * difference / (sigma_ * sigma_));
+      const double s1 = sum(a, split);
+      const double numerator = n2 * s1 - n1 * (total - s1);
+      best = std::max(best, numerator * numerator / (n1 * n2));
     }
-    return best;
+    return best / (n * sigma_ * sigma_);
   }
 
   // The best boxcar of samples [from, to) alone (edges fitted against zero outside).
@@ -521,6 +542,7 @@ class SegmentSearch {
   const SearchSettings& settings_;
   double sigma_ = 1;
   std::vector<double> prefix_;
+  std::vector<Window> position_best_;
 };
 
 }  // namespace

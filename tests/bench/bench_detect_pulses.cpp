@@ -93,7 +93,6 @@ void BM_DetectPulses(benchmark::State& state) {
     products = harness::run_stage("starsensor.detect_pulses", {},
                                   {{"detector", f.stream}, {"flight", flight}}, context);
     detect_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    if (getenv("DET_LOG")) std::cerr << context.text() << "\n";
   }
   detect_s /= static_cast<double>(state.iterations());
   const double sum_s = seconds_of_sum(x);
