@@ -61,8 +61,9 @@ std::shared_ptr<StarPulses> read_star_pulses(const std::filesystem::path& file,
 std::shared_ptr<StarPulses> no_star_pulses();
 
 // truth_stars.csv beside a simulated flight: every TruthStars column, other columns passed
-// on; any bad row is an error (truth is the simulator's own output). A fast path: about
-// 1.8 million rows for the 1978 flight.
+// on; an empty number field is NaN (the simulator leaves t_rx_noisy_s and amplitude_noisy
+// empty for transits not in the pulse list); any other bad field is an error (truth is the
+// simulator's own output). A fast path: about 1.8 million rows for the 1978 flight.
 std::shared_ptr<TruthStars> read_truth_stars(const std::filesystem::path& file,
                                              StageContext& context);
 // No truth: the TruthStars columns with no row, metadata `truth: none`.

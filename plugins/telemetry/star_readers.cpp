@@ -368,6 +368,12 @@ std::shared_ptr<TruthStars> read_truth_stars(const fs::path& file, StageContext&
     numbers.push_back(number);
     names.emplace_back(fields[name_column]);
     for (std::size_t c = 0; c < real_keys.size(); ++c) {
+      // An empty field is "no value" (NaN): the simulator leaves t_rx_noisy_s and
+      // amplitude_noisy empty for the transits that are not in the pulse list.
+      if (fields[real_columns[c]].empty()) {
+        reals[c].push_back(NAN);
+        continue;
+      }
       const auto value = number_of(fields[real_columns[c]]);
       if (!value || !std::isfinite(*value))
         throw DataError(fmt::format("{}:{}: field '{}' is not a finite number: '{}'", file.string(),

@@ -412,10 +412,15 @@ TEST(FlightFolder, TruthStarsAreReadWhenPresentAndAFolderWithoutStarDataGivesEmp
                "# truth\n" + header +
                    "2491,9Alp CMa,-1.46,101.287,-16.716,70.5,70.5000031,70.5000102,44.1,3.8e-3,"
                    "3.9e-3,1.9e-4\n"
-                   "0,\"false, pulse\",0,0,0,71.25,71.25,71.25,0,1e-5,1e-5,2e-4\n");
+                   "0,\"false, pulse\",0,0,0,71.25,71.25,71.25,0,1e-5,1e-5,2e-4\n"
+                   // Not in the pulse list: the simulator leaves the noisy values empty.
+                   "6847,,6.29,273.89,45.21,72.0,72.0004,,31.4,3.0e-6,,2.1e-4\n");
   const auto products = read_folder(flight.dir(), context);
   const auto& truth = harness::product<TruthStars>(products, "truth_stars");
-  ASSERT_EQ(truth.rows(), 2U);
+  ASSERT_EQ(truth.rows(), 3U);
+  EXPECT_TRUE(std::isnan(truth.value(TruthStars::t_rx_noisy_s, 2)));
+  EXPECT_TRUE(std::isnan(truth.value(TruthStars::amplitude_noisy, 2)));
+  EXPECT_EQ(truth.value(TruthStars::name, 2), "");
   EXPECT_EQ(truth.value(TruthStars::bsn, 0), 2491);
   EXPECT_EQ(truth.value(TruthStars::name, 0), "9Alp CMa");
   EXPECT_EQ(truth.value(TruthStars::name, 1), "false, pulse");

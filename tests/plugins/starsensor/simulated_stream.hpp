@@ -22,7 +22,7 @@ namespace larmor::testing_stream {
 struct StreamScenario {
   double t_begin_s = 70, t_end_s = 85;
   double sample_rate_Hz = 50000;
-  double noise = 0.05;      // white, per sample
+  double noise = 0.05;       // white, per sample
   double zero_point = 1e-3;  // A0
   bool stars = true;
   double faintest_V = 6.5;
@@ -48,10 +48,10 @@ inline FlightMeta::StarSensor sensor_block_1978(double t0_s, double fs = 50000) 
           .limiting_magnitude = 5.0};
 }
 
-inline SimulatedStream make_stream(const StreamScenario& scenario,
-                                   const StarCatalogue* catalogue) {
+inline SimulatedStream make_stream(const StreamScenario& scenario, const StarCatalogue* catalogue) {
   const double fs = scenario.sample_rate_Hz;
-  const auto n = static_cast<std::size_t>(std::llround((scenario.t_end_s - scenario.t_begin_s) * fs));
+  const auto n =
+      static_cast<std::size_t>(std::llround((scenario.t_end_s - scenario.t_begin_s) * fs));
   SimulatedStream out;
   out.samples.assign(n, 0.0f);
   std::vector<std::int64_t> bsn;
@@ -72,8 +72,8 @@ inline SimulatedStream make_stream(const StreamScenario& scenario,
       for (const auto& transit :
            physics::slit_transits(attitude, sensor, star, scenario.t_begin_s, scenario.t_end_s)) {
         const double a = physics::pulse_area(scenario.zero_point, V[s]);
-        physics::add_boxcar_pulse(out.samples, scenario.t_begin_s, fs, transit.t_s,
-                                  transit.width_s, a);
+        physics::add_boxcar_pulse(out.samples, scenario.t_begin_s, fs, transit.t_s, transit.width_s,
+                                  a);
         bsn.push_back(numbers[s]);
         name.push_back(names[s]);
         mag.push_back(V[s]);
