@@ -359,7 +359,13 @@ class SegmentSearch {
     prefix_.resize(y.size() + 1);
     prefix_[0] = 0;
     for (std::size_t i = 0; i < y.size(); ++i) prefix_[i + 1] = prefix_[i] + y[i];
-    position_best_.assign(y.size(), Window{});
+    position_best_.resize(y.size());
+    if (scales_sigma_ != sigma) {
+      scales_.resize(settings_.widths.size());
+      for (std::size_t w = 0; w < scales_.size(); ++w)
+        scales_[w] = 1.0 / (sigma * std::sqrt(static_cast<double>(settings_.widths[w])));
+      scales_sigma_ = sigma;
+    }
     update_positions(0, n);
     for (std::size_t pass = 0; pass < settings_.max_pulses; ++pass) {
       Window best{.start = -1, .width = 0, .statistic = settings_.threshold};
@@ -396,19 +402,25 @@ class SegmentSearch {
     double statistic = 0;
   };
 
-  // The best width of each window start in [from, to).
+  // The best width of each window start in [from, to): positions outer, the bank inner with
+  // its maximum kept in registers (selects, not branches).
   void update_positions(int from, int to) {
     const int n = static_cast<int>(position_best_.size());
-    for (int i = from; i < to; ++i)
-      position_best_[static_cast<std::size_t>(i)] = {
-          .start = i, .width = 0, .statistic = -INFINITY};
-    for (const int u : settings_.widths) {
-      const double scale = 1.0 / (sigma_ * std::sqrt(static_cast<double>(u)));
-      for (int i = from; i < to && i + u <= n; ++i) {
-        const double statistic = sum(i, i + u) * scale;
-        auto& best = position_best_[static_cast<std::size_t>(i)];
-        if (statistic > best.statistic) best = {.start = i, .width = u, .statistic = statistic};
+    const auto widths = std::span<const int>(settings_.widths);
+    for (int i = from; i < to; ++i) {
+      double best = -INFINITY;
+      int best_width = 0;
+      const double start = prefix_[static_cast<std::size_t>(i)];
+      for (std::size_t w = 0; w < widths.size(); ++w) {
+        const int u = widths[w];
+        if (i + u > n) break;
+        const double statistic = (prefix_[static_cast<std::size_t>(i + u)] - start) * scales_[w];
+        const bool better = statistic > best;
+        best = better ? statistic : best;
+        best_width = better ? u : best_width;
       }
+      position_best_[static_cast<std::size_t>(i)] = {
+          .start = i, .width = best_width, .statistic = best};
     }
   }
 
@@ -543,6 +555,8 @@ class SegmentSearch {
   double sigma_ = 1;
   std::vector<double> prefix_;
   std::vector<Window> position_best_;
+  std::vector<double> scales_;  // 1 / (sigma sqrt u) of each width, for sigma scales_sigma_
+  double scales_sigma_ = NAN;
 };
 
 }  // namespace
@@ -904,10 +918,10 @@ class DetectPulses final : public Stage {
     const double duration = static_cast<double>(n) / fs;
     context.info(
         "{} samples ({} s): {} candidate regions ({:.1f} % of the samples), {} pulses "
-        "({:.1f}/s), {} single-sample spikes removed",
+        "({:.1f}/s; {} split from a neighbour side by side), {} single-sample spikes removed",
         n, duration, counters.candidates,
         100.0 * static_cast<double>(region_samples) / static_cast<double>(n), found.t.size(),
-        static_cast<double>(found.t.size()) / duration, counters.spikes);
+        static_cast<double>(found.t.size()) / duration, counters.splits, counters.spikes);
     if (stream.non_finite_samples() > 0)
       context.warn("{} NaN/inf samples treated as gaps (no detection straddles one)",
                    stream.non_finite_samples());
