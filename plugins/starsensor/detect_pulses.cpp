@@ -796,10 +796,25 @@ class DetectPulses final : public Stage {
     };
 
     // 2. The bank over the whole stream, block by block, at a threshold a little below the
-    // final one (the candidate stage's own background and prefix sums decide), into hits.
+    // final one (the candidate stage's own background and prefix sums decide). Each block's
+    // hits become candidate regions at once: runs of hits with the widest window and a few
+    // samples of margin for the edge fits, merged.
     const auto widest = static_cast<std::size_t>(bank.widths.back());
     constexpr std::size_t block = 1024;
+    const std::size_t margin = 4;
+    std::vector<std::pair<std::size_t, std::size_t>> regions;
     std::vector<std::size_t> hits;
+    auto take_hits = [&] {
+      for (const std::size_t i : hits) {
+        const std::size_t a = i > margin ? i - margin : 0;
+        const std::size_t b = std::min(n, i + widest + margin);
+        if (!regions.empty() && a <= regions.back().second)
+          regions.back().second = std::max(regions.back().second, b);
+        else
+          regions.emplace_back(a, b);
+      }
+      hits.clear();
+    };
     std::vector<float> prefix, scales(bank.widths.size());
     const auto scan_threshold = static_cast<float>(threshold - scan_slack_sigma);
     for (std::size_t begin = 0; begin < n; begin += block) {
@@ -819,11 +834,13 @@ class DetectPulses final : public Stage {
       // A NaN or inf sample makes the block's prefix sum non-finite from there on: then the
       // block is scanned again window by window, and the windows that touch one are skipped
       // (gaps).
-      const std::size_t hits_before = hits.size();
       scan_block(x.data() + begin, positions, static_cast<float>(bg), bank.widths, scales,
                  scan_threshold, begin, prefix, hits);
-      if (std::isfinite(prefix[positions + widest])) continue;
-      hits.resize(hits_before);
+      if (std::isfinite(prefix[positions + widest])) {
+        take_hits();
+        continue;
+      }
+      hits.clear();
       for (std::size_t i = begin; i < begin + positions; ++i) {
         double sum = 0;
         for (std::size_t u = 0, w = 0; w < bank.widths.size(); ++w) {
@@ -834,19 +851,7 @@ class DetectPulses final : public Stage {
           }
         }
       }
-    }
-
-    // 3. Candidate regions: runs of hits (a hit less than the widest window after the last)
-    // with the widest window and a few samples of margin for the edge fits, merged.
-    const std::size_t margin = 4;
-    std::vector<std::pair<std::size_t, std::size_t>> regions;
-    for (const std::size_t i : hits) {
-      const std::size_t a = i > margin ? i - margin : 0;
-      const std::size_t b = std::min(n, i + widest + margin);
-      if (!regions.empty() && a <= regions.back().second)
-        regions.back().second = std::max(regions.back().second, b);
-      else
-        regions.emplace_back(a, b);
+      take_hits();
     }
 
     Found found;
