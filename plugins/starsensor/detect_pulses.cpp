@@ -30,13 +30,23 @@
 //    threshold is a pulse; its two edges are fitted to the samples (each sample is the mean
 //    of the boxcar over its interval, so the partly covered sample at an edge fixes the edge
 //    to a fraction of a sample), the fitted pulse is subtracted and the region is searched
-//    again (blends and close pairs). NaN/inf samples are gaps: the region is cut at them and
-//    no window spans one.
+//    again (blends and close pairs). A fit wider than the widest pulse, or whose interior
+//    holds two levels (chi^2 gain over `split_chi2`), is two pulses side by side: it is
+//    refitted as two, and the stronger kept (the other is found on the next search). NaN/inf
+//    samples are gaps: the region is cut at them and no window spans one.
+//
+// The bank. The spin-rate range gives pulses of 3.2-28 samples at 50 kHz; in a sky as dense
+// as 1978's a boxcar much wider than the pulses sums a bright pulse with its neighbours and
+// misplaces it. So the first `probe_s` (10 s) are searched with the whole bank, and the
+// fitted widths of the clear pulses (SNR >= 15) narrow it: from 0.9 times their 5th percentile
+// to that times the field of view's sin(polar) range (1.73 for 30-60 deg) and 1.1. Fewer
+// than 30 clear pulses leave the whole bank.
 //
 // Sub-sample timing. With height h = A/w and left and right edges a, b (in samples), the
 // partly covered edge sample k has mean h (k + 1 - a) (left) or h (b - k) (right) plus noise
 // sigma, so each edge has sigma sigma / h samples and the centre (a + b)/2 has
-// sigma_t = sigma / (h sqrt 2) / fs. The width (b - a)/fs and the area h (b - a)/fs follow,
+// sigma_t = sigma / (h sqrt 2) / fs (against a neighbour of level h' beside an edge, that
+// edge's sigma is sigma / |h - h'|). The width (b - a)/fs and the area h (b - a)/fs follow,
 // sigma_amplitude = sigma sqrt(b - a) / fs.
 //
 // The threshold. `false_alarm_rate_per_s` F (default 0.1/s) sets the matched-filter threshold
@@ -50,9 +60,9 @@
 // walk of step variance 1/w in Z with drift -t/(2w) near the maximum, hence nu's argument
 // t/sqrt(w). Times fs, equal to F, this is solved for t. The integral runs over the widths
 // continuously, while the bank has widths 20 % apart: on pure noise with the background wander
-// and spikes (test_detection.cpp) the measured rate is 0.55-0.6 of the formula at settings of
-// 10, 1 and 0.1/s, so the threshold is on the safe side by about 0.1 sigma. (1978 defaults,
-// bank 3-28 samples: t = 5.08; bank narrowed to the pulses, 6-12 samples: t = 4.8.)
+// and spikes (test_detection.cpp) the measured rate is 0.6-0.8 of the setting at 10, 1 and
+// 0.1/s (372, 36 and 5 in 60 s), so the threshold is on the safe side by about 0.1 sigma.
+// (1978 defaults, bank 3-28 samples: t = 5.08; narrowed to the pulses, 5-12: t = 4.87.)
 
 #include <fmt/format.h>
 

@@ -98,7 +98,7 @@ TEST(Detection, FalseAlarmRateOnPureNoiseIsTheSetting) {
     std::cout << "setting " << setting << "/s: " << count << " detections in 60 s (expected "
               << expected << ")\n";
     // The formula counts widths continuously and the bank has them 20 % apart: the measured
-    // rate is 0.55-0.6 of the setting (detect_pulses.cpp). Between 0.4 and 1.1 of it, within
+    // rate is 0.6-0.8 of the setting (detect_pulses.cpp). Between 0.4 and 1.1 of it, within
     // three Poisson sigmas.
     EXPECT_LT(count, 1.1 * expected + 3 * std::sqrt(expected)) << setting;
     EXPECT_GT(count, 0.4 * expected - 3 * std::sqrt(expected)) << setting;
