@@ -5,9 +5,10 @@
 // - the expected matched-filter SNR of a boxcar of area A and width w in white noise sigma per
 //   sample at rate fs is (A / w) sqrt(w fs) / sigma; the targets count the unblended transits
 //   of expected SNR >= snr_min apart (the detection scores use the same rule);
-// - correct: a detected transit whose pulse carries its star's BSC number; wrong: an identified
-//   pulse (bsn != 0) that is another star's or no star's (a false pulse); unidentified: a
-//   detected transit whose pulse has bsn 0.
+// - correct: a detected transit whose pulse carries its star's BSC number; wrong: a detected
+//   transit whose pulse carries another star's number; unidentified: a
+//   detected transit whose pulse has bsn 0. An identified pulse with no truth transit within
+//   half a width (a false pulse) is counted apart from the wrong ones.
 
 #include <algorithm>
 #include <cmath>
@@ -132,12 +133,19 @@ class IdentificationScores final : public Stage {
       }
     }
     std::size_t identified_unblended = 0, wrong_unblended = 0, wrong_blended = 0,
-                identified_blended = 0;
+                identified_blended = 0, identified_false = 0, identified_pulses = 0;
     for (std::size_t i = 0; i < id.rows(); ++i) {
       if (bsn[i] == 0) continue;
+      ++identified_pulses;
       const long k = truth_of[i];
-      const bool in_blend = k >= 0 && blended[static_cast<std::size_t>(k)];
-      const bool right = k >= 0 && tb[static_cast<std::size_t>(k)] == bsn[i];
+      // A pulse with no truth transit within half a width is a false pulse (a simulated one,
+      // or a faint star's pulse that noise moved that far): counted apart.
+      if (k < 0 || tb[static_cast<std::size_t>(k)] == 0) {
+        ++identified_false;
+        continue;
+      }
+      const bool in_blend = blended[static_cast<std::size_t>(k)];
+      const bool right = tb[static_cast<std::size_t>(k)] == bsn[i];
       if (in_blend) {
         ++identified_blended;
         wrong_blended += right ? 0 : 1;
@@ -166,13 +174,15 @@ class IdentificationScores final : public Stage {
     put(names[7], static_cast<double>(bright.detected));
     put(names[8], static_cast<double>(identified_unblended));
     put(names[9], static_cast<double>(blends.detected));
+    put(names[10], fraction(identified_false, identified_pulses));
     context.info(
         "unblended, SNR >= {}: {} detected, {:.4f} correct, {:.4f} unidentified; identified "
-        "unblended pulses: {} with {:.4f} wrong; blends: {} detected, {:.4f} correct",
+        "unblended pulses: {} with {:.4f} wrong; blends: {} detected, {:.4f} correct; {} "
+        "identified pulses with no truth transit within half a width",
         snr_min(), bright.detected, fraction(bright.correct, bright.detected),
         fraction(bright.unidentified, bright.detected), identified_unblended,
         fraction(wrong_unblended, identified_unblended), blends.detected,
-        fraction(blends.correct, blends.detected));
+        fraction(blends.correct, blends.detected), identified_false);
     quantities.put(q.build());
   }
 
@@ -180,12 +190,14 @@ class IdentificationScores final : public Stage {
       "star_id_correct_fraction_snr_min",        // unblended, SNR >= snr_min, of those detected
       "star_id_unidentified_fraction_snr_min",   // the same, bsn 0
       "star_id_misidentified_fraction_snr_min",  // the same, another star
-      "star_id_wrong_fraction_unblended",        // of identified unblended pulses
+      "star_id_wrong_fraction_unblended",        // of identified unblended transits
       "star_id_correct_fraction_all",            // every detected transit
       "star_id_correct_fraction_blends",         // detected blends, the brighter star
       "star_id_wrong_fraction_blends",           // of identified blended pulses
       "star_id_scored_transits_snr_min",         // counts
-      "star_id_identified_unblended_pulses",    "star_id_detected_blends"};
+      "star_id_identified_unblended_pulses",
+      "star_id_detected_blends",
+      "star_id_false_pulses_identified_fraction"};  // of identified pulses: no truth there
 
  private:
   [[nodiscard]] double expected_snr(double area, double width) const {

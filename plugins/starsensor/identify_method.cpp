@@ -57,11 +57,6 @@ Eigen::Matrix3d frame_of(const Eigen::Vector3d& axis) {
   return r;
 }
 
-// Pulse magnitude for a zero point: V of a single star giving that area.
-double magnitude_of(double amplitude, double zero_point) {
-  return -2.5 * std::log10(amplitude / zero_point);
-}
-
 // ---------------------------------------------------------------------------------------------
 // The transit condition (as physics::slit_transits): the star's azimuth about z_B in the
 // precessing frame P minus SRA is 90 deg. With s^K the star in K (polar sigma, azimuth beta),
@@ -213,7 +208,8 @@ std::vector<PredictedTransit> predict_transits(const LocalAttitude& attitude,
       p = evaluator.phase(s, t);
       if (p.polar < slit.polar_min || p.polar > slit.polar_max) continue;
       const double cross_rate = std::abs(p.rate) * std::sin(p.polar);
-      found.push_back({t, j, cross_rate > 0 ? slit.width / cross_rate : 0.0});
+      found.push_back({t, j, cross_rate > 0 ? slit.width / cross_rate : 0.0,
+                       std::pow(10.0, -0.4 * catalogue[j].V_mag), 0.0});
     }
   }
   std::sort(found.begin(), found.end(),
@@ -224,6 +220,14 @@ std::vector<PredictedTransit> predict_transits(const LocalAttitude& attitude,
                             return a.star == b.star && std::abs(a.t_s - b.t_s) < 1e-6;
                           }),
               found.end());
+  double widest = 0;
+  for (const auto& x : found) widest = std::max(widest, x.width_s);
+  for (std::size_t k = 0; k < found.size(); ++k)
+    for (std::size_t j = k + 1; j < found.size() && found[j].t_s - found[k].t_s < widest; ++j)
+      if (found[j].t_s - found[k].t_s < 0.5 * (found[j].width_s + found[k].width_s)) {
+        found[k].blend_flux += found[j].flux;
+        found[j].blend_flux += found[k].flux;
+      }
   return found;
 }
 
@@ -334,7 +338,8 @@ class PatternSearch {
             const Eigen::Vector3d& axis,
             std::size_t stars_wanted,
             double band_margin,
-            int bins_azimuth) {
+            int bins_azimuth,
+            int only_sign = 0) {
     const Eigen::Matrix3d frame = frame_of(axis);
     const double cos_low = std::cos(std::min(pi, slit_.polar_max + band_margin));
     const double cos_high = std::cos(std::max(0.0, slit_.polar_min - band_margin));
@@ -354,6 +359,7 @@ class PatternSearch {
     const int bins_magnitude = magnitude_bins();
     cells_.assign(static_cast<std::size_t>(bins_azimuth * bins_magnitude), 0);
     for (int sign : {1, -1}) {
+      if (only_sign != 0 && sign != only_sign) continue;
       touched_.clear();
       for (const auto& p : pattern)
         for (const auto& s : stars_) {
@@ -482,8 +488,9 @@ constexpr Mask fit_spin_axis_fixed_rate{true, true, false, false, false, true, f
 constexpr Mask fit_all{true, true, true, true, true, true, true, true};
 
 struct Match {
-  std::size_t pulse;  // index into the pulse vector
-  std::size_t star;   // index into the catalogue
+  std::size_t pulse;       // index into the pulse vector
+  std::size_t star;        // index into the catalogue
+  double blend_share = 0;  // flux of the overlapping transits over the star's own
 };
 
 LocalAttitude with_step(const LocalAttitude& a,
@@ -635,19 +642,15 @@ struct AssignOptions {
   double extra_tolerance_s = 0;  // added to the tolerance (a model still far off)
 };
 
-// A pulse's magnitude sigma: its area's, when given, else 0.4 mag; 0.15 mag more for what the
-// area does not say (a faint neighbour inside the pulse, a filter that missed some flux).
-double magnitude_sigma(const Pulse& p) {
-  const double relative = p.sigma_amplitude / p.amplitude;
-  return std::isfinite(relative) && relative > 0 ? std::hypot(0.15, 1.0857 * relative) : 0.4;
-}
-// The star of a pulse is at most this much fainter than the pulse (a blend of equals is 0.75
-// mag brighter than each) or brighter than it.
-double fainter_allowed(double sigma_m) {
-  return 1.0 + 2.5 * sigma_m;
-}
-double brighter_allowed(double sigma_m) {
-  return 0.5 + 3.0 * sigma_m;
+// The area a pulse may have for a star of expected area `own` with `blended` more from the
+// transits that overlap it (a merged pulse holds them, a pulse list does not): within three
+// sigmas of the pulse's area (its own sigma, or 30 % when not given, and 10 % of the star's
+// for the zero point and the flat field).
+bool area_fits(const Pulse& p, double own, double blended) {
+  const double given = p.sigma_amplitude;
+  const double sigma_pulse = std::isfinite(given) && given > 0 ? given : 0.3 * p.amplitude;
+  const double sigma = std::hypot(sigma_pulse, 0.1 * own);
+  return p.amplitude >= own - 3 * sigma && p.amplitude <= own + blended + 3 * sigma;
 }
 
 std::vector<Match> assign(const std::vector<Pulse>& pulses,
@@ -675,15 +678,11 @@ std::vector<Match> assign(const std::vector<Pulse>& pulses,
       const double tolerance = options.timing_sigmas * sigma + options.extra_tolerance_s;
       const double t = p.t_s + phase_shift_s;
       while (lower < predicted.size() && predicted[lower].t_s < t - tolerance) ++lower;
-      const double magnitude =
-          std::isfinite(options.zero_point) ? magnitude_of(p.amplitude, options.zero_point) : nan;
-      const double sigma_m = magnitude_sigma(p);
+      const double A0 = options.zero_point;
       const auto compatible = [&](std::size_t k) {
         if (taken[k]) return false;
-        if (!std::isfinite(magnitude)) return true;
-        const double V = catalogue[predicted[k].star].V_mag;
-        return V <= magnitude + fainter_allowed(sigma_m) &&
-               V >= magnitude - brighter_allowed(sigma_m);
+        if (!std::isfinite(A0)) return true;
+        return area_fits(p, A0 * predicted[k].flux, A0 * predicted[k].blend_flux);
       };
       // The closest transit in time, then the brightest transit that overlaps it (a blend's
       // pulse is its brighter star's).
@@ -715,7 +714,8 @@ std::vector<Match> assign(const std::vector<Pulse>& pulses,
       if (taken[c.transit]) continue;
       taken[c.transit] = 1;
       assigned[c.pulse - first] = 1;
-      matches.push_back({c.pulse, predicted[c.transit].star});
+      matches.push_back({c.pulse, predicted[c.transit].star,
+                         predicted[c.transit].blend_flux / predicted[c.transit].flux});
     }
   }
   std::sort(matches.begin(), matches.end(),
@@ -727,9 +727,22 @@ std::vector<Match> assign(const std::vector<Pulse>& pulses,
 double fit_zero_point(const std::vector<Match>& matches,
                       const std::vector<Pulse>& pulses,
                       const std::vector<Star>& catalogue) {
-  std::vector<double> offsets;
+  // Unblended matches, the brighter half of the stars: faint pulses near a detection threshold
+  // are the ones that noise lifted over it.
+  std::vector<const Match*> clean;
   for (const auto& m : matches)
-    offsets.push_back(catalogue[m.star].V_mag + 2.5 * std::log10(pulses[m.pulse].amplitude));
+    if (m.blend_share < 0.05) clean.push_back(&m);
+  if (clean.size() < 10)
+    for (const auto& m : matches) clean.push_back(&m);
+  // Ranked by the catalogue's magnitude, not the pulse's area: a cut on the areas would pick
+  // the pulses that noise made brighter.
+  std::sort(clean.begin(), clean.end(), [&](const Match* a, const Match* b) {
+    return catalogue[a->star].V_mag < catalogue[b->star].V_mag;
+  });
+  clean.resize(std::max<std::size_t>(std::min<std::size_t>(clean.size(), 10), clean.size() / 2));
+  std::vector<double> offsets;
+  for (const Match* m : clean)
+    offsets.push_back(catalogue[m->star].V_mag + 2.5 * std::log10(pulses[m->pulse].amplitude));
   if (offsets.empty()) return nan;
   std::nth_element(offsets.begin(), offsets.begin() + offsets.size() / 2, offsets.end());
   return std::pow(10.0, offsets[offsets.size() / 2] / 2.5);
@@ -894,6 +907,73 @@ class Identifier {
       if (bright_.size() < 3000) bright_.push_back(s);
   }
 
+  // The pulses of one spin centred on t, brightest first, as phases of the spin.
+  struct SpinPattern {
+    double t_centre = 0, period = 0;
+    std::size_t first = 0, last = 0;
+    std::vector<PatternPulse> pulses;  // brightest first
+    [[nodiscard]] std::vector<PatternPulse> brightest(std::size_t n) const {
+      return {pulses.begin(), pulses.begin() + static_cast<long>(std::min(n, pulses.size()))};
+    }
+  };
+  SpinPattern spin_pattern(double t_centre, double P) const {
+    SpinPattern spin;
+    spin.t_centre = t_centre;
+    spin.period = P;
+    std::tie(spin.first, spin.last) = index_range(pulses_, t_centre - 0.5 * P, t_centre + 0.5 * P);
+    for (std::size_t i = spin.first; i < spin.last; ++i)
+      spin.pulses.push_back({wrap_two_pi(two_pi * (pulses_[i].t_s - t_centre) / P),
+                             -2.5 * std::log10(pulses_[i].amplitude), i});
+    std::sort(
+        spin.pulses.begin(), spin.pulses.end(),
+        [](const PatternPulse& a, const PatternPulse& b) { return a.magnitude < b.magnitude; });
+    return spin;
+  }
+  PatternSearch search_for(const SpinPattern& spin) const {
+    PatternSearch search(bright_, slit_);
+    double low = std::numeric_limits<double>::infinity(), high = -low;
+    for (const auto& p : spin.pulses) {
+      low = std::min(low, p.magnitude);
+      high = std::max(high, p.magnitude);
+    }
+    search.set_magnitude_range(bright_.front().V_mag - high, faintest_ - low);
+    return search;
+  }
+
+  // Fine search from a vote: levels of 9 x 9 axes a quarter of the previous step apart, down
+  // to about 0.1 deg; then the least-squares refinement and its chance probability, with the
+  // look-elsewhere factor of `trials` searches.
+  WindowSolution solve_spin(const SpinPattern& spin,
+                            PatternSearch& search,
+                            Vote v,
+                            double radius,
+                            double trials,
+                            int only_sign) {
+    const auto n_pattern = static_cast<std::size_t>(settings_.pattern_pulses);
+    double level_step = radius;
+    int level = 0;
+    while (level_step > 0.12 * deg || level == 0) {
+      const double fine_step = level_step / 4;
+      const auto fine_pattern = spin.brightest(n_pattern * static_cast<std::size_t>(level + 2));
+      const int fine_bins = static_cast<int>(std::round(two_pi / (2.5 * fine_step)));
+      Vote best_fine = v;
+      best_fine.score = -1;
+      for (const auto& axis : cap_grid(v.axis, level_step, fine_step)) {
+        const Vote f = search.vote(fine_pattern, axis, fine_pattern.size(), fine_step, fine_bins,
+                                   only_sign != 0 ? only_sign : v.sign);
+        if (f.score > best_fine.score) best_fine = f;
+      }
+      v = best_fine;
+      level_step = fine_step;
+      ++level;
+    }
+    WindowSolution s = refine(v, spin.t_centre, spin.period, spin.brightest(4 * n_pattern),
+                              level_step, spin.first, spin.last);
+    s.log10_false_alarm = std::min(s.log10_false_alarm + std::log10(trials), 0.0);
+    s.credible = s.log10_false_alarm < std::log10(settings_.false_alarm_limit);
+    return s;
+  }
+
   WindowSolution lost_in_space(double t_begin, double t_end) {
     WindowSolution solution;
     const auto period = estimate_spin_period(pulses_, t_begin, t_end, settings_);
@@ -903,38 +983,16 @@ class Identifier {
     }
     const double P = period->period_s;
     // The reference spin: in the middle of the window.
-    const double t_ref = 0.5 * (t_begin + t_end);
-    const auto [first, last] = index_range(pulses_, t_ref - 0.5 * P, t_ref + 0.5 * P);
-    if (last - first < 5) {
+    const SpinPattern spin = spin_pattern(0.5 * (t_begin + t_end), P);
+    if (spin.pulses.size() < 5) {
       solution.message = "too few pulses in the reference spin";
       return solution;
     }
-    std::vector<PatternPulse> spin;
-    for (std::size_t i = first; i < last; ++i)
-      spin.push_back({wrap_two_pi(two_pi * (pulses_[i].t_s - t_ref) / P),
-                      -2.5 * std::log10(pulses_[i].amplitude), i});
-    std::sort(spin.begin(), spin.end(), [](const PatternPulse& a, const PatternPulse& b) {
-      return a.magnitude < b.magnitude;
-    });
-    const auto brightest = [&](std::size_t n) {
-      return std::vector<PatternPulse>(spin.begin(),
-                                       spin.begin() + static_cast<long>(std::min(n, spin.size())));
-    };
-    PatternSearch search(bright_, slit_);
-    {
-      double low = std::numeric_limits<double>::infinity(), high = -low;
-      for (const auto& p : spin) {
-        low = std::min(low, p.magnitude);
-        high = std::max(high, p.magnitude);
-      }
-      search.set_magnitude_range(bright_.front().V_mag - high, faintest_ - low);
-    }
+    PatternSearch search = search_for(spin);
 
     // Coarse: every axis of the grid (or of the prior's cap).
     const double step = settings_.coarse_axis_step;
-    const auto n_pattern = static_cast<std::size_t>(settings_.pattern_pulses);
-    const auto coarse_pattern = brightest(n_pattern);
-    const std::size_t coarse_stars = coarse_pattern.size();
+    const auto coarse_pattern = spin.brightest(static_cast<std::size_t>(settings_.pattern_pulses));
     const std::vector<Eigen::Vector3d> axes =
         settings_.prior_axis ? cap_grid(*settings_.prior_axis, settings_.prior_radius, step)
                              : sphere_grid(step);
@@ -942,7 +1000,7 @@ class Identifier {
     std::vector<Vote> votes;
     votes.reserve(axes.size());
     for (const auto& axis : axes)
-      votes.push_back(search.vote(coarse_pattern, axis, coarse_stars, step, coarse_bins));
+      votes.push_back(search.vote(coarse_pattern, axis, coarse_pattern.size(), step, coarse_bins));
     std::sort(votes.begin(), votes.end(),
               [](const Vote& a, const Vote& b) { return a.score > b.score; });
     std::vector<Vote> candidates;
@@ -960,38 +1018,16 @@ class Identifier {
     WindowSolution best;
     best.log10_false_alarm = 0;
     for (const auto& candidate : candidates) {
-      // Fine: two levels, each a 9 x 9 grid of a quarter of the previous step.
-      Vote v = candidate;
-      double level_step = step;
-      for (int level = 0; level < 2; ++level) {
-        const double fine_step = level_step / 4;
-        const auto fine_pattern = brightest(n_pattern * (level + 2));
-        const int fine_bins = static_cast<int>(std::round(two_pi / (2.5 * fine_step)));
-        Vote best_fine = v;
-        best_fine.score = -1;
-        for (const auto& axis : cap_grid(v.axis, level_step, fine_step)) {
-          const Vote f = search.vote(fine_pattern, axis, fine_pattern.size(), fine_step, fine_bins);
-          if (f.score > best_fine.score) best_fine = f;
-        }
-        v = best_fine;
-        level_step = fine_step;
-      }
-      WindowSolution s = refine(v, t_ref, P, brightest(4 * n_pattern), level_step, first, last);
+      WindowSolution s = solve_spin(spin, search, candidate, step, trials, candidate.sign);
       if (debug_id) {
-        const auto ax = geo::radec_of(v.axis);
         const auto fx = geo::radec_of(s.attitude.center);
-        std::fprintf(stderr,
-                     "cand score %.0f sign %d axis %.3f %.3f -> fit %.4f %.4f rate %.6f A0 %.3g "
-                     "log10fap %.1f\n",
-                     candidate.score, v.sign, ax.right_ascension / deg, ax.declination / deg,
-                     fx.right_ascension / deg, fx.declination / deg, s.attitude.rate / deg,
-                     s.zero_point, s.log10_false_alarm);
+        std::fprintf(
+            stderr, "cand score %.0f sign %d -> fit %.4f %.4f rate %.6f A0 %.3g log10fap %.1f\n",
+            candidate.score, candidate.sign, fx.right_ascension / deg, fx.declination / deg,
+            s.attitude.rate / deg, s.zero_point, s.log10_false_alarm);
       }
-      s.log10_false_alarm += std::log10(trials);
-      s.log10_false_alarm = std::min(s.log10_false_alarm, 0.0);
       if (s.log10_false_alarm < best.log10_false_alarm) best = s;
     }
-    best.credible = best.log10_false_alarm < std::log10(settings_.false_alarm_limit);
     if (best.message.empty())
       best.message = best.credible ? "identified" : "no credible match of the catalogue";
     if (!best.credible) return best;
@@ -1054,53 +1090,69 @@ class Identifier {
     return s;
   }
 
-  // Spin by spin across the window (each spin a fixed axis), then the sec. 3 attitude of the
-  // window from the circle the axes draw, fitted to every match of the window.
+  // Spin by spin across the window: each spin's axis by the fine search around the axis
+  // carried on from the last two spins (the coning moves it by up to rho omega_c P a spin), then
+  // the sec. 3 attitude of the window from the circle the axes draw, fitted to every match.
   void extend_over_window(WindowSolution& s, double t_begin, double t_end, double P) {
     std::vector<AxisSample> axes;
     std::vector<Match> all;
     AssignOptions options;
-    options.zero_point = s.zero_point;
     options.timing_sigmas = settings_.timing_sigmas;
     const LocalAttitude reference = s.attitude;
+    const int sign = reference.rate > 0 ? 1 : -1;
     for (int direction : {1, -1}) {
-      LocalAttitude current = reference;
-      LocalAttitude previous = reference;
-      double model_sigma = s.model_sigma_s;
+      LocalAttitude current = reference, previous = reference;
+      double zero_point = s.zero_point, model_sigma = s.model_sigma_s;
+      bool have_previous = false;
       for (int k = (direction > 0 ? 0 : 1);; ++k) {
         const double centre = reference.t_ref + direction * k * P;
         if (centre - 0.5 * P < t_begin - 1e-9 || centre + 0.5 * P > t_end + 1e-9) break;
-        // Predict with the axis carried on linearly from the last two spins.
-        LocalAttitude guess = rereferenced(current, centre);
-        if (k >= 2) {
-          move_center(guess, 2 * current.center - previous.center);
+        WindowSolution spin_solution;
+        if (k == 0) {
+          spin_solution = s;
+        } else {
+          Eigen::Vector3d guess = current.center;
+          double radius = 0.5 * deg;
+          if (have_previous) {
+            guess = (2 * current.center - previous.center).normalized();
+            radius = std::max(radius, 2 * physics::angle_between(current.center, previous.center));
+          } else {
+            radius = std::max(radius, 2 * settings_.coarse_axis_step);
+          }
+          const SpinPattern spin = spin_pattern(centre, P);
+          if (spin.pulses.size() < 5) continue;
+          PatternSearch search = search_for(spin);
+          Vote v;
+          v.axis = guess;
+          v.sign = sign;
+          spin_solution = solve_spin(spin, search, v, radius, 1e3, sign);
+          if (!spin_solution.credible) continue;
         }
+        // The spin's matches with its own fit, for the window fit.
         const auto [first, last] = index_range(pulses_, centre - 0.5 * P, centre + 0.5 * P);
-        if (last - first < 5) continue;
-        std::vector<Match> matches;
-        FitResult fit{guess, model_sigma, 0};
-        for (int pass = 0; pass < 2; ++pass) {
-          options.model_sigma_s = pass == 0 ? std::max(model_sigma, 3e-5) : model_sigma;
-          const auto predicted = predict_transits(fit.attitude, slit_, catalogue_, faintest_,
-                                                  centre - 0.5 * P - 1e-3, centre + 0.5 * P + 1e-3);
-          matches = assign(pulses_, first, last, predicted, catalogue_, options);
-          if (matches.size() < 5) break;
-          fit =
-              fit_attitude(fit.attitude, matches, pulses_, catalogue_, fit_spin_axis_fixed_rate, 5);
-          if (std::isfinite(fit.rms_s)) model_sigma = std::max(fit.rms_s, 5e-6);
-        }
-        if (matches.size() < 5) continue;
+        options.zero_point =
+            std::isfinite(spin_solution.zero_point) ? spin_solution.zero_point : zero_point;
+        options.model_sigma_s = spin_solution.model_sigma_s;
+        const auto predicted =
+            predict_transits(spin_solution.attitude, slit_, catalogue_, faintest_,
+                             centre - 0.5 * P - 1e-3, centre + 0.5 * P + 1e-3);
+        const auto matches = assign(pulses_, first, last, predicted, catalogue_, options);
         if (debug_id) {
-          const auto r = geo::radec_of(fit.attitude.center);
-          std::fprintf(stderr, "  spin %.3f matches %zu of %zu rms %.3g axis %.4f %.4f rate %.5f\n",
-                       centre, matches.size(), last - first, fit.rms_s, r.right_ascension / deg,
-                       r.declination / deg, fit.attitude.rate / deg);
+          const auto r = geo::radec_of(spin_solution.attitude.center);
+          std::fprintf(
+              stderr, "  spin %.3f matches %zu of %zu sigma %.3g axis %.4f %.4f fap %.1f\n", centre,
+              matches.size(), last - first, spin_solution.model_sigma_s, r.right_ascension / deg,
+              r.declination / deg, spin_solution.log10_false_alarm);
         }
         previous = current;
-        current = fit.attitude;
+        have_previous = k > 0 || direction < 0;
+        current = spin_solution.attitude;
+        zero_point = options.zero_point;
+        model_sigma = spin_solution.model_sigma_s;
         axes.push_back({centre, current.center});
         all.insert(all.end(), matches.begin(), matches.end());
       }
+      (void)model_sigma;
     }
     std::sort(axes.begin(), axes.end(),
               [](const AxisSample& a, const AxisSample& b) { return a.t < b.t; });
@@ -1111,15 +1163,10 @@ class Identifier {
               all.end());
     LocalAttitude a = coning_from_axes(axes, reference, reference.t_ref);
     if (debug_id) {
-      for (const auto& x : axes) {
-        const auto r = geo::radec_of(x.axis);
-        std::fprintf(stderr, "spin %.3f axis %.4f %.4f\n", x.t, r.right_ascension / deg,
-                     r.declination / deg);
-      }
       const auto c = geo::radec_of(a.center);
-      std::fprintf(stderr, "circle C %.4f %.4f rho %.4f omega_c %.4f matches %zu\n",
+      std::fprintf(stderr, "circle C %.4f %.4f rho %.4f omega_c %.4f matches %zu spins %zu\n",
                    c.right_ascension / deg, c.declination / deg, a.coning_angle() / deg,
-                   a.coning_rate / deg, all.size());
+                   a.coning_rate / deg, all.size(), axes.size());
     }
     fit_phase_only(a, all, pulses_, catalogue_);
     FitResult fit = fit_attitude(a, all, pulses_, catalogue_, fit_all, 15);
@@ -1287,37 +1334,22 @@ Result identify(const std::vector<Pulse>& pulses,
     // Compatible-transit density for the chance probability: transits per second of stars
     // within the magnitude window of each pulse, from the predicted list.
     const double duration = (t1 - t0) + 0.02;
-    std::vector<double> magnitudes;
-    magnitudes.reserve(predicted.size());
-    for (const auto& q : predicted) magnitudes.push_back(catalogue[q.star].V_mag);
-    std::sort(magnitudes.begin(), magnitudes.end());
+    std::vector<double> areas;
+    areas.reserve(predicted.size());
+    for (const auto& q : predicted) areas.push_back(step.zero_point * q.flux);
+    std::sort(areas.begin(), areas.end());
     for (const auto& m : matches) {
       const Pulse& p = pulses[m.pulse];
       PulseResult& out = result.pulses[m.pulse];
       out.star = static_cast<std::int64_t>(m.star);
-      // The matched transit and its neighbours.
-      const auto it =
-          std::lower_bound(predicted.begin(), predicted.end(), p.t_s - 0.01,
-                           [](const PredictedTransit& a, double t) { return a.t_s < t; });
-      const PredictedTransit* own = nullptr;
-      double own_distance = std::numeric_limits<double>::infinity();
-      for (auto q = it; q != predicted.end() && q->t_s < p.t_s + 0.01; ++q)
-        if (q->star == m.star && std::abs(q->t_s - p.t_s) < own_distance) {
-          own = &*q;
-          own_distance = std::abs(q->t_s - p.t_s);
-        }
-      if (own) {
-        for (auto q = it; q != predicted.end() && q->t_s < p.t_s + 0.01; ++q)
-          if (q->star != m.star && std::abs(q->t_s - own->t_s) < 0.5 * (q->width_s + own->width_s))
-            out.blend = true;
-      }
-      const double magnitude = magnitude_of(p.amplitude, step.zero_point);
-      const double sigma_m = magnitude_sigma(p);
-      const auto compatible =
-          static_cast<std::size_t>(std::upper_bound(magnitudes.begin(), magnitudes.end(),
-                                                    magnitude + fainter_allowed(sigma_m)) -
-                                   std::lower_bound(magnitudes.begin(), magnitudes.end(),
-                                                    magnitude - brighter_allowed(sigma_m)));
+      out.blend = m.blend_share >= settings.blend_flux_ratio;
+      // Chance: catalogue transits of a fitting area within the pulse's tolerance.
+      const double given = p.sigma_amplitude;
+      const double sigma_area = std::hypot(
+          std::isfinite(given) && given > 0 ? given : 0.3 * p.amplitude, 0.1 * p.amplitude);
+      const auto compatible = static_cast<std::size_t>(
+          std::upper_bound(areas.begin(), areas.end(), p.amplitude + 3 * sigma_area) -
+          std::lower_bound(areas.begin(), areas.end(), p.amplitude - 3 * sigma_area));
       const double tolerance =
           2 * settings.timing_sigmas * std::hypot(p.sigma_t_s, options.model_sigma_s);
       const double expected_chance = static_cast<double>(compatible) / duration * tolerance;

@@ -62,12 +62,15 @@ struct PredictedTransit {
   double t_s = 0;
   std::size_t star = 0;  // index into the catalogue
   double width_s = 0;
+  double flux = 0;        // 10^(-0.4 V)
+  double blend_flux = 0;  // the same, summed over the other transits that overlap this one
 };
 
 // Every transit of the catalogue's stars (those with V_mag <= faintest) in [t_begin, t_end]
 // under `attitude`, sorted by time. The crossing of the slit plane is Newton-refined on the
 // same transit condition as physics::slit_transits (az of the star about z_B in the precessing
-// frame minus SRA = 90 deg), to 1e-9 s.
+// frame minus SRA = 90 deg), to 1e-9 s. Each transit carries the flux of the others that
+// overlap it (closer than half their widths summed).
 std::vector<PredictedTransit> predict_transits(const LocalAttitude& attitude,
                                                const SlitGeometry& slit,
                                                const std::vector<Star>& catalogue,
@@ -80,12 +83,13 @@ struct Settings {
   double window_s = 10;             // lost-in-space window
   double spin_period_min_s = 0.05;  // search range of the spin period
   double spin_period_max_s = 3.0;
-  double coarse_axis_step = 0.025;            // rad (about 1.4 deg)
-  int pattern_pulses = 40;                    // brightest pulses of a spin that the search uses
-  double false_alarm_limit = 1e-6;            // a match is credible below this
-  double timing_sigmas = 5;                   // pulse-to-transit tolerance
-  double track_window_s = 10;                 // windowed refinement along the flight
-  int max_attempts = 6;                       // lost-in-space windows tried before giving up
+  double coarse_axis_step = 0.025;  // rad (about 1.4 deg)
+  int pattern_pulses = 40;          // brightest pulses of a spin that the search uses
+  double false_alarm_limit = 1e-6;  // a match is credible below this
+  double timing_sigmas = 5;         // pulse-to-transit tolerance
+  double track_window_s = 10;       // windowed refinement along the flight
+  int max_attempts = 6;             // lost-in-space windows tried before giving up
+  double blend_flux_ratio = 0.05;   // a blend: overlapping stars give this share of the flux
   std::optional<Eigen::Vector3d> prior_axis;  // magnetometer's C (J2000 unit vector)
   double prior_radius = 0.0;                  // rad: prior cap radius, including rho
 };

@@ -143,7 +143,7 @@ inline GeneratedStars generate_pulses(const StarCatalogue& catalogue, const Gene
         Row r{centre + sigma_t * normal(random),
               sigma_t,
               std::max(area * measured / snr, 0.1 * area),
-              area / measured,
+              area / snr,
               width,
               measured};
         for (std::size_t j = k; j < end; ++j) {

@@ -16,6 +16,9 @@
 #include "larmor/flight/quantities.hpp"
 #include "larmor/flight/spin.hpp"
 #include "larmor/flight/star_attitude.hpp"
+namespace larmor {
+void print_wrong(const StarIdentification& id, const TruthStars& truth, int most = 25);
+}
 
 namespace larmor {
 namespace {
@@ -96,4 +99,76 @@ TEST(StarIdentification, PulseList1978) {
 }
 
 }  // namespace
+}  // namespace larmor
+
+namespace larmor {
+namespace {
+
+TEST(StarIdentification, RawDetections1978) {
+  if (!have_catalogue()) GTEST_SKIP() << "xplanet is not installed";
+  testing_stars::GeneratorOptions o;
+  o.raw = true;
+  o.t_begin = 200;
+  o.t_end = 230;
+  o.false_per_s = 0.5;
+  o.seed = 7;
+  const auto g = testing_stars::generate_pulses(*catalogue(), o);
+  const auto run = identify(g.pulses, g.truth);
+  std::cout << run.log << "\n";
+  print_wrong(*run.identification, *g.truth);
+  expect_targets(run, 0.005, 0.001);
+}
+
+TEST(StarIdentification, SecondFlightRawTwiceTheNoise) {
+  if (!have_catalogue()) GTEST_SKIP() << "xplanet is not installed";
+  testing_stars::GeneratorOptions o;
+  o.attitude = testing_stars::second_flight_attitude();
+  o.raw = true;
+  o.noise_sigma = 0.1;
+  o.t_begin = 100;
+  o.t_end = 140;
+  o.false_per_s = 0.5;
+  o.seed = 11;
+  const auto g = testing_stars::generate_pulses(*catalogue(), o);
+  const auto run = identify(g.pulses, g.truth, {}, {}, 0.1);
+  std::cout << run.log << "\n";
+  print_wrong(*run.identification, *g.truth);
+  expect_targets(run, 0.01, 0.002);
+}
+
+}  // namespace
+}  // namespace larmor
+namespace larmor {
+void print_wrong(const StarIdentification& id, const TruthStars& truth, int most) {
+  const auto tt = truth[TruthStars::t_s];
+  const auto tb = truth[TruthStars::bsn];
+  const auto tm = truth[TruthStars::mag];
+  const auto tw = truth[TruthStars::width_s];
+  const auto t = id[StarIdentification::t_s];
+  const auto b = id[StarIdentification::bsn];
+  const auto V = id[StarIdentification::V_mag];
+  const auto a = id[StarIdentification::amplitude];
+  const auto s = id[StarIdentification::sigma_t_s];
+  int shown = 0;
+  for (std::size_t i = 0; i < id.rows() && shown < most; ++i) {
+    if (b[i] == 0) continue;
+    long best = -1;
+    for (std::size_t k = 0; k < truth.rows(); ++k)
+      if (std::abs(tt[k] - t[i]) <= 0.5 * tw[k] && (best < 0 || tm[k] < tm[best])) best = (long)k;
+    if (best >= 0 && tb[best] == b[i]) continue;
+    bool blended = false;
+    if (best >= 0)
+      for (std::size_t k = 0; k < truth.rows(); ++k)
+        if ((long)k != best && tb[k] != 0 && std::abs(tt[k] - tt[best]) < 0.5 * (tw[k] + tw[best]))
+          blended = true;
+    if (blended) continue;
+    ++shown;
+    std::printf("WRONG t %.6f amp %.3g (m %.2f) sig %.2g -> bsn %ld V %.2f | truth:", t[i], a[i],
+                -2.5 * std::log10(a[i] / 1e-3), s[i], (long)b[i], V[i]);
+    for (std::size_t k = 0; k < truth.rows(); ++k)
+      if (std::abs(tt[k] - t[i]) < 4e-4)
+        std::printf(" [bsn %ld V %.2f dt %.1e w %.1e]", (long)tb[k], tm[k], tt[k] - t[i], tw[k]);
+    std::printf("\n");
+  }
+}
 }  // namespace larmor
