@@ -77,7 +77,7 @@ class Identify final : public Stage {
       this,
       {.name = "pattern_pulses",
        .doc = "brightest pulses of a spin that the coarse search matches",
-       .default_value = std::int64_t{40},
+       .default_value = std::int64_t{25},
        .min = 8.0}};
   Param<double> false_alarm{this,
                             {.name = "false_alarm_limit",

@@ -18,6 +18,7 @@
 #include <complex>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <limits>
 #include <numbers>
 #include <numeric>
@@ -25,6 +26,9 @@
 #include "larmor/geo/celestial.hpp"
 #include "larmor/physics/attitude.hpp"
 static const bool debug_id = std::getenv("LARMOR_ID_DEBUG") != nullptr;
+static double seconds_since(std::clock_t t) {
+  return static_cast<double>(std::clock() - t) / CLOCKS_PER_SEC;
+}
 
 namespace larmor::starsensor::identification {
 
@@ -140,13 +144,16 @@ namespace {
 
 // Moves C keeping the spin phase: CRA + SRA is measured from x_K, which turns about C as C
 // moves (by tan DE times the move near the poles), so the phase takes the turn back.
+// Azimuth, in the K frame of `to`, of the x axis of the K frame of `from`.
+double frame_turn(const Eigen::Vector3d& from, const Eigen::Vector3d& to) {
+  const Eigen::Vector3d x_from = frame_of(from).col(0);
+  const Eigen::Matrix3d to_frame = frame_of(to);
+  return std::atan2(x_from.dot(to_frame.col(1)), x_from.dot(to_frame.col(0)));
+}
+
 void move_center(LocalAttitude& a, const Eigen::Vector3d& center) {
-  const Eigen::Matrix3d old_frame = frame_of(a.center);
-  const Eigen::Matrix3d new_frame = frame_of(center);
-  const Eigen::Vector3d x_old = old_frame.col(0);
-  const double turn = std::atan2(x_old.dot(new_frame.col(1)), x_old.dot(new_frame.col(0)));
+  a.phase += frame_turn(a.center, center);
   a.center = center.normalized();
-  a.phase += turn;
 }
 
 // A LocalAttitude with its reference moved to t (same motion).
@@ -326,6 +333,12 @@ struct Vote {
   double magnitude_offset = 0;  // V + 2.5 log10(amplitude) = 2.5 log10(A0)
 };
 
+// Where a finer level looks: around the offsets a coarser level found.
+struct VoteWindow {
+  double offset = 0, offset_half = 0;        // rad
+  double magnitude = 0, magnitude_half = 0;  // mag
+};
+
 class PatternSearch {
  public:
   PatternSearch(const std::vector<Star>& catalogue, const SlitGeometry& slit)
@@ -334,12 +347,17 @@ class PatternSearch {
   // Votes of one axis: the best (azimuth offset, magnitude offset) cell. bins_azimuth cells
   // around the circle, magnitude cells of 0.5 mag; blocks of 2 x 2 cells so that no pair is
   // lost on a cell edge.
+  // Votes of one axis: the best (azimuth offset, magnitude offset) cell. bins_azimuth cells
+  // around the circle, magnitude cells of 0.5 mag; blocks of 2 x 2 cells so that no pair is
+  // lost on a cell edge. With a window (the offsets a coarser level found), only pairs within it
+  // vote, so the cells stay few and in cache.
   Vote vote(const std::vector<PatternPulse>& pattern,
             const Eigen::Vector3d& axis,
             std::size_t stars_wanted,
             double band_margin,
             int bins_azimuth,
-            int only_sign = 0) {
+            int only_sign = 0,
+            const VoteWindow* window = nullptr) {
     const Eigen::Matrix3d frame = frame_of(axis);
     const double cos_low = std::cos(std::min(pi, slit_.polar_max + band_margin));
     const double cos_high = std::cos(std::max(0.0, slit_.polar_min - band_margin));
@@ -355,36 +373,68 @@ class PatternSearch {
     Vote best;
     best.axis = axis;
     if (stars_.empty() || pattern.empty()) return best;
-    const double azimuth_bin = two_pi / bins_azimuth;
-    const int bins_magnitude = magnitude_bins();
-    cells_.assign(static_cast<std::size_t>(bins_azimuth * bins_magnitude), 0);
+    // Phases and azimuths in cells, magnitudes in half magnitudes: the inner loop is additions.
+    const double per_radian = bins_azimuth / two_pi;
+    const auto B = static_cast<double>(bins_azimuth);
+    int azimuth_cells = bins_azimuth, magnitude_cells = magnitude_bins();
+    double azimuth_origin = 0, magnitude_origin = magnitude_low_;
+    const bool circular = window == nullptr;
+    if (window) {
+      const int half = static_cast<int>(std::ceil(window->offset_half * per_radian));
+      azimuth_cells = 2 * half + 2;
+      azimuth_origin = wrap_two_pi(window->offset) * per_radian - half;
+      magnitude_origin = window->magnitude - window->magnitude_half;
+      magnitude_cells = static_cast<int>(std::ceil(2 * window->magnitude_half / 0.5)) + 2;
+    }
+    // Cells stay zero between calls: only the touched ones are reset.
+    const auto cells = static_cast<std::size_t>(azimuth_cells * magnitude_cells);
+    if (cells_.size() < cells) cells_.assign(cells, 0);
+    pattern_cells_.clear();
+    for (const auto& p : pattern)
+      pattern_cells_.push_back({p.phase * per_radian, p.magnitude / 0.5});
+    star_cells_.clear();
+    for (const auto& st : stars_)
+      star_cells_.push_back({wrap_two_pi(st.azimuth) * per_radian + azimuth_origin,
+                             (st.V_mag - magnitude_origin) / 0.5});
+    const double last_azimuth = circular ? B : azimuth_cells - 1;
+    const double last_magnitude = magnitude_cells - 1;
     for (int sign : {1, -1}) {
       if (only_sign != 0 && sign != only_sign) continue;
       touched_.clear();
-      for (const auto& p : pattern)
-        for (const auto& s : stars_) {
-          const double offset = wrap_two_pi(sign * p.phase - s.azimuth);
-          const int a = std::min(bins_azimuth - 1, static_cast<int>(offset / azimuth_bin));
-          const int m = std::clamp(static_cast<int>((s.V_mag - p.magnitude - magnitude_low_) / 0.5),
-                                   0, bins_magnitude - 1);
-          const std::size_t cell = static_cast<std::size_t>(a * bins_magnitude + m);
+      for (const auto& p : pattern_cells_) {
+        const double phase = sign > 0 ? p.first : B - p.first;
+        for (const auto& st : star_cells_) {
+          double offset = phase - st.first;
+          if (offset < 0) offset += B;
+          if (offset < 0) offset += B;
+          if (offset >= B) offset -= B;
+          if (offset >= last_azimuth) continue;
+          double magnitude = st.second - p.second;
+          if (circular) {
+            magnitude = std::clamp(magnitude, 0.0, last_magnitude);
+          } else if (magnitude < 0 || magnitude >= last_magnitude) {
+            continue;
+          }
+          const auto cell = static_cast<std::size_t>(static_cast<int>(offset) * magnitude_cells +
+                                                     static_cast<int>(magnitude));
           if (cells_[cell]++ == 0) touched_.push_back(cell);
         }
+      }
       for (const std::size_t cell : touched_) {
-        const int a = static_cast<int>(cell) / bins_magnitude;
-        const int m = static_cast<int>(cell) % bins_magnitude;
-        const int a1 = (a + 1) % bins_azimuth;
-        const int m1 = std::min(m + 1, bins_magnitude - 1);
+        const int a = static_cast<int>(cell) / magnitude_cells;
+        const int m = static_cast<int>(cell) % magnitude_cells;
+        const int a1 = (a + 1) % azimuth_cells;
+        const int m1 = std::min(m + 1, magnitude_cells - 1);
         const auto at = [&](int aa, int mm) {
-          return cells_[static_cast<std::size_t>(aa * bins_magnitude + mm)];
+          return cells_[static_cast<std::size_t>(aa * magnitude_cells + mm)];
         };
         double score = at(a, m) + at(a1, m);
         if (m1 != m) score += at(a, m1) + at(a1, m1);
         if (score > best.score) {
           best.score = score;
           best.sign = sign;
-          best.offset = (a + 1) * azimuth_bin;
-          best.magnitude_offset = magnitude_low_ + (m + 1) * 0.5;
+          best.offset = wrap_two_pi((a + 1 + azimuth_origin) / per_radian);
+          best.magnitude_offset = magnitude_origin + (m + 1) * 0.5;
         }
       }
       for (const std::size_t cell : touched_) cells_[cell] = 0;
@@ -444,6 +494,7 @@ class PatternSearch {
   std::vector<InBand> stars_;
   std::vector<int> cells_;
   std::vector<std::size_t> touched_;
+  std::vector<std::pair<double, double>> pattern_cells_, star_cells_;
   double magnitude_low_ = -20, magnitude_high_ = 20;
 };
 
@@ -947,6 +998,7 @@ class Identifier {
                             PatternSearch& search,
                             Vote v,
                             double radius,
+                            double offset_uncertainty,
                             double trials,
                             int only_sign) {
     const auto n_pattern = static_cast<std::size_t>(settings_.pattern_pulses);
@@ -956,14 +1008,22 @@ class Identifier {
       const double fine_step = level_step / 4;
       const auto fine_pattern = spin.brightest(n_pattern * static_cast<std::size_t>(level + 2));
       const int fine_bins = static_cast<int>(std::round(two_pi / (2.5 * fine_step)));
+      // The offsets move with the axis: its K frame turns (by tan DE times the move), and the
+      // stars' azimuths shift by up to cot(polar) times it.
+      VoteWindow window{.offset = 0,
+                        .offset_half = offset_uncertainty + 3 * level_step + 0.3 * deg,
+                        .magnitude = v.magnitude_offset,
+                        .magnitude_half = 1.25};
       Vote best_fine = v;
       best_fine.score = -1;
       for (const auto& axis : cap_grid(v.axis, level_step, fine_step)) {
+        window.offset = v.offset - frame_turn(v.axis, axis);
         const Vote f = search.vote(fine_pattern, axis, fine_pattern.size(), fine_step, fine_bins,
-                                   only_sign != 0 ? only_sign : v.sign);
+                                   only_sign != 0 ? only_sign : v.sign, &window);
         if (f.score > best_fine.score) best_fine = f;
       }
       v = best_fine;
+      offset_uncertainty = 2 * two_pi / fine_bins;
       level_step = fine_step;
       ++level;
     }
@@ -997,6 +1057,7 @@ class Identifier {
         settings_.prior_axis ? cap_grid(*settings_.prior_axis, settings_.prior_radius, step)
                              : sphere_grid(step);
     const int coarse_bins = static_cast<int>(std::round(two_pi / (1.6 * step)));
+    const auto clock_start = std::clock();
     std::vector<Vote> votes;
     votes.reserve(axes.size());
     for (const auto& axis : axes)
@@ -1015,10 +1076,15 @@ class Identifier {
     const double trials =
         static_cast<double>(axes.size()) * coarse_bins * search.magnitude_bins() * 2;
 
+    if (debug_id)
+      std::fprintf(stderr, "TIME coarse %.3f s (%zu axes)\n", seconds_since(clock_start),
+                   axes.size());
+    const auto clock_fine = std::clock();
     WindowSolution best;
     best.log10_false_alarm = 0;
     for (const auto& candidate : candidates) {
-      WindowSolution s = solve_spin(spin, search, candidate, step, trials, candidate.sign);
+      WindowSolution s = solve_spin(spin, search, candidate, step, 2 * two_pi / coarse_bins, trials,
+                                    candidate.sign);
       if (debug_id) {
         const auto fx = geo::radec_of(s.attitude.center);
         std::fprintf(
@@ -1030,8 +1096,11 @@ class Identifier {
     }
     if (best.message.empty())
       best.message = best.credible ? "identified" : "no credible match of the catalogue";
+    if (debug_id) std::fprintf(stderr, "TIME candidates %.3f s\n", seconds_since(clock_fine));
     if (!best.credible) return best;
+    const auto clock_extend = std::clock();
     extend_over_window(best, t_begin, t_end, P);
+    if (debug_id) std::fprintf(stderr, "TIME extend %.3f s\n", seconds_since(clock_extend));
     return best;
   }
 
@@ -1061,18 +1130,31 @@ class Identifier {
     a.rate = v.sign * two_pi / P;
     a.phase = wrap_two_pi(0.5 * pi - v.offset);
     fit_phase_only(a, matches, pulses_, catalogue_);
-    FitResult fit = fit_attitude(a, matches, pulses_, catalogue_, fit_spin_axis, 10);
-    double zero_point = std::pow(10.0, v.magnitude_offset / 2.5);
-    double model_sigma = std::isfinite(fit.rms_s) ? fit.rms_s : 1e-3;
-    const double t_begin = pulses_[first].t_s, t_end = pulses_[last - 1].t_s + 1e-9;
+    const FitResult fit = fit_attitude(a, matches, pulses_, catalogue_, fit_spin_axis, 10);
+    return fit_spin(fit.attitude, std::pow(10.0, v.magnitude_offset / 2.5),
+                    std::isfinite(fit.rms_s) ? std::max(fit.rms_s, 5e-5) : 1e-3, first, last, P, 4);
+  }
+
+  // Least squares of one spin's attitude (a fixed axis) to the transits it predicts, with
+  // tolerances that tighten as the fit improves, and the chance probability of the result.
+  WindowSolution fit_spin(const LocalAttitude& start,
+                          double zero_point,
+                          double model_sigma,
+                          std::size_t first,
+                          std::size_t last,
+                          double P,
+                          int passes) {
+    WindowSolution s;
+    FitResult fit{start, model_sigma, 0};
+    const double t_begin = pulses_[first].t_s - 1e-3, t_end = pulses_[last - 1].t_s + 1e-3;
     std::vector<PredictedTransit> predicted;
     AssignOptions options;
-    for (int pass = 0; pass < 4; ++pass) {
+    options.timing_sigmas = settings_.timing_sigmas;
+    for (int pass = 0; pass < passes; ++pass) {
       predicted = predict_transits(fit.attitude, slit_, catalogue_, faintest_, t_begin, t_end);
       options.zero_point = zero_point;
-      options.timing_sigmas = settings_.timing_sigmas;
-      options.model_sigma_s = pass == 0 ? std::max(model_sigma, 5e-5) : model_sigma;
-      matches = assign(pulses_, first, last, predicted, catalogue_, options);
+      options.model_sigma_s = model_sigma;
+      const auto matches = assign(pulses_, first, last, predicted, catalogue_, options);
       if (matches.size() < 5) break;
       zero_point = fit_zero_point(matches, pulses_, catalogue_);
       fit = fit_attitude(fit.attitude, matches, pulses_, catalogue_, fit_spin_axis, 6);
@@ -1086,7 +1168,7 @@ class Identifier {
     s.zero_point = zero_point;
     s.model_sigma_s = model_sigma;
     s.log10_false_alarm = check.log_false_alarm / std::log(10.0);
-    s.message = "";
+    s.credible = s.log10_false_alarm < std::log10(settings_.false_alarm_limit);
     return s;
   }
 
@@ -1121,11 +1203,36 @@ class Identifier {
           }
           const SpinPattern spin = spin_pattern(centre, P);
           if (spin.pulses.size() < 5) continue;
+          LocalAttitude predicted = rereferenced(current, centre);
+          move_center(predicted, guess);
+          // The attitude carried on usually predicts the spin well enough to fit it directly;
+          // the pattern search around it is the fallback.
+          spin_solution = fit_spin(predicted, zero_point, std::max(model_sigma, 3e-5), spin.first,
+                                   spin.last, P, 2);
+          spin_solution.log10_false_alarm = std::min(spin_solution.log10_false_alarm + 3.0, 0.0);
+          spin_solution.credible =
+              spin_solution.log10_false_alarm < std::log10(settings_.false_alarm_limit);
+        }
+        if (k != 0 && !spin_solution.credible) {
+          const SpinPattern spin = spin_pattern(centre, P);
           PatternSearch search = search_for(spin);
+          Eigen::Vector3d guess = current.center;
+          double radius = 0.5 * deg;
+          if (have_previous) {
+            guess = (2 * current.center - previous.center).normalized();
+            radius = std::max(radius, 2 * physics::angle_between(current.center, previous.center));
+          } else {
+            radius = std::max(radius, 2 * settings_.coarse_axis_step);
+          }
+          // The offsets the current attitude predicts for this spin (phase = 90 deg - offset).
+          LocalAttitude predicted = rereferenced(current, centre);
+          move_center(predicted, guess);
           Vote v;
           v.axis = guess;
           v.sign = sign;
-          spin_solution = solve_spin(spin, search, v, radius, 1e3, sign);
+          v.offset = wrap_two_pi(0.5 * pi - predicted.phase);
+          v.magnitude_offset = 2.5 * std::log10(zero_point);
+          spin_solution = solve_spin(spin, search, v, radius, 1.0 * deg, 1e3, sign);
           if (!spin_solution.credible) continue;
         }
         // The spin's matches with its own fit, for the window fit.
@@ -1263,6 +1370,7 @@ Result identify(const std::vector<Pulse>& pulses,
   result.false_alarm_probability = std::pow(10.0, solution.log10_false_alarm);
   result.spin_period_s = two_pi / std::abs(solution.attitude.rate);
 
+  const auto clock_track = std::clock();
   // The track: segments of half a track window, each fitted over the whole window around it,
   // outward from the lost-in-space window, each started from its neighbour's attitude.
   const double segment = 0.5 * settings.track_window_s;
@@ -1311,6 +1419,8 @@ Result identify(const std::vector<Pulse>& pulses,
     }
   }
 
+  if (debug_id) std::fprintf(stderr, "TIME track %.3f s\n", seconds_since(clock_track));
+  const auto clock_final = std::clock();
   // Final assignment of each segment's own pulses by its window's attitude; blends and each
   // pulse's chance probability against every catalogue transit to the catalogue's limit.
   std::vector<double> zero_points;
@@ -1363,6 +1473,7 @@ Result identify(const std::vector<Pulse>& pulses,
     result.zero_point = zero_points[zero_points.size() / 2];
   }
   result.message = "identified";
+  if (debug_id) std::fprintf(stderr, "TIME final %.3f s\n", seconds_since(clock_final));
   return result;
 }
 

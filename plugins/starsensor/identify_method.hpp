@@ -84,7 +84,7 @@ struct Settings {
   double spin_period_min_s = 0.05;  // search range of the spin period
   double spin_period_max_s = 3.0;
   double coarse_axis_step = 0.025;  // rad (about 1.4 deg)
-  int pattern_pulses = 40;          // brightest pulses of a spin that the search uses
+  int pattern_pulses = 25;          // brightest pulses of a spin that the search uses
   double false_alarm_limit = 1e-6;  // a match is credible below this
   double timing_sigmas = 5;         // pulse-to-transit tolerance
   double track_window_s = 10;       // windowed refinement along the flight

@@ -27,3 +27,11 @@ target_compile_definitions(bench_spin_phase PRIVATE LARMOR_SOURCE_DIR="${PROJECT
 target_link_libraries(bench_spin_phase PRIVATE
   larmor_test_support benchmark::benchmark benchmark::benchmark_main)
 add_dependencies(bench_spin_phase simulation fieldmodels magnetometer)
+
+# starsensor.identify lost in space over 20 windows of 10 s of star pulses (target: median
+# under 1 s on one core)
+add_executable(bench_identify bench_identify.cpp)
+target_include_directories(bench_identify PRIVATE ${PROJECT_SOURCE_DIR}/tests/plugins/starsensor)
+target_link_libraries(bench_identify PRIVATE
+  larmor_test_support Larmor::physics benchmark::benchmark benchmark::benchmark_main)
+add_dependencies(bench_identify starsensor)
