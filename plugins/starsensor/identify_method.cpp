@@ -16,19 +16,11 @@
 #include <algorithm>
 #include <cmath>
 #include <complex>
-#include <cstdio>
-#include <cstdlib>
-#include <ctime>
 #include <limits>
 #include <numbers>
 #include <numeric>
 
-#include "larmor/geo/celestial.hpp"
 #include "larmor/physics/attitude.hpp"
-static const bool debug_id = std::getenv("LARMOR_ID_DEBUG") != nullptr;
-static double seconds_since(std::clock_t t) {
-  return static_cast<double>(std::clock() - t) / CLOCKS_PER_SEC;
-}
 
 namespace larmor::starsensor::identification {
 
@@ -1057,7 +1049,6 @@ class Identifier {
         settings_.prior_axis ? cap_grid(*settings_.prior_axis, settings_.prior_radius, step)
                              : sphere_grid(step);
     const int coarse_bins = static_cast<int>(std::round(two_pi / (1.6 * step)));
-    const auto clock_start = std::clock();
     std::vector<Vote> votes;
     votes.reserve(axes.size());
     for (const auto& axis : axes)
@@ -1076,31 +1067,17 @@ class Identifier {
     const double trials =
         static_cast<double>(axes.size()) * coarse_bins * search.magnitude_bins() * 2;
 
-    if (debug_id)
-      std::fprintf(stderr, "TIME coarse %.3f s (%zu axes)\n", seconds_since(clock_start),
-                   axes.size());
-    const auto clock_fine = std::clock();
     WindowSolution best;
     best.log10_false_alarm = 0;
     for (const auto& candidate : candidates) {
       WindowSolution s = solve_spin(spin, search, candidate, step, 2 * two_pi / coarse_bins, trials,
                                     candidate.sign);
-      if (debug_id) {
-        const auto fx = geo::radec_of(s.attitude.center);
-        std::fprintf(
-            stderr, "cand score %.0f sign %d -> fit %.4f %.4f rate %.6f A0 %.3g log10fap %.1f\n",
-            candidate.score, candidate.sign, fx.right_ascension / deg, fx.declination / deg,
-            s.attitude.rate / deg, s.zero_point, s.log10_false_alarm);
-      }
       if (s.log10_false_alarm < best.log10_false_alarm) best = s;
     }
     if (best.message.empty())
       best.message = best.credible ? "identified" : "no credible match of the catalogue";
-    if (debug_id) std::fprintf(stderr, "TIME candidates %.3f s\n", seconds_since(clock_fine));
     if (!best.credible) return best;
-    const auto clock_extend = std::clock();
     extend_over_window(best, t_begin, t_end, P);
-    if (debug_id) std::fprintf(stderr, "TIME extend %.3f s\n", seconds_since(clock_extend));
     return best;
   }
 
@@ -1244,13 +1221,6 @@ class Identifier {
             predict_transits(spin_solution.attitude, slit_, catalogue_, faintest_,
                              centre - 0.5 * P - 1e-3, centre + 0.5 * P + 1e-3);
         const auto matches = assign(pulses_, first, last, predicted, catalogue_, options);
-        if (debug_id) {
-          const auto r = geo::radec_of(spin_solution.attitude.center);
-          std::fprintf(
-              stderr, "  spin %.3f matches %zu of %zu sigma %.3g axis %.4f %.4f fap %.1f\n", centre,
-              matches.size(), last - first, spin_solution.model_sigma_s, r.right_ascension / deg,
-              r.declination / deg, spin_solution.log10_false_alarm);
-        }
         previous = current;
         have_previous = k > 0 || direction < 0;
         current = spin_solution.attitude;
@@ -1269,20 +1239,8 @@ class Identifier {
                           [](const Match& a, const Match& b) { return a.pulse == b.pulse; }),
               all.end());
     LocalAttitude a = coning_from_axes(axes, reference, reference.t_ref);
-    if (debug_id) {
-      const auto c = geo::radec_of(a.center);
-      std::fprintf(stderr, "circle C %.4f %.4f rho %.4f omega_c %.4f matches %zu spins %zu\n",
-                   c.right_ascension / deg, c.declination / deg, a.coning_angle() / deg,
-                   a.coning_rate / deg, all.size(), axes.size());
-    }
     fit_phase_only(a, all, pulses_, catalogue_);
     FitResult fit = fit_attitude(a, all, pulses_, catalogue_, fit_all, 15);
-    if (debug_id) {
-      const auto c = geo::radec_of(fit.attitude.center);
-      std::fprintf(stderr, "window fit C %.4f %.4f rho %.4f omega_c %.4f rate %.5f sigma %.3g\n",
-                   c.right_ascension / deg, c.declination / deg, fit.attitude.coning_angle() / deg,
-                   fit.attitude.coning_rate / deg, fit.attitude.rate / deg, fit.rms_s);
-    }
     s.attitude = fit.attitude;
     s.model_sigma_s = std::isfinite(fit.rms_s) ? std::max(fit.rms_s, 2e-6) : s.model_sigma_s;
     s.zero_point = fit_zero_point(all, pulses_, catalogue_);
@@ -1370,7 +1328,6 @@ Result identify(const std::vector<Pulse>& pulses,
   result.false_alarm_probability = std::pow(10.0, solution.log10_false_alarm);
   result.spin_period_s = two_pi / std::abs(solution.attitude.rate);
 
-  const auto clock_track = std::clock();
   // The track: segments of half a track window, each fitted over the whole window around it,
   // outward from the lost-in-space window, each started from its neighbour's attitude.
   const double segment = 0.5 * settings.track_window_s;
@@ -1400,16 +1357,6 @@ Result identify(const std::vector<Pulse>& pulses,
         }
       }
       steps[static_cast<std::size_t>(k)] = step;
-      if (debug_id) {
-        const auto c = geo::radec_of(step.attitude.center);
-        std::fprintf(stderr,
-                     "track %ld C %.4f %.4f rho %.4f omega_c %.4f rate %.5f sigma %.3g matched "
-                     "%zu/%zu A0 %.3g\n",
-                     k, c.right_ascension / deg, c.declination / deg,
-                     step.attitude.coning_angle() / deg, step.attitude.coning_rate / deg,
-                     step.attitude.rate / deg, step.model_sigma_s, step.matched, step.pulses,
-                     step.zero_point);
-      }
       done[static_cast<std::size_t>(k)] = step.matched >= 10;
       if (done[static_cast<std::size_t>(k)]) {
         attitude = step.attitude;
@@ -1419,8 +1366,6 @@ Result identify(const std::vector<Pulse>& pulses,
     }
   }
 
-  if (debug_id) std::fprintf(stderr, "TIME track %.3f s\n", seconds_since(clock_track));
-  const auto clock_final = std::clock();
   // Final assignment of each segment's own pulses by its window's attitude; blends and each
   // pulse's chance probability against every catalogue transit to the catalogue's limit.
   std::vector<double> zero_points;
@@ -1473,7 +1418,6 @@ Result identify(const std::vector<Pulse>& pulses,
     result.zero_point = zero_points[zero_points.size() / 2];
   }
   result.message = "identified";
-  if (debug_id) std::fprintf(stderr, "TIME final %.3f s\n", seconds_since(clock_final));
   return result;
 }
 
