@@ -828,12 +828,12 @@ Verification verify(const std::vector<Pulse>& pulses,
                     const std::vector<PredictedTransit>& predicted,
                     const std::vector<Star>& catalogue,
                     const AssignOptions& options,
-                    double spin_period) {
+                    double spin_period,
+                    int shifts = 8) {
   Verification v;
   v.pulses = last - first;
   v.matched = assign(pulses, first, last, predicted, catalogue, options).size();
   double chance = 0;
-  constexpr int shifts = 8;
   for (int k = 1; k <= shifts; ++k) {
     const double shift = spin_period * (0.1 + 0.8 * k / (shifts + 1.0)) / 7.0;
     chance += static_cast<double>(
@@ -1252,6 +1252,7 @@ class Identifier {
     double model_sigma_s;
     double zero_point;
     std::size_t pulses = 0, matched = 0;
+    bool credible = false;
   };
   TrackStep track_window(const LocalAttitude& start,
                          double model_sigma,
@@ -1264,11 +1265,12 @@ class Identifier {
     if (step.pulses < 5) return step;
     AssignOptions options;
     options.timing_sigmas = settings_.timing_sigmas;
+    std::vector<PredictedTransit> predicted;
     for (int pass = 0; pass < 2; ++pass) {
       options.zero_point = step.zero_point;
       options.model_sigma_s = pass == 0 ? std::max(step.model_sigma_s, 2e-5) : step.model_sigma_s;
-      const auto predicted = predict_transits(step.attitude, slit_, catalogue_, faintest_,
-                                              t_begin - 1e-3, t_end + 1e-3);
+      predicted = predict_transits(step.attitude, slit_, catalogue_, faintest_, t_begin - 1e-3,
+                                   t_end + 1e-3);
       const auto matches = assign(pulses_, first, last, predicted, catalogue_, options);
       step.matched = matches.size();
       if (matches.size() < 10) return step;
@@ -1277,6 +1279,13 @@ class Identifier {
       if (std::isfinite(fit.rms_s)) step.model_sigma_s = std::max(fit.rms_s, 2e-6);
       step.zero_point = fit_zero_point(matches, pulses_, catalogue_);
     }
+    // Still the stars, not chance? The same test as the lost-in-space match, with two shifts.
+    options.zero_point = step.zero_point;
+    const double spin_period = two_pi / std::max(std::abs(step.attitude.rate), 1e-6);
+    const Verification check =
+        verify(pulses_, first, last, predicted, catalogue_, options, spin_period, 2);
+    step.credible =
+        check.log_false_alarm / std::log(10.0) < std::log10(settings_.false_alarm_limit);
     return step;
   }
 
@@ -1346,7 +1355,7 @@ Result identify(const std::vector<Pulse>& pulses,
       auto step = identifier.track_window(attitude, model_sigma, zero_point,
                                           centre - 0.5 * settings.track_window_s,
                                           centre + 0.5 * settings.track_window_s);
-      if (step.pulses > 0 && step.matched < step.pulses / 4) {
+      if (step.pulses > 0 && !step.credible) {
         // Lost the track (a gap, a jump): find the stars again here.
         WindowSolution again = identifier.lost_in_space(centre - 0.5 * settings.window_s,
                                                         centre + 0.5 * settings.window_s);
@@ -1357,7 +1366,7 @@ Result identify(const std::vector<Pulse>& pulses,
         }
       }
       steps[static_cast<std::size_t>(k)] = step;
-      done[static_cast<std::size_t>(k)] = step.matched >= 10;
+      done[static_cast<std::size_t>(k)] = step.credible;
       if (done[static_cast<std::size_t>(k)]) {
         attitude = step.attitude;
         model_sigma = step.model_sigma_s;

@@ -5,12 +5,14 @@
 // V 5, 2e-5 s jitter) and raw-stream detections of the second flight (SNR-limited, twice the
 // noise, 0.1 false pulses per second). The stage runs exactly as in a pipeline: the lost-in-
 // space search, then the track and blends over the window. Target: median under 1 s.
-// `median_s` and `max_s` are over the 20 windows of one pass.
+// `median_cpu_s` and `max_cpu_s` are the stage's CPU time per window (one thread), over the 20
+// windows of one pass; `median_wall_s` its wall time (longer on a shared machine).
 
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
 #include <chrono>
+#include <ctime>
 #include <vector>
 
 #include "harness.hpp"
@@ -59,35 +61,50 @@ const std::vector<Window>& windows_second() {
   return w;
 }
 
-double identify_once(const Window& w, bool* identified) {
+double thread_cpu_seconds() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
+
+// CPU seconds of this thread (the stage runs on it alone); the wall time in *wall.
+double identify_once(const Window& w, bool* identified, double* wall) {
   harness::RecordingContext context;
   const auto flight = testing_stars::flight_with_star_sensor(physics::slit_sensor_1978());
+  const double cpu_start = thread_cpu_seconds();
   const auto start = std::chrono::steady_clock::now();
   const auto out = harness::run_stage(
       "starsensor.identify", {},
       {{"pulses", w.pulses}, {"catalogue", catalogue()}, {"flight", flight}}, context);
-  const double seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  *wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const double cpu = thread_cpu_seconds() - cpu_start;
   const auto& id = harness::product<StarIdentification>(out, "identification");
   *identified = id.metadata.at("status") == star_status::identified;
-  return seconds;
+  return cpu;
 }
 
 void lost_in_space(benchmark::State& state, const std::vector<Window>& all) {
-  std::vector<double> times;
+  std::vector<double> cpu, wall;
   int identified_count = 0;
   for (auto _ : state) {
-    times.clear();
+    cpu.clear();
+    wall.clear();
     identified_count = 0;
     for (const auto& w : all) {
       bool identified = false;
-      times.push_back(identify_once(w, &identified));
+      double w_s = 0;
+      cpu.push_back(identify_once(w, &identified, &w_s));
+      wall.push_back(w_s);
       identified_count += identified ? 1 : 0;
     }
   }
-  std::sort(times.begin(), times.end());
-  state.counters["median_s"] = 0.5 * (times[windows / 2 - 1] + times[windows / 2]);
-  state.counters["max_s"] = times.back();
+  const auto median = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    return 0.5 * (v[windows / 2 - 1] + v[windows / 2]);
+  };
+  state.counters["median_cpu_s"] = median(cpu);
+  state.counters["max_cpu_s"] = *std::max_element(cpu.begin(), cpu.end());
+  state.counters["median_wall_s"] = median(wall);
   state.counters["identified_windows"] = identified_count;
   state.counters["pulses_per_window"] = static_cast<double>(all.front().pulses->rows());
 }

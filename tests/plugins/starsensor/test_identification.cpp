@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <iostream>
 #include <map>
 #include <numeric>
 #include <random>
@@ -68,6 +69,12 @@ std::string status_of(const StarIdentification& id) {
 }
 
 void expect_targets(const Run& run, double miss, double wrong) {
+  // The scores' summary line, for the record (the numbers the report quotes).
+  for (std::size_t a = 0, b; a < run.log.size(); a = b + 1) {
+    b = std::min(run.log.find('\n', a), run.log.size());
+    const auto line = run.log.substr(a, b - a);
+    if (line.find("unblended, SNR") != std::string::npos) std::cout << line << "\n";
+  }
   EXPECT_EQ(status_of(*run.identification), star_status::identified) << run.log;
   const double correct = run.scores.at("star_id_correct_fraction_snr_min");
   const double wrong_fraction = run.scores.at("star_id_wrong_fraction_unblended");
