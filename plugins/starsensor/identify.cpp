@@ -28,8 +28,12 @@ namespace larmor::starsensor {
 
 class Identify final : public Stage {
  public:
-  Input<TimedStarPulses> pulses{this, "pulses",
-                                "pulses on payload time; flagged rows are passed on unmatched"};
+  Input<TimedStarPulses> pulses{
+      this,
+      "pulses",
+      "pulses on payload time; flagged rows are passed on unmatched",
+      {TimedStarPulses::t_s, TimedStarPulses::sigma_t_s, TimedStarPulses::amplitude,
+       TimedStarPulses::sigma_amplitude.optional(), TimedStarPulses::t_rx_s.optional()}};
   Input<StarCatalogue> catalogue{this, "catalogue", "star catalogue (to V 6.5 for the blends)"};
   Input<FlightMeta> flight{this, "flight", "flight metadata: the star_sensor block"};
   OptionalInput<ConingCenter> center{

@@ -392,3 +392,46 @@ TEST(StarIdentificationScores, RulesOnAHandMadeCase) {
 
 }  // namespace
 }  // namespace larmor
+
+namespace larmor {
+namespace {
+
+// The track along the flight through a 4 s gap in the pulses (a telemetry dropout): the
+// windows after it are found again, and the targets hold over the whole span.
+TEST(StarIdentification, TrackAcrossAGap) {
+  if (!have_catalogue()) GTEST_SKIP() << "xplanet is not installed";
+  testing_stars::GeneratorOptions o;
+  o.t_begin = 400;
+  o.t_end = 460;
+  o.seed = 21;
+  const auto g = testing_stars::generate_pulses(*catalogue(), o);
+  const auto t = (*g.pulses)[TimedStarPulses::t_s];
+  std::vector<double> tt, st, a, sa;
+  for (std::size_t i = 0; i < g.pulses->rows(); ++i) {
+    if (t[i] > 427 && t[i] < 431) continue;
+    tt.push_back(t[i]);
+    st.push_back((*g.pulses)[TimedStarPulses::sigma_t_s][i]);
+    a.push_back((*g.pulses)[TimedStarPulses::amplitude][i]);
+    sa.push_back((*g.pulses)[TimedStarPulses::sigma_amplitude][i]);
+  }
+  auto gapped = std::make_shared<TimedStarPulses>();
+  gapped->set(TimedStarPulses::t_s, tt);
+  gapped->set(TimedStarPulses::sigma_t_s, st);
+  gapped->set(TimedStarPulses::amplitude, a);
+  gapped->set(TimedStarPulses::sigma_amplitude, sa);
+  gapped->set_flags(std::vector<std::uint32_t>(tt.size(), 0));
+  const auto run = identify(gapped, g.truth);
+  expect_targets(run, 0.005, 0.001);
+  // Pulses after the gap are identified as well as before it.
+  const auto bsn = (*run.identification)[StarIdentification::bsn];
+  std::size_t after = 0, after_identified = 0;
+  for (std::size_t i = 0; i < tt.size(); ++i)
+    if (tt[i] > 431) {
+      ++after;
+      after_identified += bsn[i] != 0 ? 1 : 0;
+    }
+  EXPECT_GT(static_cast<double>(after_identified) / after, 0.95);
+}
+
+}  // namespace
+}  // namespace larmor
