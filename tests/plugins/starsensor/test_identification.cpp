@@ -435,3 +435,45 @@ TEST(StarIdentification, TrackAcrossAGap) {
 
 }  // namespace
 }  // namespace larmor
+
+namespace larmor {
+namespace {
+
+// Other skies: the 1978 attitude with C moved near the celestial pole, to the galactic pole
+// (few bright stars), into the galactic centre (many) and far south; 10 s of raw detections.
+TEST(StarIdentification, OtherSkies) {
+  if (!have_catalogue()) GTEST_SKIP() << "xplanet is not installed";
+  for (const auto& [ra, de] : std::vector<std::pair<double, double>>{
+           {30.0, 88.5}, {192.86, 27.13}, {266.4, -29.0}, {80.0, -65.0}}) {
+    testing_stars::GeneratorOptions o;
+    o.attitude.coning_center_ra_ref = ra * deg;
+    o.attitude.coning_center_de_ref = de * deg;
+    o.raw = true;
+    o.false_per_s = 0.1;
+    o.t_begin = 250;
+    o.t_end = 260;
+    o.seed = static_cast<unsigned>(ra);
+    const auto g = testing_stars::generate_pulses(*catalogue(), o);
+    const auto run = identify(g.pulses, g.truth);
+    SCOPED_TRACE(testing::Message() << "C at RA " << ra << " DE " << de);
+    expect_targets(run, 0.01, 0.01);
+  }
+  // Large coning close to the pole, another spin and coning rate.
+  testing_stars::GeneratorOptions o;
+  o.attitude = testing_stars::second_flight_attitude();
+  o.attitude.coning_center_de_ref = 86.0 * deg;
+  o.attitude.coning_rate = 15.0 * deg;
+  o.attitude.spin_rate_coefficients = {520.0 * deg};
+  o.raw = true;
+  o.noise_sigma = 0.1;
+  o.false_per_s = 0.1;
+  o.t_begin = 250;
+  o.t_end = 270;
+  const auto g = testing_stars::generate_pulses(*catalogue(), o);
+  const auto run = identify(g.pulses, g.truth, {}, {}, 0.1);
+  SCOPED_TRACE("rho 3 deg, C at DE 86 deg");
+  expect_targets(run, 0.01, 0.01);
+}
+
+}  // namespace
+}  // namespace larmor
