@@ -69,9 +69,9 @@ StarInFrame in_frame(const Eigen::Matrix3d& frame, const Eigen::Vector3d& star) 
 }
 
 struct Phase {
-  double value;  // wrapped transit phase: 0 at a transit
-  double rate;   // its time derivative
-  double polar;  // polar angle of the star from z_B
+  double value;      // wrapped transit phase: 0 at a transit
+  double rate;       // its time derivative
+  double cos_polar;  // cosine of the star's polar angle from z_B
 };
 
 // The cached parts of a LocalAttitude that every evaluation needs.
@@ -102,8 +102,7 @@ struct Evaluator {
     const double qy_dot = -cos_rho * s.sin_polar * cb * attitude.coning_rate;
     const double horizontal2 = qx * qx + qy * qy;
     const double azimuth_rate = horizontal2 > 0 ? (qx * qy_dot - qy * qx_dot) / horizontal2 : 0;
-    return {wrap_pi(std::atan2(qy, qx) - sra - 0.5 * pi), azimuth_rate - spin_rate,
-            std::acos(std::clamp(qz, -1.0, 1.0))};
+    return {wrap_pi(std::atan2(qy, qx) - sra - 0.5 * pi), azimuth_rate - spin_rate, qz};
   }
 
   // Observed minus predicted transit time of star s seen at t (s), and the polar angle.
@@ -173,6 +172,7 @@ std::vector<PredictedTransit> predict_transits(const LocalAttitude& attitude,
   if (!(t_end > t_begin) || attitude.rate == 0) return found;
   const Evaluator evaluator(attitude);
   const double margin = evaluator.rho + 0.5 * deg;
+  const double cos_polar_min = std::cos(slit.polar_min), cos_polar_max = std::cos(slit.polar_max);
   const double total_begin = attitude.phase + attitude.rate * (t_begin - attitude.t_ref) +
                              0.5 * attitude.rate_derivative * std::pow(t_begin - attitude.t_ref, 2);
   const double total_end = attitude.phase + attitude.rate * (t_end - attitude.t_ref) +
@@ -184,6 +184,7 @@ std::vector<PredictedTransit> predict_transits(const LocalAttitude& attitude,
     const StarInFrame s = in_frame(evaluator.frame, catalogue[j].direction);
     const double from_center = std::atan2(s.sin_polar, s.cos_polar);
     if (from_center < slit.polar_min - margin || from_center > slit.polar_max + margin) continue;
+    const double flux = std::pow(10.0, -0.4 * catalogue[j].V_mag);
     // rho = 0 guess: CRA + SRA = beta + 90 deg + 2 pi k.
     const double base = s.azimuth + 0.5 * pi;
     const auto k_first = static_cast<long>(std::ceil((total_low - base) / two_pi));
@@ -193,22 +194,22 @@ std::vector<PredictedTransit> predict_transits(const LocalAttitude& attitude,
       double t = attitude.t_ref + (target - attitude.phase) / attitude.rate;
       Phase p{};
       bool converged = false;
+      // 1e-8 s is a thousandth of the best timing sigma; the last step's phase is kept.
       for (int iteration = 0; iteration < 8; ++iteration) {
         p = evaluator.phase(s, t);
         if (p.rate == 0) break;
         const double step = p.value / p.rate;
         t -= step;
-        if (std::abs(step) < 1e-9) {
+        if (std::abs(step) < 1e-8) {
           converged = true;
           break;
         }
       }
       if (!converged || t < t_begin || t >= t_end) continue;
-      p = evaluator.phase(s, t);
-      if (p.polar < slit.polar_min || p.polar > slit.polar_max) continue;
-      const double cross_rate = std::abs(p.rate) * std::sin(p.polar);
-      found.push_back({t, j, cross_rate > 0 ? slit.width / cross_rate : 0.0,
-                       std::pow(10.0, -0.4 * catalogue[j].V_mag), 0.0});
+      if (p.cos_polar > cos_polar_min || p.cos_polar < cos_polar_max) continue;
+      const double cross_rate =
+          std::abs(p.rate) * std::sqrt(std::max(0.0, 1 - p.cos_polar * p.cos_polar));
+      found.push_back({t, j, cross_rate > 0 ? slit.width / cross_rate : 0.0, flux, 0.0});
     }
   }
   std::sort(found.begin(), found.end(),
@@ -561,11 +562,11 @@ FitResult fit_attitude(LocalAttitude start,
                        const std::vector<Pulse>& pulses,
                        const std::vector<Star>& catalogue,
                        const Mask& mask,
-                       int iterations) {
+                       int iterations,
+                       std::size_t most = 2000) {
   FitResult result{start, nan, 0};
   if (matches.size() < 4) return result;
-  // Spread over the matches, at most this many residuals (a window holds thousands).
-  constexpr std::size_t most = 2000;
+  // Spread over the matches, at most `most` residuals (a window holds thousands).
   std::vector<Match> use;
   const std::size_t stride = (matches.size() + most - 1) / most;
   for (std::size_t i = 0; i < matches.size(); i += stride) use.push_back(matches[i]);
@@ -1265,16 +1266,22 @@ class Identifier {
     if (step.pulses < 5) return step;
     AssignOptions options;
     options.timing_sigmas = settings_.timing_sigmas;
+    // The fit needs only the stars a pulse can be on its own: to half a magnitude fainter than
+    // the faintest pulses (the 2nd percentile of the areas). The final assignment, the blends
+    // and the chance probabilities take the whole catalogue.
+    const double fit_faintest = std::min(faintest_, faintest_pulse(step.zero_point, first, last));
     std::vector<PredictedTransit> predicted;
     for (int pass = 0; pass < 2; ++pass) {
       options.zero_point = step.zero_point;
       options.model_sigma_s = pass == 0 ? std::max(step.model_sigma_s, 2e-5) : step.model_sigma_s;
-      predicted = predict_transits(step.attitude, slit_, catalogue_, faintest_, t_begin - 1e-3,
+      predicted = predict_transits(step.attitude, slit_, catalogue_, fit_faintest, t_begin - 1e-3,
                                    t_end + 1e-3);
       const auto matches = assign(pulses_, first, last, predicted, catalogue_, options);
       step.matched = matches.size();
       if (matches.size() < 10) return step;
-      const FitResult fit = fit_attitude(step.attitude, matches, pulses_, catalogue_, fit_all, 4);
+      // 800 transits fix the window's attitude far better than the assignment needs.
+      const FitResult fit =
+          fit_attitude(step.attitude, matches, pulses_, catalogue_, fit_all, 3, 800);
       step.attitude = fit.attitude;
       if (std::isfinite(fit.rms_s)) step.model_sigma_s = std::max(fit.rms_s, 2e-6);
       step.zero_point = fit_zero_point(matches, pulses_, catalogue_);
@@ -1287,6 +1294,18 @@ class Identifier {
     step.credible =
         check.log_false_alarm / std::log(10.0) < std::log10(settings_.false_alarm_limit);
     return step;
+  }
+
+  // V of the faintest pulses of [first, last) (the 2nd percentile of the areas), plus 0.5 mag.
+  [[nodiscard]] double faintest_pulse(double zero_point,
+                                      std::size_t first,
+                                      std::size_t last) const {
+    if (!(zero_point > 0) || last <= first) return faintest_;
+    std::vector<double> areas;
+    for (std::size_t i = first; i < last; ++i) areas.push_back(pulses_[i].amplitude);
+    const auto k = areas.size() / 50;
+    std::nth_element(areas.begin(), areas.begin() + static_cast<long>(k), areas.end());
+    return -2.5 * std::log10(areas[k] / zero_point) + 0.5;
   }
 
   const std::vector<Pulse>& pulses_;
