@@ -116,6 +116,13 @@ class Identify final : public Stage {
                                      "(rho added)",
                               .default_value = 5.0,
                               .min = 0.0}};
+  Param<double> blend_ratio{this,
+                            {.name = "blend_flux_ratio",
+                             .doc = "a pulse is a blend when the catalogue transits (to the "
+                                    "catalogue's limit) overlapping its star carry this share of "
+                                    "its flux",
+                             .default_value = 0.05,
+                             .min = 0.0}};
   Param<double> default_sigma{this,
                               {.name = "default_sigma_t_s",
                                .unit = "s",
@@ -222,6 +229,7 @@ class Identify final : public Stage {
     settings.timing_sigmas = timing_sigmas();
     settings.track_window_s = track_window();
     settings.max_attempts = static_cast<int>(attempts());
+    settings.blend_flux_ratio = blend_ratio();
     if (const auto* c = center.get(); c && c->rows() > 0) {
       const double ra_c = c->value(ConingCenter::ra), de_c = c->value(ConingCenter::de);
       if (std::isfinite(ra_c) && std::isfinite(de_c)) {

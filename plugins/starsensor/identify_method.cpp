@@ -528,7 +528,6 @@ enum Parameter { center_x, center_y, tilt_x, tilt_y, coning_rate, phase, rate, r
 constexpr int parameter_count = 8;
 using Mask = std::array<bool, parameter_count>;
 constexpr Mask fit_spin_axis{true, true, false, false, false, true, true, false};
-constexpr Mask fit_spin_axis_fixed_rate{true, true, false, false, false, true, false, false};
 constexpr Mask fit_all{true, true, true, true, true, true, true, true};
 
 struct Match {
@@ -1230,7 +1229,6 @@ class Identifier {
         axes.push_back({centre, current.center});
         all.insert(all.end(), matches.begin(), matches.end());
       }
-      (void)model_sigma;
     }
     std::sort(axes.begin(), axes.end(),
               [](const AxisSample& a, const AxisSample& b) { return a.t < b.t; });
