@@ -1,9 +1,12 @@
-# The 1978 thesis's magnetometer-only results (Robinson 1978; ../shared/docs/physics.md sec. 4.5,
-# 4.6 and 5), each with the time it belongs to. report.summary shows them in its reference
-# column; poker-flat-1978.yaml names this file, reduce-flight.yaml names none.
+# The 1978 thesis's results (Robinson 1978; ../shared/docs/physics.md sec. 4.5, 4.6 and 5),
+# each with the time it belongs to: the magnetometer-only attitude (the values without an
+# instrument), then the star sensor's, which the thesis takes as truth. report.summary shows
+# each row's own instrument's value in its reference column, and both in its comparison;
+# poker-flat-1978.yaml names this file, reduce-flight.yaml names none.
 larmor_references: 1
 name: thesis-1978
-doc: Robinson (1978), magnetometer-only attitude of the Poker Flat flight
+doc: Robinson (1978), magnetometer-only and star-sensor attitude of the Poker Flat flight
+instrument: magnetometer  # the instrument of every value below that names none
 values:
   - { quantity: omega_c, unit: deg/s, value: 44.25, sigma: 0.10 }
   # rho = 0.22 + 0.000076 t deg
@@ -23,3 +26,21 @@ values:
   - { quantity: DE_C, t_s: 90, unit: deg, value: 75.11 }
   - { quantity: zenith_C, t_s: 90, unit: deg, value: 31.85 }
   - { quantity: azimuth_C, t_s: 90, unit: deg, value: 28.09 }
+
+  # --- The star sensor (physics.md sec. 5), at the times the star stages report ---------------
+  - { instrument: starsensor, quantity: omega_c, unit: deg/s, value: 44.32, sigma: 0.002 }
+  # rho = 0.22 + 0.000074 t deg (+-0.03)
+  - { instrument: starsensor, quantity: rho_0, unit: deg, value: 0.22, sigma: 0.03 }
+  - { instrument: starsensor, quantity: rho_rate, unit: deg/s, value: 0.000074 }
+  # RA = 243.75 - 1.72e-4 t deg, DE = 73.30 - 1.49e-4 t deg (+-0.02)
+  - { instrument: starsensor, quantity: RA_C, t_s: 90, unit: deg, value: 243.73452, sigma: 0.02 }
+  - { instrument: starsensor, quantity: DE_C, t_s: 90, unit: deg, value: 73.28659, sigma: 0.02 }
+  - { instrument: starsensor, quantity: RA_C, t_s: 200, unit: deg, value: 243.7156, sigma: 0.02 }
+  - { instrument: starsensor, quantity: DE_C, t_s: 200, unit: deg, value: 73.2702, sigma: 0.02 }
+  - { instrument: starsensor, quantity: CRA, t_s: 200, unit: deg, value: 348.29, sigma: 0.2 }
+  - { instrument: starsensor, quantity: SRA, t_s: 200, unit: deg, value: 135.72, sigma: 0.02 }
+  # not in the thesis: CRA + SRA from the two above (mod 360), without a sigma
+  - { instrument: starsensor, quantity: CRA_plus_SRA, t_s: 200, unit: deg, value: 124.01 }
+  # omega_s = 847.97 - 4.6e-4 (t - 200) deg/s (+-0.05)
+  - { instrument: starsensor, quantity: omega_s, t_s: 90, unit: deg/s, value: 848.0206, sigma: 0.05 }
+  - { instrument: starsensor, quantity: omega_s, t_s: 200, unit: deg/s, value: 847.97, sigma: 0.05 }

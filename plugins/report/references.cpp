@@ -57,8 +57,8 @@ References read_references(const std::filesystem::path& file) {
   const YAML::Node root = reader.load("cannot read the reference file", "not valid YAML");
   if (!root.IsMap())
     reader.fail(root, "expected a map with larmor_references, name, doc and values");
-  static constexpr std::array<std::string_view, 4> top_keys{"larmor_references", "name", "doc",
-                                                            "values"};
+  static constexpr std::array<std::string_view, 5> top_keys{"larmor_references", "name", "doc",
+                                                            "instrument", "values"};
   reader.only_keys(root, top_keys);
   if (reader.number(root, "larmor_references", true) != format_version)
     reader.fail(root["larmor_references"],
@@ -66,14 +66,17 @@ References read_references(const std::filesystem::path& file) {
   References out;
   out.name = reader.text(root, "name");
   if (root["doc"]) out.doc = reader.text(root, "doc");
+  const std::string default_instrument =
+      root["instrument"] ? reader.text(root, "instrument") : std::string();
   const auto values = root["values"];
   if (!values || !values.IsSequence())
     reader.fail(values ? values : root, "'values' must be a list of quantities");
 
-  static constexpr std::array<std::string_view, 5> value_keys{"quantity", "t_s", "unit", "value",
-                                                              "sigma"};
+  static constexpr std::array<std::string_view, 6> value_keys{"quantity", "t_s",   "unit",
+                                                              "value",    "sigma", "instrument"};
   for (const auto& node : values) {
-    if (!node.IsMap()) reader.fail(node, "expected a map { quantity, t_s, unit, value, sigma }");
+    if (!node.IsMap())
+      reader.fail(node, "expected a map { quantity, t_s, unit, value, sigma, instrument }");
     reader.only_keys(node, value_keys);
     QuantityRow row;
     row.quantity = reader.text(node, "quantity");
@@ -91,9 +94,22 @@ References read_references(const std::filesystem::path& file) {
       if (!info->timed && !std::isnan(row.t_s))
         reader.fail(node["t_s"], fmt::format("{} is one value per flight: no t_s", row.quantity));
     }
-    out.values.push_back(std::move(row));
+    const std::string instrument =
+        node["instrument"] ? reader.text(node, "instrument") : default_instrument;
+    for (const auto& earlier : out.values)
+      if (earlier.instrument == instrument && earlier.row.quantity == row.quantity &&
+          (std::isnan(row.t_s) ? std::isnan(earlier.row.t_s)
+                               : std::abs(earlier.row.t_s - row.t_s) <= 1e-6))
+        reader.fail(node, fmt::format("{}{} is given twice{}", row.quantity,
+                                      std::isnan(row.t_s) ? "" : fmt::format(" at {:g} s", row.t_s),
+                                      instrument.empty() ? "" : " for " + instrument));
+    out.values.push_back({std::move(row), instrument});
   }
   return out;
+}
+
+std::string instrument_of(const std::string& source) {
+  return source.substr(0, source.find('.'));
 }
 
 }  // namespace larmor::report

@@ -2,5 +2,6 @@
 # detection on the raw stream, lost-in-space identification, and the attitude fit.
 larmor_add_plugin(starsensor
   SOURCES plugin.cpp catalogue.cpp light_time.cpp detect_pulses.cpp identify.cpp attitude.cpp
+          select_pulses.cpp
   LIBRARIES Larmor::physics Ceres::ceres)
 install(TARGETS starsensor LIBRARY DESTINATION ${LARMOR_INSTALL_PLUGIN_DIR})

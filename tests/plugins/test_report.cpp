@@ -211,6 +211,192 @@ TEST(Summary, ThesisReferenceValuesKeepTheirOwnTimes) {
   EXPECT_NE(summary.table->metadata.at("reference").find("thesis-1978"), std::string::npos);
 }
 
+// The comparison: every summary input's rows of a quantity at a time, the magnetometer's
+// beside the star sensor's.
+struct ComparisonRow {
+  std::string quantity, m_source, m_status, s_source, s_status, sigmas;
+  double t_s, m_value, m_sigma, s_value, s_sigma, difference, sigma_difference, in_sigmas,
+      reference_m, reference_s, truth;
+};
+
+std::vector<ComparisonRow> run_comparison(std::vector<std::shared_ptr<const Product>> tables,
+                                          const std::map<std::string, std::string>& params = {}) {
+  harness::RecordingContext context;
+  const auto out = harness::run_stage_with_lists("report.summary", params,
+                                                 {{"quantities", std::move(tables)}}, context);
+  const auto& t = dynamic_cast<const Table&>(*out.at("comparison"));
+  std::vector<ComparisonRow> rows;
+  for (std::size_t i = 0; i < t.rows(); ++i)
+    rows.push_back({t.strings("quantity")[i], t.strings("magnetometer_source")[i],
+                    t.strings("magnetometer_status")[i], t.strings("starsensor_source")[i],
+                    t.strings("starsensor_status")[i], t.strings("sigmas")[i], t.doubles("t_s")[i],
+                    t.doubles("magnetometer_value")[i], t.doubles("magnetometer_sigma")[i],
+                    t.doubles("starsensor_value")[i], t.doubles("starsensor_sigma")[i],
+                    t.doubles("magnetometer_minus_starsensor")[i], t.doubles("sigma_difference")[i],
+                    t.doubles("difference_in_sigmas")[i], t.doubles("reference_magnetometer")[i],
+                    t.doubles("reference_starsensor")[i], t.doubles("truth")[i]});
+  return rows;
+}
+
+std::vector<ComparisonRow> rows_named(const std::vector<ComparisonRow>& rows,
+                                      const std::string& quantity,
+                                      double t_s = no_value) {
+  std::vector<ComparisonRow> out;
+  for (const auto& r : rows)
+    if (r.quantity == quantity &&
+        (std::isnan(t_s) ? std::isnan(r.t_s) : std::abs(r.t_s - t_s) < 1e-9))
+      out.push_back(r);
+  return out;
+}
+
+std::shared_ptr<Quantities> star_attitude_rows() {
+  return QuantitiesBuilder("starsensor.attitude")
+      .measured("omega_c", 44.3203, 0.0002, "deg/s")
+      .measured("rho_0", 0.2201, 0.0005, "deg")
+      .measured("RA_C", 243.7346, 0.001, "deg", 90)
+      .measured("RA_C", 243.7157, 0.001, "deg", 200)  // the magnetometer gives C at 90 s only
+      .measured("CRA", 348.31, 0.02, "deg", 200)
+      .measured("SRA", 0.5, 0.02, "deg", 200)
+      .build();
+}
+
+TEST(Comparison, PairsTheInstrumentsRowsWithDifferenceInCombinedSigmas) {
+  auto center = QuantitiesBuilder("magnetometer.coning_center")
+                    .measured("omega_c", 44.30, 0.01, "deg/s")
+                    .measured("RA_C", 246.7346, 1.0, "deg", 90)
+                    .build();
+  auto coning =
+      QuantitiesBuilder("magnetometer.coning_fit").measured("rho_0", 0.2301, 0.004, "deg").build();
+  auto extrema =
+      QuantitiesBuilder("magnetometer.coning_extrema").upper_limit("rho_0", 0.3, "deg").build();
+  auto spin = QuantitiesBuilder("magnetometer.spin_phase")
+                  .measured("CRA", 345.31, no_value, "deg", 200)
+                  .measured("SRA", 359.5, no_value, "deg", 200)
+                  .build();
+  // Detection scores are star-sensor rows the magnetometer has no counterpart of.
+  QuantityRow score;
+  score.quantity = "detection_completeness";
+  score.unit = "";
+  score.value = 0.995;
+  auto scores = QuantitiesBuilder("starsensor.detection_scores").add(score).build();
+  const auto rows =
+      run_comparison({truth_rows(), center, coning, extrema, spin, star_attitude_rows(), scores});
+
+  const auto omega_c = rows_named(rows, "omega_c");
+  ASSERT_EQ(omega_c.size(), 1U);
+  EXPECT_EQ(omega_c[0].m_source, "magnetometer.coning_center");
+  EXPECT_EQ(omega_c[0].s_source, "starsensor.attitude");
+  EXPECT_NEAR(omega_c[0].difference, 44.30 - 44.3203, 1e-12);
+  EXPECT_NEAR(omega_c[0].sigma_difference, std::hypot(0.01, 0.0002), 1e-15);
+  EXPECT_NEAR(omega_c[0].in_sigmas, (44.30 - 44.3203) / std::hypot(0.01, 0.0002), 1e-9);
+  EXPECT_EQ(omega_c[0].sigmas, "both");
+  EXPECT_DOUBLE_EQ(omega_c[0].truth, 44.32);
+  // No reference file: no reference values.
+  EXPECT_TRUE(std::isnan(omega_c[0].reference_m));
+  EXPECT_TRUE(std::isnan(omega_c[0].reference_s));
+
+  // Two magnetometer methods give rho_0: one row each, an upper limit with no number.
+  const auto rho = rows_named(rows, "rho_0");
+  ASSERT_EQ(rho.size(), 2U);
+  EXPECT_EQ(rho[0].m_source, "magnetometer.coning_fit");
+  EXPECT_NEAR(rho[0].in_sigmas, 0.01 / std::hypot(0.004, 0.0005), 1e-9);
+  EXPECT_EQ(rho[1].m_source, "magnetometer.coning_extrema");
+  EXPECT_EQ(rho[1].m_status, "upper_limit");
+  EXPECT_TRUE(std::isnan(rho[1].m_value));
+  EXPECT_TRUE(std::isnan(rho[1].difference));
+  EXPECT_DOUBLE_EQ(rho[1].s_value, 0.2201);
+
+  // C at 90 s pairs; the star sensor's C at 200 s has no magnetometer row and is left out.
+  ASSERT_EQ(rows_named(rows, "RA_C", 90).size(), 1U);
+  EXPECT_NEAR(rows_named(rows, "RA_C", 90)[0].difference, 3.0, 1e-9);
+  EXPECT_TRUE(rows_named(rows, "RA_C", 200).empty());
+  // A magnetometer row without sigma: the star sensor's alone, and `sigmas` says so.
+  const auto cra = rows_named(rows, "CRA", 200);
+  ASSERT_EQ(cra.size(), 1U);
+  EXPECT_NEAR(cra[0].difference, 345.31 - 348.31, 1e-9);
+  EXPECT_NEAR(cra[0].in_sigmas, -3.0 / 0.02, 1e-6);
+  EXPECT_EQ(cra[0].sigmas, "starsensor");
+  // Angles across 0/360: 359.5 - 0.5 is -1 deg.
+  EXPECT_NEAR(rows_named(rows, "SRA", 200)[0].difference, -1.0, 1e-9);
+  EXPECT_TRUE(rows_named(rows, "detection_completeness").empty());
+  // Summary order: omega_c, rho_0, RA_C, CRA, SRA.
+  ASSERT_EQ(rows.size(), 6U);
+  EXPECT_EQ(rows.front().quantity, "omega_c");
+  EXPECT_EQ(rows.back().quantity, "SRA");
+}
+
+TEST(Comparison, AnUndeterminedStarAttitudeKeepsItsRowsWithoutNumbers) {
+  // A magnetometer-only flight: the star stages report their quantities undetermined.
+  auto center = QuantitiesBuilder("magnetometer.coning_center")
+                    .measured("omega_c", 44.30, 0.01, "deg/s")
+                    .build();
+  auto star = QuantitiesBuilder("starsensor.attitude")
+                  .undetermined("omega_c", "deg/s")
+                  .undetermined("CRA", "deg", 200)
+                  .build();
+  const auto rows = run_comparison({center, star});
+  ASSERT_EQ(rows.size(), 1U);
+  EXPECT_EQ(rows[0].s_status, "undetermined");
+  EXPECT_DOUBLE_EQ(rows[0].m_value, 44.30);
+  EXPECT_TRUE(std::isnan(rows[0].s_value));
+  EXPECT_TRUE(std::isnan(rows[0].difference));
+  EXPECT_TRUE(std::isnan(rows[0].in_sigmas));
+  EXPECT_EQ(rows[0].sigmas, "magnetometer");
+  // Without any star-sensor input the comparison has its columns and no row.
+  EXPECT_TRUE(run_comparison({center}).empty());
+}
+
+TEST(Comparison, ThesisValuesOfBothInstrumentsSitBesideTheirRows) {
+  auto spin = QuantitiesBuilder("magnetometer.spin_phase")
+                  .measured("CRA", 346.66, no_value, "deg", 200)
+                  .measured("omega_s", 847.9, no_value, "deg/s", 200)
+                  .build();
+  auto center = QuantitiesBuilder("magnetometer.coning_center")
+                    .measured("omega_c", 44.30, 0.01, "deg/s")
+                    .measured("RA_C", 246.0, 1.0, "deg", 90)
+                    .build();
+  auto star = QuantitiesBuilder("starsensor.attitude")
+                  .measured("omega_c", 44.3203, 0.0002, "deg/s")
+                  .measured("CRA", 348.31, 0.02, "deg", 200)
+                  .measured("omega_s", 847.97, 0.0001, "deg/s", 200)
+                  .measured("RA_C", 243.7346, 0.001, "deg", 90)
+                  .build();
+  const std::map<std::string, std::string> params{{"references", kThesis.string()}};
+  const auto rows = run_comparison({truth_rows(), spin, center, star}, params);
+  // physics.md sec. 5: the thesis's magnetometer-only and star-sensor values.
+  const auto cra = rows_named(rows, "CRA", 200);
+  ASSERT_EQ(cra.size(), 1U);
+  EXPECT_DOUBLE_EQ(cra[0].reference_m, 345.32);
+  EXPECT_DOUBLE_EQ(cra[0].reference_s, 348.29);
+  const auto omega_c = rows_named(rows, "omega_c");
+  ASSERT_EQ(omega_c.size(), 1U);
+  EXPECT_DOUBLE_EQ(omega_c[0].reference_m, 44.25);
+  EXPECT_DOUBLE_EQ(omega_c[0].reference_s, 44.32);
+  const auto omega_s = rows_named(rows, "omega_s", 200);
+  ASSERT_EQ(omega_s.size(), 1U);
+  EXPECT_NEAR(omega_s[0].reference_m, 848.079 - 0.5999e-3 * 200 + 0.24e-6 * 4e4, 1e-9);
+  EXPECT_DOUBLE_EQ(omega_s[0].reference_s, 847.97);
+  const auto ra = rows_named(rows, "RA_C", 90);
+  ASSERT_EQ(ra.size(), 1U);
+  EXPECT_DOUBLE_EQ(ra[0].reference_m, 251.84);
+  EXPECT_NEAR(ra[0].reference_s, 243.75 - 1.72e-4 * 90, 1e-9);
+
+  // In the summary each row shows its own instrument's value.
+  const auto summary = run_summary({truth_rows(), spin, center, star}, params);
+  const auto summary_omega_c = summary.at("omega_c");
+  ASSERT_EQ(summary_omega_c.size(), 2U);
+  EXPECT_EQ(summary_omega_c[0].source, "magnetometer.coning_center");
+  EXPECT_DOUBLE_EQ(summary_omega_c[0].reference, 44.25);
+  EXPECT_EQ(summary_omega_c[1].source, "starsensor.attitude");
+  EXPECT_DOUBLE_EQ(summary_omega_c[1].reference, 44.32);
+  EXPECT_NEAR(summary_omega_c[1].reference_minus_truth, 0.0, 1e-12);
+  // A quantity nobody measured shows the file's first value (the magnetometer's here).
+  const auto de = summary.at("DE_C", 90);
+  ASSERT_EQ(de.size(), 1U);
+  EXPECT_TRUE(de[0].source.empty());
+  EXPECT_DOUBLE_EQ(de[0].reference, 75.11);
+}
+
 // A reference file with `content`; the summary's error message.
 std::string reference_error(const std::string& content) {
   const auto file =
@@ -245,6 +431,17 @@ TEST(Summary, BadReferenceFilesNameFileLineAndWhatWasExpected) {
          ".yaml:", "not valid YAML");
   expect(reference_error("larmor_references: 2\nname: x\nvalues: []\n"),
          ".yaml:1:", "larmor_references must be 1");
+  // One instrument gives a quantity at one time once; two instruments may each give it.
+  expect(reference_error(head + "  - { quantity: CRA, t_s: 200, unit: deg, value: 1 }\n" +
+                         "  - { quantity: CRA, t_s: 200, unit: deg, value: 2 }\n"),
+         ".yaml:5:", "CRA at 200 s is given twice");
+  expect(reference_error(head + "  - { instrument: starsensor, quantity: rho_0, unit: deg, "
+                                "value: 1 }\n  - { instrument: starsensor, quantity: rho_0, "
+                                "unit: deg, value: 2 }\n"),
+         ".yaml:5:", "rho_0 is given twice for starsensor");
+  EXPECT_EQ(reference_error(head + "  - { instrument: starsensor, quantity: rho_0, unit: deg, "
+                                   "value: 1 }\n  - { quantity: rho_0, unit: deg, value: 2 }\n"),
+            "");
 }
 
 // The example flight's truth table, through the telemetry reader.
