@@ -11,6 +11,7 @@ larmor_add_plugin(magnetometer
     theta_c.cpp
     coning_center.cpp
     spin_phase.cpp
+    star_spin_phase.cpp
     approximation_error.cpp
     bias_sensitivity.cpp
     coned_spin.cpp

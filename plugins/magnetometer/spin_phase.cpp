@@ -185,25 +185,6 @@ class SpinPhase final : public Stage {
 
 namespace {
 
-// Bisection for a sign change of g on [a, b]; nullopt when g(a), g(b) have the same sign.
-template <class G>
-std::optional<double> bisect(G g, double a, double b, int iterations) {
-  double ga = g(a);
-  const double gb = g(b);
-  if (ga * gb > 0) return std::nullopt;
-  for (int i = 0; i < iterations; ++i) {
-    const double m = 0.5 * (a + b);
-    const double gm = g(m);
-    if ((gm > 0) == (ga > 0)) {
-      a = m;
-      ga = gm;
-    } else {
-      b = m;
-    }
-  }
-  return 0.5 * (a + b);
-}
-
 // The integral of the polynomial from 0 to t.
 double polynomial_integral(const std::vector<double>& a, double t) {
   double v = 0;
@@ -410,17 +391,9 @@ void SpinPhase::run(StageContext& context) {
           return K *
                  (R_IB.transpose() * (scale * (s.field_I + field_rate_I * tau)) + bias_B).norm();
         };
-        const double h = 1e-5 * s.period;
-        auto slope = [&](double tau) { return frequency(tau + h) - frequency(tau - h); };
-        const double reach = 0.02 * s.period;  // 7 deg of spin; the peak moves ~0.05 deg
-        const auto peak = bisect(slope, -reach, reach, 40);
-        std::optional<double> measured = peak;  // the model's T_n, relative to the data's
-        if (peak && timing == "high_half_middle") {
-          auto above = [&](double tau) { return frequency(tau) - *level_Hz; };
-          const auto up = bisect(above, *peak - 0.5 * s.period, *peak, 50);
-          const auto down = bisect(above, *peak, *peak + 0.5 * s.period, 50);
-          measured = up && down ? std::optional<double>(0.5 * (*up + *down)) : std::nullopt;
-        }
+        // The model's T_n, relative to the data's.
+        const auto measured = spin::modelled_maximum_time(
+            frequency, s.period, timing == "high_half_middle" ? level_Hz : std::optional<double>());
         if (!measured) {
           ++uncorrected;
           break;

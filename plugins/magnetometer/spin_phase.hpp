@@ -9,6 +9,7 @@
 #include <Eigen/Core>
 #include <cmath>
 #include <numbers>
+#include <optional>
 
 #include "larmor/geo/angles.hpp"
 #include "larmor/physics/attitude.hpp"
@@ -43,6 +44,47 @@ inline double field_azimuth_in_precessing_frame(const Eigen::Vector3d& field_ine
 // sin theta_c sin rho cos(omega_c (t - t_0)). Result wrapped to [0, 2 pi).
 inline double coning_rotation_at_theta_maximum(double tail_azimuth_phi_c) {
   return geo::wrap_2pi(tail_azimuth_phi_c + std::numbers::pi / 2);
+}
+
+// Bisection for a sign change of g on [a, b]; nullopt when g(a), g(b) have the same sign.
+template <class G>
+std::optional<double> bisect(G g, double a, double b, int iterations) {
+  double ga = g(a);
+  const double gb = g(b);
+  if (ga * gb > 0) return std::nullopt;
+  for (int i = 0; i < iterations; ++i) {
+    const double m = 0.5 * (a + b);
+    const double gm = g(m);
+    if ((gm > 0) == (ga > 0)) {
+      a = m;
+      ga = gm;
+    } else {
+      b = m;
+    }
+  }
+  return 0.5 * (a + b);
+}
+
+// What the data's T_n is in a forward model f(tau) of the magnetometer frequency near it (tau =
+// t - T_n, s): the peak of f, or with level_Hz (the RLCD's f_ref) the middle of the high half
+// above it. Returns that time relative to T_n, or nullopt when f has no peak within 2 % of a
+// spin of T_n or does not cross the level. Turning the body ahead by eps (or the field's
+// azimuth back by eps) moves the pattern earlier by eps / the apparent spin rate, which is how
+// magnetometer.spin_phase and magnetometer.star_spin_phase use it.
+template <class Frequency>
+std::optional<double> modelled_maximum_time(Frequency frequency,
+                                            double period_s,
+                                            std::optional<double> level_Hz) {
+  const double h = 1e-5 * period_s;
+  auto slope = [&](double tau) { return frequency(tau + h) - frequency(tau - h); };
+  const double reach = 0.02 * period_s;  // 7 deg of spin; the peak moves ~0.05 deg
+  const auto peak = bisect(slope, -reach, reach, 40);
+  if (!peak || !level_Hz) return peak;
+  auto above = [&](double tau) { return frequency(tau) - *level_Hz; };
+  const auto up = bisect(above, *peak - 0.5 * period_s, *peak, 50);
+  const auto down = bisect(above, *peak, *peak + 0.5 * period_s, 50);
+  if (!up || !down) return std::nullopt;
+  return 0.5 * (*up + *down);
 }
 
 }  // namespace larmor::magnetometer::spin
