@@ -1,7 +1,13 @@
-# A flight folder in the formats.md layout, reduced as the thesis did (physics.md sec. 4-4.6).
-# When the folder holds a simulator's truth_spins.csv, the summary scores every result against
-# it. The field model is Debian's IGRF-12 unless swapped.
-#   larmor run pipelines/reduce-flight.yaml --set flight.path=/data/my-flight
+# A flight folder in the formats.md layout, reduced as the thesis did (physics.md sec. 4-4.6):
+# the magnetometer, and the star sensor (sec. 5.1) from star_detector.f32 when the folder has
+# it, else from star_pulses.csv (`--set select.from=raw|list` picks). A folder without star
+# data (tests/data/example-flight) runs unchanged: every star stage reports "no star data" and
+# gives empty products. When the folder holds a simulator's truth_spins.csv and truth_stars.csv,
+# the summary scores every result against them. The field model is Debian's IGRF-12 unless
+# swapped.
+#   larmor run pipelines/reduce-flight.yaml --set flight.path=/data/my-flight \
+#     --print summary.summary --print summary.comparison
+#   larmor run pipelines/reduce-flight.yaml --set flight.path=/data/my-flight --set select.from=list
 #   larmor run pipelines/reduce-flight.yaml --set flight.path=/data/my-flight \
 #     --set igrf.path=/data/igrf1975.txt      # any coefficient file: IAGA, single epoch, .COF
 larmor: 1
@@ -12,6 +18,8 @@ stages:
   flight:  # the flight folder; the same id as poker-flat-1978.yaml's simulated flight
     use: telemetry.flight_folder
     with: { path: ../tests/data/example-flight }
+  stars:  # the star catalogue for the identification (Debian's BSC5 to V 6.5; path: any file)
+    use: starsensor.catalogue
 
   # --- The reduction (the same stages as poker-flat-1978.yaml) ---------------------------
   timing:
@@ -46,11 +54,49 @@ stages:
     in: { flight: flight.meta, per_spin: per_spin.per_spin, coning: coning.parameters,
           center: center.center, spin_fit: spin.spin_fit }
 
-  # --- The summary: every family's quantities, truth and scores, paired by quantity and time
+  # --- The star sensor (physics.md sec. 5.1; the same stages as poker-flat-1978.yaml) ------
+  # Both branches run on any folder (an absent file gives an empty table); select picks.
+  detect:  # pulses in star_detector.f32 (none without the file)
+    use: starsensor.detect_pulses
+    in: { detector: flight.detector, flight: flight.meta }
+  star_timing:  # star_pulses.csv, receiver time to payload time (none without the file)
+    use: starsensor.light_time
+    in: { pulses: flight.star_pulses, flight: flight.meta, trajectory: flight.trajectory }
+  select:  # auto: the detected pulses when the raw stream gave any, else the list
+    use: starsensor.select_pulses
+    in: { detected: detect.pulses, listed: star_timing.pulses }
+  identify:  # lost in space by default
+    use: starsensor.identify
+    in:
+      pulses: select.pulses
+      catalogue: stars.catalogue
+      flight: flight.meta
+      # With the magnetometer's coning center and theta as a prior instead (a smaller search):
+      # center: center.center
+      # coning: coning.parameters
+  attitude:  # batch fit with covariance, and the time history
+    use: starsensor.attitude
+    with: { t_ref_s: 200, times_s: "200" }
+    in: { identification: identify.identification, flight: flight.meta }
+  star_spin:  # Delta phi_c with the star sensor's spin phase, beside the magnetometer-only one
+    use: magnetometer.star_spin_phase
+    in: { per_spin: per_spin.per_spin, parameters: attitude.parameters,
+          spin_phase: spin.spin_phase, model: igrf.model, trajectory: flight.trajectory,
+          flight: flight.meta, truth_spins: flight.truth_spins }
+  detection_scores:  # against a simulator's truth_stars.csv (no rows without it)
+    use: starsensor.detection_scores
+    in: { pulses: detect.pulses, truth_stars: flight.truth_stars }
+  identification_scores:
+    use: starsensor.identification_scores
+    in: { identification: identify.identification, truth_stars: flight.truth_stars }
+
+  # --- The summary: every family's quantities, truth and scores, paired by quantity and time;
+  # and the comparison of the two instruments (summary.comparison)
   truth:  # the simulator's truth as quantities (no rows for a real flight)
     use: report.truth_quantities
     with: { times_s: "200" }
-    in: { truth_spins: flight.truth_spins, times_from: [center.quantities, spin.quantities] }
+    in: { truth_spins: flight.truth_spins,
+          times_from: [center.quantities, spin.quantities, attitude.quantities] }
   scores:  # the per-spin field and the spin fit against truth
     use: report.per_spin_scores
     in: { per_spin: per_spin.per_spin, spin_fit: spin.spin_fit, truth_spins: flight.truth_spins }
@@ -58,4 +104,58 @@ stages:
     use: report.summary
     # no reference file: a flight that is not 1978 has no thesis column
     in: { quantities: [truth.quantities, scores.quantities, extrema.quantities, coning.quantities,
-                       theta_c.quantities, center.quantities, spin.quantities] }
+                       theta_c.quantities, center.quantities, spin.quantities,
+                       detect.quantities, identify.quantities, attitude.quantities,
+                       star_spin.quantities, detection_scores.quantities,
+                       identification_scores.quantities] }
+
+# What the run folder gets: every product but the raw stream (flight.detector, a short YAML
+# anyway), the truth per transit (flight.truth_stars, 1.8 M rows for a simulated 1978 flight),
+# the catalogue and the per-pulse tables on the way to the identification (flight.star_pulses,
+# star_timing.pulses, detect.pulses, select.pulses: identify.identification has every pulse).
+# Add any of them here to keep it.
+outputs:
+  - igrf.model
+  - flight.meta
+  - flight.trajectory
+  - flight.spins
+  - flight.truth_spins
+  - timing.spins
+  - per_spin.per_spin
+  - extrema.parameters
+  - extrema.residuals
+  - extrema.quantities
+  - extrema.extrema
+  - coning.parameters
+  - coning.residuals
+  - coning.quantities
+  - coning.windows
+  - theta_c.theta_c
+  - theta_c.fit
+  - theta_c.quantities
+  - center.center
+  - center.quantities
+  - spin.spin_phase
+  - spin.spin_fit
+  - spin.rotation_angles
+  - spin.quantities
+  - approximation.errors
+  - approximation.summary
+  - bias.sensitivity
+  - bias.recovered_bias
+  - detect.quantities
+  - identify.identification
+  - identify.quantities
+  - attitude.parameters
+  - attitude.history
+  - attitude.transits
+  - attitude.quantities
+  - star_spin.star_spin_phase
+  - star_spin.quantities
+  - detection_scores.bins
+  - detection_scores.quantities
+  - identification_scores.quantities
+  - truth.quantities
+  - scores.quantities
+  - summary.summary
+  - summary.comparison
