@@ -40,14 +40,15 @@ class SelectPulses final : public Stage {
     const bool use_raw = choice == "raw" || (choice == "auto" && raw.rows() > 0);
     const auto& chosen = use_raw ? raw : list;
     const auto& other = use_raw ? list : raw;
-    const char* chosen_name = use_raw ? "detected in the raw stream" : "the pulse list";
+    const char* chosen_name = use_raw ? "detected in the raw stream" : "of the pulse list";
+    const char* source_name = use_raw ? "the raw stream" : "the pulse list";
     if (raw.rows() == 0 && list.rows() == 0)
       context.info("no star data: neither the raw stream nor the pulse list has pulses");
     else if (chosen.rows() == 0)
       context.warn(
           "from: {}: {} has no pulses, the other source has {}; the star stages will "
           "report no star data",
-          choice, chosen_name, other.rows());
+          choice, source_name, other.rows());
     else
       context.info("from: {}: using the {} pulses {} (the {} has {})", choice, chosen.rows(),
                    chosen_name, use_raw ? "pulse list" : "raw stream", other.rows());

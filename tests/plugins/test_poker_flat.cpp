@@ -27,6 +27,8 @@ using namespace larmor;
 namespace {
 
 const fs::path kPipelines = fs::path(LARMOR_SOURCE_DIR) / "pipelines";
+// The star sensor reports omega_c and C too: the magnetometer's rows are named by source.
+const std::string kCenter = "magnetometer.coning_center";
 
 // Runs a pipeline with overrides into a fresh folder and returns that folder.
 fs::path run(const std::string& pipeline,
@@ -96,8 +98,10 @@ TEST(PokerFlat1978, ReductionRecoversTheStarSensorAttitudeWithinTheIssueBounds) 
   const SummaryFile summary(folder);
   summary.print();
 
-  EXPECT_NEAR(summary.at("omega_c").truth, 44.32, 1e-6);  // truth is the star sensor's value
-  EXPECT_LE(std::abs(summary.at("omega_c").value_minus_truth), 0.01) << "omega_c";
+  EXPECT_NEAR(summary.at("omega_c", std::nan(""), kCenter).truth, 44.32,
+              1e-6);  // truth is the star sensor's value
+  EXPECT_LE(std::abs(summary.at("omega_c", std::nan(""), kCenter).value_minus_truth), 0.01)
+      << "omega_c";
   EXPECT_LE(
       std::abs(summary.at("rho_0", std::nan(""), "magnetometer.coning_fit").value_minus_truth),
       0.01)
@@ -106,13 +110,13 @@ TEST(PokerFlat1978, ReductionRecoversTheStarSensorAttitudeWithinTheIssueBounds) 
   EXPECT_LE(summary.at("theta_rms_vs_truth").value, 0.03);
   EXPECT_LE(summary.at("omega_s_fit_max_error").value, 0.02);
   // The thesis's values, each at its own time (pipelines/references/thesis-1978.yaml).
-  EXPECT_DOUBLE_EQ(summary.at("CRA", 200).reference, 345.32);
-  EXPECT_DOUBLE_EQ(summary.at("RA_C", 90).reference, 251.84);
+  EXPECT_DOUBLE_EQ(summary.at("CRA", 200, "magnetometer.spin_phase").reference, 345.32);
+  EXPECT_DOUBLE_EQ(summary.at("RA_C", 90, kCenter).reference, 251.84);
 
   // The thesis's magnetometer-only C was about 3 deg from the star sensor's; ours must do
   // no worse (the figure itself is reported in the closing note).
   using units::degree;
-  const auto ra_row = summary.at("RA_C", 90), de_row = summary.at("DE_C", 90);
+  const auto ra_row = summary.at("RA_C", 90, kCenter), de_row = summary.at("DE_C", 90, kCenter);
   const double ra = ra_row.value * degree, de = de_row.value * degree;
   const double ra0 = ra_row.truth * degree, de0 = de_row.truth * degree;
   const double cosine =
@@ -151,7 +155,7 @@ TEST(Rice1984Scenario, CeresConingFitRecoversLargeSlowConing) {
            "flight.scenario=" + (kPipelines / "scenarios/rice-rho3.yaml").string()},
           "rice");
   const SummaryFile summary(folder);
-  const auto omega_c = summary.at("omega_c");
+  const auto omega_c = summary.at("omega_c", std::nan(""), kCenter);
   const auto rho = summary.at("rho_0", std::nan(""), "magnetometer.coning_fit");
   std::cout << "rho = 3 deg scenario: omega_c error " << omega_c.value_minus_truth
             << " deg/s, rho error " << rho.value_minus_truth << " deg\n";
@@ -172,9 +176,9 @@ TEST(ReduceFlight, BadTelemetryRowsAreExcludedAndTheFlightStillReduces) {
   EXPECT_NE(text.find("duplicated spin"), std::string::npos);
   const SummaryFile summary(folder);
   EXPECT_LE(summary.at("Bg_rms_vs_truth").value, 2.0);
-  EXPECT_LE(std::abs(summary.at("omega_c").value_minus_truth), 0.05);
+  EXPECT_LE(std::abs(summary.at("omega_c", std::nan(""), kCenter).value_minus_truth), 0.05);
   // reduce-flight.yaml names no reference file: no thesis column for a flight that is not 1978.
-  EXPECT_TRUE(std::isnan(summary.at("omega_c").reference));
+  EXPECT_TRUE(std::isnan(summary.at("omega_c", std::nan(""), kCenter).reference));
   fs::remove_all(folder);
 }
 
