@@ -186,6 +186,11 @@ namespace {
 using larmor::units::degree;
 constexpr double pi = std::numbers::pi;
 
+// The reference time within the series' span (its nearer end outside it, as spin_phase does).
+double reference_time_within(const std::vector<double>& t, double t_ref) {
+  return t.empty() ? t_ref : std::clamp(t_ref, t.front(), t.back());
+}
+
 // Linear interpolation of y(t) at t_at over increasing t; NaN outside [t.front(), t.back()].
 double interpolate(const std::vector<double>& t, const std::vector<double>& y, double t_at) {
   if (t.empty() || !(t_at >= t.front() && t_at <= t.back())) return no_value;
@@ -264,7 +269,60 @@ void StarSpinPhase::run(StageContext& context) {
   const auto& params = parameters.get();
   const auto quantity_times = parse_times(times());
 
-  // --- Without a star attitude: empty products, undetermined quantities -------------------
+  // --- The magnetometer-only Delta phi_c and the truth, zero at t_ref -------------------------
+  const auto& magnetometer_phase = spin_phase.get();
+  std::vector<double> m_t, m_total, m_beyond;  // spin_phase's rows with increasing t_max_s
+  std::map<std::int64_t, std::size_t> magnetometer_row;  // spin number -> index in m_t
+  {
+    const auto spin_numbers = magnetometer_phase[larmor::SpinPhase::spin];
+    const auto t = magnetometer_phase[larmor::SpinPhase::t_max_s];
+    const auto total = magnetometer_phase[larmor::SpinPhase::delta_phi_c];
+    const auto beyond = magnetometer_phase[larmor::SpinPhase::delta_phi_c_corrected];
+    for (std::size_t i = 0; i < magnetometer_phase.rows(); ++i) {
+      if (!std::isfinite(t[i]) || (!m_t.empty() && t[i] <= m_t.back())) continue;
+      magnetometer_row[spin_numbers[i]] = m_t.size();
+      m_t.push_back(t[i]);
+      m_total.push_back(total[i]);
+      m_beyond.push_back(beyond[i]);
+    }
+    const double total_ref = interpolate(m_t, m_total, reference_time_within(m_t, t_ref()));
+    const double beyond_ref = interpolate(m_t, m_beyond, reference_time_within(m_t, t_ref()));
+    for (auto& v : m_total) v -= total_ref;
+    for (auto& v : m_beyond) v -= beyond_ref;
+  }
+  std::vector<double> truth_t, truth_phi;  // unwrapped phi_c of the truth, deg
+  if (const auto* truth = truth_spins.get(); truth && truth->rows() > 0) {
+    const auto tt = (*truth)[TruthSpins::t_max_s];
+    const auto tp = (*truth)[TruthSpins::phi_c_deg];
+    for (std::size_t i = 0; i < truth->rows(); ++i) {
+      if (!std::isfinite(tt[i]) || !std::isfinite(tp[i])) continue;
+      if (!truth_t.empty() && tt[i] <= truth_t.back()) continue;
+      truth_t.push_back(tt[i]);
+      truth_phi.push_back(truth_phi.empty()
+                              ? tp[i]
+                              : truth_phi.back() + std::remainder(tp[i] - truth_phi.back(), 360.0));
+    }
+  }
+  const double truth_ref = interpolate(truth_t, truth_phi, reference_time_within(truth_t, t_ref()));
+  // Delta_phi_c at the times from one series (NaN values: undetermined). The magnetometer-only
+  // rows name the method they come from, so the comparison pairs them with the star's.
+  QuantitiesBuilder rows("starsensor.star_spin_phase");
+  const auto add_rows = [&](const char* source, const std::vector<double>& t,
+                            const std::vector<double>& values) {
+    for (double at : quantity_times) {
+      QuantityRow row;
+      row.quantity = "Delta_phi_c";
+      row.unit = "deg";
+      row.t_s = at;
+      row.source = source;
+      row.truth = interpolate(truth_t, truth_phi, at) - truth_ref;
+      row.value = interpolate(t, values, at);
+      if (std::isnan(row.value)) row.status = quantity_status::undetermined;
+      rows.add(row);
+    }
+  };
+
+  // --- Without a star attitude: an empty table, undetermined star rows --------------------
   const auto status_it = params.metadata.find("status");
   const std::string status =
       status_it != params.metadata.end() ? status_it->second : std::string(star_status::identified);
@@ -280,8 +338,8 @@ void StarSpinPhase::run(StageContext& context) {
       table->set(key, {});
     table->metadata["status"] = why;
     star_spin_phase.put(std::move(table));
-    QuantitiesBuilder rows("starsensor.star_spin_phase");
-    for (double t : quantity_times) rows.undetermined("Delta_phi_c", "deg", t);
+    add_rows("starsensor.star_spin_phase", {}, {});
+    add_rows("magnetometer.spin_phase", m_t, m_total);
     quantities.put(rows.build());
   };
   if (status == star_status::no_star_data) return put_undetermined("no star data");
@@ -422,42 +480,29 @@ void StarSpinPhase::run(StageContext& context) {
   // --- Delta phi_c, both ways, zero at t_ref ----------------------------------------------
   std::vector<double> t(spins.size());
   for (std::size_t k = 0; k < spins.size(); ++k) t[k] = spins[k].t;
-  const double phi_ref = interpolate(t, phi_c, t_ref());
-  const double model_ref = interpolate(t, model_phi_c, t_ref());
-  if (std::isnan(phi_ref))
-    throw DataError(fmt::format("t_ref_s = {} s lies outside the maxima ({} to {} s)", t_ref(),
-                                t.front(), t.back()));
+  const double reference_time = reference_time_within(t, t_ref());
+  if (reference_time != t_ref())
+    context.warn("t_ref_s = {} s lies outside the maxima ({} to {} s): Delta phi_c is zero at {} s",
+                 t_ref(), t.front(), t.back(), reference_time);
+  const double phi_ref = interpolate(t, phi_c, reference_time);
+  const double model_ref = interpolate(t, model_phi_c, reference_time);
   std::vector<double> delta(spins.size()), corrected(spins.size());
   for (std::size_t k = 0; k < spins.size(); ++k) {
     delta[k] = (phi_c[k] - phi_ref) / degree;
     corrected[k] = delta[k] - (model_phi_c[k] - model_ref) / degree;
   }
 
-  const auto& magnetometer_phase = spin_phase.get();
-  std::map<std::int64_t, std::size_t> magnetometer_row;
-  const auto m_spin = magnetometer_phase[larmor::SpinPhase::spin];
-  for (std::size_t i = 0; i < magnetometer_phase.rows(); ++i) magnetometer_row[m_spin[i]] = i;
   std::vector<double> m_delta(spins.size(), no_value), m_corrected(spins.size(), no_value);
-  {
-    const auto m_t = magnetometer_phase[larmor::SpinPhase::t_max_s];
-    const auto m_total = magnetometer_phase[larmor::SpinPhase::delta_phi_c];
-    const auto m_beyond = magnetometer_phase[larmor::SpinPhase::delta_phi_c_corrected];
-    std::vector<double> mt(m_t.begin(), m_t.end()), total(m_total.begin(), m_total.end()),
-        beyond(m_beyond.begin(), m_beyond.end());
-    const bool increasing = std::is_sorted(mt.begin(), mt.end());
-    const double total_ref = increasing ? interpolate(mt, total, t_ref()) : no_value;
-    const double beyond_ref = increasing ? interpolate(mt, beyond, t_ref()) : no_value;
-    std::size_t matched = 0;
-    for (std::size_t k = 0; k < spins.size(); ++k)
-      if (const auto it = magnetometer_row.find(spins[k].number); it != magnetometer_row.end()) {
-        m_delta[k] = total[it->second] - total_ref;
-        m_corrected[k] = beyond[it->second] - beyond_ref;
-        ++matched;
-      }
-    if (matched < spins.size())
-      context.info("{} of {} maxima have no magnetometer-only spin phase (spin_phase rows {})",
-                   spins.size() - matched, spins.size(), magnetometer_phase.rows());
-  }
+  std::size_t matched = 0;
+  for (std::size_t k = 0; k < spins.size(); ++k)
+    if (const auto it = magnetometer_row.find(spins[k].number); it != magnetometer_row.end()) {
+      m_delta[k] = m_total[it->second];
+      m_corrected[k] = m_beyond[it->second];
+      ++matched;
+    }
+  if (matched < spins.size())
+    context.info("{} of {} maxima have no magnetometer-only spin phase (spin_phase rows {})",
+                 spins.size() - matched, spins.size(), magnetometer_phase.rows());
 
   {
     namespace c = star_phase;
@@ -488,35 +533,8 @@ void StarSpinPhase::run(StageContext& context) {
   }
 
   // --- Quantities: Delta phi_c at the times, both ways, with the truth when simulated --------
-  std::vector<double> truth_t, truth_phi;
-  if (const auto* truth = truth_spins.get(); truth && truth->rows() > 0) {
-    const auto tt = (*truth)[TruthSpins::t_max_s];
-    const auto tp = (*truth)[TruthSpins::phi_c_deg];
-    for (std::size_t i = 0; i < truth->rows(); ++i) {
-      if (!std::isfinite(tt[i]) || !std::isfinite(tp[i])) continue;
-      if (!truth_t.empty() && tt[i] <= truth_t.back()) continue;
-      truth_t.push_back(tt[i]);
-      truth_phi.push_back(truth_phi.empty()
-                              ? tp[i]
-                              : truth_phi.back() + std::remainder(tp[i] - truth_phi.back(), 360.0));
-    }
-  }
-  const double truth_ref = interpolate(truth_t, truth_phi, t_ref());
-  // The magnetometer-only rows name the method they come from, so the comparison pairs them.
-  QuantitiesBuilder rows("starsensor.star_spin_phase");
-  for (const auto& [source, values] : {std::pair{"starsensor.star_spin_phase", &delta},
-                                       std::pair{"magnetometer.spin_phase", &m_delta}})
-    for (double at : quantity_times) {
-      QuantityRow row;
-      row.quantity = "Delta_phi_c";
-      row.unit = "deg";
-      row.t_s = at;
-      row.source = source;
-      row.truth = interpolate(truth_t, truth_phi, at) - truth_ref;
-      row.value = interpolate(t, *values, at);
-      if (std::isnan(row.value)) row.status = quantity_status::undetermined;
-      rows.add(row);
-    }
+  add_rows("starsensor.star_spin_phase", t, delta);
+  add_rows("magnetometer.spin_phase", m_t, m_total);
   quantities.put(rows.build());
 
   double rms = 0;

@@ -313,9 +313,13 @@ TEST(StarSpinPhase, WithoutAStarAttitudeGivesAnEmptyTableAndUndeterminedRows) {
     harness::RecordingContext context;
     const auto out = run_star_spin_phase(parameters, context);
     EXPECT_EQ(dynamic_cast<const Table&>(*out.at("star_spin_phase")).rows(), 0U);
+    // The star rows are undetermined; the magnetometer-only ones stand.
     const auto& q = harness::product<Quantities>(out, "quantities");
-    ASSERT_EQ(q.rows(), 3U);
-    for (std::size_t i = 0; i < q.rows(); ++i) EXPECT_EQ(q[Quantities::status][i], "undetermined");
+    ASSERT_EQ(q.rows(), 6U);
+    for (std::size_t i = 0; i < q.rows(); ++i)
+      EXPECT_EQ(q[Quantities::status][i], q[Quantities::source][i] == "starsensor.star_spin_phase"
+                                              ? "undetermined"
+                                              : "measured");
     EXPECT_NE(context.text().find(std::string(status)), std::string::npos) << context.text();
   }
   // A bad times_s names the item.
