@@ -165,19 +165,13 @@ struct Group {
   std::vector<Reference> references;  // in file order
 
   // The reference value for a row of this instrument: its own, else one for any instrument;
-  // with no instrument ("" ), the first given.
+  // with no instrument ("", a row nobody measured), the first given.
   [[nodiscard]] double reference_for(const std::string& instrument) const {
     if (instrument.empty()) return references.empty() ? no_value : references.front().value;
     for (const auto& r : references)
       if (r.instrument == instrument) return r.value;
     for (const auto& r : references)
       if (r.instrument.empty()) return r.value;
-    return no_value;
-  }
-  // Only the instrument's own value (the comparison's reference columns).
-  [[nodiscard]] double reference_of(std::string_view instrument) const {
-    for (const auto& r : references)
-      if (r.instrument == instrument || r.instrument.empty()) return r.value;
     return no_value;
   }
 };
@@ -260,8 +254,8 @@ std::shared_ptr<Table> compare_instruments(std::shared_ptr<Table> table,
                                              : "none");
         sigma_diff.push_back(combined);
         in_sigmas.push_back(combined > 0 ? diff.back() / combined : no_value);
-        ref_m.push_back(g.reference_of(magnetometer_family));
-        ref_s.push_back(g.reference_of(starsensor_family));
+        ref_m.push_back(g.reference_for(std::string(magnetometer_family)));
+        ref_s.push_back(g.reference_for(std::string(starsensor_family)));
         const double true_value = !std::isnan(s->truth)   ? s->truth
                                   : !std::isnan(m->truth) ? m->truth
                                                           : g.truth;

@@ -412,6 +412,35 @@ std::string reference_error(const std::string& content) {
   return message;
 }
 
+TEST(Summary, AReferenceValueWithoutInstrumentIsEveryInstruments) {
+  const auto file =
+      fs::temp_directory_path() / ("larmor-references-any-" + std::to_string(::getpid()) + ".yaml");
+  std::ofstream(file) << "larmor_references: 1\nname: any\nvalues:\n"
+                         "  - { quantity: omega_c, unit: deg/s, value: 44.0 }\n"
+                         "  - { instrument: starsensor, quantity: rho_0, unit: deg, value: 0.2 }\n"
+                         "  - { quantity: rho_0, unit: deg, value: 0.3 }\n";
+  auto magnetometer = QuantitiesBuilder("magnetometer.coning_fit")
+                          .measured("omega_c", 44.1, 0.1, "deg/s")
+                          .measured("rho_0", 0.21, 0.01, "deg")
+                          .build();
+  const auto summary =
+      run_summary({magnetometer, star_attitude_rows()}, {{"references", file.string()}});
+  const auto rows =
+      run_comparison({magnetometer, star_attitude_rows()}, {{"references", file.string()}});
+  fs::remove(file);
+  for (const auto& row : summary.at("omega_c")) EXPECT_DOUBLE_EQ(row.reference, 44.0);
+  // The star sensor's own value wins over the one for every instrument, in either order.
+  const auto rho = summary.at("rho_0");
+  ASSERT_EQ(rho.size(), 2U);
+  EXPECT_DOUBLE_EQ(rho[0].reference, 0.3);  // magnetometer.coning_fit
+  EXPECT_DOUBLE_EQ(rho[1].reference, 0.2);  // starsensor.attitude
+  const auto paired = rows_named(rows, "rho_0");
+  ASSERT_EQ(paired.size(), 1U);
+  EXPECT_DOUBLE_EQ(paired[0].reference_m, 0.3);
+  EXPECT_DOUBLE_EQ(paired[0].reference_s, 0.2);
+  EXPECT_DOUBLE_EQ(rows_named(rows, "omega_c")[0].reference_s, 44.0);
+}
+
 TEST(Summary, BadReferenceFilesNameFileLineAndWhatWasExpected) {
   const std::string head = "larmor_references: 1\nname: bad\nvalues:\n";
   const auto expect = [](const std::string& message, const std::string& where,
