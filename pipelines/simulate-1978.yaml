@@ -1,8 +1,9 @@
 # The simulated 1978 flight (physics.md sec. 5-7): Debian's IGRF-12, the scenario's trajectory,
 # the two field-aligned sheets of sec. 7 on that trajectory, and the forward model with exact
 # RLCD counts, light time and the dropout at 419 s. Writes a complete flight folder (with
-# truth_spins.csv and truth_params.yaml) that telemetry.flight_folder reads, and outputs every
-# product, so the reduction pipelines can run on `sim.spins` directly or on the folder.
+# truth_spins.csv and truth_params.yaml) that telemetry.flight_folder reads, and outputs its
+# products (all but the star sensor's largest, listed below), so the reduction pipelines can run
+# on `sim.spins` directly or on the folder.
 #   larmor run pipelines/simulate-1978.yaml
 #   larmor run pipelines/simulate-1978.yaml --set sim.output_folder=/data/sim-1978
 #   larmor run pipelines/simulate-1978.yaml --set igrf.use=fieldmodels.single_epoch_table \
@@ -36,3 +37,20 @@ stages:
       scenario: scenarios/poker-flat-1978.yaml
       output_folder: ../runs/simulated-1978-flight
     in: { field: field.model, trajectory: flight.trajectory, flight: flight.meta }
+
+# What the run folder gets: every product but the star sensor's raw stream and its truth per
+# transit (1.8 M rows), which the flight folder (output_folder) holds as star_detector.f32 and
+# truth_stars.csv.
+outputs:
+  - igrf.model
+  - flight.meta
+  - flight.trajectory
+  - sheet_down.perturbation
+  - sheet_up.perturbation
+  - field.model
+  - sim.meta
+  - sim.trajectory
+  - sim.spins
+  - sim.truth_spins
+  - sim.quantities
+  - sim.star_pulses
