@@ -9,6 +9,7 @@
 
 #include <gtest/gtest.h>
 #include <unistd.h>
+#include <yaml-cpp/yaml.h>
 
 #include <cmath>
 #include <filesystem>
@@ -32,13 +33,15 @@ namespace {
 
 using larmor::units::degree;
 
-const fs::path kScenario = fs::path(LARMOR_SOURCE_DIR) / "pipelines/scenarios/poker-flat-1978.yaml";
+const fs::path kScenarios = fs::path(LARMOR_SOURCE_DIR) / "pipelines/scenarios";
+const fs::path k1978 = kScenarios / "poker-flat-1978.yaml";
+const fs::path kRho3 = kScenarios / "rice-rho3.yaml";  // rho 3 deg, omega_c 9 deg/s
 
-// The 1978 scenario without its star sensor (a `star_sensor:` block, when the scenario has
-// one, would make simulation.flight simulate the detector stream too, which this test does not
+// A scenario without its star sensor (a `star_sensor:` block, when the scenario has one,
+// would make simulation.flight simulate the detector stream too, which this test does not
 // need): every top-level block but that one.
-fs::path magnetometer_only_scenario() {
-  std::ifstream in(kScenario);
+fs::path magnetometer_only_scenario(const fs::path& scenario) {
+  std::ifstream in(scenario);
   const auto out_path = fs::temp_directory_path() /
                         ("larmor-star-spin-phase-" + std::to_string(::getpid()) + ".yaml");
   std::ofstream out(out_path);
@@ -51,6 +54,36 @@ fs::path magnetometer_only_scenario() {
   return out_path;
 }
 
+// The scenario's attitude (its `attitude:` block: RA_C_deg, DE_C_deg, rho_deg polynomials in
+// t of degree <= 1, omega_s_deg_per_s in t - t_ref_s, CRA and SRA at t_ref_s), as the model.
+physics::ConingAttitude scenario_attitude(const fs::path& scenario) {
+  const auto block = YAML::LoadFile(scenario.string())["attitude"];
+  const auto coefficients = [&](const char* key) {
+    std::vector<double> c;
+    if (block[key].IsSequence())
+      for (const auto& v : block[key]) c.push_back(v.as<double>());
+    else
+      c.push_back(block[key].as<double>());
+    c.resize(std::max<std::size_t>(c.size(), 2), 0.0);
+    return c;
+  };
+  physics::ConingAttitude a;
+  a.t_ref_s = block["t_ref_s"].as<double>();
+  const auto ra = coefficients("RA_C_deg"), de = coefficients("DE_C_deg");
+  const auto rho = coefficients("rho_deg");
+  a.coning_center_ra_ref = (ra[0] + ra[1] * a.t_ref_s) * degree;
+  a.coning_center_ra_rate = ra[1] * degree;
+  a.coning_center_de_ref = (de[0] + de[1] * a.t_ref_s) * degree;
+  a.coning_center_de_rate = de[1] * degree;
+  a.coning_angle_ref = (rho[0] + rho[1] * a.t_ref_s) * degree;
+  a.coning_angle_rate = rho[1] * degree;
+  a.coning_rate = block["omega_c_deg_per_s"].as<double>() * degree;
+  a.coning_rotation_ref = block["CRA_ref_deg"].as<double>() * degree;
+  a.spin_rotation_ref = block["SRA_ref_deg"].as<double>() * degree;
+  for (double c : coefficients("omega_s_deg_per_s")) a.spin_rate_coefficients.push_back(c * degree);
+  return a;
+}
+
 struct Flight {
   harness::Products products;  // by "stage.output"
   [[nodiscard]] std::shared_ptr<const Product> at(const std::string& name) const {
@@ -58,9 +91,12 @@ struct Flight {
   }
 };
 
-// The simulation and the magnetometer reduction of poker-flat-1978.yaml, stage by stage.
-const Flight& flight() {
-  static const Flight f = [] {
+// The simulation and the magnetometer reduction of poker-flat-1978.yaml, stage by stage, for a
+// scenario (once per scenario and test binary).
+const Flight& flight(const fs::path& scenario_file = k1978) {
+  static std::map<fs::path, Flight> flights;
+  if (const auto it = flights.find(scenario_file); it != flights.end()) return it->second;
+  const Flight& f = flights[scenario_file] = [&] {
     Flight flight;
     harness::RecordingContext context;
     auto run = [&](const std::string& id, const std::string& type,
@@ -81,7 +117,7 @@ const Flight& flight() {
       for (const auto& [name, product] : harness::run_stage_with_lists(type, {}, bound, context))
         flight.products[id + "." + name] = product;
     };
-    const auto scenario = magnetometer_only_scenario().string();
+    const auto scenario = magnetometer_only_scenario(scenario_file).string();
     run("igrf", "fieldmodels.file", {}, {});
     run("scenario", "simulation.trajectory", {{"scenario", scenario}}, {});
     const std::map<std::string, std::string> sheet_inputs{
@@ -165,8 +201,9 @@ std::shared_ptr<StarAttitudeParameters> parameters_of(const physics::ConingAttit
 
 harness::Products run_star_spin_phase(std::shared_ptr<const Product> parameters,
                                       harness::RecordingContext& context,
-                                      std::map<std::string, std::string> params = {}) {
-  const auto& f = flight();
+                                      std::map<std::string, std::string> params = {},
+                                      const fs::path& scenario = k1978) {
+  const auto& f = flight(scenario);
   return harness::run_stage("magnetometer.star_spin_phase", params,
                             {{"per_spin", f.at("per_spin.per_spin")},
                              {"parameters", std::move(parameters)},
@@ -204,7 +241,7 @@ class TruthPhi {
 
 TEST(StarSpinPhase, FollowsTheTruthOverTheSheetsFarBetterThanTheMagnetometerAlone) {
   const auto& f = flight();
-  const auto attitude = physics::star_sensor_attitude_1978();
+  const auto attitude = scenario_attitude(k1978);
   const auto& truth = harness::product<TruthSpins>(f.products, "flight.truth_spins");
   ASSERT_GT(truth.rows(), 1000U);
   // The premise: the simulator's attitude is the one given to the stage.
@@ -282,7 +319,7 @@ TEST(StarSpinPhase, FollowsTheTruthOverTheSheetsFarBetterThanTheMagnetometerAlon
 TEST(StarSpinPhase, WithoutTheTimingModelTheErrorIsTheModelledOffset) {
   // t_max_model none: lambda = SRA + alpha_bias exactly at t_max_s, off by the high-half
   // timing; the default model must do better.
-  const auto attitude = physics::star_sensor_attitude_1978();
+  const auto attitude = scenario_attitude(k1978);
   const TruthPhi truth_phi(harness::product<TruthSpins>(flight().products, "flight.truth_spins"));
   const auto rms_of = [&](const std::map<std::string, std::string>& params) {
     harness::RecordingContext context;
@@ -304,6 +341,42 @@ TEST(StarSpinPhase, WithoutTheTimingModelTheErrorIsTheModelledOffset) {
   std::cout << "  star-phase Delta phi_c RMS error: timing modelled " << modelled
             << " deg, not modelled " << unmodelled << " deg\n";
   EXPECT_LT(modelled, unmodelled);
+}
+
+TEST(StarSpinPhase, ALargeSlowConingAsWell) {
+  // rho 3 deg and omega_c 9 deg/s (rice-rho3.yaml, with the same sheets): the geometry of a
+  // large coning angle, and the peak of f off the azimuth match, which the timing model takes
+  // out (here up to 0.054 deg).
+  const auto attitude = scenario_attitude(kRho3);
+  const auto& truth = harness::product<TruthSpins>(flight(kRho3).products, "flight.truth_spins");
+  for (std::size_t i = 0; i < truth.rows(); i += 97)
+    EXPECT_NEAR(
+        std::remainder(truth[TruthSpins::CRA_deg][i] -
+                           attitude.angles(truth[TruthSpins::t_max_s][i]).coning_rotation / degree,
+                       360.0),
+        0.0, 1e-6);
+  harness::RecordingContext context;
+  const auto out =
+      run_star_spin_phase(parameters_of(attitude), context, {{"times_s", "100, 150"}}, kRho3);
+  const auto& table = dynamic_cast<const Table&>(*out.at("star_spin_phase"));
+  ASSERT_GT(table.rows(), 300U);
+  const TruthPhi truth_phi(truth);
+  double rms = 0, largest_correction = 0;
+  std::size_t n = 0;
+  for (std::size_t k = 0; k < table.rows(); ++k) {
+    const double d =
+        table.doubles("Delta_phi_c_deg")[k] - truth_phi.delta(table.doubles("t_s")[k], 200.0);
+    largest_correction =
+        std::max(largest_correction, std::abs(table.doubles("timing_correction_deg")[k]));
+    if (std::isnan(d)) continue;
+    rms += d * d;
+    ++n;
+  }
+  rms = std::sqrt(rms / double(n));
+  std::cout << "  rho 3 deg: star-phase Delta phi_c RMS error " << rms << " deg over " << n
+            << " spins; largest timing correction " << largest_correction << " deg\n";
+  EXPECT_LT(rms, 0.005);
+  EXPECT_GT(largest_correction, 0.02);
 }
 
 TEST(StarSpinPhase, WithoutAStarAttitudeGivesAnEmptyTableAndUndeterminedRows) {
