@@ -32,9 +32,9 @@ stages:
   field:
     use: fieldmodels.composite
     in: { main: igrf.model, perturbations: [sheet_down.perturbation, sheet_up.perturbation] }
-  stars:  # the star catalogue (Debian's BSC5 to V 6.5): the simulated sky and the identification's
+  stars:  # BSC5 (Debian's xplanet) to V 6.5, the stars the simulated sensor sees
     use: starsensor.catalogue
-  flight:  # also the star sensor's raw stream, its pulse list and the truth per transit
+  flight:
     use: simulation.flight
     with: { scenario: scenarios/poker-flat-1978.yaml }
     in: { field: field.model, trajectory: scenario.trajectory, flight: scenario.meta,

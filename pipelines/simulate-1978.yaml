@@ -31,12 +31,15 @@ stages:
     in:
       main: igrf.model
       perturbations: [sheet_down.perturbation, sheet_up.perturbation]
+  stars:  # BSC5 (Debian's xplanet) to V 6.5, the stars the simulated sensor sees
+    use: starsensor.catalogue
   sim:
     use: simulation.flight
     with:
       scenario: scenarios/poker-flat-1978.yaml
       output_folder: ../runs/simulated-1978-flight
-    in: { field: field.model, trajectory: flight.trajectory, flight: flight.meta }
+    in: { field: field.model, trajectory: flight.trajectory, flight: flight.meta,
+          catalogue: stars.catalogue }
 
 # What the run folder gets: every product but the star sensor's raw stream and its truth per
 # transit (1.8 M rows), which the flight folder (output_folder) holds as star_detector.f32 and
