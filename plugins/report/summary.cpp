@@ -72,7 +72,7 @@ inline constexpr RealColumn difference_in_sigmas{"difference_in_sigmas", "",
                                                  "the difference over sigma_difference"};
 inline constexpr TextColumn sigmas{"sigmas", "",
                                    "the sigmas in sigma_difference: both, magnetometer, "
-                                   "starsensor, or none"};
+                                   "starsensor, or none (also when there is no difference)"};
 inline constexpr RealColumn reference_magnetometer{
     "reference_magnetometer", "", "the reference file's magnetometer value, in unit"};
 inline constexpr RealColumn reference_starsensor{"reference_starsensor", "",
@@ -243,8 +243,10 @@ std::shared_ptr<Table> compare_instruments(std::shared_ptr<Table> table,
         s_value.push_back(value_of(*s));
         s_sigma.push_back(sigma_of(*s));
         diff.push_back(difference(m_value.back(), s_value.back(), g.unit));
-        // Only the sigmas that are known; `sigmas` says which.
-        const bool has_m = std::isfinite(m_sigma.back()), has_s = std::isfinite(s_sigma.back());
+        // Only the sigmas that are known, and only beside a difference; `sigmas` says which.
+        const bool has_difference = std::isfinite(diff.back());
+        const bool has_m = has_difference && std::isfinite(m_sigma.back());
+        const bool has_s = has_difference && std::isfinite(s_sigma.back());
         const double combined =
             has_m || has_s ? std::hypot(has_m ? m_sigma.back() : 0.0, has_s ? s_sigma.back() : 0.0)
                            : no_value;

@@ -341,7 +341,8 @@ TEST(Comparison, AnUndeterminedStarAttitudeKeepsItsRowsWithoutNumbers) {
   EXPECT_TRUE(std::isnan(rows[0].s_value));
   EXPECT_TRUE(std::isnan(rows[0].difference));
   EXPECT_TRUE(std::isnan(rows[0].in_sigmas));
-  EXPECT_EQ(rows[0].sigmas, "magnetometer");
+  EXPECT_TRUE(std::isnan(rows[0].sigma_difference));  // no difference, so no sigma of it
+  EXPECT_EQ(rows[0].sigmas, "none");
   // Without any star-sensor input the comparison has its columns and no row.
   EXPECT_TRUE(run_comparison({center}).empty());
 }
