@@ -273,8 +273,10 @@ TEST(StarSensorPipeline, ReduceFlightTakesTheRawStreamWhenPresentElseTheList) {
   ASSERT_TRUE(fs::exists(with_stream / "star_pulses.csv"));
   const auto list_only = temp_path("flight-folder-list");
   fs::remove_all(list_only);
-  fs::copy(with_stream, list_only);
-  fs::remove(list_only / "star_detector.f32");
+  fs::create_directories(list_only);
+  for (const auto& entry : fs::directory_iterator(with_stream))
+    if (entry.path().filename() != "star_detector.f32")
+      fs::copy(entry.path(), list_only / entry.path().filename());
 
   const auto raw = run("reduce-flight.yaml", {"flight.path=" + with_stream.string()}, "rf-raw");
   EXPECT_NE(log_of(raw).find("pulses detected in the raw stream"), std::string::npos);
