@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Quick start, command 1: installs what is missing, builds, and runs the main job: the 1978
-# flight, simulated with the star sensor's attitude as truth and reduced from its magnetometer
-# telemetry (pipelines/poker-flat-1978.yaml), into a run folder under runs/; prints the summary
+# flight, simulated with the star sensor's attitude as truth and reduced from both instruments'
+# raw data (pipelines/poker-flat-1978.yaml), into a run folder under runs/; prints the summary
 # and the comparison of the two instruments.
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
