@@ -1,0 +1,665 @@
+// The attitude fit of attitude_fit.hpp: bootstrap, batch Ceres fit, covariance, history.
+
+#include "attitude_fit.hpp"
+
+#include <ceres/ceres.h>
+#include <fmt/format.h>
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <map>
+#include <numbers>
+#include <numeric>
+
+namespace larmor::starsensor::attitude {
+
+namespace {
+
+constexpr double pi = std::numbers::pi;
+constexpr double two_pi = 2 * pi;
+constexpr double degree = pi / 180;
+
+double wrap_pi(double a) {
+  return std::remainder(a, two_pi);
+}
+
+double seconds_since(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+double median(std::vector<double> v) {
+  if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
+  const auto mid = v.begin() + std::ptrdiff_t(v.size() / 2);
+  std::nth_element(v.begin(), mid, v.end());
+  return *mid;
+}
+
+// ---- Bootstrap -----------------------------------------------------------------------------
+
+// The apparent spin period: the median interval between consecutive transits of one star
+// (missed transits give two periods and misidentifications odd intervals; the median ignores
+// both when most transits are one period apart).
+double apparent_spin_period(std::span<const Transit> transits) {
+  std::map<std::int64_t, std::vector<double>> by_star;
+  for (const auto& t : transits) by_star[t.star_id].push_back(t.t_s);
+  std::vector<double> steps;
+  for (auto& [id, times] : by_star) {
+    std::sort(times.begin(), times.end());
+    for (std::size_t i = 1; i < times.size(); ++i)
+      if (times[i] > times[i - 1]) steps.push_back(times[i] - times[i - 1]);
+  }
+  return median(steps);
+}
+
+// A frame whose z axis is `axis` (any x, y).
+Eigen::Matrix3d frame_about(const Eigen::Vector3d& axis) {
+  const Eigen::Vector3d z = axis.normalized();
+  const Eigen::Vector3d helper =
+      std::abs(z.z()) < 0.9 ? Eigen::Vector3d::UnitZ() : Eigen::Vector3d::UnitX();
+  const Eigen::Vector3d x = helper.cross(z).normalized();
+  Eigen::Matrix3d f;
+  f.col(0) = x;
+  f.col(1) = z.cross(x);
+  f.col(2) = z;
+  return f;
+}
+
+// The spin axis as the normal of the plane that best fits the stars' unit vectors: the stars
+// the slit sees lie on a band of polar angles about the axis, i.e. between two parallel planes.
+Eigen::Vector3d plane_normal(std::span<const Transit> transits) {
+  std::map<std::int64_t, Eigen::Vector3d> stars;
+  for (const auto& t : transits) stars[t.star_id] = t.star;
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const auto& [id, s] : stars) mean += s;
+  mean /= double(stars.size());
+  Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+  for (const auto& [id, s] : stars) scatter += (s - mean) * (s - mean).transpose();
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver(scatter);
+  Eigen::Vector3d normal = solver.eigenvectors().col(0);
+  if (normal.dot(mean) < 0) normal = -normal;
+  return normal;
+}
+
+// A payload spinning about a fixed axis: a star transits when its azimuth about the axis is
+// pi/2 + phase + rate (t - t_mid) (physics.md sec. 5: the untilted slit is the y_B-z_B plane).
+struct SpinFit {
+  bool ok = false;
+  Eigen::Vector3d axis;
+  double phase = 0, rate = 0, t_mid = 0, rms = 0;
+  std::size_t used = 0;
+};
+
+SpinFit fit_fixed_axis(std::span<const Transit> window,
+                       Eigen::Vector3d axis,
+                       double phase,
+                       double rate,
+                       double t_mid) {
+  SpinFit fit;
+  const auto n = window.size();
+  if (n < 8) return fit;
+  std::vector<char> keep(n, 1);
+  Eigen::Vector4d x(0, 0, phase, rate);
+  Eigen::Matrix3d frame = frame_about(axis);
+  const auto residual = [&](const Eigen::Vector4d& v, std::size_t i) {
+    const Eigen::Vector3d z = (frame.col(2) + v[0] * frame.col(0) + v[1] * frame.col(1)).normalized();
+    const Eigen::Vector3d e1 = (frame.col(0) - frame.col(0).dot(z) * z).normalized();
+    const Eigen::Vector3d e2 = z.cross(e1);
+    const Eigen::Vector3d& s = window[i].star;
+    const double az = std::atan2(s.dot(e2), s.dot(e1));
+    return wrap_pi(az - 0.5 * pi - v[2] - v[3] * (window[i].t_s - t_mid));
+  };
+  for (int pass = 0; pass < 3; ++pass) {
+    for (int iteration = 0; iteration < 8; ++iteration) {
+      Eigen::Matrix4d normal = Eigen::Matrix4d::Zero();
+      Eigen::Vector4d rhs = Eigen::Vector4d::Zero();
+      constexpr double h = 1e-6;
+      for (std::size_t i = 0; i < n; ++i) {
+        if (!keep[i]) continue;
+        const double r = residual(x, i);
+        Eigen::Vector4d j;
+        for (int k = 0; k < 2; ++k) {
+          Eigen::Vector4d xp = x, xm = x;
+          xp[k] += h;
+          xm[k] -= h;
+          j[k] = wrap_pi(residual(xp, i) - residual(xm, i)) / (2 * h);
+        }
+        j[2] = -1;
+        j[3] = -(window[i].t_s - t_mid);
+        normal += j * j.transpose();
+        rhs += j * r;
+      }
+      const Eigen::Vector4d step = -normal.ldlt().solve(rhs);
+      if (!step.allFinite()) return fit;
+      x += step;
+      if (step.head<2>().norm() < 1e-9 && std::abs(step[2]) < 1e-9) break;
+    }
+    // Re-centre the frame on the new axis so the small-angle parameters stay small.
+    const Eigen::Vector3d z = (frame.col(2) + x[0] * frame.col(0) + x[1] * frame.col(1)).normalized();
+    const Eigen::Vector3d e1 = (frame.col(0) - frame.col(0).dot(z) * z).normalized();
+    frame.col(0) = e1;
+    frame.col(1) = z.cross(e1);
+    frame.col(2) = z;
+    x[0] = x[1] = 0;
+    // Reject beyond 5 robust sigmas (at least 0.2 deg: the axis moves within a spin).
+    std::vector<double> magnitudes;
+    for (std::size_t i = 0; i < n; ++i) magnitudes.push_back(std::abs(residual(x, i)));
+    const double scale = std::max(1.4826 * median(magnitudes), 0.04 * degree);
+    std::size_t changed = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      const char k = magnitudes[i] < 5 * scale ? 1 : 0;
+      changed += k != keep[i];
+      keep[i] = k;
+    }
+    if (changed == 0 && pass > 0) break;
+  }
+  double sum = 0;
+  for (std::size_t i = 0; i < n; ++i)
+    if (keep[i]) {
+      const double r = residual(x, i);
+      sum += r * r;
+      ++fit.used;
+    }
+  if (fit.used < 6) return fit;
+  fit.ok = true;
+  fit.axis = frame.col(2);
+  fit.phase = wrap_pi(x[2]);
+  fit.rate = x[3];
+  fit.t_mid = t_mid;
+  fit.rms = std::sqrt(sum / double(fit.used));
+  return fit;
+}
+
+// A robust straight line y = a + b (t - t0) (two passes, rejecting beyond 5 robust sigmas).
+std::pair<double, double> robust_line(const std::vector<double>& t,
+                                      const std::vector<double>& y,
+                                      double t0,
+                                      double floor) {
+  std::vector<char> keep(t.size(), 1);
+  double a = 0, b = 0;
+  for (int pass = 0; pass < 3; ++pass) {
+    Eigen::Matrix2d n = Eigen::Matrix2d::Zero();
+    Eigen::Vector2d r = Eigen::Vector2d::Zero();
+    for (std::size_t i = 0; i < t.size(); ++i)
+      if (keep[i]) {
+        const Eigen::Vector2d j(1, t[i] - t0);
+        n += j * j.transpose();
+        r += j * y[i];
+      }
+    const Eigen::Vector2d c = n.ldlt().solve(r);
+    a = c[0];
+    b = c[1];
+    std::vector<double> magnitudes;
+    for (std::size_t i = 0; i < t.size(); ++i) magnitudes.push_back(std::abs(y[i] - a - b * (t[i] - t0)));
+    const double scale = std::max(1.4826 * median(magnitudes), floor);
+    for (std::size_t i = 0; i < t.size(); ++i) keep[i] = magnitudes[i] < 5 * scale;
+  }
+  return {a, b};
+}
+
+}  // namespace
+
+Bootstrap bootstrap_attitude(std::span<const Transit> transits, const FitOptions& options) {
+  Bootstrap out;
+  if (transits.size() < 30) {
+    out.why = fmt::format("{} identified transits; the attitude needs at least 30", transits.size());
+    return out;
+  }
+  const double period = apparent_spin_period(transits);
+  if (!(period > 0) || !std::isfinite(period)) {
+    out.why = "no star transits twice: the spin period is unknown";
+    return out;
+  }
+  out.spin_period_s = period;
+  const double t_first = transits.front().t_s, t_last = transits.back().t_s;
+  out.t_ref = 0.5 * (t_first + t_last);
+
+  // Single-spin fixed-axis fits, each starting from the one before.
+  std::vector<SpinFit> spins;
+  std::size_t begin = 0;
+  SpinFit last;
+  for (double t0 = t_first; t0 < t_last; t0 += period) {
+    std::size_t end = begin;
+    while (end < transits.size() && transits[end].t_s < t0 + period) ++end;
+    const auto window = transits.subspan(begin, end - begin);
+    begin = end;
+    if (window.size() < 8) continue;
+    const double t_mid = t0 + 0.5 * period;
+    SpinFit fit;
+    if (!last.ok) {
+      // No spin yet: the axis from three spins' stars, both spin senses tried.
+      std::size_t wide_end = end;
+      while (wide_end < transits.size() && transits[wide_end].t_s < t0 + 3 * period) ++wide_end;
+      const auto wide = transits.subspan(end - window.size(), wide_end - (end - window.size()));
+      const Eigen::Vector3d axis = plane_normal(wide);
+      for (const double sense : {1.0, -1.0}) {
+        const double rate = sense * two_pi / period;
+        // Start the phase from the circular mean of what each transit implies.
+        const Eigen::Matrix3d f = frame_about(axis);
+        double c = 0, s = 0;
+        for (const auto& tr : window) {
+          const double az = std::atan2(tr.star.dot(f.col(1)), tr.star.dot(f.col(0)));
+          const double phase = az - 0.5 * pi - rate * (tr.t_s - t_mid);
+          c += std::cos(phase);
+          s += std::sin(phase);
+        }
+        // The phase is measured in frame_about(axis), which fit_fixed_axis also uses.
+        auto trial = fit_fixed_axis(window, axis, std::atan2(s, c), rate, t_mid);
+        if (trial.ok && (!fit.ok || trial.rms < fit.rms)) fit = trial;
+      }
+      if (!fit.ok || fit.rms > 2 * degree) continue;
+    } else {
+      // The previous spin's frame differs from this one's by the re-centring; carry the phase
+      // through the star azimuths instead: refit with the phase from the circular mean.
+      const Eigen::Matrix3d f = frame_about(last.axis);
+      double c = 0, s = 0;
+      for (const auto& tr : window) {
+        const double az = std::atan2(tr.star.dot(f.col(1)), tr.star.dot(f.col(0)));
+        const double phase = az - 0.5 * pi - last.rate * (tr.t_s - t_mid);
+        c += std::cos(phase);
+        s += std::sin(phase);
+      }
+      fit = fit_fixed_axis(window, last.axis, std::atan2(s, c), last.rate, t_mid);
+      if (!fit.ok || fit.rms > 2 * degree) continue;
+    }
+    spins.push_back(fit);
+    last = fit;
+  }
+  out.windows = spins.size();
+  if (spins.size() < 4) {
+    out.why = fmt::format("only {} spins gave a spin axis; the attitude needs at least 4",
+                          spins.size());
+    return out;
+  }
+
+  // C: the mean axis; then CRA and rho of each spin's axis about it, CRA unwrapped in time.
+  Eigen::Vector3d c_mean = Eigen::Vector3d::Zero();
+  for (const auto& s : spins) c_mean += s.axis;
+  c_mean.normalize();
+  const Eigen::Matrix3d r_ik = physics::coning_frame(c_mean);
+  std::vector<double> t, cra, rho;
+  double previous = 0;
+  for (const auto& s : spins) {
+    const Eigen::Vector3d z = r_ik.transpose() * s.axis;
+    // z_B^K = (-sin rho sin CRA, sin rho cos CRA, cos rho)
+    double angle = std::atan2(-z.x(), z.y());
+    if (!t.empty()) angle = previous + wrap_pi(angle - previous);
+    previous = angle;
+    t.push_back(s.t_mid);
+    cra.push_back(angle);
+    rho.push_back(physics::angle_between(s.axis, c_mean));
+  }
+  const auto [cra_ref, omega_c] = robust_line(t, cra, out.t_ref, 1 * degree);
+  const double rho_ref = median(rho);
+  const double rate_app = median([&] {
+    std::vector<double> r;
+    for (const auto& s : spins) r.push_back(s.rate);
+    return r;
+  }());
+
+  physics::ConingAttitude a;
+  a.t_ref_s = out.t_ref;
+  const auto radec = geo::radec_of(c_mean);
+  a.coning_center_ra_ref = radec.right_ascension;
+  a.coning_center_de_ref = radec.declination;
+  a.coning_angle_ref = rho_ref;
+  a.coning_rotation_ref = wrap_pi(cra_ref);
+  a.coning_rate = omega_c;
+  // The apparent rate is about omega_s + omega_c cos rho.
+  const double omega_s = rate_app - omega_c * std::cos(rho_ref);
+  a.spin_rate_coefficients = {omega_s};
+
+  // SRA from every transit: az(s^P) - pi/2, unwrapped against omega_s, then a line.
+  std::vector<double> ts, sra;
+  double unwrapped = 0, t_previous = 0;
+  bool started = false;
+  for (const auto& tr : transits) {
+    const auto angles = a.angles(tr.t_s);
+    const Eigen::Vector3d q =
+        (a.coning_to_inertial(tr.t_s) * physics::precessing_to_coning(angles)).transpose() * tr.star;
+    const double value = std::atan2(q.y(), q.x()) - 0.5 * pi;
+    if (!started) {
+      unwrapped = value;
+      started = true;
+    } else {
+      const double predicted = unwrapped + omega_s * (tr.t_s - t_previous);
+      const double jump = wrap_pi(value - predicted);
+      if (std::abs(jump) > 10 * degree) continue;  // a misidentified pulse: keep the chain
+      unwrapped = predicted + jump;
+    }
+    t_previous = tr.t_s;
+    ts.push_back(tr.t_s);
+    sra.push_back(unwrapped);
+  }
+  const auto [sra_ref, omega_s_line] = robust_line(ts, sra, out.t_ref, 0.05 * degree);
+  a.spin_rotation_ref = wrap_pi(sra_ref);
+  a.spin_rate_coefficients = {omega_s_line};
+
+  physics::SlitSensor sensor = options.sensor;
+  out.p = to_parameters(a, sensor, options.spin_degree);
+  out.ok = true;
+  return out;
+}
+
+namespace {
+
+// One transit's residual in sigmas: the cross-slit angle over its rate (held at the value of
+// the pass's start, so residual and Jacobian agree) over the timing sigma.
+class TransitCost final : public ceres::CostFunction {
+ public:
+  TransitCost(const Transit& transit, double t_ref, int n, double scale)
+      : transit_(transit), t_ref_(t_ref), n_(n), scale_(scale) {
+    set_num_residuals(1);
+    mutable_parameter_block_sizes()->push_back(n);
+  }
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
+    double* gradient = jacobians && jacobians[0] ? jacobians[0] : nullptr;
+    const auto e = evaluate_cross_slit(parameters[0], n_, t_ref_, transit_.star, transit_.t_s, gradient);
+    residuals[0] = e.angle * scale_;
+    if (gradient)
+      for (int k = 0; k < n_; ++k) gradient[k] *= scale_;
+    return true;
+  }
+
+ private:
+  const Transit& transit_;
+  double t_ref_;
+  int n_;
+  double scale_;  // 1 / (rate sigma)
+};
+
+// Signed rate of the cross-slit angle at each transit for parameters p (rad/s).
+std::vector<double> cross_rates(std::span<const Transit> transits, const Eigen::VectorXd& p, double t_ref) {
+  std::vector<double> rates(transits.size());
+  for (std::size_t i = 0; i < transits.size(); ++i)
+    rates[i] = evaluate_cross_slit(p.data(), int(p.size()), t_ref, transits[i].star, transits[i].t_s,
+                                   nullptr)
+                   .rate;
+  return rates;
+}
+
+// Normal matrix, its cluster "meat" and the residual sum over the used transits, for the free
+// parameters, with residuals in sigmas.
+struct Normal {
+  Eigen::MatrixXd information, meat;
+  double chi2 = 0;
+  std::size_t n = 0, clusters = 0;
+};
+
+Normal accumulate(std::span<const Transit> transits,
+                  const std::vector<char>& used,
+                  const std::vector<double>& rates,
+                  const Eigen::VectorXd& p,
+                  double t_ref,
+                  const std::vector<int>& free) {
+  const int n = int(p.size());
+  const auto m = Eigen::Index(free.size());
+  Normal out;
+  out.information = Eigen::MatrixXd::Zero(m, m);
+  out.meat = Eigen::MatrixXd::Zero(m, m);
+  std::map<std::int64_t, Eigen::VectorXd> score;
+  std::vector<double> slopes(static_cast<std::size_t>(n));
+  Eigen::VectorXd j(m);
+  for (std::size_t i = 0; i < transits.size(); ++i) {
+    if (!used[i]) continue;
+    const auto e = evaluate_cross_slit(p.data(), n, t_ref, transits[i].star, transits[i].t_s, slopes.data());
+    const double scale = 1.0 / (rates[i] * transits[i].sigma_s);
+    const double r = e.angle * scale;
+    for (Eigen::Index k = 0; k < m; ++k) j[k] = slopes[std::size_t(free[std::size_t(k)])] * scale;
+    out.information.noalias() += j * j.transpose();
+    auto [it, inserted] = score.try_emplace(transits[i].star_id, Eigen::VectorXd::Zero(m));
+    it->second.noalias() += j * r;
+    out.chi2 += r * r;
+    ++out.n;
+  }
+  for (const auto& [id, u] : score) out.meat.noalias() += u * u.transpose();
+  out.clusters = score.size();
+  return out;
+}
+
+// Covariances of the free parameters, embedded in the full parameter size (zero elsewhere).
+void covariances(const Normal& normal,
+                 const std::vector<int>& free,
+                 int n,
+                 CovarianceModel model,
+                 Eigen::MatrixXd* reported,
+                 Eigen::MatrixXd* independent) {
+  const auto m = Eigen::Index(free.size());
+  const Eigen::MatrixXd bread = normal.information.ldlt().solve(Eigen::MatrixXd::Identity(m, m));
+  const double dof = std::max(1.0, double(normal.n) - double(m));
+  const Eigen::MatrixXd plain = bread * (normal.chi2 / dof);
+  // Sandwich with the small-sample factor of the cluster-robust estimator (CR1).
+  const double g = double(normal.clusters);
+  const double factor = g > 1 ? g / (g - 1) * (double(normal.n) - 1) / dof : 1.0;
+  const Eigen::MatrixXd sandwich = bread * normal.meat * bread * factor;
+  // Too few stars to estimate the between-star scatter: fall back to independent transits.
+  const bool clusters_usable = g >= 2.0 * double(m);
+  const Eigen::MatrixXd& chosen =
+      model == CovarianceModel::star_clusters && clusters_usable ? sandwich : plain;
+  *reported = Eigen::MatrixXd::Zero(n, n);
+  *independent = Eigen::MatrixXd::Zero(n, n);
+  for (Eigen::Index a = 0; a < m; ++a)
+    for (Eigen::Index b = 0; b < m; ++b) {
+      (*reported)(free[std::size_t(a)], free[std::size_t(b)]) = chosen(a, b);
+      (*independent)(free[std::size_t(a)], free[std::size_t(b)]) = plain(a, b);
+    }
+}
+
+}  // namespace
+
+FitResult fit_attitude(std::span<const Transit> transits, const FitOptions& options) {
+  FitResult result;
+  const auto clock = std::chrono::steady_clock::now();
+  result.start = bootstrap_attitude(transits, options);
+  result.seconds_bootstrap = seconds_since(clock);
+  result.residual_s.assign(transits.size(), std::numeric_limits<double>::quiet_NaN());
+  result.used.assign(transits.size(), 0);
+  if (!result.start.ok) {
+    result.why = result.start.why;
+    return result;
+  }
+  const auto fit_clock = std::chrono::steady_clock::now();
+  const double t_ref = result.start.t_ref;
+  result.t_ref = t_ref;
+  Eigen::VectorXd p = result.start.p;
+  const int n = int(p.size());
+  std::vector<int> fixed;
+  if (!options.fit_eta) fixed.push_back(index::eta);
+  if (!options.fit_tilt) fixed.push_back(index::tilt);
+  std::vector<int> free;
+  for (int k = 0; k < n; ++k)
+    if (std::find(fixed.begin(), fixed.end(), k) == fixed.end()) free.push_back(k);
+  result.free.assign(std::size_t(n), false);
+  for (const int k : free) result.free[std::size_t(k)] = true;
+
+  std::vector<char> used(transits.size(), 1);
+  std::vector<double> rates;
+  ceres::HuberLoss huber(options.huber_sigmas);
+  for (int pass = 0; pass < options.max_passes; ++pass) {
+    rates = cross_rates(transits, p, t_ref);
+    ceres::Problem::Options problem_options;
+    problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+    ceres::Problem problem(problem_options);
+    std::size_t blocks = 0;
+    for (std::size_t i = 0; i < transits.size(); ++i) {
+      if (!used[i] || !(std::abs(rates[i]) > 0)) continue;
+      // The first pass meets every misidentified pulse: a robust loss; later passes fit the
+      // transits that survived rejection by plain least squares, as the covariance assumes.
+      problem.AddResidualBlock(new TransitCost(transits[i], t_ref, n, 1.0 / (rates[i] * transits[i].sigma_s)),
+                               pass == 0 ? &huber : nullptr, p.data());
+      ++blocks;
+    }
+    if (blocks < std::size_t(n) + 10) {
+      result.why = fmt::format("{} transits left for {} parameters", blocks, n);
+      return result;
+    }
+    if (!fixed.empty()) problem.SetManifold(p.data(), new ceres::SubsetManifold(n, fixed));
+    ceres::Solver::Options solver;
+    solver.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
+    solver.max_num_iterations = options.max_iterations;
+    solver.function_tolerance = 1e-12;
+    solver.parameter_tolerance = 1e-12;
+    solver.gradient_tolerance = 1e-14;
+    solver.logging_type = ceres::SILENT;
+    solver.num_threads = options.threads;
+    ceres::Solver::Summary summary;
+    ceres::Solve(solver, &problem, &summary);
+    result.iterations += int(summary.iterations.size());
+    result.passes = pass + 1;
+    if (!summary.IsSolutionUsable() || !p.allFinite()) {
+      result.why = fmt::format("the attitude fit failed: {}", summary.message);
+      return result;
+    }
+    // Rejection: normalised residuals beyond reject_sigmas robust sigmas.
+    rates = cross_rates(transits, p, t_ref);
+    std::vector<double> normalised(transits.size()), magnitudes;
+    for (std::size_t i = 0; i < transits.size(); ++i) {
+      const auto e = evaluate_cross_slit(p.data(), n, t_ref, transits[i].star, transits[i].t_s, nullptr);
+      normalised[i] = e.angle / rates[i] / transits[i].sigma_s;
+      if (used[i]) magnitudes.push_back(std::abs(normalised[i]));
+    }
+    result.robust_scale = 1.4826 * median(magnitudes);
+    const double limit = options.reject_sigmas * std::max(result.robust_scale, 1e-12);
+    std::size_t changed = 0;
+    for (std::size_t i = 0; i < transits.size(); ++i) {
+      const char keep = std::abs(normalised[i]) < limit && std::abs(rates[i]) > 0 ? 1 : 0;
+      changed += keep != used[i];
+      used[i] = keep;
+    }
+    if (changed == 0 && pass > 0) break;
+  }
+  result.seconds_fit = seconds_since(fit_clock);
+
+  const auto covariance_clock = std::chrono::steady_clock::now();
+  rates = cross_rates(transits, p, t_ref);
+  const auto normal = accumulate(transits, used, rates, p, t_ref, free);
+  covariances(normal, free, n, options.covariance, &result.covariance, &result.covariance_independent);
+  result.seconds_covariance = seconds_since(covariance_clock);
+  for (std::size_t i = 0; i < transits.size(); ++i) {
+    const auto e = evaluate_cross_slit(p.data(), n, t_ref, transits[i].star, transits[i].t_s, nullptr);
+    // observed minus fitted: the model crosses at t - angle / rate.
+    result.residual_s[i] = e.angle / rates[i];
+  }
+  result.used = used;
+  result.n_used = normal.n;
+  result.n_rejected = transits.size() - normal.n;
+  result.n_stars = normal.clusters;
+  result.chi2_per_dof = normal.chi2 / std::max(1.0, double(normal.n) - double(free.size()));
+  result.p = p;
+  result.ok = true;
+  return result;
+}
+
+Estimate linear_estimate(const Eigen::VectorXd& p,
+                         const Eigen::MatrixXd& covariance,
+                         const Eigen::VectorXd& gradient) {
+  return {gradient.dot(p), std::sqrt(std::max(0.0, gradient.dot(covariance * gradient)))};
+}
+
+namespace gradient {
+namespace {
+Eigen::VectorXd unit(int n, int k, double value = 1.0) {
+  Eigen::VectorXd g = Eigen::VectorXd::Zero(n);
+  g[k] = value;
+  return g;
+}
+}  // namespace
+Eigen::VectorXd ra_c(int n, double t_ref, double t) {
+  auto g = unit(n, index::ra);
+  g[index::ra_rate] = t - t_ref;
+  return g;
+}
+Eigen::VectorXd de_c(int n, double t_ref, double t) {
+  auto g = unit(n, index::de);
+  g[index::de_rate] = t - t_ref;
+  return g;
+}
+Eigen::VectorXd rho(int n, double t_ref, double t) {
+  auto g = unit(n, index::rho);
+  g[index::rho_rate] = t - t_ref;
+  return g;
+}
+Eigen::VectorXd cra(int n, double t_ref, double t) {
+  auto g = unit(n, index::cra);
+  g[index::omega_c] = t - t_ref;
+  return g;
+}
+Eigen::VectorXd sra(int n, double t_ref, double t) {
+  auto g = unit(n, index::sra);
+  const double dt = t - t_ref;
+  for (int i = 0; index::spin + i < n; ++i) g[index::spin + i] = std::pow(dt, i + 1) / (i + 1);
+  return g;
+}
+Eigen::VectorXd cra_plus_sra(int n, double t_ref, double t) {
+  return cra(n, t_ref, t) + sra(n, t_ref, t);
+}
+Eigen::VectorXd omega_s(int n, double t_ref, double t) {
+  Eigen::VectorXd g = Eigen::VectorXd::Zero(n);
+  for (int i = 0; index::spin + i < n; ++i) g[index::spin + i] = std::pow(t - t_ref, i);
+  return g;
+}
+Eigen::VectorXd omega_c(int n) {
+  return unit(n, index::omega_c);
+}
+Eigen::VectorXd rho_rate(int n) {
+  return unit(n, index::rho_rate);
+}
+}  // namespace gradient
+
+std::vector<HistoryWindow> fit_history(std::span<const Transit> transits,
+                                       const FitResult& batch,
+                                       const FitOptions& options,
+                                       double window_s) {
+  std::vector<HistoryWindow> out;
+  if (!batch.ok || transits.empty() || !(window_s > 0)) return out;
+  const int n = int(batch.p.size());
+  const std::vector<int> free{index::ra, index::de,  index::rho, index::cra,
+                              index::omega_c, index::sra, index::spin};
+  std::vector<double> times;
+  for (std::size_t i = 0; i < transits.size(); ++i)
+    if (batch.used[i]) times.push_back(transits[i].t_s);
+  if (times.empty()) return out;
+  const double t_first = times.front(), t_last = times.back();
+  const auto count = std::max<std::size_t>(1, std::size_t(std::floor((t_last - t_first) / window_s)));
+  const double length = (t_last - t_first) / double(count);
+  for (std::size_t w = 0; w < count; ++w) {
+    HistoryWindow row;
+    row.t_begin_s = t_first + double(w) * length;
+    row.t_end_s = w + 1 == count ? t_last + 1e-9 : row.t_begin_s + length;
+    row.t_s = 0.5 * (row.t_begin_s + row.t_end_s);
+    std::vector<char> used(transits.size(), 0);
+    for (std::size_t i = 0; i < transits.size(); ++i)
+      used[i] = batch.used[i] && transits[i].t_s >= row.t_begin_s && transits[i].t_s < row.t_end_s;
+    Eigen::VectorXd p = rereference_matrix(n, batch.t_ref, row.t_s) * batch.p;
+    const auto rates = cross_rates(transits, p, row.t_s);
+    // Gauss-Newton from the batch solution: the window's model is nearly linear about it.
+    Normal normal;
+    for (int iteration = 0; iteration < 3; ++iteration) {
+      normal = accumulate(transits, used, rates, p, row.t_s, free);
+      if (normal.n < 3 * free.size()) break;
+      Eigen::VectorXd rhs = Eigen::VectorXd::Zero(Eigen::Index(free.size()));
+      std::vector<double> slopes(static_cast<std::size_t>(n));
+      for (std::size_t i = 0; i < transits.size(); ++i) {
+        if (!used[i]) continue;
+        const auto e = evaluate_cross_slit(p.data(), n, row.t_s, transits[i].star, transits[i].t_s, slopes.data());
+        const double scale = 1.0 / (rates[i] * transits[i].sigma_s);
+        for (std::size_t k = 0; k < free.size(); ++k)
+          rhs[Eigen::Index(k)] += slopes[std::size_t(free[k])] * scale * e.angle * scale;
+      }
+      const Eigen::VectorXd step = -normal.information.ldlt().solve(rhs);
+      if (!step.allFinite()) break;
+      for (std::size_t k = 0; k < free.size(); ++k) p[free[k]] += step[Eigen::Index(k)];
+    }
+    normal = accumulate(transits, used, rates, p, row.t_s, free);
+    if (normal.n < 3 * free.size()) continue;
+    Eigen::MatrixXd independent;
+    covariances(normal, free, n, options.covariance, &row.covariance, &independent);
+    row.p = p;
+    row.transits = normal.n;
+    out.push_back(std::move(row));
+  }
+  return out;
+}
+
+}  // namespace larmor::starsensor::attitude
