@@ -70,6 +70,7 @@ double wrap_180(double d) {
 void forward_flight(const larmor::physics::ConingAttitude& truth,
                     const larmor::StarCatalogue& catalogue,
                     const att::test_data::Noise& noise,
+                    att::CovarianceModel covariance,
                     double t_begin,
                     double t_end,
                     double bound_factor,
@@ -81,6 +82,7 @@ void forward_flight(const larmor::physics::ConingAttitude& truth,
   for (const auto& s : simulated) transits.push_back(s.transit);
   att::FitOptions options;
   options.sensor = sensor;
+  options.covariance = covariance;
   const auto clock = std::chrono::steady_clock::now();
   const auto fit = att::fit_attitude(transits, options);
   *seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - clock).count();
@@ -258,8 +260,8 @@ bool pipeline_flight(const std::string& larmor, const std::string& pipeline, con
 // --- Table -----------------------------------------------------------------------------------
 
 void print_table(const Results& results) {
-  fmt::print("\n{:<24} {:>6} {:>4} {:>10} {:>10} {:>10} {:>8} {:>10} {:>8} {:>7}\n", "quantity", "unit",
-             "N", "RMS pull", "spread", "mean sig", "spr/sig", "max|err|", "target", "max pul");
+  fmt::print("\n{:<24} {:>6} {:>4} {:>10} {:>10} {:>10} {:>8} {:>10} {:>8} {:>7} {:>10}\n", "quantity", "unit",
+             "N", "RMS pull", "spread", "mean sig", "spr/sig", "max|err|", "target", "max pul", "mean err");
   for (const auto& [name, c] : results) {
     double pull2 = 0, err2 = 0, sigma_sum = 0, worst = 0, worst_pull = 0, mean = 0;
     std::size_t with_sigma = 0;
@@ -279,9 +281,9 @@ void print_table(const Results& results) {
     const double spread = std::sqrt(err2 / n);  // RMS error (the truth is known: no mean removed)
     const double rms_pull = with_sigma ? std::sqrt(pull2 / double(with_sigma)) : NAN;
     const double mean_sigma = with_sigma ? sigma_sum / double(with_sigma) : NAN;
-    fmt::print("{:<24} {:>6} {:>4} {:>10.3f} {:>10.3g} {:>10.3g} {:>8.3f} {:>10.3g} {:>8.3g} {:>7.2f}\n", name,
-               c.unit, c.samples.size(), rms_pull, spread, mean_sigma, spread / mean_sigma, worst,
-               c.target, worst_pull);
+    fmt::print("{:<24} {:>6} {:>4} {:>10.3f} {:>10.3g} {:>10.3g} {:>8.3f} {:>10.3g} {:>8.3g} {:>7.2f} {:>10.3g}\n",
+               name, c.unit, c.samples.size(), rms_pull, spread, mean_sigma, spread / mean_sigma, worst,
+               c.target, worst_pull, mean);
   }
   fmt::print(
       "\nRMS pull = sqrt(mean((error/sigma)^2)); spread = RMS error; spr/sig = spread / mean sigma.\n"
@@ -294,7 +296,7 @@ void print_table(const Results& results) {
 int main(int argc, char** argv) {
   CLI::App app{"Are the star sensor's attitude sigmas honest? Reduces N simulated flights."};
   int flights = 20;
-  std::string mode = "forward", scenario = "1978", noise_kind = "list";
+  std::string mode = "forward", scenario = "1978", noise_kind = "list", covariance = "star_clusters";
   std::string larmor = "larmor", pipeline = "pipelines/poker-flat-1978.yaml", stage = "flight";
   std::string out = "runs/star-sigma-check", catalogue_path = larmor::debian_bsc5_path.string();
   std::vector<std::string> extra_sets;
@@ -307,6 +309,8 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"1978", "second"}));
   app.add_option("--noise", noise_kind, "forward mode: list (2e-5 s jitter) or raw (+ width / 2 SNR)")
       ->check(CLI::IsMember({"list", "raw"}));
+  app.add_option("--covariance", covariance, "forward mode: star_clusters or independent")
+      ->check(CLI::IsMember({"star_clusters", "independent"}));
   app.add_option("--star-offset", star_offset, "forward mode: sigma of a per-star shared offset (s)");
   app.add_option("--misidentified", misidentified, "forward mode: fraction of misidentified pulses");
   app.add_option("--t-begin", t_begin, "forward mode: window start (s)");
@@ -346,7 +350,10 @@ int main(int argc, char** argv) {
       fmt::print("flight {}: seed {}, launch +{:.1f} h (RA_C {:.2f} deg)\n", k, noise.seed, hours,
                  truth.coning_center_ra_ref / deg);
       double seconds = 0;
-      forward_flight(truth, *catalogue, noise, t_begin, t_end, bound_factor, results, &seconds);
+      forward_flight(truth, *catalogue, noise,
+                     covariance == "independent" ? att::CovarianceModel::independent
+                                                 : att::CovarianceModel::star_clusters,
+                     t_begin, t_end, bound_factor, results, &seconds);
       total += seconds;
     }
     fmt::print("\nmean fit time {:.3f} s per flight\n", total / flights);

@@ -40,7 +40,7 @@ class Attitude final : public Stage {
   Output<StarAttitudeParameters> parameters{
       this, "parameters", "the batch fit, one row (none when undetermined), each with sigma_"};
   Output<StarAttitudeHistory> history{this, "history",
-                                      "windowed fits of about one coning period, with sigma_"};
+                                      "windowed fits of about one coning period (omega_c from the batch fit), with sigma_"};
   Output<StarTransits> transits{this, "transits",
                                 "every pulse: t_s, t_rx_s, bsn, V_mag, blend, residual_s, used"};
   Output<Quantities> quantities{this, "quantities",
@@ -117,6 +117,22 @@ namespace {
 
 constexpr double degree = std::numbers::pi / 180.0;
 
+// A table of the schema's required columns and no row (an undetermined attitude).
+template <class T>
+std::shared_ptr<T> empty_table(Output<T>& output) {
+  auto table = output.make();
+  for (const auto& column : table->schema().columns) {
+    if (!column.required) continue;
+    if (column.type == ColumnType::integer)
+      table->add_column(column.name, column.unit, std::vector<std::int64_t>{});
+    else if (column.type == ColumnType::text)
+      table->add_column(column.name, column.unit, std::vector<std::string>{});
+    else
+      table->add_column(column.name, column.unit, std::vector<double>{});
+  }
+  return table;
+}
+
 double wrap_360(double deg) {
   const double w = std::fmod(deg, 360.0);
   return w < 0 ? w + 360.0 : w;
@@ -162,11 +178,11 @@ void Attitude::put_undetermined(StageContext& context,
                                 const std::string& why,
                                 std::shared_ptr<StarTransits> rows) {
   context.info("{}: {}", status, why);
-  auto table = parameters.make();
+  auto table = empty_table(parameters);
   table->metadata["status"] = std::string(status);
   table->metadata["why"] = why;
   parameters.put(std::move(table));
-  auto hist = history.make();
+  auto hist = empty_table(history);
   hist->metadata["status"] = std::string(status);
   history.put(std::move(hist));
   rows->metadata["status"] = std::string(status);
@@ -395,8 +411,8 @@ void Attitude::run(StageContext& context) {
   if (!std::isfinite(window)) window = 10.0;
   if (history_window.get()) window = *history_window.get();
   const auto windows = attitude::fit_history(fit_transits, fit, options, window);
-  std::vector<double> ht, hra, hde, hrho, hcra, hsra, hsum, hws, hwc;
-  std::vector<double> sra_, sde_, srho_, scra_, ssra_, ssum_, sws_, swc_;
+  std::vector<double> ht, hra, hde, hrho, hcra, hsra, hsum, hws;
+  std::vector<double> sra_, sde_, srho_, scra_, ssra_, ssum_, sws_;
   std::vector<std::int64_t> hn;
   for (const auto& w : windows) {
     const auto sdw = [&](const Eigen::VectorXd& g) {
@@ -410,7 +426,6 @@ void Attitude::run(StageContext& context) {
     hsra.push_back(wrap_360(w.p[ix::sra] / degree));
     hsum.push_back(wrap_360((w.p[ix::cra] + w.p[ix::sra]) / degree));
     hws.push_back(w.p[ix::spin] / degree);
-    hwc.push_back(w.p[ix::omega_c] / degree);
     sra_.push_back(sdw(attitude::gradient::ra_c(n, w.t_s, w.t_s)));
     sde_.push_back(sdw(attitude::gradient::de_c(n, w.t_s, w.t_s)));
     srho_.push_back(sdw(attitude::gradient::rho(n, w.t_s, w.t_s)));
@@ -418,7 +433,6 @@ void Attitude::run(StageContext& context) {
     ssra_.push_back(sdw(attitude::gradient::sra(n, w.t_s, w.t_s)));
     ssum_.push_back(sdw(attitude::gradient::cra_plus_sra(n, w.t_s, w.t_s)));
     sws_.push_back(sdw(attitude::gradient::omega_s(n, w.t_s, w.t_s)));
-    swc_.push_back(sdw(attitude::gradient::omega_c(n)));
     hn.push_back(std::int64_t(w.transits));
   }
   auto hist = history.make();
@@ -437,7 +451,6 @@ void Attitude::run(StageContext& context) {
   put_h(H::SRA_deg, std::move(hsra), std::move(ssra_));
   put_h(H::CRA_plus_SRA_deg, std::move(hsum), std::move(ssum_));
   put_h(H::omega_s_deg_per_s, std::move(hws), std::move(sws_));
-  put_h(H::omega_c_deg_per_s, std::move(hwc), std::move(swc_));
   hist->set(H::transits, std::move(hn));
   history.put(std::move(hist));
   context.info("history: {} windows of {:.2f} s", windows.size(), window);

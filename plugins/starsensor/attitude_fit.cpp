@@ -100,51 +100,44 @@ SpinFit fit_fixed_axis(std::span<const Transit> window,
   const auto n = window.size();
   if (n < 8) return fit;
   std::vector<char> keep(n, 1);
-  Eigen::Vector4d x(0, 0, phase, rate);
-  Eigen::Matrix3d frame = frame_about(axis);
-  const auto residual = [&](const Eigen::Vector4d& v, std::size_t i) {
-    const Eigen::Vector3d z = (frame.col(2) + v[0] * frame.col(0) + v[1] * frame.col(1)).normalized();
-    const Eigen::Vector3d e1 = (frame.col(0) - frame.col(0).dot(z) * z).normalized();
-    const Eigen::Vector3d e2 = z.cross(e1);
-    const Eigen::Vector3d& s = window[i].star;
-    const double az = std::atan2(s.dot(e2), s.dot(e1));
-    return wrap_pi(az - 0.5 * pi - v[2] - v[3] * (window[i].t_s - t_mid));
+  Eigen::Matrix3d frame = frame_about(axis);  // columns e1, e2, axis
+  // A small rotation w = (w1, w2) of the frame moves a star's frame components by -w x s, so
+  // its azimuth by w3_component (x w1 + y w2) / (x^2 + y^2): Gauss-Newton on (w1, w2, phase,
+  // rate), rotating the frame after each step.
+  std::vector<double> r(n);
+  const auto residuals = [&]() {
+    for (std::size_t i = 0; i < n; ++i) {
+      const Eigen::Vector3d s = frame.transpose() * window[i].star;
+      r[i] = wrap_pi(std::atan2(s.y(), s.x()) - 0.5 * pi - phase - rate * (window[i].t_s - t_mid));
+    }
   };
   for (int pass = 0; pass < 3; ++pass) {
-    for (int iteration = 0; iteration < 8; ++iteration) {
+    for (int iteration = 0; iteration < 10; ++iteration) {
       Eigen::Matrix4d normal = Eigen::Matrix4d::Zero();
       Eigen::Vector4d rhs = Eigen::Vector4d::Zero();
-      constexpr double h = 1e-6;
       for (std::size_t i = 0; i < n; ++i) {
         if (!keep[i]) continue;
-        const double r = residual(x, i);
-        Eigen::Vector4d j;
-        for (int k = 0; k < 2; ++k) {
-          Eigen::Vector4d xp = x, xm = x;
-          xp[k] += h;
-          xm[k] -= h;
-          j[k] = wrap_pi(residual(xp, i) - residual(xm, i)) / (2 * h);
-        }
-        j[2] = -1;
-        j[3] = -(window[i].t_s - t_mid);
+        const Eigen::Vector3d s = frame.transpose() * window[i].star;
+        const double rr = s.x() * s.x() + s.y() * s.y();
+        const double res =
+            wrap_pi(std::atan2(s.y(), s.x()) - 0.5 * pi - phase - rate * (window[i].t_s - t_mid));
+        const Eigen::Vector4d j(s.z() * s.x() / rr, s.z() * s.y() / rr, -1.0,
+                                -(window[i].t_s - t_mid));
         normal += j * j.transpose();
-        rhs += j * r;
+        rhs += j * res;
       }
       const Eigen::Vector4d step = -normal.ldlt().solve(rhs);
       if (!step.allFinite()) return fit;
-      x += step;
-      if (step.head<2>().norm() < 1e-9 && std::abs(step[2]) < 1e-9) break;
+      const Eigen::Vector3d w = frame.col(0) * step[0] + frame.col(1) * step[1];
+      if (w.norm() > 0) frame = Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix() * frame;
+      phase += step[2];
+      rate += step[3];
+      if (std::abs(step[0]) + std::abs(step[1]) + std::abs(step[2]) < 1e-10) break;
     }
-    // Re-centre the frame on the new axis so the small-angle parameters stay small.
-    const Eigen::Vector3d z = (frame.col(2) + x[0] * frame.col(0) + x[1] * frame.col(1)).normalized();
-    const Eigen::Vector3d e1 = (frame.col(0) - frame.col(0).dot(z) * z).normalized();
-    frame.col(0) = e1;
-    frame.col(1) = z.cross(e1);
-    frame.col(2) = z;
-    x[0] = x[1] = 0;
     // Reject beyond 5 robust sigmas (at least 0.2 deg: the axis moves within a spin).
+    residuals();
     std::vector<double> magnitudes;
-    for (std::size_t i = 0; i < n; ++i) magnitudes.push_back(std::abs(residual(x, i)));
+    for (std::size_t i = 0; i < n; ++i) magnitudes.push_back(std::abs(r[i]));
     const double scale = std::max(1.4826 * median(magnitudes), 0.04 * degree);
     std::size_t changed = 0;
     for (std::size_t i = 0; i < n; ++i) {
@@ -152,20 +145,19 @@ SpinFit fit_fixed_axis(std::span<const Transit> window,
       changed += k != keep[i];
       keep[i] = k;
     }
-    if (changed == 0 && pass > 0) break;
+    if (changed == 0) break;
   }
   double sum = 0;
   for (std::size_t i = 0; i < n; ++i)
     if (keep[i]) {
-      const double r = residual(x, i);
-      sum += r * r;
+      sum += r[i] * r[i];
       ++fit.used;
     }
   if (fit.used < 6) return fit;
   fit.ok = true;
   fit.axis = frame.col(2);
-  fit.phase = wrap_pi(x[2]);
-  fit.rate = x[3];
+  fit.phase = wrap_pi(phase);
+  fit.rate = rate;
   fit.t_mid = t_mid;
   fit.rms = std::sqrt(sum / double(fit.used));
   return fit;
@@ -345,7 +337,8 @@ Bootstrap bootstrap_attitude(std::span<const Transit> transits, const FitOptions
 namespace {
 
 // One transit's residual in sigmas: the cross-slit angle over its rate (held at the value of
-// the pass's start, so residual and Jacobian agree) over the timing sigma.
+// the pass's start, so residual and Jacobian agree) over the timing sigma. One residual per
+// block, so that the robust loss acts on each transit.
 class TransitCost final : public ceres::CostFunction {
  public:
   TransitCost(const Transit& transit, double t_ref, int n, double scale)
@@ -367,6 +360,40 @@ class TransitCost final : public ceres::CostFunction {
   double t_ref_;
   int n_;
   double scale_;  // 1 / (rate sigma)
+};
+
+// The same residuals for a group of transits in one block: after rejection no robust loss is
+// needed, and a few thousand blocks cost Ceres far less than 300,000.
+class TransitGroupCost final : public ceres::CostFunction {
+ public:
+  TransitGroupCost(std::span<const Transit> transits,
+                   std::vector<std::size_t> members,
+                   std::vector<double> scales,
+                   double t_ref,
+                   int n)
+      : transits_(transits), members_(std::move(members)), scales_(std::move(scales)), t_ref_(t_ref), n_(n) {
+    set_num_residuals(int(members_.size()));
+    mutable_parameter_block_sizes()->push_back(n);
+  }
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
+    double* jacobian = jacobians && jacobians[0] ? jacobians[0] : nullptr;
+    for (std::size_t k = 0; k < members_.size(); ++k) {
+      const auto& tr = transits_[members_[k]];
+      double* row = jacobian ? jacobian + k * std::size_t(n_) : nullptr;  // row-major
+      const auto e = evaluate_cross_slit(parameters[0], n_, t_ref_, tr.star, tr.t_s, row);
+      residuals[k] = e.angle * scales_[k];
+      if (row)
+        for (int c = 0; c < n_; ++c) row[c] *= scales_[k];
+    }
+    return true;
+  }
+
+ private:
+  std::span<const Transit> transits_;
+  std::vector<std::size_t> members_;
+  std::vector<double> scales_;
+  double t_ref_;
+  int n_;
 };
 
 // Signed rate of the cross-slit angle at each transit for parameters p (rad/s).
@@ -448,6 +475,58 @@ void covariances(const Normal& normal,
 
 }  // namespace
 
+namespace {
+
+ceres::Solver::Options solver_options(const FitOptions& options) {
+  ceres::Solver::Options solver;
+  solver.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
+  solver.max_num_iterations = options.max_iterations;
+  // A relative cost change of 1e-8 is a chi^2 change of about 0.003 over 300,000 transits:
+  // far below what moves a parameter by a tenth of its sigma.
+  solver.function_tolerance = 1e-8;
+  solver.parameter_tolerance = 1e-10;
+  solver.gradient_tolerance = 1e-14;
+  solver.logging_type = ceres::SILENT;
+  solver.num_threads = options.threads;
+  return solver;
+}
+
+// Normalised residuals (in sigmas) of every transit, with the rates they use.
+std::vector<double> normalised_residuals(std::span<const Transit> transits,
+                                         const Eigen::VectorXd& p,
+                                         double t_ref,
+                                         const std::vector<double>& rates) {
+  std::vector<double> out(transits.size());
+  for (std::size_t i = 0; i < transits.size(); ++i) {
+    const auto e = evaluate_cross_slit(p.data(), int(p.size()), t_ref, transits[i].star, transits[i].t_s, nullptr);
+    out[i] = e.angle / rates[i] / transits[i].sigma_s;
+  }
+  return out;
+}
+
+// Keeps the transits within `limit` sigmas; returns how many changed.
+std::size_t select(const std::vector<double>& normalised,
+                   const std::vector<double>& rates,
+                   double limit,
+                   std::vector<char>& used) {
+  std::size_t changed = 0;
+  for (std::size_t i = 0; i < normalised.size(); ++i) {
+    const char keep = std::abs(normalised[i]) < limit && std::abs(rates[i]) > 0 ? 1 : 0;
+    changed += keep != used[i];
+    used[i] = keep;
+  }
+  return changed;
+}
+
+double robust_scale_of(const std::vector<double>& normalised, const std::vector<char>& used) {
+  std::vector<double> magnitudes;
+  for (std::size_t i = 0; i < normalised.size(); ++i)
+    if (used[i]) magnitudes.push_back(std::abs(normalised[i]));
+  return 1.4826 * median(std::move(magnitudes));
+}
+
+}  // namespace
+
 FitResult fit_attitude(std::span<const Transit> transits, const FitOptions& options) {
   FitResult result;
   const auto clock = std::chrono::steady_clock::now();
@@ -472,22 +551,32 @@ FitResult fit_attitude(std::span<const Transit> transits, const FitOptions& opti
     if (std::find(fixed.begin(), fixed.end(), k) == fixed.end()) free.push_back(k);
   result.free.assign(std::size_t(n), false);
   for (const int k : free) result.free[std::size_t(k)] = true;
+  const auto solver = solver_options(options);
 
+  // 1. Gross outliers under the coarse attitude (misidentified pulses are off by degrees,
+  //    thousands of sigmas) leave before any fit.
   std::vector<char> used(transits.size(), 1);
-  std::vector<double> rates;
-  ceres::HuberLoss huber(options.huber_sigmas);
-  for (int pass = 0; pass < options.max_passes; ++pass) {
-    rates = cross_rates(transits, p, t_ref);
+  std::vector<double> rates = cross_rates(transits, p, t_ref);
+  {
+    const auto r = normalised_residuals(transits, p, t_ref, rates);
+    select(r, rates, 20 * std::max(robust_scale_of(r, used), 1.0), used);
+  }
+
+  // 2. A robust fit (Huber loss, one block per transit) on an even subsample of at most
+  //    40,000 transits brings the coarse attitude to the optimum's neighbourhood cheaply.
+  const std::size_t kept = std::size_t(std::count(used.begin(), used.end(), 1));
+  const std::size_t stride = std::max<std::size_t>(1, (kept + 39999) / 40000);
+  {
+    ceres::HuberLoss huber(options.huber_sigmas);
     ceres::Problem::Options problem_options;
     problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
     ceres::Problem problem(problem_options);
-    std::size_t blocks = 0;
+    std::size_t blocks = 0, seen = 0;
     for (std::size_t i = 0; i < transits.size(); ++i) {
-      if (!used[i] || !(std::abs(rates[i]) > 0)) continue;
-      // The first pass meets every misidentified pulse: a robust loss; later passes fit the
-      // transits that survived rejection by plain least squares, as the covariance assumes.
-      problem.AddResidualBlock(new TransitCost(transits[i], t_ref, n, 1.0 / (rates[i] * transits[i].sigma_s)),
-                               pass == 0 ? &huber : nullptr, p.data());
+      if (!used[i] || seen++ % stride != 0) continue;
+      problem.AddResidualBlock(
+          new TransitCost(transits[i], t_ref, n, 1.0 / (rates[i] * transits[i].sigma_s)), &huber,
+          p.data());
       ++blocks;
     }
     if (blocks < std::size_t(n) + 10) {
@@ -495,39 +584,65 @@ FitResult fit_attitude(std::span<const Transit> transits, const FitOptions& opti
       return result;
     }
     if (!fixed.empty()) problem.SetManifold(p.data(), new ceres::SubsetManifold(n, fixed));
-    ceres::Solver::Options solver;
-    solver.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
-    solver.max_num_iterations = options.max_iterations;
-    solver.function_tolerance = 1e-12;
-    solver.parameter_tolerance = 1e-12;
-    solver.gradient_tolerance = 1e-14;
-    solver.logging_type = ceres::SILENT;
-    solver.num_threads = options.threads;
+    auto coarse = solver;
+    coarse.initial_trust_region_radius = 1e8;
     ceres::Solver::Summary summary;
-    ceres::Solve(solver, &problem, &summary);
+    ceres::Solve(coarse, &problem, &summary);
+    result.iterations += int(summary.iterations.size());
+    if (!summary.IsSolutionUsable() || !p.allFinite()) {
+      result.why = fmt::format("the attitude fit failed: {}", summary.message);
+      return result;
+    }
+  }
+
+  // 3. Reject beyond reject_sigmas robust sigmas, fit every remaining transit by plain least
+  //    squares (the covariance's assumption), and repeat until the selection settles.
+  for (int pass = 0; pass < options.max_passes; ++pass) {
+    rates = cross_rates(transits, p, t_ref);
+    const auto r = normalised_residuals(transits, p, t_ref, rates);
+    std::fill(used.begin(), used.end(), 1);
+    std::vector<char> all(transits.size(), 1);
+    result.robust_scale = robust_scale_of(r, all);
+    const std::size_t changed =
+        select(r, rates, options.reject_sigmas * std::max(result.robust_scale, 1e-12), used);
+    if (pass > 0 && changed == 0) break;
+    ceres::Problem problem;
+    constexpr std::size_t group = 256;
+    std::vector<std::size_t> members;
+    std::vector<double> scales;
+    std::size_t total = 0;
+    const auto flush = [&] {
+      if (members.empty()) return;
+      problem.AddResidualBlock(new TransitGroupCost(transits, std::move(members), std::move(scales), t_ref, n),
+                               nullptr, p.data());
+      members.clear();
+      scales.clear();
+    };
+    for (std::size_t i = 0; i < transits.size(); ++i) {
+      if (!used[i]) continue;
+      members.push_back(i);
+      scales.push_back(1.0 / (rates[i] * transits[i].sigma_s));
+      ++total;
+      if (members.size() == group) flush();
+    }
+    flush();
+    if (total < std::size_t(n) + 10) {
+      result.why = fmt::format("{} transits left for {} parameters", total, n);
+      return result;
+    }
+    if (!fixed.empty()) problem.SetManifold(p.data(), new ceres::SubsetManifold(n, fixed));
+    // Near the optimum the model is almost linear: start as Gauss-Newton (the default LM
+    // damping crawls along the weak CRA - SRA direction for several iterations).
+    auto near = solver;
+    near.initial_trust_region_radius = 1e14;
+    ceres::Solver::Summary summary;
+    ceres::Solve(near, &problem, &summary);
     result.iterations += int(summary.iterations.size());
     result.passes = pass + 1;
     if (!summary.IsSolutionUsable() || !p.allFinite()) {
       result.why = fmt::format("the attitude fit failed: {}", summary.message);
       return result;
     }
-    // Rejection: normalised residuals beyond reject_sigmas robust sigmas.
-    rates = cross_rates(transits, p, t_ref);
-    std::vector<double> normalised(transits.size()), magnitudes;
-    for (std::size_t i = 0; i < transits.size(); ++i) {
-      const auto e = evaluate_cross_slit(p.data(), n, t_ref, transits[i].star, transits[i].t_s, nullptr);
-      normalised[i] = e.angle / rates[i] / transits[i].sigma_s;
-      if (used[i]) magnitudes.push_back(std::abs(normalised[i]));
-    }
-    result.robust_scale = 1.4826 * median(magnitudes);
-    const double limit = options.reject_sigmas * std::max(result.robust_scale, 1e-12);
-    std::size_t changed = 0;
-    for (std::size_t i = 0; i < transits.size(); ++i) {
-      const char keep = std::abs(normalised[i]) < limit && std::abs(rates[i]) > 0 ? 1 : 0;
-      changed += keep != used[i];
-      used[i] = keep;
-    }
-    if (changed == 0 && pass > 0) break;
   }
   result.seconds_fit = seconds_since(fit_clock);
 
@@ -614,8 +729,10 @@ std::vector<HistoryWindow> fit_history(std::span<const Transit> transits,
   std::vector<HistoryWindow> out;
   if (!batch.ok || transits.empty() || !(window_s > 0)) return out;
   const int n = int(batch.p.size());
-  const std::vector<int> free{index::ra, index::de,  index::rho, index::cra,
-                              index::omega_c, index::sra, index::spin};
+  // omega_c stays at the batch value: within one coning period it trades against omega_s
+  // (their sum is what a window fixes when rho is small), and it is constant for a
+  // torque-free body.
+  const std::vector<int> free{index::ra, index::de, index::rho, index::cra, index::sra, index::spin};
   std::vector<double> times;
   for (std::size_t i = 0; i < transits.size(); ++i)
     if (batch.used[i]) times.push_back(transits[i].t_s);

@@ -101,7 +101,7 @@ Eigen::VectorXd rho_rate(int n);
 }  // namespace gradient
 
 // One window of the history: parameters referred to the window's middle with their
-// covariance (C, rho, CRA, omega_c, SRA and omega_s free; the rest from the batch fit).
+// covariance (C, rho, CRA, SRA and omega_s free; omega_c and the rates from the batch fit).
 struct HistoryWindow {
   double t_s = 0, t_begin_s = 0, t_end_s = 0;
   Eigen::VectorXd p;
