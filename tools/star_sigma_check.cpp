@@ -15,11 +15,13 @@
 // The pipeline mode runs `larmor run PIPELINE --set STAGE.seed=S --set STAGE.launch_utc=T
 // --out DIR/flight-K` per flight and reads the rows of source starsensor.attitude from the
 // run folder's *.quantities.csv files, with the truth from the row's truth cell or from a
-// row of source truth of the same quantity and time.
+// row of source truth of the same quantity and time. STAR_SIGMA_DEBUG=1 prints each forward
+// flight's fitted, true and bootstrap parameter vectors.
+
+#include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include <CLI/CLI.hpp>
-#include <fmt/format.h>
-
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
@@ -53,8 +55,12 @@ struct Column {
 };
 using Results = std::map<std::string, Column>;
 
-void add(Results& results, const std::string& name, const std::string& unit, double target,
-         double error, double sigma) {
+void add(Results& results,
+         const std::string& name,
+         const std::string& unit,
+         double target,
+         double error,
+         double sigma) {
   auto& c = results[name];
   c.unit = unit;
   c.target = target;
@@ -77,7 +83,8 @@ void forward_flight(const larmor::physics::ConingAttitude& truth,
                     Results& results,
                     double* seconds) {
   const auto sensor = larmor::physics::slit_sensor_1978();
-  const auto simulated = att::test_data::simulate(truth, sensor, catalogue, 5.0, t_begin, t_end, noise);
+  const auto simulated =
+      att::test_data::simulate(truth, sensor, catalogue, 5.0, t_begin, t_end, noise);
   std::vector<att::Transit> transits;
   for (const auto& s : simulated) transits.push_back(s.transit);
   att::FitOptions options;
@@ -96,6 +103,16 @@ void forward_flight(const larmor::physics::ConingAttitude& truth,
   const Eigen::VectorXd p = M * fit.p;
   const Eigen::MatrixXd C = M * fit.covariance * M.transpose();
   const Eigen::VectorXd q = att::to_parameters(truth, sensor, options.spin_degree);
+  if (std::getenv("STAR_SIGMA_DEBUG")) {
+    fmt::print("  fit   (deg): {}\n",
+               fmt::join(std::vector<double>(p.data(), p.data() + p.size()), " "));
+    fmt::print("  truth (deg): {}\n",
+               fmt::join(std::vector<double>(q.data(), q.data() + q.size()), " "));
+    fmt::print(
+        "  start (deg): {}\n",
+        fmt::join(std::vector<double>(fit.start.p.data(), fit.start.p.data() + fit.start.p.size()),
+                  " "));
+  }
   // The truth at t_ref = 200 (the scenario attitudes are referred to 200 s).
   const auto e = [&](const Eigen::VectorXd& g) { return att::linear_estimate(p, C, g); };
   const auto truth_of = [&](const Eigen::VectorXd& g) { return g.dot(q); };
@@ -134,7 +151,8 @@ void forward_flight(const larmor::physics::ConingAttitude& truth,
     add(results, "C_great_circle(200)", "deg", f * 0.005, distance, sigma / std::sqrt(2.0));
   }
   const auto wc = e(att::gradient::omega_c(n));
-  add(results, "omega_c", "deg/s", f * 0.0005, (wc.value - truth.coning_rate) / deg, wc.sigma / deg);
+  add(results, "omega_c", "deg/s", f * 0.0005, (wc.value - truth.coning_rate) / deg,
+      wc.sigma / deg);
   const auto rho0 = e(att::gradient::rho(n, t_ref, 0.0));
   add(results, "rho_0", "deg", f * 0.002,
       (rho0.value - (truth.coning_angle_ref - truth.coning_angle_rate * truth.t_ref_s)) / deg,
@@ -150,12 +168,14 @@ void forward_flight(const larmor::physics::ConingAttitude& truth,
     worst_ws_pull = std::max(worst_ws_pull, err / (ws.sigma / deg));
     const auto ra = e(att::gradient::ra_c(n, t_ref, t));
     const auto de = e(att::gradient::de_c(n, t_ref, t));
-    worst_c = std::max(worst_c, larmor::physics::angle_between(larmor::geo::unit_vector({ra.value, de.value}),
-                                                                truth.coning_center(t)) /
-                                    deg);
+    worst_c = std::max(
+        worst_c, larmor::physics::angle_between(larmor::geo::unit_vector({ra.value, de.value}),
+                                                truth.coning_center(t)) /
+                     deg);
   }
   add(results, "max_t|omega_s err|", "deg/s", f * 0.001, worst_ws, worst_ws / worst_ws_pull);
-  add(results, "max_t C(t) distance", "deg", f * 0.01, worst_c, std::numeric_limits<double>::quiet_NaN());
+  add(results, "max_t C(t) distance", "deg", f * 0.01, worst_c,
+      std::numeric_limits<double>::quiet_NaN());
   fmt::print(
       "  {} transits of {} stars, {} rejected, chi2/dof {:.3f}; {:.2f} s (bootstrap {:.2f}, "
       "fit {:.2f} in {} iterations / {} passes, covariance {:.2f})\n",
@@ -170,11 +190,13 @@ std::vector<std::string> split_csv_line(const std::string& line) {
   std::string cell;
   bool quoted = false;
   for (const char ch : line) {
-    if (ch == '"') quoted = !quoted;
+    if (ch == '"')
+      quoted = !quoted;
     else if (ch == ',' && !quoted) {
       out.push_back(cell);
       cell.clear();
-    } else cell += ch;
+    } else
+      cell += ch;
   }
   out.push_back(cell);
   return out;
@@ -190,7 +212,9 @@ std::vector<QuantityCsvRow> read_quantities(const fs::path& file) {
   std::string line;
   std::vector<std::string> header;
   std::vector<QuantityCsvRow> rows;
-  const auto number = [](const std::string& s) { return s.empty() ? NAN : std::strtod(s.c_str(), nullptr); };
+  const auto number = [](const std::string& s) {
+    return s.empty() ? NAN : std::strtod(s.c_str(), nullptr);
+  };
   while (std::getline(in, line)) {
     if (line.empty() || line[0] == '#') continue;
     const auto cells = split_csv_line(line);
@@ -215,16 +239,23 @@ std::vector<QuantityCsvRow> read_quantities(const fs::path& file) {
 
 const std::map<std::string, double>& pipeline_targets() {
   static const std::map<std::string, double> t{
-      {"RA_C", 0.01}, {"DE_C", 0.01},         {"CRA", 0.05},     {"SRA", 0.05},
+      {"RA_C", 0.01},          {"DE_C", 0.01},     {"CRA", 0.05},       {"SRA", 0.05},
       {"CRA_plus_SRA", 0.002}, {"omega_s", 0.001}, {"omega_c", 0.0005}, {"rho_0", 0.002}};
   return t;
 }
 
-bool pipeline_flight(const std::string& larmor, const std::string& pipeline, const std::string& stage,
-                     std::uint64_t seed, const std::string& launch, const fs::path& folder,
-                     const std::vector<std::string>& extra_sets, double bound_factor, Results& results) {
-  std::string command = fmt::format("'{}' run '{}' --out '{}' --set {}.seed={} --set '{}.launch_utc={}'",
-                                    larmor, pipeline, folder.string(), stage, seed, stage, launch);
+bool pipeline_flight(const std::string& larmor,
+                     const std::string& pipeline,
+                     const std::string& stage,
+                     std::uint64_t seed,
+                     const std::string& launch,
+                     const fs::path& folder,
+                     const std::vector<std::string>& extra_sets,
+                     double bound_factor,
+                     Results& results) {
+  std::string command =
+      fmt::format("'{}' run '{}' --out '{}' --set {}.seed={} --set '{}.launch_utc={}'", larmor,
+                  pipeline, folder.string(), stage, seed, stage, launch);
   for (const auto& s : extra_sets) command += fmt::format(" --set '{}'", s);
   command += " > '" + (folder.string() + ".log") + "' 2>&1";
   fmt::print("  {}\n", command);
@@ -250,9 +281,10 @@ bool pipeline_flight(const std::string& larmor, const std::string& pipeline, con
     double error = r.value - truth;
     if (r.unit == "deg" && r.quantity != "DE_C" && r.quantity != "rho_0") error = wrap_180(error);
     const auto target = pipeline_targets().find(r.quantity);
-    const std::string name = std::isnan(r.t_s) ? r.quantity : fmt::format("{}({:.0f})", r.quantity, r.t_s);
-    add(results, name, r.unit, target == pipeline_targets().end() ? 0 : bound_factor * target->second,
-        error, r.sigma);
+    const std::string name =
+        std::isnan(r.t_s) ? r.quantity : fmt::format("{}({:.0f})", r.quantity, r.t_s);
+    add(results, name, r.unit,
+        target == pipeline_targets().end() ? 0 : bound_factor * target->second, error, r.sigma);
   }
   return true;
 }
@@ -260,8 +292,9 @@ bool pipeline_flight(const std::string& larmor, const std::string& pipeline, con
 // --- Table -----------------------------------------------------------------------------------
 
 void print_table(const Results& results) {
-  fmt::print("\n{:<24} {:>6} {:>4} {:>10} {:>10} {:>10} {:>8} {:>10} {:>8} {:>7} {:>10}\n", "quantity", "unit",
-             "N", "RMS pull", "spread", "mean sig", "spr/sig", "max|err|", "target", "max pul", "mean err");
+  fmt::print("\n{:<24} {:>6} {:>4} {:>10} {:>10} {:>10} {:>8} {:>10} {:>8} {:>7} {:>10}\n",
+             "quantity", "unit", "N", "RMS pull", "spread", "mean sig", "spr/sig", "max|err|",
+             "target", "max pul", "mean err");
   for (const auto& [name, c] : results) {
     double pull2 = 0, err2 = 0, sigma_sum = 0, worst = 0, worst_pull = 0, mean = 0;
     std::size_t with_sigma = 0;
@@ -281,14 +314,18 @@ void print_table(const Results& results) {
     const double spread = std::sqrt(err2 / n);  // RMS error (the truth is known: no mean removed)
     const double rms_pull = with_sigma ? std::sqrt(pull2 / double(with_sigma)) : NAN;
     const double mean_sigma = with_sigma ? sigma_sum / double(with_sigma) : NAN;
-    fmt::print("{:<24} {:>6} {:>4} {:>10.3f} {:>10.3g} {:>10.3g} {:>8.3f} {:>10.3g} {:>8.3g} {:>7.2f} {:>10.3g}\n",
-               name, c.unit, c.samples.size(), rms_pull, spread, mean_sigma, spread / mean_sigma, worst,
-               c.target, worst_pull, mean);
+    fmt::print(
+        "{:<24} {:>6} {:>4} {:>10.3f} {:>10.3g} {:>10.3g} {:>8.3f} {:>10.3g} {:>8.3g} {:>7.2f} "
+        "{:>10.3g}\n",
+        name, c.unit, c.samples.size(), rms_pull, spread, mean_sigma, spread / mean_sigma, worst,
+        c.target, worst_pull, mean);
   }
   fmt::print(
-      "\nRMS pull = sqrt(mean((error/sigma)^2)); spread = RMS error; spr/sig = spread / mean sigma.\n"
+      "\nRMS pull = sqrt(mean((error/sigma)^2)); spread = RMS error; spr/sig = spread / mean "
+      "sigma.\n"
       "C_great_circle is a distance (>= 0): its sigma is the per-axis sigma, so its RMS pull is\n"
-      "sqrt(2) for honest sigmas. max_t rows are the worst over the window (sigma: at that time).\n");
+      "sqrt(2) for honest sigmas. max_t rows are the worst over the window (sigma: at that "
+      "time).\n");
 }
 
 }  // namespace
@@ -296,23 +333,34 @@ void print_table(const Results& results) {
 int main(int argc, char** argv) {
   CLI::App app{"Are the star sensor's attitude sigmas honest? Reduces N simulated flights."};
   int flights = 20;
-  std::string mode = "forward", scenario = "1978", noise_kind = "list", covariance = "star_clusters";
+  std::string mode = "forward", scenario = "1978", noise_kind = "list",
+              covariance = "star_clusters";
   std::string larmor = "larmor", pipeline = "pipelines/poker-flat-1978.yaml", stage = "flight";
   std::string out = "runs/star-sigma-check", catalogue_path = larmor::debian_bsc5_path.string();
   std::vector<std::string> extra_sets;
-  double star_offset = 0, misidentified = 0, t_begin = 70, t_end = 520;
+  double star_offset = 0, misidentified = 0, t_begin = 70, t_end = 520, rho_deg = -1;
+  bool same_sky = false;
+  double jitter = 2e-5;
   std::uint64_t seed0 = 1;
   app.add_option("--flights", flights, "number of flights")->check(CLI::Range(1, 1000));
   app.add_option("--mode", mode, "forward (SDK forward model) or pipeline (larmor run)")
       ->check(CLI::IsMember({"forward", "pipeline"}));
-  app.add_option("--scenario", scenario, "forward mode: 1978 or second (rho 3 deg, twice the noise)")
+  app.add_option("--scenario", scenario,
+                 "forward mode: 1978 or second (rho 3 deg, twice the noise)")
       ->check(CLI::IsMember({"1978", "second"}));
-  app.add_option("--noise", noise_kind, "forward mode: list (2e-5 s jitter) or raw (+ width / 2 SNR)")
+  app.add_option("--noise", noise_kind,
+                 "forward mode: list (2e-5 s jitter) or raw (+ width / 2 SNR)")
       ->check(CLI::IsMember({"list", "raw"}));
   app.add_option("--covariance", covariance, "forward mode: star_clusters or independent")
       ->check(CLI::IsMember({"star_clusters", "independent"}));
-  app.add_option("--star-offset", star_offset, "forward mode: sigma of a per-star shared offset (s)");
-  app.add_option("--misidentified", misidentified, "forward mode: fraction of misidentified pulses");
+  app.add_option("--star-offset", star_offset,
+                 "forward mode: sigma of a per-star shared offset (s)");
+  app.add_option("--misidentified", misidentified,
+                 "forward mode: fraction of misidentified pulses");
+  app.add_option("--jitter", jitter, "forward mode: the pulse list's timing jitter for 1978 (s)");
+  app.add_flag("--same-sky", same_sky,
+               "forward mode: one sky and phase for every flight (noise seeds only)");
+  app.add_option("--rho", rho_deg, "forward mode: override the coning angle at t_ref (deg)");
   app.add_option("--t-begin", t_begin, "forward mode: window start (s)");
   app.add_option("--t-end", t_end, "forward mode: window end (s)");
   app.add_option("--catalogue", catalogue_path, "BSC5 in the xplanet layout");
@@ -332,17 +380,19 @@ int main(int argc, char** argv) {
     for (int k = 0; k < flights; ++k) {
       // Another launch time turns the sky under the same local attitude: C's RA moves with the
       // sidereal angle (launches spread over a sidereal day), the phases are the seed's.
-      const double hours = 24.0 * k / flights;
+      const double hours = same_sky ? 0.0 : 24.0 * k / flights;
       auto truth = scenario == "second" ? att::test_data::second_scenario_attitude()
                                         : larmor::physics::star_sensor_attitude_1978();
-      truth.coning_center_ra_ref = std::fmod(truth.coning_center_ra_ref + 15.0411 * hours * deg, 2 * std::numbers::pi);
-      std::mt19937_64 phases(seed0 + std::uint64_t(k) + 1000);
+      truth.coning_center_ra_ref =
+          std::fmod(truth.coning_center_ra_ref + 15.0411 * hours * deg, 2 * std::numbers::pi);
+      std::mt19937_64 phases(same_sky ? 1000 : seed0 + std::uint64_t(k) + 1000);
+      if (rho_deg >= 0) truth.coning_angle_ref = rho_deg * deg;
       std::uniform_real_distribution<double> angle(0, 2 * std::numbers::pi);
       truth.coning_rotation_ref = angle(phases);
       truth.spin_rotation_ref = angle(phases);
       att::test_data::Noise noise;
       noise.seed = seed0 + std::uint64_t(k);
-      noise.list_jitter_s = 2e-5 * bound_factor;
+      noise.list_jitter_s = jitter * bound_factor;
       noise.raw_detection = noise_kind == "raw";
       noise.snr_at_V4 = 9 / bound_factor;
       noise.star_offset_s = star_offset;
@@ -365,7 +415,8 @@ int main(int argc, char** argv) {
       const auto launch = fmt::format("1978-03-{:02d}T{:02d}:{:02d}:10Z", day, hour, minute);
       fmt::print("flight {}: seed {}, launch {}\n", k, seed0 + std::uint64_t(k), launch);
       pipeline_flight(larmor, pipeline, stage, seed0 + std::uint64_t(k), launch,
-                      fs::path(out) / fmt::format("flight-{:02d}", k), extra_sets, bound_factor, results);
+                      fs::path(out) / fmt::format("flight-{:02d}", k), extra_sets, bound_factor,
+                      results);
     }
   }
   print_table(results);

@@ -39,8 +39,9 @@ class Attitude final : public Stage {
 
   Output<StarAttitudeParameters> parameters{
       this, "parameters", "the batch fit, one row (none when undetermined), each with sigma_"};
-  Output<StarAttitudeHistory> history{this, "history",
-                                      "windowed fits of about one coning period (omega_c from the batch fit), with sigma_"};
+  Output<StarAttitudeHistory> history{
+      this, "history",
+      "windowed fits of about one coning period (omega_c from the batch fit), with sigma_"};
   Output<StarTransits> transits{this, "transits",
                                 "every pulse: t_s, t_rx_s, bsn, V_mag, blend, residual_s, used"};
   Output<Quantities> quantities{this, "quantities",
@@ -109,7 +110,9 @@ class Attitude final : public Stage {
   void run(StageContext& context) override;
 
  private:
-  void put_undetermined(StageContext& context, std::string_view status, const std::string& why,
+  void put_undetermined(StageContext& context,
+                        std::string_view status,
+                        const std::string& why,
                         std::shared_ptr<StarTransits> rows);
 };
 
@@ -165,8 +168,12 @@ struct Timed {
   const char* name;
   const char* unit;
 };
-constexpr Timed timed_quantities[] = {{"RA_C", "deg"},  {"DE_C", "deg"},         {"CRA", "deg"},
-                                      {"SRA", "deg"},   {"CRA_plus_SRA", "deg"}, {"omega_s", "deg/s"},
+constexpr Timed timed_quantities[] = {{"RA_C", "deg"},
+                                      {"DE_C", "deg"},
+                                      {"CRA", "deg"},
+                                      {"SRA", "deg"},
+                                      {"CRA_plus_SRA", "deg"},
+                                      {"omega_s", "deg/s"},
                                       {"omega_s_plus_omega_c", "deg/s"}};
 constexpr Timed untimed_quantities[] = {
     {"omega_c", "deg/s"}, {"rho_0", "deg"}, {"rho_rate", "deg/s"}};
@@ -330,8 +337,8 @@ void Attitude::run(StageContext& context) {
       "{} spins bootstrapped (apparent period {:.5f} s), {} iterations in {} passes; "
       "bootstrap {:.3f} s, fit {:.3f} s, covariance {:.3f} s",
       fit.n_used, fit.n_stars, fit.n_rejected, fit.chi2_per_dof, fit.robust_scale,
-      fit.start.windows, fit.start.spin_period_s, fit.iterations, fit.passes,
-      fit.seconds_bootstrap, fit.seconds_fit, fit.seconds_covariance);
+      fit.start.windows, fit.start.spin_period_s, fit.iterations, fit.passes, fit.seconds_bootstrap,
+      fit.seconds_fit, fit.seconds_covariance);
 
   // --- Parameters at t_ref ----------------------------------------------------------------
   const int n = int(fit.p.size());
@@ -346,7 +353,8 @@ void Attitude::run(StageContext& context) {
   table->metadata["stars"] = std::to_string(fit.n_stars);
   const auto put = [&](const RealColumn& key, double value, double sigma_value) {
     table->set(key, {value});
-    table->add_column("sigma_" + std::string(key.name), std::string(key.unit), std::vector{sigma_value});
+    table->add_column("sigma_" + std::string(key.name), std::string(key.unit),
+                      std::vector{sigma_value});
   };
   const auto sd = [&](int k) { return std::sqrt(std::max(0.0, C(k, k))); };
   using I = StarAttitudeParameters;
@@ -362,7 +370,8 @@ void Attitude::run(StageContext& context) {
   put(I::rho_rate_deg_per_s, p[ix::rho_rate] / degree, sd(ix::rho_rate) / degree);
   put(I::CRA_deg, wrap_360(p[ix::cra] / degree), sd(ix::cra) / degree);
   put(I::SRA_deg, wrap_360(p[ix::sra] / degree), sd(ix::sra) / degree);
-  const auto total = attitude::linear_estimate(p, C, attitude::gradient::cra_plus_sra(n, t_out, t_out));
+  const auto total =
+      attitude::linear_estimate(p, C, attitude::gradient::cra_plus_sra(n, t_out, t_out));
   put(I::CRA_plus_SRA_deg, wrap_360(total.value / degree), total.sigma / degree);
   put(I::omega_s_a0_deg_per_s, p[ix::spin] / degree, sd(ix::spin) / degree);
   if (n > ix::spin + 1)
@@ -395,10 +404,11 @@ void Attitude::run(StageContext& context) {
         .measured("DE_C", de_c.value / degree, de_c.sigma / degree, "deg", at)
         .measured("CRA", wrap_360(cra.value / degree), cra.sigma / degree, "deg", at)
         .measured("SRA", wrap_360(sra.value / degree), sra.sigma / degree, "deg", at)
-        .measured("CRA_plus_SRA", wrap_360(cra_sra.value / degree), cra_sra.sigma / degree, "deg", at)
+        .measured("CRA_plus_SRA", wrap_360(cra_sra.value / degree), cra_sra.sigma / degree, "deg",
+                  at)
         .measured("omega_s", omega_s.value / degree, omega_s.sigma / degree, "deg/s", at)
-        .measured("omega_s_plus_omega_c", omega_sc.value / degree, omega_sc.sigma / degree,
-                  "deg/s", at);
+        .measured("omega_s_plus_omega_c", omega_sc.value / degree, omega_sc.sigma / degree, "deg/s",
+                  at);
   }
   builder.measured("omega_c", p[ix::omega_c] / degree, sd(ix::omega_c) / degree, "deg/s")
       .measured("rho_0", rho0.value / degree, rho0.sigma / degree, "deg")

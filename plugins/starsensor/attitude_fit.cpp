@@ -95,7 +95,8 @@ SpinFit fit_fixed_axis(std::span<const Transit> window,
                        Eigen::Vector3d axis,
                        double phase,
                        double rate,
-                       double t_mid) {
+                       double t_mid,
+                       double side) {
   SpinFit fit;
   const auto n = window.size();
   if (n < 8) return fit;
@@ -126,10 +127,15 @@ SpinFit fit_fixed_axis(std::span<const Transit> window,
         normal += j * j.transpose();
         rhs += j * res;
       }
-      const Eigen::Vector4d step = -normal.ldlt().solve(rhs);
+      Eigen::Vector4d step = -normal.ldlt().solve(rhs);
       if (!step.allFinite()) return fit;
+      // A trust region of 0.1 rad on the axis: a long step can carry the axis over to its
+      // mirror image (z_B -> -z_B with the spin reversed gives the same transit times).
+      const double tilt = std::hypot(step[0], step[1]);
+      if (tilt > 0.1) step *= 0.1 / tilt;
       const Eigen::Vector3d w = frame.col(0) * step[0] + frame.col(1) * step[1];
-      if (w.norm() > 0) frame = Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix() * frame;
+      if (w.norm() > 0)
+        frame = Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix() * frame;
       phase += step[2];
       rate += step[3];
       if (std::abs(step[0]) + std::abs(step[1]) + std::abs(step[2]) < 1e-10) break;
@@ -154,6 +160,11 @@ SpinFit fit_fixed_axis(std::span<const Transit> window,
       ++fit.used;
     }
   if (fit.used < 6) return fit;
+  // The slit looks to the side of +z_B when eta < 90 deg (side = sign of cos eta): an axis
+  // whose stars lie on the other side is the mirror solution.
+  double mean_cosine = 0;
+  for (const auto& tr : window) mean_cosine += tr.star.dot(frame.col(2));
+  if (mean_cosine * side < 0) return fit;
   fit.ok = true;
   fit.axis = frame.col(2);
   fit.phase = wrap_pi(phase);
@@ -183,7 +194,8 @@ std::pair<double, double> robust_line(const std::vector<double>& t,
     a = c[0];
     b = c[1];
     std::vector<double> magnitudes;
-    for (std::size_t i = 0; i < t.size(); ++i) magnitudes.push_back(std::abs(y[i] - a - b * (t[i] - t0)));
+    for (std::size_t i = 0; i < t.size(); ++i)
+      magnitudes.push_back(std::abs(y[i] - a - b * (t[i] - t0)));
     const double scale = std::max(1.4826 * median(magnitudes), floor);
     for (std::size_t i = 0; i < t.size(); ++i) keep[i] = magnitudes[i] < 5 * scale;
   }
@@ -195,7 +207,8 @@ std::pair<double, double> robust_line(const std::vector<double>& t,
 Bootstrap bootstrap_attitude(std::span<const Transit> transits, const FitOptions& options) {
   Bootstrap out;
   if (transits.size() < 30) {
-    out.why = fmt::format("{} identified transits; the attitude needs at least 30", transits.size());
+    out.why =
+        fmt::format("{} identified transits; the attitude needs at least 30", transits.size());
     return out;
   }
   const double period = apparent_spin_period(transits);
@@ -208,6 +221,7 @@ Bootstrap bootstrap_attitude(std::span<const Transit> transits, const FitOptions
   out.t_ref = 0.5 * (t_first + t_last);
 
   // Single-spin fixed-axis fits, each starting from the one before.
+  const double side = std::cos(options.sensor.optical_axis_angle) >= 0 ? 1.0 : -1.0;
   std::vector<SpinFit> spins;
   std::size_t begin = 0;
   SpinFit last;
@@ -224,7 +238,8 @@ Bootstrap bootstrap_attitude(std::span<const Transit> transits, const FitOptions
       std::size_t wide_end = end;
       while (wide_end < transits.size() && transits[wide_end].t_s < t0 + 3 * period) ++wide_end;
       const auto wide = transits.subspan(end - window.size(), wide_end - (end - window.size()));
-      const Eigen::Vector3d axis = plane_normal(wide);
+      Eigen::Vector3d axis = plane_normal(wide);
+      if (side < 0) axis = -axis;
       for (const double sense : {1.0, -1.0}) {
         const double rate = sense * two_pi / period;
         // Start the phase from the circular mean of what each transit implies.
@@ -237,7 +252,7 @@ Bootstrap bootstrap_attitude(std::span<const Transit> transits, const FitOptions
           s += std::sin(phase);
         }
         // The phase is measured in frame_about(axis), which fit_fixed_axis also uses.
-        auto trial = fit_fixed_axis(window, axis, std::atan2(s, c), rate, t_mid);
+        auto trial = fit_fixed_axis(window, axis, std::atan2(s, c), rate, t_mid, side);
         if (trial.ok && (!fit.ok || trial.rms < fit.rms)) fit = trial;
       }
       if (!fit.ok || fit.rms > 2 * degree) continue;
@@ -252,7 +267,7 @@ Bootstrap bootstrap_attitude(std::span<const Transit> transits, const FitOptions
         c += std::cos(phase);
         s += std::sin(phase);
       }
-      fit = fit_fixed_axis(window, last.axis, std::atan2(s, c), last.rate, t_mid);
+      fit = fit_fixed_axis(window, last.axis, std::atan2(s, c), last.rate, t_mid, side);
       if (!fit.ok || fit.rms > 2 * degree) continue;
     }
     spins.push_back(fit);
@@ -260,8 +275,8 @@ Bootstrap bootstrap_attitude(std::span<const Transit> transits, const FitOptions
   }
   out.windows = spins.size();
   if (spins.size() < 4) {
-    out.why = fmt::format("only {} spins gave a spin axis; the attitude needs at least 4",
-                          spins.size());
+    out.why =
+        fmt::format("only {} spins gave a spin axis; the attitude needs at least 4", spins.size());
     return out;
   }
 
@@ -309,7 +324,8 @@ Bootstrap bootstrap_attitude(std::span<const Transit> transits, const FitOptions
   for (const auto& tr : transits) {
     const auto angles = a.angles(tr.t_s);
     const Eigen::Vector3d q =
-        (a.coning_to_inertial(tr.t_s) * physics::precessing_to_coning(angles)).transpose() * tr.star;
+        (a.coning_to_inertial(tr.t_s) * physics::precessing_to_coning(angles)).transpose() *
+        tr.star;
     const double value = std::atan2(q.y(), q.x()) - 0.5 * pi;
     if (!started) {
       unwrapped = value;
@@ -346,9 +362,12 @@ class TransitCost final : public ceres::CostFunction {
     set_num_residuals(1);
     mutable_parameter_block_sizes()->push_back(n);
   }
-  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
+  bool Evaluate(double const* const* parameters,
+                double* residuals,
+                double** jacobians) const override {
     double* gradient = jacobians && jacobians[0] ? jacobians[0] : nullptr;
-    const auto e = evaluate_cross_slit(parameters[0], n_, t_ref_, transit_.star, transit_.t_s, gradient);
+    const auto e =
+        evaluate_cross_slit(parameters[0], n_, t_ref_, transit_.star, transit_.t_s, gradient);
     residuals[0] = e.angle * scale_;
     if (gradient)
       for (int k = 0; k < n_; ++k) gradient[k] *= scale_;
@@ -371,11 +390,17 @@ class TransitGroupCost final : public ceres::CostFunction {
                    std::vector<double> scales,
                    double t_ref,
                    int n)
-      : transits_(transits), members_(std::move(members)), scales_(std::move(scales)), t_ref_(t_ref), n_(n) {
+      : transits_(transits),
+        members_(std::move(members)),
+        scales_(std::move(scales)),
+        t_ref_(t_ref),
+        n_(n) {
     set_num_residuals(int(members_.size()));
     mutable_parameter_block_sizes()->push_back(n);
   }
-  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
+  bool Evaluate(double const* const* parameters,
+                double* residuals,
+                double** jacobians) const override {
     double* jacobian = jacobians && jacobians[0] ? jacobians[0] : nullptr;
     for (std::size_t k = 0; k < members_.size(); ++k) {
       const auto& tr = transits_[members_[k]];
@@ -397,11 +422,13 @@ class TransitGroupCost final : public ceres::CostFunction {
 };
 
 // Signed rate of the cross-slit angle at each transit for parameters p (rad/s).
-std::vector<double> cross_rates(std::span<const Transit> transits, const Eigen::VectorXd& p, double t_ref) {
+std::vector<double> cross_rates(std::span<const Transit> transits,
+                                const Eigen::VectorXd& p,
+                                double t_ref) {
   std::vector<double> rates(transits.size());
   for (std::size_t i = 0; i < transits.size(); ++i)
-    rates[i] = evaluate_cross_slit(p.data(), int(p.size()), t_ref, transits[i].star, transits[i].t_s,
-                                   nullptr)
+    rates[i] = evaluate_cross_slit(p.data(), int(p.size()), t_ref, transits[i].star,
+                                   transits[i].t_s, nullptr)
                    .rate;
   return rates;
 }
@@ -410,6 +437,7 @@ std::vector<double> cross_rates(std::span<const Transit> transits, const Eigen::
 // parameters, with residuals in sigmas.
 struct Normal {
   Eigen::MatrixXd information, meat;
+  Eigen::VectorXd gradient;  // J^T r
   double chi2 = 0;
   std::size_t n = 0, clusters = 0;
 };
@@ -425,18 +453,21 @@ Normal accumulate(std::span<const Transit> transits,
   Normal out;
   out.information = Eigen::MatrixXd::Zero(m, m);
   out.meat = Eigen::MatrixXd::Zero(m, m);
+  out.gradient = Eigen::VectorXd::Zero(m);
   std::map<std::int64_t, Eigen::VectorXd> score;
   std::vector<double> slopes(static_cast<std::size_t>(n));
   Eigen::VectorXd j(m);
   for (std::size_t i = 0; i < transits.size(); ++i) {
     if (!used[i]) continue;
-    const auto e = evaluate_cross_slit(p.data(), n, t_ref, transits[i].star, transits[i].t_s, slopes.data());
+    const auto e =
+        evaluate_cross_slit(p.data(), n, t_ref, transits[i].star, transits[i].t_s, slopes.data());
     const double scale = 1.0 / (rates[i] * transits[i].sigma_s);
     const double r = e.angle * scale;
     for (Eigen::Index k = 0; k < m; ++k) j[k] = slopes[std::size_t(free[std::size_t(k)])] * scale;
     out.information.noalias() += j * j.transpose();
     auto [it, inserted] = score.try_emplace(transits[i].star_id, Eigen::VectorXd::Zero(m));
     it->second.noalias() += j * r;
+    out.gradient.noalias() += j * r;
     out.chi2 += r * r;
     ++out.n;
   }
@@ -491,15 +522,19 @@ ceres::Solver::Options solver_options(const FitOptions& options) {
   return solver;
 }
 
-// Normalised residuals (in sigmas) of every transit, with the rates they use.
-std::vector<double> normalised_residuals(std::span<const Transit> transits,
-                                         const Eigen::VectorXd& p,
-                                         double t_ref,
-                                         const std::vector<double>& rates) {
-  std::vector<double> out(transits.size());
+// Every transit's cross-slit rate (rad/s) and residual in sigmas, in one pass.
+struct Evaluation {
+  std::vector<double> rates, normalised;
+};
+Evaluation evaluate_all(std::span<const Transit> transits, const Eigen::VectorXd& p, double t_ref) {
+  Evaluation out;
+  out.rates.resize(transits.size());
+  out.normalised.resize(transits.size());
   for (std::size_t i = 0; i < transits.size(); ++i) {
-    const auto e = evaluate_cross_slit(p.data(), int(p.size()), t_ref, transits[i].star, transits[i].t_s, nullptr);
-    out[i] = e.angle / rates[i] / transits[i].sigma_s;
+    const auto e = evaluate_cross_slit(p.data(), int(p.size()), t_ref, transits[i].star,
+                                       transits[i].t_s, nullptr);
+    out.rates[i] = e.rate;
+    out.normalised[i] = e.angle / e.rate / transits[i].sigma_s;
   }
   return out;
 }
@@ -556,11 +591,10 @@ FitResult fit_attitude(std::span<const Transit> transits, const FitOptions& opti
   // 1. Gross outliers under the coarse attitude (misidentified pulses are off by degrees,
   //    thousands of sigmas) leave before any fit.
   std::vector<char> used(transits.size(), 1);
-  std::vector<double> rates = cross_rates(transits, p, t_ref);
-  {
-    const auto r = normalised_residuals(transits, p, t_ref, rates);
-    select(r, rates, 20 * std::max(robust_scale_of(r, used), 1.0), used);
-  }
+  auto evaluation = evaluate_all(transits, p, t_ref);
+  const auto& rates = evaluation.rates;
+  select(evaluation.normalised, rates,
+         20 * std::max(robust_scale_of(evaluation.normalised, used), 1.0), used);
 
   // 2. A robust fit (Huber loss, one block per transit) on an even subsample of at most
   //    40,000 transits brings the coarse attitude to the optimum's neighbourhood cheaply.
@@ -597,15 +631,16 @@ FitResult fit_attitude(std::span<const Transit> transits, const FitOptions& opti
 
   // 3. Reject beyond reject_sigmas robust sigmas, fit every remaining transit by plain least
   //    squares (the covariance's assumption), and repeat until the selection settles.
-  for (int pass = 0; pass < options.max_passes; ++pass) {
-    rates = cross_rates(transits, p, t_ref);
-    const auto r = normalised_residuals(transits, p, t_ref, rates);
+  const std::vector<char> all(transits.size(), 1);
+  for (int pass = 0;; ++pass) {
+    evaluation = evaluate_all(transits, p, t_ref);
+    auto previous = used;
     std::fill(used.begin(), used.end(), 1);
-    std::vector<char> all(transits.size(), 1);
-    result.robust_scale = robust_scale_of(r, all);
-    const std::size_t changed =
-        select(r, rates, options.reject_sigmas * std::max(result.robust_scale, 1e-12), used);
-    if (pass > 0 && changed == 0) break;
+    result.robust_scale = robust_scale_of(evaluation.normalised, all);
+    select(evaluation.normalised, rates,
+           options.reject_sigmas * std::max(result.robust_scale, 1e-12), used);
+    // Settled (or out of passes): `evaluation` is at the final p, for the covariance.
+    if ((pass > 0 && used == previous) || pass == options.max_passes) break;
     ceres::Problem problem;
     constexpr std::size_t group = 256;
     std::vector<std::size_t> members;
@@ -613,8 +648,9 @@ FitResult fit_attitude(std::span<const Transit> transits, const FitOptions& opti
     std::size_t total = 0;
     const auto flush = [&] {
       if (members.empty()) return;
-      problem.AddResidualBlock(new TransitGroupCost(transits, std::move(members), std::move(scales), t_ref, n),
-                               nullptr, p.data());
+      problem.AddResidualBlock(
+          new TransitGroupCost(transits, std::move(members), std::move(scales), t_ref, n), nullptr,
+          p.data());
       members.clear();
       scales.clear();
     };
@@ -646,16 +682,38 @@ FitResult fit_attitude(std::span<const Transit> transits, const FitOptions& opti
   }
   result.seconds_fit = seconds_since(fit_clock);
 
-  const auto covariance_clock = std::chrono::steady_clock::now();
-  rates = cross_rates(transits, p, t_ref);
-  const auto normal = accumulate(transits, used, rates, p, t_ref, free);
-  covariances(normal, free, n, options.covariance, &result.covariance, &result.covariance_independent);
-  result.seconds_covariance = seconds_since(covariance_clock);
-  for (std::size_t i = 0; i < transits.size(); ++i) {
-    const auto e = evaluate_cross_slit(p.data(), n, t_ref, transits[i].star, transits[i].t_s, nullptr);
-    // observed minus fitted: the model crosses at t - angle / rate.
-    result.residual_s[i] = e.angle / rates[i];
+  // The transit times alone cannot tell the attitude from its mirror image (the body turned by
+  // 180 deg about x_B, with the spin reversed): only the field of view can. The fitted
+  // attitude must put the stars it fits on the slit's side, within its length.
+  {
+    const auto sensor = to_sensor(p, options.sensor);
+    const auto attitude = to_attitude(p, t_ref);
+    std::size_t seen = 0, checked = 0;
+    auto wide = sensor;
+    wide.field_of_view += 4 * degree;
+    for (std::size_t i = 0; i < transits.size();
+         i += std::max<std::size_t>(1, transits.size() / 2000)) {
+      if (!used[i]) continue;
+      ++checked;
+      seen += wide.sees(attitude.body_to_inertial(transits[i].t_s).transpose() * transits[i].star);
+    }
+    if (checked == 0 || double(seen) < 0.9 * double(checked)) {
+      result.why = fmt::format(
+          "the fitted attitude puts only {} of {} checked transits in the field of view (the "
+          "mirror solution, or eta {:.2f} deg and fov {:.2f} deg are not this sensor's)",
+          seen, checked, sensor.optical_axis_angle / degree, sensor.field_of_view / degree);
+      return result;
+    }
   }
+
+  const auto covariance_clock = std::chrono::steady_clock::now();
+  const auto normal = accumulate(transits, used, rates, p, t_ref, free);
+  covariances(normal, free, n, options.covariance, &result.covariance,
+              &result.covariance_independent);
+  result.seconds_covariance = seconds_since(covariance_clock);
+  // observed minus fitted: the model crosses at t - angle / rate.
+  for (std::size_t i = 0; i < transits.size(); ++i)
+    result.residual_s[i] = evaluation.normalised[i] * transits[i].sigma_s;
   result.used = used;
   result.n_used = normal.n;
   result.n_rejected = transits.size() - normal.n;
@@ -732,44 +790,42 @@ std::vector<HistoryWindow> fit_history(std::span<const Transit> transits,
   // omega_c stays at the batch value: within one coning period it trades against omega_s
   // (their sum is what a window fixes when rho is small), and it is constant for a
   // torque-free body.
-  const std::vector<int> free{index::ra, index::de, index::rho, index::cra, index::sra, index::spin};
+  const std::vector<int> free{index::ra,  index::de,  index::rho,
+                              index::cra, index::sra, index::spin};
   std::vector<double> times;
   for (std::size_t i = 0; i < transits.size(); ++i)
     if (batch.used[i]) times.push_back(transits[i].t_s);
   if (times.empty()) return out;
   const double t_first = times.front(), t_last = times.back();
-  const auto count = std::max<std::size_t>(1, std::size_t(std::floor((t_last - t_first) / window_s)));
+  const auto count =
+      std::max<std::size_t>(1, std::size_t(std::floor((t_last - t_first) / window_s)));
   const double length = (t_last - t_first) / double(count);
   for (std::size_t w = 0; w < count; ++w) {
     HistoryWindow row;
     row.t_begin_s = t_first + double(w) * length;
     row.t_end_s = w + 1 == count ? t_last + 1e-9 : row.t_begin_s + length;
     row.t_s = 0.5 * (row.t_begin_s + row.t_end_s);
-    std::vector<char> used(transits.size(), 0);
-    for (std::size_t i = 0; i < transits.size(); ++i)
-      used[i] = batch.used[i] && transits[i].t_s >= row.t_begin_s && transits[i].t_s < row.t_end_s;
+    // The window's transits (the input is in time order).
+    const auto by_time = [](const Transit& tr, double t) { return tr.t_s < t; };
+    const auto first =
+        std::size_t(std::lower_bound(transits.begin(), transits.end(), row.t_begin_s, by_time) -
+                    transits.begin());
+    const auto last =
+        std::size_t(std::lower_bound(transits.begin(), transits.end(), row.t_end_s, by_time) -
+                    transits.begin());
+    const auto window = transits.subspan(first, last - first);
+    const std::vector<char> used(batch.used.begin() + std::ptrdiff_t(first),
+                                 batch.used.begin() + std::ptrdiff_t(last));
     Eigen::VectorXd p = rereference_matrix(n, batch.t_ref, row.t_s) * batch.p;
-    const auto rates = cross_rates(transits, p, row.t_s);
-    // Gauss-Newton from the batch solution: the window's model is nearly linear about it.
-    Normal normal;
-    for (int iteration = 0; iteration < 3; ++iteration) {
-      normal = accumulate(transits, used, rates, p, row.t_s, free);
-      if (normal.n < 3 * free.size()) break;
-      Eigen::VectorXd rhs = Eigen::VectorXd::Zero(Eigen::Index(free.size()));
-      std::vector<double> slopes(static_cast<std::size_t>(n));
-      for (std::size_t i = 0; i < transits.size(); ++i) {
-        if (!used[i]) continue;
-        const auto e = evaluate_cross_slit(p.data(), n, row.t_s, transits[i].star, transits[i].t_s, slopes.data());
-        const double scale = 1.0 / (rates[i] * transits[i].sigma_s);
-        for (std::size_t k = 0; k < free.size(); ++k)
-          rhs[Eigen::Index(k)] += slopes[std::size_t(free[k])] * scale * e.angle * scale;
-      }
-      const Eigen::VectorXd step = -normal.information.ldlt().solve(rhs);
-      if (!step.allFinite()) break;
-      for (std::size_t k = 0; k < free.size(); ++k) p[free[k]] += step[Eigen::Index(k)];
-    }
-    normal = accumulate(transits, used, rates, p, row.t_s, free);
+    const auto rates = cross_rates(window, p, row.t_s);
+    // One Gauss-Newton step from the batch solution (the window's model is nearly linear
+    // about it), then the covariance there.
+    Normal normal = accumulate(window, used, rates, p, row.t_s, free);
     if (normal.n < 3 * free.size()) continue;
+    const Eigen::VectorXd step = -normal.information.ldlt().solve(normal.gradient);
+    if (!step.allFinite()) continue;
+    for (std::size_t k = 0; k < free.size(); ++k) p[free[k]] += step[Eigen::Index(k)];
+    normal = accumulate(window, used, rates, p, row.t_s, free);
     Eigen::MatrixXd independent;
     covariances(normal, free, n, options.covariance, &row.covariance, &independent);
     row.p = p;

@@ -54,7 +54,7 @@ struct Bootstrap {
 
 struct FitResult {
   bool ok = false;
-  std::string why;  // when not ok
+  std::string why;   // when not ok
   double t_ref = 0;  // reference time of p (the middle of the data)
   Eigen::VectorXd p;
   std::vector<bool> free;  // parameters the fit adjusted

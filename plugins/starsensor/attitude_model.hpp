@@ -121,7 +121,8 @@ Eigen::Matrix<T, 3, 3> rot_x(const T& a) {
 
 // Cross-slit angle asin(n . s^B) of the star at time t (rad).
 template <class T>
-T cross_slit_angle(const T* p, int n_parameters, double t_ref, const Eigen::Vector3d& star, double t) {
+T cross_slit_angle(
+    const T* p, int n_parameters, double t_ref, const Eigen::Vector3d& star, double t) {
   using std::asin, std::cos, std::sin, std::sqrt;
   const double dt = t - t_ref;
   const T ra = p[index::ra] + p[index::ra_rate] * dt;
@@ -205,9 +206,9 @@ inline CrossSlitEvaluation evaluate_cross_slit(const double* p,
 
   // Rotation axes in body components.
   const Eigen::Vector3d axis_sra(0, 0, 1);
-  const Eigen::Vector3d axis_rho(cs, -ss, 0);                           // Rz(-SRA) x
-  const Eigen::Vector3d axis_cra(srh * ss, srh * cs, crh);              // Rz(-SRA) Rx(-rho) z
-  const auto to_body = [&](const Eigen::Vector3d& v_k) {                // K -> B
+  const Eigen::Vector3d axis_rho(cs, -ss, 0);               // Rz(-SRA) x
+  const Eigen::Vector3d axis_cra(srh * ss, srh * cs, crh);  // Rz(-SRA) Rx(-rho) z
+  const auto to_body = [&](const Eigen::Vector3d& v_k) {    // K -> B
     const Eigen::Vector3d v1(-(cc * v_k.x() + sc * v_k.y()), -(-sc * v_k.x() + cc * v_k.y()),
                              v_k.z());
     const Eigen::Vector3d v2(v1.x(), crh * v1.y() + srh * v1.z(), -srh * v1.y() + crh * v1.z());

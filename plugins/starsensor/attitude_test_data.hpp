@@ -22,16 +22,16 @@
 namespace larmor::starsensor::attitude::test_data {
 
 struct Noise {
-  double list_jitter_s = 2e-5;    // white timing noise of every transit (s)
-  bool raw_detection = false;     // add a detection-like sigma: width / (2 SNR) per transit
-  double snr_at_V4 = 9;           // matched-filter SNR of a V 4 star (physics.md sec. 5.1)
-  double star_offset_s = 0;       // sigma of a per-star offset shared by all its transits
-  double misidentified = 0;       // fraction of transits given another star's identity
+  double list_jitter_s = 2e-5;  // white timing noise of every transit (s)
+  bool raw_detection = false;   // add a detection-like sigma: width / (2 SNR) per transit
+  double snr_at_V4 = 9;         // matched-filter SNR of a V 4 star (physics.md sec. 5.1)
+  double star_offset_s = 0;     // sigma of a per-star offset shared by all its transits
+  double misidentified = 0;     // fraction of transits given another star's identity
   std::uint64_t seed = 1;
 };
 
 struct SimulatedTransit {
-  Transit transit;   // as the identification would give it (noisy time, sigma, star)
+  Transit transit;  // as the identification would give it (noisy time, sigma, star)
   double t_true = 0;
   double V_mag = 0;
   bool misidentified = false;
@@ -107,8 +107,9 @@ inline std::vector<SimulatedTransit> simulate(const physics::ConingAttitude& att
         s.V_mag = V[other];
         s.misidentified = true;
       }
-  std::sort(out.begin(), out.end(),
-            [](const SimulatedTransit& a, const SimulatedTransit& b) { return a.transit.t_s < b.transit.t_s; });
+  std::sort(out.begin(), out.end(), [](const SimulatedTransit& a, const SimulatedTransit& b) {
+    return a.transit.t_s < b.transit.t_s;
+  });
   return out;
 }
 

@@ -93,9 +93,9 @@ Run run_attitude(std::shared_ptr<StarIdentification> id,
                  const std::map<std::string, std::string>& params = {}) {
   harness::RecordingContext context;
   Run run;
-  run.out = harness::run_stage("starsensor.attitude", params,
-                               {{"identification", id}, {"flight", flight_with_star_sensor()}},
-                               context);
+  run.out =
+      harness::run_stage("starsensor.attitude", params,
+                         {{"identification", id}, {"flight", flight_with_star_sensor()}}, context);
   run.log = context.text();
   return run;
 }
@@ -111,8 +111,7 @@ void expect_attitude(const Run& run, const physics::ConingAttitude& truth, doubl
   ASSERT_DOUBLE_EQ(t_ref, 200.0);
   const auto ra_de = truth.coning_center_ra_de(t_ref);
   const auto angles = truth.angles(t_ref);
-  const auto check = [&](const std::string& column, double truth_value, double bound,
-                         bool angle) {
+  const auto check = [&](const std::string& column, double truth_value, double bound, bool angle) {
     double error = run.value(column) - truth_value;
     if (angle) error = wrap_180(error);
     const double sigma = run.sigma(column);
@@ -123,19 +122,20 @@ void expect_attitude(const Run& run, const physics::ConingAttitude& truth, doubl
   };
   const double rho0 = truth.coning_angle_ref - truth.coning_angle_rate * truth.t_ref_s;
   // C: within 0.005 deg on the sky at t_ref.
-  check("RA_C_deg", ra_de.right_ascension / deg,
-        factor * 0.005 / std::cos(ra_de.declination), true);
+  check("RA_C_deg", ra_de.right_ascension / deg, factor * 0.005 / std::cos(ra_de.declination),
+        true);
   check("DE_C_deg", ra_de.declination / deg, factor * 0.005, false);
   check("omega_c_deg_per_s", truth.coning_rate / deg, factor * 0.0005, false);
   check("rho_deg", rho0 / deg, factor * 0.002, false);
   check("CRA_deg", angles.coning_rotation / deg, factor * 0.05, true);
   check("SRA_deg", angles.spin_rotation / deg, factor * 0.05, true);
-  check("CRA_plus_SRA_deg", (angles.coning_rotation + angles.spin_rotation) / deg,
-        factor * 0.002, true);
+  check("CRA_plus_SRA_deg", (angles.coning_rotation + angles.spin_rotation) / deg, factor * 0.002,
+        true);
   check("omega_s_a0_deg_per_s", truth.spin_rate(t_ref) / deg, factor * 0.001, false);
   // The great-circle distance of C, and C(t) and omega_s(t) over the window from the
   // quantities at 90 and 200 s.
-  const Eigen::Vector3d c = geo::unit_vector({run.value("RA_C_deg") * deg, run.value("DE_C_deg") * deg});
+  const Eigen::Vector3d c =
+      geo::unit_vector({run.value("RA_C_deg") * deg, run.value("DE_C_deg") * deg});
   EXPECT_LT(physics::angle_between(c, truth.coning_center(t_ref)) / deg, factor * 0.005);
   const auto& q = run.quantities();
   const auto names = q[Quantities::quantity];
@@ -148,15 +148,17 @@ void expect_attitude(const Run& run, const physics::ConingAttitude& truth, doubl
     SCOPED_TRACE(t);
     const auto [ra, sigma_ra] = rows.at({"RA_C", t});
     const auto [de, sigma_de] = rows.at({"DE_C", t});
-    EXPECT_LT(physics::angle_between(geo::unit_vector({ra * deg, de * deg}), truth.coning_center(t)) /
-                  deg,
-              factor * 0.01);
+    EXPECT_LT(
+        physics::angle_between(geo::unit_vector({ra * deg, de * deg}), truth.coning_center(t)) /
+            deg,
+        factor * 0.01);
     const auto [omega_s, sigma_omega_s] = rows.at({"omega_s", t});
     EXPECT_LT(std::abs(omega_s - truth.spin_rate(t) / deg), factor * 0.001);
     EXPECT_LT(std::abs(omega_s - truth.spin_rate(t) / deg), 3 * sigma_omega_s);
     const auto [sum, sigma_sum] = rows.at({"CRA_plus_SRA", t});
     const auto a = truth.angles(t);
-    EXPECT_LT(std::abs(wrap_180(sum - (a.coning_rotation + a.spin_rotation) / deg)), factor * 0.002);
+    EXPECT_LT(std::abs(wrap_180(sum - (a.coning_rotation + a.spin_rotation) / deg)),
+              factor * 0.002);
     EXPECT_LT(std::abs(wrap_180(sum - (a.coning_rotation + a.spin_rotation) / deg)), 3 * sigma_sum);
   }
 }
@@ -176,12 +178,14 @@ TEST(StarAttitudeModel, TheTwinAndTheAnalyticGradientAreTheSdkForwardModel) {
       const Eigen::VectorXd p = att::to_parameters(attitude, sensor, 1);
       const int n = int(p.size());
       for (int k = 0; k < 50; ++k) {
-        const Eigen::Vector3d star = Eigen::Vector3d(gauss(rng), gauss(rng), gauss(rng)).normalized();
+        const Eigen::Vector3d star =
+            Eigen::Vector3d(gauss(rng), gauss(rng), gauss(rng)).normalized();
         const double t = uniform(rng);
         const auto sdk = physics::cross_slit(attitude, sensor, star, t);
         const double twin = att::cross_slit_angle(p.data(), n, attitude.t_ref_s, star, t);
         std::vector<double> gradient(static_cast<std::size_t>(n));
-        const auto fast = att::evaluate_cross_slit(p.data(), n, attitude.t_ref_s, star, t, gradient.data());
+        const auto fast =
+            att::evaluate_cross_slit(p.data(), n, attitude.t_ref_s, star, t, gradient.data());
         EXPECT_NEAR(twin, sdk.angle, 1e-12);
         EXPECT_NEAR(fast.angle, sdk.angle, 1e-12);
         // cross_slit's rate is a central difference over 1 us.
@@ -222,8 +226,8 @@ TEST(StarAttitude, Recovers1978AttitudeFromAPulseList) {
   const auto truth = physics::star_sensor_attitude_1978();
   att::test_data::Noise noise;  // the pulse list's 2e-5 s receiver-time jitter
   noise.seed = 11;
-  const auto transits = att::test_data::simulate(truth, physics::slit_sensor_1978(), *bright_stars(),
-                                                 5.0, 70, 520, noise);
+  const auto transits = att::test_data::simulate(truth, physics::slit_sensor_1978(),
+                                                 *bright_stars(), 5.0, 70, 520, noise);
   ASSERT_GT(transits.size(), 250000u);  // the issue: ~300 k transits of V < 5 stars
   const auto run = run_attitude(identification_of(transits));
   ASSERT_EQ(run.parameters().rows(), 1u) << run.log;
@@ -241,8 +245,8 @@ TEST(StarAttitude, Recovers1978AttitudeFromAPulseList) {
   for (std::size_t i = 0; i < history.rows(); ++i) {
     const double t = history.doubles("t_s")[i];
     const auto a = truth.angles(t);
-    const double error =
-        wrap_180(history.doubles("CRA_plus_SRA_deg")[i] - (a.coning_rotation + a.spin_rotation) / deg);
+    const double error = wrap_180(history.doubles("CRA_plus_SRA_deg")[i] -
+                                  (a.coning_rotation + a.spin_rotation) / deg);
     within += std::abs(error) < 3 * history.doubles("sigma_CRA_plus_SRA_deg")[i];
     const Eigen::Vector3d c = geo::unit_vector(
         {history.doubles("RA_C_deg")[i] * deg, history.doubles("DE_C_deg")[i] * deg});
@@ -262,8 +266,8 @@ TEST(StarAttitude, RecoversARho3DegreeScenarioWithTwiceTheNoise) {
   noise.list_jitter_s = 4e-5;
   noise.raw_detection = true;  // plus a detection-like sigma from each pulse's width and SNR
   noise.snr_at_V4 = 4.5;
-  const auto transits = att::test_data::simulate(truth, physics::slit_sensor_1978(), *bright_stars(),
-                                                 5.0, 70, 520, noise);
+  const auto transits = att::test_data::simulate(truth, physics::slit_sensor_1978(),
+                                                 *bright_stars(), 5.0, 70, 520, noise);
   const auto run = run_attitude(identification_of(transits));
   ASSERT_EQ(run.parameters().rows(), 1u) << run.log;
   expect_attitude(run, truth, 2.0);
@@ -275,8 +279,8 @@ TEST(StarAttitude, TheRobustFitRejectsMisidentifiedPulses) {
   att::test_data::Noise noise;
   noise.seed = 13;
   noise.misidentified = 0.005;
-  const auto transits = att::test_data::simulate(truth, physics::slit_sensor_1978(), *bright_stars(),
-                                                 5.0, 70, 520, noise);
+  const auto transits = att::test_data::simulate(truth, physics::slit_sensor_1978(),
+                                                 *bright_stars(), 5.0, 70, 520, noise);
   const auto run = run_attitude(identification_of(transits));
   ASSERT_EQ(run.parameters().rows(), 1u) << run.log;
   expect_attitude(run, truth, 1.0);
