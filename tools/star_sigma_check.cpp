@@ -15,8 +15,11 @@
 // The pipeline mode runs `larmor run PIPELINE --set STAGE.seed=S --set STAGE.launch_utc=T
 // --out DIR/flight-K` per flight and reads the rows of source starsensor.attitude from the
 // run folder's *.quantities.csv files, with the truth from the row's truth cell or from a
-// row of source truth of the same quantity and time. STAR_SIGMA_DEBUG=1 prints each forward
-// flight's fitted, true and bootstrap parameter vectors.
+// row of source truth of the same quantity and time. Diagnostics of the forward mode:
+// STAR_SIGMA_DEBUG=1 prints each flight's fitted, true and bootstrap parameters and some pulls;
+// STAR_SIGMA_LINEAR=1 prints the linearised least-squares estimate (one Gauss-Newton step
+// from the truth) against the fit, and the omega_c pull it gives for the simulated noise and
+// for fresh Gaussian noise through the same Jacobian.
 
 #include <fmt/format.h>
 #include <fmt/ranges.h>
@@ -151,6 +154,51 @@ void forward_flight(const larmor::physics::ConingAttitude& truth,
     add(results, "C_great_circle(200)", "deg", f * 0.005, distance, sigma / std::sqrt(2.0));
   }
   const auto wc = e(att::gradient::omega_c(n));
+  if (std::getenv("STAR_SIGMA_LINEAR")) {
+    // One Gauss-Newton step from the truth: the linearised least-squares estimate.
+    const Eigen::VectorXd q0 = att::rereference_matrix(n, 200, fit.t_ref) * q;
+    std::vector<int> freei;
+    for (int k = 0; k < n; ++k)
+      if (fit.free[std::size_t(k)]) freei.push_back(k);
+    const auto m = Eigen::Index(freei.size());
+    Eigen::MatrixXd H = Eigen::MatrixXd::Zero(m, m);
+    Eigen::VectorXd g = Eigen::VectorXd::Zero(m), j(m), g_fresh = Eigen::VectorXd::Zero(m),
+                    g_true = Eigen::VectorXd::Zero(m);
+    std::mt19937_64 fresh_rng(noise.seed + 777);
+    std::normal_distribution<double> fresh;
+    std::vector<double> grad(static_cast<std::size_t>(n));
+    for (std::size_t i = 0; i < transits.size(); ++i) {
+      if (!fit.used[i]) continue;
+      const auto ev = att::evaluate_cross_slit(q0.data(), n, fit.t_ref, transits[i].star,
+                                               transits[i].t_s, grad.data());
+      const double sc = 1.0 / (ev.rate * transits[i].sigma_s);
+      for (Eigen::Index k = 0; k < m; ++k) j[k] = grad[std::size_t(freei[std::size_t(k)])] * sc;
+      H += j * j.transpose();
+      g += j * (ev.angle * sc);
+      g_fresh += j * fresh(fresh_rng);
+      g_true += j * ((simulated[i].transit.t_s - simulated[i].t_true) / transits[i].sigma_s);
+    }
+    const Eigen::VectorXd step = -H.ldlt().solve(g);
+    const Eigen::VectorXd sd =
+        H.ldlt().solve(Eigen::MatrixXd::Identity(m, m)).diagonal().cwiseSqrt();
+    fmt::print("  linear - fit (sigmas):");
+    for (Eigen::Index k = 0; k < m; ++k)
+      fmt::print(" {:.2f}",
+                 (q0[freei[std::size_t(k)]] + step[k] - fit.p[freei[std::size_t(k)]]) / sd[k]);
+    const Eigen::VectorXd step_fresh = -H.ldlt().solve(g_fresh),
+                          step_true = -H.ldlt().solve(g_true);
+    fmt::print("\n  linear pull omega_c {:.2f} fresh {:.2f} true-noise {:.2f}\n", step[7] / sd[7],
+               step_fresh[7] / sd[7], step_true[7] / sd[7]);
+  }
+  if (std::getenv("STAR_SIGMA_DEBUG")) {
+    const auto de = e(att::gradient::de_c(n, t_ref, t_ref));
+    const auto r0 = e(att::gradient::rho(n, t_ref, 0.0));
+    fmt::print(
+        "  pulls: omega_c {:.2f} DE_C {:.2f} rho_0 {:.2f}\n",
+        (wc.value - truth.coning_rate) / wc.sigma,
+        (de.value - truth.coning_center_ra_de(t_ref).declination) / de.sigma,
+        (r0.value - (truth.coning_angle_ref - truth.coning_angle_rate * truth.t_ref_s)) / r0.sigma);
+  }
   add(results, "omega_c", "deg/s", f * 0.0005, (wc.value - truth.coning_rate) / deg,
       wc.sigma / deg);
   const auto rho0 = e(att::gradient::rho(n, t_ref, 0.0));
