@@ -96,6 +96,17 @@ void forward_flight(const larmor::physics::ConingAttitude& truth,
   const auto clock = std::chrono::steady_clock::now();
   const auto fit = att::fit_attitude(transits, options);
   *seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - clock).count();
+  double history_seconds = 0;
+  std::size_t history_rows = 0;
+  if (fit.ok) {
+    // The stage's history: windows of one coning period.
+    const auto history_clock = std::chrono::steady_clock::now();
+    const double window = std::max(2 * std::numbers::pi / std::abs(fit.p[att::index::omega_c]),
+                                   4 * fit.start.spin_period_s);
+    history_rows = att::fit_history(transits, fit, options, window).size();
+    history_seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - history_clock).count();
+  }
   if (!fit.ok) {
     fmt::print(stderr, "fit failed: {}\n", fit.why);
     return;
@@ -226,9 +237,10 @@ void forward_flight(const larmor::physics::ConingAttitude& truth,
       std::numeric_limits<double>::quiet_NaN());
   fmt::print(
       "  {} transits of {} stars, {} rejected, chi2/dof {:.3f}; {:.2f} s (bootstrap {:.2f}, "
-      "fit {:.2f} in {} iterations / {} passes, covariance {:.2f})\n",
+      "fit {:.2f} in {} iterations / {} passes, covariance {:.2f}); history {} windows {:.2f} s\n",
       fit.n_used, fit.n_stars, fit.n_rejected, fit.chi2_per_dof, *seconds, fit.seconds_bootstrap,
-      fit.seconds_fit, fit.iterations, fit.passes, fit.seconds_covariance);
+      fit.seconds_fit, fit.iterations, fit.passes, fit.seconds_covariance, history_rows,
+      history_seconds);
 }
 
 // --- Pipeline mode ---------------------------------------------------------------------------

@@ -437,7 +437,8 @@ std::vector<double> cross_rates(std::span<const Transit> transits,
 // parameters, with residuals in sigmas.
 struct Normal {
   Eigen::MatrixXd information, meat;
-  Eigen::VectorXd gradient;  // J^T r
+  Eigen::MatrixXd jackknife;  // delete-one-star covariance (CR3), see covariances()
+  Eigen::VectorXd gradient;   // J^T r
   double chi2 = 0;
   std::size_t n = 0, clusters = 0;
 };
@@ -455,6 +456,7 @@ Normal accumulate(std::span<const Transit> transits,
   out.meat = Eigen::MatrixXd::Zero(m, m);
   out.gradient = Eigen::VectorXd::Zero(m);
   std::map<std::int64_t, Eigen::VectorXd> score;
+  std::map<std::int64_t, Eigen::MatrixXd> star_information;
   std::vector<double> slopes(static_cast<std::size_t>(n));
   Eigen::VectorXd j(m);
   for (std::size_t i = 0; i < transits.size(); ++i) {
@@ -467,12 +469,34 @@ Normal accumulate(std::span<const Transit> transits,
     out.information.noalias() += j * j.transpose();
     auto [it, inserted] = score.try_emplace(transits[i].star_id, Eigen::VectorXd::Zero(m));
     it->second.noalias() += j * r;
+    auto [jt, fresh] =
+        star_information.try_emplace(transits[i].star_id, Eigen::MatrixXd::Zero(m, m));
+    jt->second.noalias() += j * j.transpose();
     out.gradient.noalias() += j * r;
     out.chi2 += r * r;
     ++out.n;
   }
   for (const auto& [id, u] : score) out.meat.noalias() += u * u.transpose();
   out.clusters = score.size();
+  // The delete-one-star jackknife: leaving star g out moves the solution by about
+  // (H - H_g)^-1 u_g. Unlike the plain sandwich it is not biased low for a parameter that a
+  // few stars dominate (the fit has already absorbed part of their shared errors).
+  out.jackknife = Eigen::MatrixXd::Zero(m, m);
+  if (out.clusters > 1) {
+    std::vector<Eigen::VectorXd> shifts;
+    Eigen::VectorXd mean = Eigen::VectorXd::Zero(m);
+    for (const auto& [id, u] : score) {
+      const Eigen::MatrixXd rest = out.information - star_information.at(id);
+      Eigen::VectorXd d = rest.ldlt().solve(u);
+      if (!d.allFinite()) d = Eigen::VectorXd::Zero(m);
+      mean += d;
+      shifts.push_back(std::move(d));
+    }
+    mean /= double(shifts.size());
+    for (const auto& d : shifts) out.jackknife.noalias() += (d - mean) * (d - mean).transpose();
+    const double g = double(out.clusters);
+    out.jackknife *= (g - 1) / g;
+  }
   return out;
 }
 
@@ -487,10 +511,10 @@ void covariances(const Normal& normal,
   const Eigen::MatrixXd bread = normal.information.ldlt().solve(Eigen::MatrixXd::Identity(m, m));
   const double dof = std::max(1.0, double(normal.n) - double(m));
   const Eigen::MatrixXd plain = bread * (normal.chi2 / dof);
-  // Sandwich with the small-sample factor of the cluster-robust estimator (CR1).
+  // Grouped by star: the delete-one-star jackknife (the cluster-robust sandwich with the
+  // leverage correction, CR3). The residuals are in sigmas, so no further scale.
   const double g = double(normal.clusters);
-  const double factor = g > 1 ? g / (g - 1) * (double(normal.n) - 1) / dof : 1.0;
-  const Eigen::MatrixXd sandwich = bread * normal.meat * bread * factor;
+  const Eigen::MatrixXd& sandwich = normal.jackknife;
   // Too few stars to estimate the between-star scatter: fall back to independent transits.
   const bool clusters_usable = g >= 2.0 * double(m);
   const Eigen::MatrixXd& chosen =
