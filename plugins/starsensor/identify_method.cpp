@@ -16,9 +16,11 @@
 #include <algorithm>
 #include <cmath>
 #include <complex>
+#include <exception>
 #include <limits>
 #include <numbers>
 #include <numeric>
+#include <thread>
 
 #include "larmor/physics/attitude.hpp"
 
@@ -1314,6 +1316,29 @@ class Identifier {
   std::vector<Star> bright_;
 };
 
+// Runs two independent pieces of work on two threads (the caller's and one more); an
+// exception in either is rethrown here after both have finished.
+template <class First, class Second>
+void in_parallel(First first, Second second) {
+  std::exception_ptr second_error;
+  std::thread other([&] {
+    try {
+      second();
+    } catch (...) {
+      second_error = std::current_exception();
+    }
+  });
+  std::exception_ptr first_error;
+  try {
+    first();
+  } catch (...) {
+    first_error = std::current_exception();
+  }
+  other.join();
+  if (first_error) std::rethrow_exception(first_error);
+  if (second_error) std::rethrow_exception(second_error);
+}
+
 }  // namespace
 
 Result identify(const std::vector<Pulse>& pulses,
@@ -1363,7 +1388,8 @@ Result identify(const std::vector<Pulse>& pulses,
                                 0L, segments - 1);
   std::vector<Identifier::TrackStep> steps(static_cast<std::size_t>(segments));
   std::vector<char> done(static_cast<std::size_t>(segments), 0);
-  for (int direction : {1, -1}) {
+  // Outward in both directions at once (two threads): the two walks write disjoint segments.
+  const auto walk = [&](int direction) {
     LocalAttitude attitude = solution.attitude;
     double model_sigma = solution.model_sigma_s;
     double zero_point = solution.zero_point;
@@ -1390,53 +1416,64 @@ Result identify(const std::vector<Pulse>& pulses,
         zero_point = step.zero_point;
       }
     }
-  }
+  };
+  in_parallel([&] { walk(1); }, [&] { walk(-1); });
 
   // Final assignment of each segment's own pulses by its window's attitude; blends and each
   // pulse's chance probability against every catalogue transit to the catalogue's limit.
-  std::vector<double> zero_points;
   const double faintest = catalogue.back().V_mag;
-  for (long k = 0; k < segments; ++k) {
-    if (!done[static_cast<std::size_t>(k)]) continue;
-    const auto& step = steps[static_cast<std::size_t>(k)];
-    const double t0 = span_begin + static_cast<double>(k) * segment;
-    const double t1 = t0 + segment;
-    const auto [first, last] = index_range(pulses, t0, t1);
-    if (first == last) continue;
-    const auto predicted =
-        predict_transits(step.attitude, slit, catalogue, faintest, t0 - 0.01, t1 + 0.01);
-    AssignOptions options;
-    options.zero_point = step.zero_point;
-    options.timing_sigmas = settings.timing_sigmas;
-    options.model_sigma_s = step.model_sigma_s;
-    const auto matches = assign(pulses, first, last, predicted, catalogue, options);
-    result.attitudes.push_back(step.attitude);
-    zero_points.push_back(step.zero_point);
-    // Compatible-transit density for the chance probability: transits per second of stars
-    // within the magnitude window of each pulse, from the predicted list.
-    const double duration = (t1 - t0) + 0.02;
-    std::vector<double> areas;
-    areas.reserve(predicted.size());
-    for (const auto& q : predicted) areas.push_back(step.zero_point * q.flux);
-    std::sort(areas.begin(), areas.end());
-    for (const auto& m : matches) {
-      const Pulse& p = pulses[m.pulse];
-      PulseResult& out = result.pulses[m.pulse];
-      out.star = static_cast<std::int64_t>(m.star);
-      out.blend = m.blend_share >= settings.blend_flux_ratio;
-      // Chance: catalogue transits of a fitting area within the pulse's tolerance.
-      const double given = p.sigma_amplitude;
-      const double sigma_area = std::hypot(
-          std::isfinite(given) && given > 0 ? given : 0.3 * p.amplitude, 0.1 * p.amplitude);
-      const auto compatible = static_cast<std::size_t>(
-          std::upper_bound(areas.begin(), areas.end(), p.amplitude + 3 * sigma_area) -
-          std::lower_bound(areas.begin(), areas.end(), p.amplitude - 3 * sigma_area));
-      const double tolerance =
-          2 * settings.timing_sigmas * std::hypot(p.sigma_t_s, options.model_sigma_s);
-      const double expected_chance = static_cast<double>(compatible) / duration * tolerance;
-      const double chance = 1 - std::exp(-expected_chance);
-      out.false_alarm_probability = 1 - (1 - chance) * (1 - result.false_alarm_probability);
+  std::vector<char> assigned(static_cast<std::size_t>(segments), 0);
+  // Each segment writes only its own pulses' rows, so halves of the flight run in parallel.
+  const auto assign_segments = [&](long k_begin, long k_end) {
+    for (long k = k_begin; k < k_end; ++k) {
+      if (!done[static_cast<std::size_t>(k)]) continue;
+      const auto& step = steps[static_cast<std::size_t>(k)];
+      const double t0 = span_begin + static_cast<double>(k) * segment;
+      const double t1 = t0 + segment;
+      const auto [first, last] = index_range(pulses, t0, t1);
+      if (first == last) continue;
+      const auto predicted =
+          predict_transits(step.attitude, slit, catalogue, faintest, t0 - 0.01, t1 + 0.01);
+      AssignOptions options;
+      options.zero_point = step.zero_point;
+      options.timing_sigmas = settings.timing_sigmas;
+      options.model_sigma_s = step.model_sigma_s;
+      const auto matches = assign(pulses, first, last, predicted, catalogue, options);
+      assigned[static_cast<std::size_t>(k)] = 1;
+      // Compatible-transit density for the chance probability: transits per second of stars
+      // within the magnitude window of each pulse, from the predicted list.
+      const double duration = (t1 - t0) + 0.02;
+      std::vector<double> areas;
+      areas.reserve(predicted.size());
+      for (const auto& q : predicted) areas.push_back(step.zero_point * q.flux);
+      std::sort(areas.begin(), areas.end());
+      for (const auto& m : matches) {
+        const Pulse& p = pulses[m.pulse];
+        PulseResult& out = result.pulses[m.pulse];
+        out.star = static_cast<std::int64_t>(m.star);
+        out.blend = m.blend_share >= settings.blend_flux_ratio;
+        // Chance: catalogue transits of a fitting area within the pulse's tolerance.
+        const double given = p.sigma_amplitude;
+        const double sigma_area = std::hypot(
+            std::isfinite(given) && given > 0 ? given : 0.3 * p.amplitude, 0.1 * p.amplitude);
+        const auto compatible = static_cast<std::size_t>(
+            std::upper_bound(areas.begin(), areas.end(), p.amplitude + 3 * sigma_area) -
+            std::lower_bound(areas.begin(), areas.end(), p.amplitude - 3 * sigma_area));
+        const double tolerance =
+            2 * settings.timing_sigmas * std::hypot(p.sigma_t_s, options.model_sigma_s);
+        const double expected_chance = static_cast<double>(compatible) / duration * tolerance;
+        const double chance = 1 - std::exp(-expected_chance);
+        out.false_alarm_probability = 1 - (1 - chance) * (1 - result.false_alarm_probability);
+      }
     }
+  };
+  in_parallel([&] { assign_segments(0, segments / 2); },
+              [&] { assign_segments(segments / 2, segments); });
+  std::vector<double> zero_points;
+  for (long k = 0; k < segments; ++k) {
+    if (!assigned[static_cast<std::size_t>(k)]) continue;
+    result.attitudes.push_back(steps[static_cast<std::size_t>(k)].attitude);
+    zero_points.push_back(steps[static_cast<std::size_t>(k)].zero_point);
   }
   if (!zero_points.empty()) {
     std::nth_element(zero_points.begin(), zero_points.begin() + zero_points.size() / 2,
