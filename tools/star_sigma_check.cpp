@@ -10,7 +10,8 @@
 //                                                 # physics::slit_transits with noise
 //   larmor-star-sigma-check --scenario second --noise raw --star-offset 1e-5
 //   larmor-star-sigma-check --mode pipeline --larmor build/bin/larmor
-//       --pipeline pipelines/poker-flat-1978.yaml --flight-stage flight --out runs/sigma
+//       --pipeline pipelines/poker-flat-1978.yaml --simulation-stages scenario flight --out
+//       runs/sigma
 //
 // The pipeline mode runs `larmor run PIPELINE --set STAGE.seed=S --set STAGE.launch_utc=T
 // --out DIR/flight-K` per flight and reads the rows of source starsensor.attitude from the
@@ -306,16 +307,17 @@ const std::map<std::string, double>& pipeline_targets() {
 
 bool pipeline_flight(const std::string& larmor,
                      const std::string& pipeline,
-                     const std::string& stage,
+                     const std::vector<std::string>& stages,
                      std::uint64_t seed,
                      const std::string& launch,
                      const fs::path& folder,
                      const std::vector<std::string>& extra_sets,
                      double bound_factor,
                      Results& results) {
-  std::string command =
-      fmt::format("'{}' run '{}' --out '{}' --set {}.seed={} --set '{}.launch_utc={}'", larmor,
-                  pipeline, folder.string(), stage, seed, stage, launch);
+  std::string command = fmt::format("'{}' run '{}' --out '{}'", larmor, pipeline, folder.string());
+  for (const auto& stage : stages)
+    command +=
+        fmt::format(" --set {}.seed={} --set '{}.launch_utc={}'", stage, seed, stage, launch);
   for (const auto& s : extra_sets) command += fmt::format(" --set '{}'", s);
   command += " > '" + (folder.string() + ".log") + "' 2>&1";
   fmt::print("  {}\n", command);
@@ -395,7 +397,10 @@ int main(int argc, char** argv) {
   int flights = 20;
   std::string mode = "forward", scenario = "1978", noise_kind = "list",
               covariance = "star_clusters";
-  std::string larmor = "larmor", pipeline = "pipelines/poker-flat-1978.yaml", stage = "flight";
+  std::string larmor = "larmor", pipeline = "pipelines/poker-flat-1978.yaml";
+  // simulation.trajectory and simulation.flight take the same seed and launch, or the flight
+  // refuses its trajectory.
+  std::vector<std::string> stages{"scenario", "flight"};
   std::string out = "runs/star-sigma-check", catalogue_path = larmor::debian_bsc5_path.string();
   std::vector<std::string> extra_sets;
   double star_offset = 0, misidentified = 0, t_begin = 70, t_end = 520, rho_deg = -1;
@@ -427,7 +432,9 @@ int main(int argc, char** argv) {
   app.add_option("--seed", seed0, "seed of the first flight");
   app.add_option("--larmor", larmor, "pipeline mode: the larmor executable");
   app.add_option("--pipeline", pipeline, "pipeline mode: the pipeline");
-  app.add_option("--flight-stage", stage, "pipeline mode: the simulation.flight stage's id");
+  app.add_option("--simulation-stages", stages,
+                 "pipeline mode: the ids of the simulation.trajectory and simulation.flight "
+                 "stages (each gets the flight's seed and launch_utc)");
   app.add_option("--set", extra_sets, "pipeline mode: more --set STAGE.PARAM=VALUE");
   app.add_option("--out", out, "pipeline mode: folder of the run folders");
   CLI11_PARSE(app, argc, argv);
@@ -474,7 +481,7 @@ int main(int argc, char** argv) {
       const int day = 9 + k % 19, hour = (8 + 7 * k) % 24, minute = (13 + 17 * k) % 60;
       const auto launch = fmt::format("1978-03-{:02d}T{:02d}:{:02d}:10Z", day, hour, minute);
       fmt::print("flight {}: seed {}, launch {}\n", k, seed0 + std::uint64_t(k), launch);
-      pipeline_flight(larmor, pipeline, stage, seed0 + std::uint64_t(k), launch,
+      pipeline_flight(larmor, pipeline, stages, seed0 + std::uint64_t(k), launch,
                       fs::path(out) / fmt::format("flight-{:02d}", k), extra_sets, bound_factor,
                       results);
     }
