@@ -10,6 +10,7 @@
 #include <chrono>
 #include <fstream>
 #include <iostream>
+#include <thread>
 
 #include "commands.hpp"
 #include "describe.hpp"
@@ -112,6 +113,12 @@ int main(int argc, char** argv) {
   run->add_flag("--keep-going", keep_going,
                 "after a stage fails, still run every stage whose inputs exist and write their "
                 "products; the run is marked partial and larmor exits with 1");
+  std::size_t jobs = std::max(1u, std::thread::hardware_concurrency());
+  run->add_option("--jobs,-j", jobs,
+                  "stages run at once (a stage starts when the stages it reads from have "
+                  "finished; 1: one after another in pipeline order)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 256));
   bool timings = false;
   run->add_flag("--timings", timings,
                 "print each stage's wall time (s), the time spent writing products and the "
@@ -228,6 +235,7 @@ int main(int argc, char** argv) {
     options.overrides = overrides;
     options.verbose = common.verbose;
     options.keep_going = keep_going;
+    options.jobs = jobs;
     const auto result = run_pipeline(*pipeline, options);
     if (!report_run(result, options, std::cerr)) return 1;
     std::cout << fmt::format("run folder: {}\n",

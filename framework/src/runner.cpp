@@ -5,13 +5,18 @@
 #include <openssl/evp.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
+#include <condition_variable>
 #include <fstream>
 #include <iostream>
 #include <map>
+#include <mutex>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <set>
 #include <sstream>
+#include <thread>
 
 #include "larmor/atomic_file.hpp"
 #include "larmor/flight/flight.hpp"
@@ -64,28 +69,43 @@ const char* level_name(LogLevel level) {
   return "?";
 }
 
+// The run's log. Stages may run on several threads at once, so every member locks.
 class RunLog {
  public:
   explicit RunLog(bool verbose) : verbose_(verbose), tty_(isatty(STDERR_FILENO) == 1) {}
   void write(LogLevel level, const std::string& source, const std::string& message) {
-    clear_progress();
+    const std::lock_guard lock(mutex_);
+    clear_progress_locked();
     const auto line = fmt::format("[{}] {}: {}", source, level_name(level), message);
     text_ += utc_now() + " " + line + "\n";
     if (level != LogLevel::debug || verbose_) std::cerr << line << '\n';
   }
   void progress(const std::string& source, double fraction) {
     if (!tty_) return;
+    const std::lock_guard lock(mutex_);
     std::cerr << fmt::format("\r[{}] {:3.0f}%", source, 100.0 * std::clamp(fraction, 0.0, 1.0))
               << std::flush;
     progress_shown_ = true;
   }
   void clear_progress() {
+    const std::lock_guard lock(mutex_);
+    clear_progress_locked();
+  }
+  void record_input_file(const fs::path& file) {
+    const std::lock_guard lock(mutex_);
+    input_files_.insert(fs::absolute(file));
+  }
+  // After the run (no stage running).
+  [[nodiscard]] const std::string& text() const { return text_; }
+  [[nodiscard]] const std::set<fs::path>& input_files() const { return input_files_; }
+
+ private:
+  void clear_progress_locked() {
     if (progress_shown_) std::cerr << "\r\033[K" << std::flush;
     progress_shown_ = false;
   }
-  [[nodiscard]] const std::string& text() const { return text_; }
-
- private:
+  std::mutex mutex_;
+  std::set<fs::path> input_files_;
   bool verbose_;
   bool tty_;
   bool progress_shown_ = false;
@@ -94,17 +114,15 @@ class RunLog {
 
 class HostContext final : public StageContext {
  public:
-  HostContext(std::string id, RunLog& log, std::set<fs::path>& files)
-      : id_(std::move(id)), log_(log), files_(files) {}
+  HostContext(std::string id, RunLog& log) : id_(std::move(id)), log_(log) {}
   [[nodiscard]] std::string_view stage_id() const override { return id_; }
   void log(LogLevel level, std::string message) override { log_.write(level, id_, message); }
   void progress(double fraction) override { log_.progress(id_, fraction); }
-  void record_input_file(const fs::path& file) override { files_.insert(fs::absolute(file)); }
+  void record_input_file(const fs::path& file) override { log_.record_input_file(file); }
 
  private:
   std::string id_;
   RunLog& log_;
-  std::set<fs::path>& files_;
 };
 
 nlohmann::json provenance(const ResolvedPipeline& pipeline,
@@ -119,6 +137,7 @@ nlohmann::json provenance(const ResolvedPipeline& pipeline,
                      {"name", pipeline.spec.name},
                      {"sha256", sha256_of_file(pipeline.spec.file)}};
   doc["overrides"] = options.overrides;
+  doc["jobs"] = options.jobs;
   doc["stages"] = nlohmann::json::array();
   std::map<std::string, double> seconds_of;
   for (const auto& timing : result.timings) seconds_of[timing.stage] = timing.seconds;
@@ -196,29 +215,46 @@ RunResult run_pipeline(ResolvedPipeline& pipeline, const RunOptions& options) {
   RunLog log(options.verbose);
   const auto started = utc_now();
   const auto run_begin = std::chrono::steady_clock::now();
-  std::set<fs::path> input_files;
   std::map<std::pair<std::string, std::string>, std::shared_ptr<const Product>> store;
 
   log.write(
       LogLevel::info, "larmor",
       fmt::format("running {} ({} stages)", pipeline.spec.file.string(), pipeline.stages.size()));
-  for (auto& stage : pipeline.stages) {
-    // With --keep-going a stage whose input came from a failed or skipped stage is skipped.
-    std::string missing;
-    for (const auto& connection : stage.connections)
-      if (!store.count({connection.from_stage, connection.from_output}))
-        missing = connection.from_stage + "." + connection.from_output;
-    if (!missing.empty()) {
-      const auto reason = fmt::format("not run: its input {} does not exist", missing);
-      log.write(LogLevel::warning, stage.id, reason);
-      result.skipped.push_back({stage.id, reason});
-      continue;
+
+  // Stages run as soon as the stages they read from have finished, up to options.jobs at once,
+  // each started in pipeline order among those ready (so jobs = 1 is the plain sequence).
+  // Products are immutable once stored; the lock guards the store, the states and the result.
+  enum class State { waiting, running, finished };
+  const std::size_t count = pipeline.stages.size();
+  std::vector<State> state(count, State::waiting);
+  std::vector<std::vector<std::size_t>> sources(count);
+  {
+    std::map<std::string, std::size_t> index_of;
+    for (std::size_t i = 0; i < count; ++i) index_of[pipeline.stages[i].id] = i;
+    for (std::size_t i = 0; i < count; ++i)
+      for (const auto& connection : pipeline.stages[i].connections)
+        sources[i].push_back(index_of.at(connection.from_stage));
+  }
+  std::vector<std::optional<StageTiming>> timing_of(count);
+  std::mutex mutex;
+  std::condition_variable changed;
+  bool stopped = false;  // a stage failed without keep_going: start nothing more
+  std::size_t running = 0;
+
+  // The next stage whose sources have all finished, or none; call with the lock held.
+  const auto next_ready = [&]() -> std::optional<std::size_t> {
+    for (std::size_t i = 0; i < count; ++i) {
+      if (state[i] != State::waiting) continue;
+      const bool ready = std::all_of(sources[i].begin(), sources[i].end(),
+                                     [&](std::size_t j) { return state[j] == State::finished; });
+      if (ready) return i;
     }
-    for (const auto& connection : stage.connections)
-      stage.instance->find_input(connection.input)
-          ->bind(store.at({connection.from_stage, connection.from_output}),
-                 connection.from_stage + "." + connection.from_output);
-    HostContext context(stage.id, log, input_files);
+    return std::nullopt;
+  };
+
+  const auto run_stage = [&](std::size_t i) {
+    auto& stage = pipeline.stages[i];
+    HostContext context(stage.id, log);
     const auto begin = std::chrono::steady_clock::now();
     try {
       stage.instance->run(context);
@@ -231,20 +267,70 @@ RunResult run_pipeline(ResolvedPipeline& pipeline, const RunOptions& options) {
         check_output_schema(stage.type, *output, *product);
         produced.emplace_back(output->spec().name, std::move(product));
       }
+      const double seconds =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - begin).count();
+      log.clear_progress();
+      log.write(LogLevel::debug, stage.id, fmt::format("done in {:.3f} s", seconds));
+      const std::lock_guard lock(mutex);
       for (auto& [name, product] : produced) store[{stage.id, name}] = std::move(product);
+      timing_of[i] = StageTiming{stage.id, stage.type, seconds};
     } catch (const std::exception& e) {
       log.clear_progress();
       log.write(LogLevel::error, stage.id, e.what());
+      const std::lock_guard lock(mutex);
       result.failures.push_back({stage.id, e.what()});
-      if (!options.keep_going) break;
-      continue;
+      if (!options.keep_going) stopped = true;
     }
-    log.clear_progress();
-    const double seconds =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - begin).count();
-    log.write(LogLevel::debug, stage.id, fmt::format("done in {:.3f} s", seconds));
-    result.timings.push_back({stage.id, stage.type, seconds});
-  }
+  };
+
+  const auto worker = [&] {
+    std::unique_lock lock(mutex);
+    while (true) {
+      const auto next = stopped ? std::nullopt : next_ready();
+      if (!next) {
+        if (running == 0) break;  // nothing runs that could make another stage ready
+        changed.wait(lock);
+        continue;
+      }
+      const std::size_t i = *next;
+      auto& stage = pipeline.stages[i];
+      // With --keep-going a stage whose input came from a failed or skipped stage is skipped.
+      std::string missing;
+      for (const auto& connection : stage.connections)
+        if (!store.count({connection.from_stage, connection.from_output}))
+          missing = connection.from_stage + "." + connection.from_output;
+      if (!missing.empty()) {
+        const auto reason = fmt::format("not run: its input {} does not exist", missing);
+        log.write(LogLevel::warning, stage.id, reason);
+        result.skipped.push_back({stage.id, reason});
+        state[i] = State::finished;
+        changed.notify_all();
+        continue;
+      }
+      for (const auto& connection : stage.connections)
+        stage.instance->find_input(connection.input)
+            ->bind(store.at({connection.from_stage, connection.from_output}),
+                   connection.from_stage + "." + connection.from_output);
+      state[i] = State::running;
+      ++running;
+      lock.unlock();
+      run_stage(i);
+      lock.lock();
+      state[i] = State::finished;
+      --running;
+      changed.notify_all();
+    }
+    changed.notify_all();
+  };
+
+  const std::size_t jobs =
+      std::clamp<std::size_t>(options.jobs, 1, std::max<std::size_t>(count, 1));
+  std::vector<std::thread> helpers;
+  for (std::size_t k = 1; k < jobs; ++k) helpers.emplace_back(worker);
+  worker();
+  for (auto& helper : helpers) helper.join();
+  for (auto& timing : timing_of)
+    if (timing) result.timings.push_back(std::move(*timing));
   result.ok = result.failures.empty();
   if (!result.ok) {
     result.failed_stage = result.failures.front().stage;
@@ -282,8 +368,9 @@ RunResult run_pipeline(ResolvedPipeline& pipeline, const RunOptions& options) {
                                                result.failed_stage));
   }
   result.total_seconds = seconds_since(run_begin);
-  write_file_atomically(options.run_folder / "provenance.json",
-                        provenance(pipeline, options, input_files, started, result).dump(2) + "\n");
+  write_file_atomically(
+      options.run_folder / "provenance.json",
+      provenance(pipeline, options, log.input_files(), started, result).dump(2) + "\n");
   write_file_atomically(options.run_folder / "larmor.log", log.text());
   return result;
 }

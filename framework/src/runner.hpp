@@ -1,5 +1,6 @@
 #pragma once
-// Running a resolved pipeline: stages in dependency order, products owned by the store,
+// Running a resolved pipeline: stages in dependency order (up to RunOptions::jobs at once, each
+// as soon as the stages it reads from have finished), products owned by the store,
 // then the run folder (products, provenance.json, larmor.log), each file written to a
 // temporary name and renamed. A stage that throws stops the run and no product is written;
 // with keep_going every stage whose inputs exist still runs, their products are written, and
@@ -18,6 +19,9 @@ struct RunOptions {
   std::vector<std::string> overrides;  // for provenance
   bool verbose = false;
   bool keep_going = false;
+  // Stages run at once: a stage starts when every stage it reads from has finished.
+  // 1 runs them one after another in pipeline order.
+  std::size_t jobs = 1;
 };
 
 struct StageProblem {

@@ -4,6 +4,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 
 #include "harness.hpp"
@@ -189,6 +190,47 @@ TEST(Run, WithoutKeepGoingAFailureWritesNothing) {
   EXPECT_TRUE(result.written.empty());
   EXPECT_FALSE(fs::exists(folder / "good.table.csv"));
   EXPECT_EQ(provenance_of(folder)["status"], "failed");
+  fs::remove_all(folder);
+}
+
+// Stages run at once (jobs = 2) give exactly the products of the plain sequence, and the same
+// failures and skipped stages.
+TEST(Run, StagesRunAtOnceGiveTheSameProducts) {
+  const auto read = [](const fs::path& file) {
+    std::ifstream in(file);
+    return std::string((std::istreambuf_iterator<char>(in)), {});
+  };
+  std::map<std::size_t, fs::path> folders;
+  for (const std::size_t jobs : {std::size_t{1}, std::size_t{2}}) {
+    auto pipeline = resolve({});
+    folders[jobs] = fresh_folder("jobs-" + std::to_string(jobs));
+    host::RunOptions options{folders[jobs], {}, false};
+    options.jobs = jobs;
+    const auto result = host::run_pipeline(pipeline, options);
+    ASSERT_TRUE(result.ok) << result.message;
+    EXPECT_EQ(result.timings.size(), pipeline.stages.size());
+    EXPECT_EQ(provenance_of(folders[jobs])["jobs"], jobs);
+  }
+  std::size_t compared = 0;
+  for (const auto& item : fs::directory_iterator(folders[1])) {
+    if (item.path().extension() != ".csv") continue;
+    EXPECT_EQ(read(item.path()), read(folders[2] / item.path().filename())) << item.path();
+    ++compared;
+  }
+  EXPECT_GT(compared, 1U);
+
+  auto keep_going = resolve({}, kTestPipelines / "keep-going.yaml");
+  const auto folder = fresh_folder("keep-going-jobs");
+  host::RunOptions options{folder, {}, false};
+  options.keep_going = true;
+  options.jobs = 2;
+  const auto result = host::run_pipeline(keep_going, options);
+  ASSERT_EQ(result.failures.size(), 1U);
+  EXPECT_EQ(result.failures[0].stage, "broken");
+  ASSERT_EQ(result.skipped.size(), 1U);
+  EXPECT_EQ(result.skipped[0].stage, "after_broken");
+  EXPECT_TRUE(fs::exists(folder / "after_good.copy.csv"));
+  for (const auto& [jobs, f] : folders) fs::remove_all(f);
   fs::remove_all(folder);
 }
 
