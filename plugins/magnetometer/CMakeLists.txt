@@ -15,5 +15,5 @@ larmor_add_plugin(magnetometer
     approximation_error.cpp
     bias_sensitivity.cpp
     coned_spin.cpp
-  LIBRARIES Larmor::physics Ceres::ceres)
+  LIBRARIES Larmor::physics Ceres::ceres larmor_plugin_parameters)
 install(TARGETS magnetometer LIBRARY DESTINATION ${LARMOR_INSTALL_PLUGIN_DIR})

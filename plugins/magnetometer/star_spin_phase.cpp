@@ -50,6 +50,7 @@
 #include "larmor/physics/magnetometer.hpp"
 #include "larmor/sdk.hpp"
 #include "larmor/units.hpp"
+#include "number_list.hpp"
 #include "spin_phase.hpp"
 
 namespace larmor::magnetometer {
@@ -201,31 +202,6 @@ double interpolate(const std::vector<double>& t, const std::vector<double>& y, d
   return y[k - 1] + s * (y[k] - y[k - 1]);
 }
 
-std::vector<double> parse_times(const std::string& text) {
-  std::vector<double> out;
-  std::size_t begin = 0;
-  while (begin <= text.size()) {
-    const auto end = std::min(text.find(',', begin), text.size());
-    auto item = text.substr(begin, end - begin);
-    item.erase(0, item.find_first_not_of(" \t"));
-    item.erase(item.find_last_not_of(" \t") + 1);
-    if (!item.empty()) {
-      std::size_t used = 0;
-      double value = 0;
-      try {
-        value = std::stod(item, &used);
-      } catch (const std::exception&) {
-        used = 0;
-      }
-      if (used != item.size() || !std::isfinite(value))
-        throw DataError(fmt::format("times_s: '{}' is not a time", item));
-      out.push_back(value);
-    }
-    begin = end + 1;
-  }
-  return out;
-}
-
 // The star sensor's attitude model (physics.md sec. 3, 5.1) from its parameters row; nullopt
 // when the row is absent or a value the model needs is not finite.
 std::optional<physics::ConingAttitude> star_attitude(const StarAttitudeParameters& p) {
@@ -267,7 +243,7 @@ void StarSpinPhase::run(StageContext& context) {
   const auto& input = per_spin.get();
   const auto& track = trajectory.get();
   const auto& params = parameters.get();
-  const auto quantity_times = parse_times(times());
+  const auto quantity_times = plugins::number_list(times);
 
   // --- The magnetometer-only Delta phi_c and the truth, zero at t_ref -------------------------
   const auto& magnetometer_phase = spin_phase.get();

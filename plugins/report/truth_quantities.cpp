@@ -9,6 +9,7 @@
 #include "larmor/flight/quantities.hpp"
 #include "larmor/flight/truth.hpp"
 #include "larmor/sdk.hpp"
+#include "number_list.hpp"
 
 namespace larmor::report {
 
@@ -35,35 +36,10 @@ class TruthQuantities final : public Stage {
   void run(StageContext& context) override;
 };
 
-namespace {
-
-// "90, 200" -> {90, 200}; anything else names the parameter and the bad entry.
-std::vector<double> parse_times(const std::string& text) {
-  std::string spaced = text;
-  for (char& c : spaced)
-    if (c == ',') c = ' ';
-  std::istringstream in(spaced);
-  std::vector<double> out;
-  std::string word;
-  while (in >> word) {
-    std::size_t used = 0;
-    double value = 0;
-    try {
-      value = std::stod(word, &used);
-    } catch (const std::exception&) {
-      used = 0;
-    }
-    if (used != word.size() || !std::isfinite(value))
-      throw DataError(fmt::format("parameter times_s: '{}' is not a time in seconds", word));
-    out.push_back(value);
-  }
-  return out;
-}
-
-}  // namespace
+namespace {}  // namespace
 
 void TruthQuantities::run(StageContext& context) {
-  auto at = parse_times(times());
+  auto at = plugins::number_list(times);
   for (std::size_t i = 0; i < times_from.size(); ++i)
     for (const double t : times_from[i][Quantities::t_s])
       if (std::isfinite(t) && std::find(at.begin(), at.end(), t) == at.end()) at.push_back(t);

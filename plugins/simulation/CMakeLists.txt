@@ -2,5 +2,5 @@
 # and simulation.flight.
 larmor_add_plugin(simulation
   SOURCES plugin.cpp scenario.cpp simulator.cpp star_simulation.cpp stages.cpp simulate_command.cpp
-  LIBRARIES Larmor::physics larmor_plugin_yaml ${GeographicLib_LIBRARIES})
+  LIBRARIES Larmor::physics larmor_plugin_yaml larmor_plugin_parameters ${GeographicLib_LIBRARIES})
 install(TARGETS simulation LIBRARY DESTINATION ${LARMOR_INSTALL_PLUGIN_DIR})

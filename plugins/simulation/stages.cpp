@@ -20,6 +20,7 @@
 #include "larmor/flight/truth.hpp"
 #include "larmor/geo/fieldmodel.hpp"
 #include "larmor/sdk.hpp"
+#include "number_list.hpp"
 #include "scenario.hpp"
 #include "simulator.hpp"
 
@@ -52,22 +53,6 @@ Scenario load(const Param<Path>& scenario, const OverrideParams& overrides, Stag
   context.record_input_file(scenario().value);
   apply_overrides(s, {.seed = overrides.seed.get(), .launch_utc = overrides.launch_utc.get()});
   return s;
-}
-
-// A list of flight times from a text parameter: "200", "90, 200", "90 200".
-std::vector<double> times_of(const Param<std::string>& parameter) {
-  std::vector<double> times;
-  std::string text = parameter();
-  std::replace(text.begin(), text.end(), ',', ' ');
-  std::istringstream words(text);
-  for (std::string word; words >> word;) {
-    const auto value = parse_csv_double(word);
-    if (!value)
-      throw DataError(fmt::format("parameter {} = '{}': '{}' is not a number of seconds",
-                                  parameter.spec().name, parameter(), word));
-    times.push_back(*value);
-  }
-  return times;
 }
 
 }  // namespace
@@ -156,7 +141,7 @@ class SimulatedFlightStage final : public Stage {
     const auto start = std::chrono::steady_clock::now();
     auto s = load(scenario, overrides, context);
     if (!star_sensor()) s.star_sensor.reset();
-    const auto times = times_of(truth_times);
+    const auto times = plugins::number_list(truth_times);
     const TrajectoryModel track(s);
     auto expected = make_trajectory(s, track);
     if (trajectory_in) check_same_trajectory(*trajectory_in.get(), *expected, s);

@@ -13,5 +13,5 @@ larmor_add_plugin(starsensor
           identification_scores.cpp
           attitude.cpp
           attitude_fit.cpp
-  LIBRARIES Larmor::physics Ceres::ceres)
+  LIBRARIES Larmor::physics Ceres::ceres larmor_plugin_parameters)
 install(TARGETS starsensor LIBRARY DESTINATION ${LARMOR_INSTALL_PLUGIN_DIR})

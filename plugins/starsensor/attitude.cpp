@@ -23,6 +23,7 @@
 #include "larmor/flight/quantities.hpp"
 #include "larmor/flight/star_attitude.hpp"
 #include "larmor/sdk.hpp"
+#include "number_list.hpp"
 
 namespace larmor::starsensor {
 
@@ -141,28 +142,6 @@ double wrap_360(double deg) {
   return w < 0 ? w + 360.0 : w;
 }
 
-// "90, 200" -> {90, 200}; anything else names the parameter and the bad entry.
-std::vector<double> parse_times(const std::string& text) {
-  std::string spaced = text;
-  std::replace(spaced.begin(), spaced.end(), ',', ' ');
-  std::istringstream in(spaced);
-  std::vector<double> out;
-  std::string word;
-  while (in >> word) {
-    std::size_t used = 0;
-    double value = 0;
-    try {
-      value = std::stod(word, &used);
-    } catch (const std::exception&) {
-      used = 0;
-    }
-    if (used != word.size() || !std::isfinite(value))
-      throw DataError(fmt::format("parameter times_s: '{}' is not a time in seconds", word));
-    out.push_back(value);
-  }
-  return out;
-}
-
 // The timed and untimed quantities this stage reports, in canonical units.
 struct Timed {
   const char* name;
@@ -195,7 +174,7 @@ void Attitude::put_undetermined(StageContext& context,
   rows->metadata["status"] = std::string(status);
   transits.put(std::move(rows));
   QuantitiesBuilder builder("starsensor.attitude");
-  for (const double t : parse_times(times()))
+  for (const double t : plugins::number_list(times))
     for (const auto& q : timed_quantities) builder.undetermined(q.name, q.unit, t);
   for (const auto& q : untimed_quantities) builder.undetermined(q.name, q.unit);
   quantities.put(builder.build());
@@ -390,7 +369,7 @@ void Attitude::run(StageContext& context) {
 
   // --- Quantities -------------------------------------------------------------------------
   QuantitiesBuilder builder("starsensor.attitude");
-  for (const double at : parse_times(times())) {
+  for (const double at : plugins::number_list(times)) {
     const auto value = [&](const Eigen::VectorXd& g) { return attitude::linear_estimate(p, C, g); };
     const auto ra_c = value(attitude::gradient::ra_c(n, t_out, at));
     const auto de_c = value(attitude::gradient::de_c(n, t_out, at));

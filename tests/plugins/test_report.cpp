@@ -530,7 +530,9 @@ TEST(TruthQuantities, ARealFlightHasNoTruthRowsAndBadTimesAreNamed) {
                        {{"truth_spins", example_truth()}}, context);
     FAIL() << "expected a DataError";
   } catch (const DataError& e) {
-    EXPECT_NE(std::string(e.what()).find("times_s: '2OO' is not a time"), std::string::npos)
+    EXPECT_NE(
+        std::string(e.what()).find("parameter times_s = '90, 2OO': '2OO' is not a time in seconds"),
+        std::string::npos)
         << e.what();
   }
 }

@@ -402,7 +402,9 @@ TEST(StarSpinPhase, WithoutAStarAttitudeGivesAnEmptyTableAndUndeterminedRows) {
                         {{"times_s", "95, l70"}});
     FAIL() << "expected a DataError";
   } catch (const DataError& e) {
-    EXPECT_NE(std::string(e.what()).find("times_s: 'l70' is not a time"), std::string::npos)
+    EXPECT_NE(
+        std::string(e.what()).find("parameter times_s = '95, l70': 'l70' is not a time in seconds"),
+        std::string::npos)
         << e.what();
   }
 }

@@ -899,7 +899,8 @@ TEST(SimulatedFlight, TruthTimesAreAParameter) {
     simulate(short_scenario("truth-times-bad"), false, "", {{"truth_times_s", "101, soon"}});
     FAIL() << "expected a DataError";
   } catch (const DataError& e) {
-    EXPECT_NE(std::string(e.what()).find("truth_times_s = '101, soon': 'soon' is not a number"),
+    EXPECT_NE(std::string(e.what()).find(
+                  "parameter truth_times_s = '101, soon': 'soon' is not a time in seconds"),
               std::string::npos)
         << e.what();
   }
