@@ -10,12 +10,66 @@
 #include <cmath>
 #include <numbers>
 #include <optional>
+#include <string>
 
+#include "larmor/flight/flight.hpp"
 #include "larmor/geo/angles.hpp"
 #include "larmor/physics/attitude.hpp"
 #include "larmor/physics/cone.hpp"
+#include "larmor/sdk.hpp"
+#include "larmor/units.hpp"
 
 namespace larmor::magnetometer::spin {
+
+// What T_n (the per-spin field's t_max_s) measures and the bias azimuth: the parameters that
+// magnetometer.spin_phase and magnetometer.star_spin_phase share, declared once.
+struct PeakTimingParams : ParamGroup {
+  using ParamGroup::ParamGroup;
+  Param<double> psi0{owner(),
+                     {.name = "psi0_deg",
+                      .unit = "deg",
+                      .doc = "bias azimuth from +y_B (default: flight.yaml magnetometer.bias)",
+                      .optional = true,
+                      .min = -360.0,
+                      .max = 360.0}};
+  Param<std::string> t_max_model{
+      owner(),
+      {.name = "t_max_model",
+       .doc = "what t_max_s is, modelled with the forward model: the middle of the high half "
+              "above f_ref (as magnetometer.per_spin_elliptic gives it), the peak of f, or "
+              "none (SRA = lambda - alpha_bias exactly at t_max_s)",
+       .default_value = "high_half_middle",
+       .choices = {"high_half_middle", "f_peak", "none"}}};
+  Param<double> f_ref{owner(),
+                      {.name = "f_ref_Hz",
+                       .unit = "Hz",
+                       .doc = "RLCD reference level (default: flight.yaml magnetometer.f_ref_Hz)",
+                       .optional = true,
+                       .min = 0.0}};
+
+  // alpha_bias = 90 deg + psi0 (physics.md sec. 4.5), rad.
+  [[nodiscard]] double alpha_bias(const FlightMeta::Magnetometer& magnetometer) const {
+    return std::numbers::pi / 2 + psi0.get().value_or(magnetometer.bias.psi0_deg) * units::degree;
+  }
+  struct Timing {
+    std::string model;               // high_half_middle, f_peak or none
+    std::optional<double> level_Hz;  // the RLCD level, when known
+  };
+  // The timing model to use: high_half_middle falls back to f_peak, with a warning, when the
+  // RLCD level is neither a parameter nor in flight.yaml.
+  [[nodiscard]] Timing timing(const FlightMeta::Magnetometer& magnetometer,
+                              StageContext& context) const {
+    Timing chosen{t_max_model(), f_ref.get()};
+    if (!chosen.level_Hz) chosen.level_Hz = magnetometer.f_ref_Hz;
+    if (chosen.model == "high_half_middle" && !chosen.level_Hz) {
+      context.warn(
+          "t_max_model high_half_middle needs the RLCD level (f_ref_Hz: flight.yaml or the "
+          "parameter); modelling T_n as the peak of f instead");
+      chosen.model = "f_peak";
+    }
+    return chosen;
+  }
+};
 
 // R_IP: precessing-frame components to inertial components, for the coning frame R_IK and
 // the coning rotation angle CRA and coning angle rho (rad).

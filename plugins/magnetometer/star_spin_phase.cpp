@@ -157,27 +157,7 @@ class StarSpinPhase final : public Stage {
        .doc = "times of the Delta_phi_c quantities (comma-separated seconds; default: before, "
               "between and after the 1978 sheets)",
        .default_value = "95, 170, 220"}};
-  Param<double> psi0{this,
-                     {.name = "psi0_deg",
-                      .unit = "deg",
-                      .doc = "bias azimuth from +y_B (default: flight.yaml magnetometer.bias)",
-                      .optional = true,
-                      .min = -360.0,
-                      .max = 360.0}};
-  Param<std::string> t_max_model{
-      this,
-      {.name = "t_max_model",
-       .doc = "what t_max_s is, modelled with the forward model: the middle of the high half "
-              "above f_ref (as magnetometer.per_spin_elliptic gives it), the peak of f, or "
-              "none (lambda = SRA + alpha_bias exactly at t_max_s)",
-       .default_value = "high_half_middle",
-       .choices = {"high_half_middle", "f_peak", "none"}}};
-  Param<double> f_ref{this,
-                      {.name = "f_ref_Hz",
-                       .unit = "Hz",
-                       .doc = "RLCD reference level (default: flight.yaml magnetometer.f_ref_Hz)",
-                       .optional = true,
-                       .min = 0.0}};
+  spin::PeakTimingParams peak{this};
 
   void run(StageContext& context) override;
 };
@@ -325,7 +305,7 @@ void StarSpinPhase::run(StageContext& context) {
         status != star_status::identified ? status : std::string("incomplete (no finite row)")));
 
   const auto& magnetometer_block = flight->require_magnetometer();
-  const double alpha_bias = pi / 2 + psi0.get().value_or(magnetometer_block.bias.psi0_deg) * degree;
+  const double alpha_bias = peak.alpha_bias(magnetometer_block);
   const physics::BiasField bias{magnetometer_block.bias.B0_nT,
                                 magnetometer_block.bias.gamma_deg * degree, alpha_bias - pi / 2};
 
@@ -388,15 +368,7 @@ void StarSpinPhase::run(StageContext& context) {
     return Eigen::Vector3d(-(R_IP * head_P));
   };
 
-  std::string timing = t_max_model();
-  std::optional<double> level_Hz = f_ref.get();
-  if (!level_Hz) level_Hz = magnetometer_block.f_ref_Hz;
-  if (timing == "high_half_middle" && !level_Hz) {
-    context.warn(
-        "t_max_model high_half_middle needs the RLCD level (f_ref_Hz: flight.yaml or the "
-        "parameter); modelling T_n as the peak of f instead");
-    timing = "f_peak";
-  }
+  const auto [timing, level_Hz] = peak.timing(magnetometer_block, context);
   const Eigen::Vector3d bias_B = bias.body_vector_nT();
   const double K = magnetometer_block.K_Hz_per_nT;
 
