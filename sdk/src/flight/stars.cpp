@@ -6,10 +6,12 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <bit>
 #include <cerrno>
 #include <charconv>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <fstream>
 #include <ostream>
@@ -170,8 +172,26 @@ DetectorStream::~DetectorStream() {
 }
 
 void DetectorStream::count_non_finite() {
-  std::size_t count = 0;
-  for (const float sample : samples_) count += std::isfinite(sample) ? 0 : 1;
+  // A float is NaN or inf when its exponent bits are all set: compare bit patterns, four at a
+  // time, in blocks short enough for 32-bit lane counters.
+  using Bits4 = std::uint32_t __attribute__((vector_size(16)));
+  constexpr std::uint32_t exponent = 0x7f800000u;
+  const Bits4 mask{exponent, exponent, exponent, exponent};
+  const float* x = samples_.data();
+  const std::size_t n = samples_.size();
+  std::size_t count = 0, i = 0;
+  constexpr std::size_t block = std::size_t{1} << 20;
+  while (i + 4 <= n) {
+    const std::size_t end = i + std::min(block, (n - i) / 4 * 4);
+    Bits4 lanes{};
+    for (; i < end; i += 4) {
+      Bits4 v;
+      std::memcpy(&v, x + i, sizeof v);
+      lanes -= reinterpret_cast<Bits4>((v & mask) == mask);  // true is all ones: -1
+    }
+    count += std::size_t{lanes[0]} + lanes[1] + lanes[2] + lanes[3];
+  }
+  for (; i < n; ++i) count += std::isfinite(x[i]) ? 0 : 1;
   non_finite_samples_ = count;
 }
 
