@@ -369,7 +369,8 @@ class SegmentSearch {
     prefix_.resize(y.size() + 1);
     prefix_[0] = 0;
     for (std::size_t i = 0; i < y.size(); ++i) prefix_[i + 1] = prefix_[i] + y[i];
-    position_best_.resize(y.size());
+    best_statistic_.resize(y.size());
+    best_width_.resize(y.size());
     if (scales_sigma_ != sigma) {
       scales_.resize(settings_.widths.size());
       for (std::size_t w = 0; w < scales_.size(); ++w)
@@ -378,11 +379,15 @@ class SegmentSearch {
     }
     update_positions(0, n);
     for (std::size_t pass = 0; pass < settings_.max_pulses; ++pass) {
-      Window best{.start = -1, .width = 0, .statistic = settings_.threshold};
-      for (const auto& window : position_best_)
-        if (window.statistic > best.statistic) best = window;
-      const auto [start, width, statistic] = best;
+      int start = -1;
+      double statistic = settings_.threshold;
+      for (int i = 0; i < n; ++i)
+        if (best_statistic_[static_cast<std::size_t>(i)] > statistic) {
+          statistic = best_statistic_[static_cast<std::size_t>(i)];
+          start = i;
+        }
       if (start < 0) return;
+      const int width = static_cast<int>(best_width_[static_cast<std::size_t>(start)]);
       Pulse pulse = fit(y, start, width, 0.0, 0.0, statistic);
       if (const auto part = split_pair(y, pulse)) {
         // Two pulses side by side: keep the stronger; the other is found on the next pass
@@ -412,25 +417,49 @@ class SegmentSearch {
     double statistic = 0;
   };
 
-  // The best width of each window start in [from, to): positions outer, the bank inner with
-  // its maximum kept in registers (selects, not branches).
+  // The best width of each window start in [from, to): the bank outer, positions inner, two
+  // positions per vector (the same double arithmetic as one by one; ties keep the narrower
+  // width, as the widths increase and only a strictly larger statistic replaces the best).
   void update_positions(int from, int to) {
-    const int n = static_cast<int>(position_best_.size());
+    using Double2 = double __attribute__((vector_size(16)));
+    using Long2 = long long __attribute__((vector_size(16)));
+    const int n = static_cast<int>(best_statistic_.size());
     const auto widths = std::span<const int>(settings_.widths);
+    const double* p = prefix_.data();
+    double* best = best_statistic_.data();
+    long long* best_width = best_width_.data();
     for (int i = from; i < to; ++i) {
-      double best = -INFINITY;
-      int best_width = 0;
-      const double start = prefix_[static_cast<std::size_t>(i)];
-      for (std::size_t w = 0; w < widths.size(); ++w) {
-        const int u = widths[w];
-        if (i + u > n) break;
-        const double statistic = (prefix_[static_cast<std::size_t>(i + u)] - start) * scales_[w];
-        const bool better = statistic > best;
-        best = better ? statistic : best;
-        best_width = better ? u : best_width;
+      best[i] = -INFINITY;
+      best_width[i] = 0;
+    }
+    for (std::size_t w = 0; w < widths.size(); ++w) {
+      const int u = widths[w];
+      const int end = std::min(to, n - u + 1);  // windows that fit in the segment
+      const double scale = scales_[w];
+      const Double2 scale2{scale, scale};
+      const Long2 width2{u, u};
+      int i = from;
+      for (; i + 2 <= end; i += 2) {
+        Double2 start, stop, current;
+        Long2 current_width;
+        std::memcpy(&start, p + i, sizeof start);
+        std::memcpy(&stop, p + i + u, sizeof stop);
+        std::memcpy(&current, best + i, sizeof current);
+        std::memcpy(&current_width, best_width + i, sizeof current_width);
+        const Double2 statistic = (stop - start) * scale2;
+        const Long2 better = statistic > current;
+        current = better ? statistic : current;
+        current_width = better ? width2 : current_width;
+        std::memcpy(best + i, &current, sizeof current);
+        std::memcpy(best_width + i, &current_width, sizeof current_width);
       }
-      position_best_[static_cast<std::size_t>(i)] = {
-          .start = i, .width = best_width, .statistic = best};
+      for (; i < end; ++i) {
+        const double statistic = (p[i + u] - p[i]) * scale;
+        if (statistic > best[i]) {
+          best[i] = statistic;
+          best_width[i] = u;
+        }
+      }
     }
   }
 
@@ -531,8 +560,11 @@ class SegmentSearch {
     for (int j = start; j < start + width; ++j) h += y[static_cast<std::size_t>(j)];
     h /= width;
     for (int iteration = 0; iteration < 3 && h > 0; ++iteration) {
-      a = fit_edge(y, static_cast<int>(std::lround(a)), h, left_outside, true);
-      b = fit_edge(y, static_cast<int>(std::lround(b)), h, right_outside, false);
+      const auto cell_a = static_cast<int>(std::lround(a)),
+                 cell_b = static_cast<int>(std::lround(b));
+      const double previous_h = h;
+      a = fit_edge(y, cell_a, h, left_outside, true);
+      b = fit_edge(y, cell_b, h, right_outside, false);
       if (b - a < 1) {
         const double centre = 0.5 * (a + b);
         a = centre - 0.5;
@@ -548,6 +580,9 @@ class SegmentSearch {
         denominator += c * c;
       }
       if (denominator > 0 && numerator > 0) h = numerator / denominator;
+      // Converged: the next iteration would start from the same cells and height, so it
+      // would return exactly these edges and height again.
+      if (h == previous_h && std::lround(a) == cell_a && std::lround(b) == cell_b) break;
     }
     // Each edge's sigma is sigma / |step| samples (one partly covered sample fixes it).
     const double left_step = std::max(std::abs(h - left_outside), 1e-300);
@@ -564,7 +599,8 @@ class SegmentSearch {
   const SearchSettings& settings_;
   double sigma_ = 1;
   std::vector<double> prefix_;
-  std::vector<Window> position_best_;
+  std::vector<double> best_statistic_;  // of each window start: the best width's statistic
+  std::vector<long long> best_width_;
   std::vector<double> scales_;  // 1 / (sigma sqrt u) of each width, for sigma scales_sigma_
   double scales_sigma_ = NAN;
 };
