@@ -171,45 +171,49 @@ struct Level {
   bool usable = false;    // enough finite samples
 };
 
-Level robust_level(std::span<const float> chunk, std::vector<float>& scratch) {
+Level robust_level(std::span<const float> chunk) {
   // 8 groups of 64 consecutive samples spread over the chunk: the statistics of 512 samples
   // for a tenth of the memory traffic of a strided subset (white noise: neighbours are as
-  // good as any).
+  // good as any). The finite ones, in order, on the stack.
   constexpr std::size_t groups = 8, group = 64;
-  scratch.clear();
+  std::array<float, groups * group> finite;
+  std::size_t count = 0;
   const std::size_t step = chunk.size() > group ? (chunk.size() - group) / (groups - 1) : 0;
   for (std::size_t g = 0; g < groups; ++g) {
     const std::size_t from = std::min(g * step, chunk.size());
-    for (std::size_t i = from; i < std::min(chunk.size(), from + group); ++i)
-      if (std::isfinite(chunk[i])) scratch.push_back(chunk[i]);
+    const std::size_t to = std::min(chunk.size(), from + group);
+    for (std::size_t i = from; i < to; ++i) {
+      finite[count] = chunk[i];
+      count += std::isfinite(chunk[i]) ? 1 : 0;
+    }
   }
   Level level;
-  if (scratch.size() < 32) return level;
+  if (count < 32) return level;
   // The median and MAD only place the clip, so every fourth value is enough for them.
+  std::array<float, groups * group / 4> subset;
   std::size_t kept_for_median = 0;
-  for (std::size_t i = 0; i < scratch.size(); i += 4) scratch[kept_for_median++] = scratch[i];
-  scratch.resize(kept_for_median);
-  auto middle = scratch.begin() + static_cast<std::ptrdiff_t>(scratch.size() / 2);
-  std::nth_element(scratch.begin(), middle, scratch.end());
+  for (std::size_t i = 0; i < count; i += 4) subset[kept_for_median++] = finite[i];
+  const auto begin = subset.begin(), end = begin + static_cast<std::ptrdiff_t>(kept_for_median);
+  auto middle = begin + static_cast<std::ptrdiff_t>(kept_for_median / 2);
+  std::nth_element(begin, middle, end);
   const double median = *middle;
-  for (auto& value : scratch) value = std::abs(value - static_cast<float>(median));
-  std::nth_element(scratch.begin(), middle, scratch.end());
+  for (auto it = begin; it != end; ++it) *it = std::abs(*it - static_cast<float>(median));
+  std::nth_element(begin, middle, end);
   const double mad_sigma = 1.4826 * *middle;
   // The level is the mean of the values within 3 sigma of the median, not the median: the
   // sea of faint stars below the noise makes the samples skewed, and a boxcar of u samples
   // sums the mean, so a median baseline would bias every long window upwards. Spikes and the
-  // bright pulses stay out of the clipped mean.
+  // bright pulses stay out of the clipped mean. (Selects, not branches: adding 0 leaves the
+  // sums as they are.)
   double sum = 0, sum2 = 0;
   std::size_t kept = 0;
-  for (std::size_t g = 0; g < groups; ++g) {
-    const std::size_t from = std::min(g * step, chunk.size());
-    for (std::size_t i = from; i < std::min(chunk.size(), from + group); ++i) {
-      const double value = chunk[i];
-      if (!std::isfinite(value) || std::abs(value - median) > 3 * mad_sigma) continue;
-      sum += value;
-      sum2 += value * value;
-      ++kept;
-    }
+  const double clip = 3 * mad_sigma;
+  for (std::size_t i = 0; i < count; ++i) {
+    const double value = finite[i];
+    const bool in = !(std::abs(value - median) > clip);
+    sum += in ? value : 0.0;
+    sum2 += in ? value * value : 0.0;
+    kept += in ? 1 : 0;
   }
   if (kept < 16) return level;
   level.background = sum / static_cast<double>(kept);
@@ -417,49 +421,70 @@ class SegmentSearch {
     double statistic = 0;
   };
 
-  // The best width of each window start in [from, to): the bank outer, positions inner, two
-  // positions per vector (the same double arithmetic as one by one; ties keep the narrower
-  // width, as the widths increase and only a strictly larger statistic replaces the best).
+  // The best width of each window start in [from, to): four positions at a time (two vectors
+  // of two doubles) with the bank inner and the maximum in registers, the same double
+  // arithmetic as one by one. Ties keep the narrower width (the widths increase and only a
+  // strictly larger statistic replaces the best); widths that do not fit before the segment's
+  // end are skipped lane by lane.
   void update_positions(int from, int to) {
     using Double2 = double __attribute__((vector_size(16)));
     using Long2 = long long __attribute__((vector_size(16)));
     const int n = static_cast<int>(best_statistic_.size());
     const auto widths = std::span<const int>(settings_.widths);
+    const int bank = static_cast<int>(widths.size());
     const double* p = prefix_.data();
     double* best = best_statistic_.data();
     long long* best_width = best_width_.data();
-    for (int i = from; i < to; ++i) {
-      best[i] = -INFINITY;
-      best_width[i] = 0;
-    }
-    for (std::size_t w = 0; w < widths.size(); ++w) {
-      const int u = widths[w];
-      const int end = std::min(to, n - u + 1);  // windows that fit in the segment
-      const double scale = scales_[w];
-      const Double2 scale2{scale, scale};
-      const Long2 width2{u, u};
-      int i = from;
-      for (; i + 2 <= end; i += 2) {
-        Double2 start, stop, current;
-        Long2 current_width;
-        std::memcpy(&start, p + i, sizeof start);
-        std::memcpy(&stop, p + i + u, sizeof stop);
-        std::memcpy(&current, best + i, sizeof current);
-        std::memcpy(&current_width, best_width + i, sizeof current_width);
-        const Double2 statistic = (stop - start) * scale2;
-        const Long2 better = statistic > current;
-        current = better ? statistic : current;
-        current_width = better ? width2 : current_width;
-        std::memcpy(best + i, &current, sizeof current);
-        std::memcpy(best_width + i, &current_width, sizeof current_width);
+    auto load = [](const double* q) {
+      Double2 v;
+      std::memcpy(&v, q, sizeof v);
+      return v;
+    };
+    int i = from;
+    for (; i + 4 <= to; i += 4) {
+      const Double2 start0 = load(p + i), start1 = load(p + i + 2);
+      Double2 best0{-INFINITY, -INFINITY}, best1 = best0;
+      Long2 width0{0, 0}, width1 = width0;
+      int w = 0;
+      for (; w < bank && i + 3 + widths[w] <= n; ++w) {  // fits for all four lanes
+        const int u = widths[w];
+        const Double2 scale{scales_[w], scales_[w]};
+        const Long2 width{u, u};
+        const Double2 statistic0 = (load(p + i + u) - start0) * scale;
+        const Double2 statistic1 = (load(p + i + 2 + u) - start1) * scale;
+        const Long2 better0 = statistic0 > best0, better1 = statistic1 > best1;
+        best0 = better0 ? statistic0 : best0;
+        width0 = better0 ? width : width0;
+        best1 = better1 ? statistic1 : best1;
+        width1 = better1 ? width : width1;
       }
-      for (; i < end; ++i) {
-        const double statistic = (p[i + u] - p[i]) * scale;
-        if (statistic > best[i]) {
-          best[i] = statistic;
-          best_width[i] = u;
+      std::memcpy(best + i, &best0, sizeof best0);
+      std::memcpy(best + i + 2, &best1, sizeof best1);
+      std::memcpy(best_width + i, &width0, sizeof width0);
+      std::memcpy(best_width + i + 2, &width1, sizeof width1);
+      for (; w < bank; ++w) {  // the segment's end: lane by lane
+        const int u = widths[w];
+        for (int lane = i; lane < i + 4 && lane + u <= n; ++lane) {
+          const double statistic = (p[lane + u] - p[lane]) * scales_[w];
+          if (statistic > best[lane]) {
+            best[lane] = statistic;
+            best_width[lane] = u;
+          }
         }
       }
+    }
+    for (; i < to; ++i) {
+      double best_here = -INFINITY;
+      long long width_here = 0;
+      for (int w = 0; w < bank && i + widths[w] <= n; ++w) {
+        const double statistic = (p[i + widths[w]] - p[i]) * scales_[w];
+        if (statistic > best_here) {
+          best_here = statistic;
+          width_here = widths[w];
+        }
+      }
+      best[i] = best_here;
+      best_width[i] = width_here;
     }
   }
 
@@ -811,9 +836,8 @@ class DetectPulses final : public Stage {
 
     // 1. Background and noise per chunk.
     std::vector<Level> levels(chunks);
-    std::vector<float> scratch;
     for (std::size_t c = 0; c < chunks; ++c)
-      levels[c] = robust_level(x.subspan(c * chunk, std::min(chunk, n - c * chunk)), scratch);
+      levels[c] = robust_level(x.subspan(c * chunk, std::min(chunk, n - c * chunk)));
     std::vector<double> sigma(chunks, 0.0);
     std::size_t unusable = 0;
     for (std::size_t c = 0; c < chunks; ++c) {
