@@ -872,6 +872,50 @@ class DetectPulses final : public Stage {
     const auto widest = static_cast<std::size_t>(bank.widths.back());
     constexpr std::size_t block = 1024;
     const std::size_t margin = 4;
+    // 3. The candidate stage, region by region as soon as the scan has passed a region (its
+    // samples are still in the cache): every region but the last is final.
+    Found found;
+    Counters counters;
+    std::size_t region_samples = 0, processed = 0;
+    const SearchSettings settings{.widths = bank.widths,
+                                  .threshold = threshold,
+                                  .spike_sigma = spike_sigma(),
+                                  .max_single_width = 1.1 * bank.max_width + 1,
+                                  .split_chi2 = split_chi2(),
+                                  .max_pulses = 16};
+    SegmentSearch search(settings);
+    std::vector<double> y;
+    std::vector<Pulse> in_segment;
+    auto process = [&](const std::pair<std::size_t, std::size_t>& region) {
+      const auto [from, to] = region;
+      region_samples += to - from;
+      const double bg = background_at(0.5 * static_cast<double>(from + to));
+      const std::size_t c = std::min(chunks - 1, (from + to) / 2 / chunk);
+      const double s = sigma[c];
+      if (!(s > 0)) return;
+      // Gap-free segments of the region.
+      std::size_t i = from;
+      while (i < to) {
+        while (i < to && !std::isfinite(x[i])) ++i;
+        y.clear();
+        std::size_t j = i;
+        for (; j < to && std::isfinite(x[j]); ++j) y.push_back(static_cast<double>(x[j]) - bg);
+        if (j > i) {
+          in_segment.clear();
+          search.run(y, s, in_segment, counters);
+          for (const auto& pulse : in_segment) {
+            const double area = pulse.height * pulse.width / fs;
+            found.t.push_back(stream.t0_s() + (static_cast<double>(i) + pulse.centre) / fs);
+            found.sigma_t.push_back(pulse.sigma_centre / fs);
+            found.area.push_back(area);
+            found.sigma_area.push_back(s * std::sqrt(pulse.width) / fs);
+            found.width.push_back(pulse.width / fs);
+            found.snr.push_back(pulse.snr);
+          }
+        }
+        i = j;
+      }
+    };
     std::vector<std::pair<std::size_t, std::size_t>> regions;
     std::vector<std::size_t> hits;
     auto take_hits = [&] {
@@ -884,6 +928,7 @@ class DetectPulses final : public Stage {
           regions.emplace_back(a, b);
       }
       hits.clear();
+      while (processed + 1 < regions.size()) process(regions[processed++]);
     };
     std::vector<float> prefix, scales(bank.widths.size());
     const auto scan_threshold = static_cast<float>(threshold - scan_slack_sigma);
@@ -924,49 +969,9 @@ class DetectPulses final : public Stage {
       take_hits();
     }
 
-    Found found;
-    Counters counters;
+    while (processed < regions.size()) process(regions[processed++]);
     counters.candidates = regions.size();
-    std::size_t region_samples = 0;
-    for (const auto& [from, to] : regions) region_samples += to - from;
-    const SearchSettings settings{.widths = bank.widths,
-                                  .threshold = threshold,
-                                  .spike_sigma = spike_sigma(),
-                                  .max_single_width = 1.1 * bank.max_width + 1,
-                                  .split_chi2 = split_chi2(),
-                                  .max_pulses = 16};
-    SegmentSearch search(settings);
-    std::vector<double> y;
-    std::vector<Pulse> in_segment;
-    for (const auto& [from, to] : regions) {
-      const double bg = background_at(0.5 * static_cast<double>(from + to));
-      const std::size_t c = std::min(chunks - 1, (from + to) / 2 / chunk);
-      const double s = sigma[c];
-      if (!(s > 0)) continue;
-      // Gap-free segments of the region.
-      std::size_t i = from;
-      while (i < to) {
-        while (i < to && !std::isfinite(x[i])) ++i;
-        std::size_t j = i;
-        while (j < to && std::isfinite(x[j])) ++j;
-        if (j > i) {
-          y.resize(j - i);
-          for (std::size_t k = i; k < j; ++k) y[k - i] = static_cast<double>(x[k]) - bg;
-          in_segment.clear();
-          search.run(y, s, in_segment, counters);
-          for (const auto& pulse : in_segment) {
-            const double area = pulse.height * pulse.width / fs;
-            found.t.push_back(stream.t0_s() + (static_cast<double>(i) + pulse.centre) / fs);
-            found.sigma_t.push_back(pulse.sigma_centre / fs);
-            found.area.push_back(area);
-            found.sigma_area.push_back(s * std::sqrt(pulse.width) / fs);
-            found.width.push_back(pulse.width / fs);
-            found.snr.push_back(pulse.snr);
-          }
-        }
-        i = j;
-      }
-    }
+
     // Regions are in time order, pulses within a region are not: sort by time.
     std::vector<std::size_t> order(found.t.size());
     for (std::size_t k = 0; k < order.size(); ++k) order[k] = k;
