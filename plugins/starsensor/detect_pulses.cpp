@@ -316,16 +316,24 @@ double fit_edge(
   const int last = std::min<int>(static_cast<int>(y.size()) - 1, boundary + 1);
   const double step = inside - outside;
   if (std::abs(step) <= 0 || first > last) return boundary;
+  // The squared residuals of each sample against the two levels, once (at most four samples).
+  std::array<double, 4> inside2{}, outside2{};
+  for (int j = first; j <= last; ++j) {
+    const double r_in = y[static_cast<std::size_t>(j)] - inside;
+    const double r_out = y[static_cast<std::size_t>(j)] - outside;
+    inside2[static_cast<std::size_t>(j - first)] = r_in * r_in;
+    outside2[static_cast<std::size_t>(j - first)] = r_out * r_out;
+  }
   double best_cost = INFINITY, best = boundary;
   for (int k = std::max(first, boundary - 1); k <= std::min(last, boundary + 1); ++k) {
     // f: the fraction of sample k inside the pulse.
     const double f = std::clamp((y[static_cast<std::size_t>(k)] - outside) / step, 0.0, 1.0);
+    const double r_k = y[static_cast<std::size_t>(k)] - (outside + step * f);
     double cost = 0;
     for (int j = first; j <= last; ++j) {
       const bool in = rising ? j > k : j < k;
-      const double model = j == k ? outside + step * f : in ? inside : outside;
-      const double r = y[static_cast<std::size_t>(j)] - model;
-      cost += r * r;
+      const auto m = static_cast<std::size_t>(j - first);
+      cost += j == k ? r_k * r_k : in ? inside2[m] : outside2[m];
     }
     if (cost < best_cost) {
       best_cost = cost;
@@ -557,9 +565,10 @@ class SegmentSearch {
   // The best boxcar of samples [from, to) alone (edges fitted against zero outside).
   [[nodiscard]] std::optional<Pulse> fit_part(std::span<const double> y, int from, int to) const {
     Window best{.start = -1, .width = 0, .statistic = 0};
-    for (const int u : settings_.widths) {
+    for (std::size_t w = 0; w < settings_.widths.size(); ++w) {
+      const int u = settings_.widths[w];
       if (u > to - from) continue;
-      const double scale = 1.0 / (sigma_ * std::sqrt(static_cast<double>(u)));
+      const double scale = scales_[w];  // 1 / (sigma sqrt u), set by run()
       for (int i = from; i + u <= to; ++i) {
         const double statistic = sum(i, i + u) * scale;
         if (statistic > best.statistic) best = {.start = i, .width = u, .statistic = statistic};
