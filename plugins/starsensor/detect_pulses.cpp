@@ -171,45 +171,49 @@ struct Level {
   bool usable = false;    // enough finite samples
 };
 
-Level robust_level(std::span<const float> chunk, std::vector<float>& scratch) {
+Level robust_level(std::span<const float> chunk) {
   // 8 groups of 64 consecutive samples spread over the chunk: the statistics of 512 samples
   // for a tenth of the memory traffic of a strided subset (white noise: neighbours are as
-  // good as any).
+  // good as any). The finite ones, in order, on the stack.
   constexpr std::size_t groups = 8, group = 64;
-  scratch.clear();
+  std::array<float, groups * group> finite;
+  std::size_t count = 0;
   const std::size_t step = chunk.size() > group ? (chunk.size() - group) / (groups - 1) : 0;
   for (std::size_t g = 0; g < groups; ++g) {
     const std::size_t from = std::min(g * step, chunk.size());
-    for (std::size_t i = from; i < std::min(chunk.size(), from + group); ++i)
-      if (std::isfinite(chunk[i])) scratch.push_back(chunk[i]);
+    const std::size_t to = std::min(chunk.size(), from + group);
+    for (std::size_t i = from; i < to; ++i) {
+      finite[count] = chunk[i];
+      count += std::isfinite(chunk[i]) ? 1 : 0;
+    }
   }
   Level level;
-  if (scratch.size() < 32) return level;
+  if (count < 32) return level;
   // The median and MAD only place the clip, so every fourth value is enough for them.
+  std::array<float, groups * group / 4> subset;
   std::size_t kept_for_median = 0;
-  for (std::size_t i = 0; i < scratch.size(); i += 4) scratch[kept_for_median++] = scratch[i];
-  scratch.resize(kept_for_median);
-  auto middle = scratch.begin() + static_cast<std::ptrdiff_t>(scratch.size() / 2);
-  std::nth_element(scratch.begin(), middle, scratch.end());
+  for (std::size_t i = 0; i < count; i += 4) subset[kept_for_median++] = finite[i];
+  const auto begin = subset.begin(), end = begin + static_cast<std::ptrdiff_t>(kept_for_median);
+  auto middle = begin + static_cast<std::ptrdiff_t>(kept_for_median / 2);
+  std::nth_element(begin, middle, end);
   const double median = *middle;
-  for (auto& value : scratch) value = std::abs(value - static_cast<float>(median));
-  std::nth_element(scratch.begin(), middle, scratch.end());
+  for (auto it = begin; it != end; ++it) *it = std::abs(*it - static_cast<float>(median));
+  std::nth_element(begin, middle, end);
   const double mad_sigma = 1.4826 * *middle;
   // The level is the mean of the values within 3 sigma of the median, not the median: the
   // sea of faint stars below the noise makes the samples skewed, and a boxcar of u samples
   // sums the mean, so a median baseline would bias every long window upwards. Spikes and the
-  // bright pulses stay out of the clipped mean.
+  // bright pulses stay out of the clipped mean. (Selects, not branches: adding 0 leaves the
+  // sums as they are.)
   double sum = 0, sum2 = 0;
   std::size_t kept = 0;
-  for (std::size_t g = 0; g < groups; ++g) {
-    const std::size_t from = std::min(g * step, chunk.size());
-    for (std::size_t i = from; i < std::min(chunk.size(), from + group); ++i) {
-      const double value = chunk[i];
-      if (!std::isfinite(value) || std::abs(value - median) > 3 * mad_sigma) continue;
-      sum += value;
-      sum2 += value * value;
-      ++kept;
-    }
+  const double clip = 3 * mad_sigma;
+  for (std::size_t i = 0; i < count; ++i) {
+    const double value = finite[i];
+    const bool in = !(std::abs(value - median) > clip);
+    sum += in ? value : 0.0;
+    sum2 += in ? value * value : 0.0;
+    kept += in ? 1 : 0;
   }
   if (kept < 16) return level;
   level.background = sum / static_cast<double>(kept);
@@ -312,16 +316,24 @@ double fit_edge(
   const int last = std::min<int>(static_cast<int>(y.size()) - 1, boundary + 1);
   const double step = inside - outside;
   if (std::abs(step) <= 0 || first > last) return boundary;
+  // The squared residuals of each sample against the two levels, once (at most four samples).
+  std::array<double, 4> inside2{}, outside2{};
+  for (int j = first; j <= last; ++j) {
+    const double r_in = y[static_cast<std::size_t>(j)] - inside;
+    const double r_out = y[static_cast<std::size_t>(j)] - outside;
+    inside2[static_cast<std::size_t>(j - first)] = r_in * r_in;
+    outside2[static_cast<std::size_t>(j - first)] = r_out * r_out;
+  }
   double best_cost = INFINITY, best = boundary;
   for (int k = std::max(first, boundary - 1); k <= std::min(last, boundary + 1); ++k) {
     // f: the fraction of sample k inside the pulse.
     const double f = std::clamp((y[static_cast<std::size_t>(k)] - outside) / step, 0.0, 1.0);
+    const double r_k = y[static_cast<std::size_t>(k)] - (outside + step * f);
     double cost = 0;
     for (int j = first; j <= last; ++j) {
       const bool in = rising ? j > k : j < k;
-      const double model = j == k ? outside + step * f : in ? inside : outside;
-      const double r = y[static_cast<std::size_t>(j)] - model;
-      cost += r * r;
+      const auto m = static_cast<std::size_t>(j - first);
+      cost += j == k ? r_k * r_k : in ? inside2[m] : outside2[m];
     }
     if (cost < best_cost) {
       best_cost = cost;
@@ -369,7 +381,8 @@ class SegmentSearch {
     prefix_.resize(y.size() + 1);
     prefix_[0] = 0;
     for (std::size_t i = 0; i < y.size(); ++i) prefix_[i + 1] = prefix_[i] + y[i];
-    position_best_.resize(y.size());
+    best_statistic_.resize(y.size());
+    best_width_.resize(y.size());
     if (scales_sigma_ != sigma) {
       scales_.resize(settings_.widths.size());
       for (std::size_t w = 0; w < scales_.size(); ++w)
@@ -378,11 +391,15 @@ class SegmentSearch {
     }
     update_positions(0, n);
     for (std::size_t pass = 0; pass < settings_.max_pulses; ++pass) {
-      Window best{.start = -1, .width = 0, .statistic = settings_.threshold};
-      for (const auto& window : position_best_)
-        if (window.statistic > best.statistic) best = window;
-      const auto [start, width, statistic] = best;
+      int start = -1;
+      double statistic = settings_.threshold;
+      for (int i = 0; i < n; ++i)
+        if (best_statistic_[static_cast<std::size_t>(i)] > statistic) {
+          statistic = best_statistic_[static_cast<std::size_t>(i)];
+          start = i;
+        }
       if (start < 0) return;
+      const int width = static_cast<int>(best_width_[static_cast<std::size_t>(start)]);
       Pulse pulse = fit(y, start, width, 0.0, 0.0, statistic);
       if (const auto part = split_pair(y, pulse)) {
         // Two pulses side by side: keep the stronger; the other is found on the next pass
@@ -412,25 +429,70 @@ class SegmentSearch {
     double statistic = 0;
   };
 
-  // The best width of each window start in [from, to): positions outer, the bank inner with
-  // its maximum kept in registers (selects, not branches).
+  // The best width of each window start in [from, to): four positions at a time (two vectors
+  // of two doubles) with the bank inner and the maximum in registers, the same double
+  // arithmetic as one by one. Ties keep the narrower width (the widths increase and only a
+  // strictly larger statistic replaces the best); widths that do not fit before the segment's
+  // end are skipped lane by lane.
   void update_positions(int from, int to) {
-    const int n = static_cast<int>(position_best_.size());
+    using Double2 = double __attribute__((vector_size(16)));
+    using Long2 = long long __attribute__((vector_size(16)));
+    const int n = static_cast<int>(best_statistic_.size());
     const auto widths = std::span<const int>(settings_.widths);
-    for (int i = from; i < to; ++i) {
-      double best = -INFINITY;
-      int best_width = 0;
-      const double start = prefix_[static_cast<std::size_t>(i)];
-      for (std::size_t w = 0; w < widths.size(); ++w) {
+    const int bank = static_cast<int>(widths.size());
+    const double* p = prefix_.data();
+    double* best = best_statistic_.data();
+    long long* best_width = best_width_.data();
+    auto load = [](const double* q) {
+      Double2 v;
+      std::memcpy(&v, q, sizeof v);
+      return v;
+    };
+    int i = from;
+    for (; i + 4 <= to; i += 4) {
+      const Double2 start0 = load(p + i), start1 = load(p + i + 2);
+      Double2 best0{-INFINITY, -INFINITY}, best1 = best0;
+      Long2 width0{0, 0}, width1 = width0;
+      int w = 0;
+      for (; w < bank && i + 3 + widths[w] <= n; ++w) {  // fits for all four lanes
         const int u = widths[w];
-        if (i + u > n) break;
-        const double statistic = (prefix_[static_cast<std::size_t>(i + u)] - start) * scales_[w];
-        const bool better = statistic > best;
-        best = better ? statistic : best;
-        best_width = better ? u : best_width;
+        const Double2 scale{scales_[w], scales_[w]};
+        const Long2 width{u, u};
+        const Double2 statistic0 = (load(p + i + u) - start0) * scale;
+        const Double2 statistic1 = (load(p + i + 2 + u) - start1) * scale;
+        const Long2 better0 = statistic0 > best0, better1 = statistic1 > best1;
+        best0 = better0 ? statistic0 : best0;
+        width0 = better0 ? width : width0;
+        best1 = better1 ? statistic1 : best1;
+        width1 = better1 ? width : width1;
       }
-      position_best_[static_cast<std::size_t>(i)] = {
-          .start = i, .width = best_width, .statistic = best};
+      std::memcpy(best + i, &best0, sizeof best0);
+      std::memcpy(best + i + 2, &best1, sizeof best1);
+      std::memcpy(best_width + i, &width0, sizeof width0);
+      std::memcpy(best_width + i + 2, &width1, sizeof width1);
+      for (; w < bank; ++w) {  // the segment's end: lane by lane
+        const int u = widths[w];
+        for (int lane = i; lane < i + 4 && lane + u <= n; ++lane) {
+          const double statistic = (p[lane + u] - p[lane]) * scales_[w];
+          if (statistic > best[lane]) {
+            best[lane] = statistic;
+            best_width[lane] = u;
+          }
+        }
+      }
+    }
+    for (; i < to; ++i) {
+      double best_here = -INFINITY;
+      long long width_here = 0;
+      for (int w = 0; w < bank && i + widths[w] <= n; ++w) {
+        const double statistic = (p[i + widths[w]] - p[i]) * scales_[w];
+        if (statistic > best_here) {
+          best_here = statistic;
+          width_here = widths[w];
+        }
+      }
+      best[i] = best_here;
+      best_width[i] = width_here;
     }
   }
 
@@ -503,9 +565,10 @@ class SegmentSearch {
   // The best boxcar of samples [from, to) alone (edges fitted against zero outside).
   [[nodiscard]] std::optional<Pulse> fit_part(std::span<const double> y, int from, int to) const {
     Window best{.start = -1, .width = 0, .statistic = 0};
-    for (const int u : settings_.widths) {
+    for (std::size_t w = 0; w < settings_.widths.size(); ++w) {
+      const int u = settings_.widths[w];
       if (u > to - from) continue;
-      const double scale = 1.0 / (sigma_ * std::sqrt(static_cast<double>(u)));
+      const double scale = scales_[w];  // 1 / (sigma sqrt u), set by run()
       for (int i = from; i + u <= to; ++i) {
         const double statistic = sum(i, i + u) * scale;
         if (statistic > best.statistic) best = {.start = i, .width = u, .statistic = statistic};
@@ -531,8 +594,11 @@ class SegmentSearch {
     for (int j = start; j < start + width; ++j) h += y[static_cast<std::size_t>(j)];
     h /= width;
     for (int iteration = 0; iteration < 3 && h > 0; ++iteration) {
-      a = fit_edge(y, static_cast<int>(std::lround(a)), h, left_outside, true);
-      b = fit_edge(y, static_cast<int>(std::lround(b)), h, right_outside, false);
+      const auto cell_a = static_cast<int>(std::lround(a)),
+                 cell_b = static_cast<int>(std::lround(b));
+      const double previous_h = h;
+      a = fit_edge(y, cell_a, h, left_outside, true);
+      b = fit_edge(y, cell_b, h, right_outside, false);
       if (b - a < 1) {
         const double centre = 0.5 * (a + b);
         a = centre - 0.5;
@@ -548,6 +614,9 @@ class SegmentSearch {
         denominator += c * c;
       }
       if (denominator > 0 && numerator > 0) h = numerator / denominator;
+      // Converged: the next iteration would start from the same cells and height, so it
+      // would return exactly these edges and height again.
+      if (h == previous_h && std::lround(a) == cell_a && std::lround(b) == cell_b) break;
     }
     // Each edge's sigma is sigma / |step| samples (one partly covered sample fixes it).
     const double left_step = std::max(std::abs(h - left_outside), 1e-300);
@@ -564,7 +633,8 @@ class SegmentSearch {
   const SearchSettings& settings_;
   double sigma_ = 1;
   std::vector<double> prefix_;
-  std::vector<Window> position_best_;
+  std::vector<double> best_statistic_;  // of each window start: the best width's statistic
+  std::vector<long long> best_width_;
   std::vector<double> scales_;  // 1 / (sigma sqrt u) of each width, for sigma scales_sigma_
   double scales_sigma_ = NAN;
 };
@@ -775,9 +845,8 @@ class DetectPulses final : public Stage {
 
     // 1. Background and noise per chunk.
     std::vector<Level> levels(chunks);
-    std::vector<float> scratch;
     for (std::size_t c = 0; c < chunks; ++c)
-      levels[c] = robust_level(x.subspan(c * chunk, std::min(chunk, n - c * chunk)), scratch);
+      levels[c] = robust_level(x.subspan(c * chunk, std::min(chunk, n - c * chunk)));
     std::vector<double> sigma(chunks, 0.0);
     std::size_t unusable = 0;
     for (std::size_t c = 0; c < chunks; ++c) {
@@ -812,6 +881,50 @@ class DetectPulses final : public Stage {
     const auto widest = static_cast<std::size_t>(bank.widths.back());
     constexpr std::size_t block = 1024;
     const std::size_t margin = 4;
+    // 3. The candidate stage, region by region as soon as the scan has passed a region (its
+    // samples are still in the cache): every region but the last is final.
+    Found found;
+    Counters counters;
+    std::size_t region_samples = 0, processed = 0;
+    const SearchSettings settings{.widths = bank.widths,
+                                  .threshold = threshold,
+                                  .spike_sigma = spike_sigma(),
+                                  .max_single_width = 1.1 * bank.max_width + 1,
+                                  .split_chi2 = split_chi2(),
+                                  .max_pulses = 16};
+    SegmentSearch search(settings);
+    std::vector<double> y;
+    std::vector<Pulse> in_segment;
+    auto process = [&](const std::pair<std::size_t, std::size_t>& region) {
+      const auto [from, to] = region;
+      region_samples += to - from;
+      const double bg = background_at(0.5 * static_cast<double>(from + to));
+      const std::size_t c = std::min(chunks - 1, (from + to) / 2 / chunk);
+      const double s = sigma[c];
+      if (!(s > 0)) return;
+      // Gap-free segments of the region.
+      std::size_t i = from;
+      while (i < to) {
+        while (i < to && !std::isfinite(x[i])) ++i;
+        y.clear();
+        std::size_t j = i;
+        for (; j < to && std::isfinite(x[j]); ++j) y.push_back(static_cast<double>(x[j]) - bg);
+        if (j > i) {
+          in_segment.clear();
+          search.run(y, s, in_segment, counters);
+          for (const auto& pulse : in_segment) {
+            const double area = pulse.height * pulse.width / fs;
+            found.t.push_back(stream.t0_s() + (static_cast<double>(i) + pulse.centre) / fs);
+            found.sigma_t.push_back(pulse.sigma_centre / fs);
+            found.area.push_back(area);
+            found.sigma_area.push_back(s * std::sqrt(pulse.width) / fs);
+            found.width.push_back(pulse.width / fs);
+            found.snr.push_back(pulse.snr);
+          }
+        }
+        i = j;
+      }
+    };
     std::vector<std::pair<std::size_t, std::size_t>> regions;
     std::vector<std::size_t> hits;
     auto take_hits = [&] {
@@ -824,6 +937,7 @@ class DetectPulses final : public Stage {
           regions.emplace_back(a, b);
       }
       hits.clear();
+      while (processed + 1 < regions.size()) process(regions[processed++]);
     };
     std::vector<float> prefix, scales(bank.widths.size());
     const auto scan_threshold = static_cast<float>(threshold - scan_slack_sigma);
@@ -864,49 +978,9 @@ class DetectPulses final : public Stage {
       take_hits();
     }
 
-    Found found;
-    Counters counters;
+    while (processed < regions.size()) process(regions[processed++]);
     counters.candidates = regions.size();
-    std::size_t region_samples = 0;
-    for (const auto& [from, to] : regions) region_samples += to - from;
-    const SearchSettings settings{.widths = bank.widths,
-                                  .threshold = threshold,
-                                  .spike_sigma = spike_sigma(),
-                                  .max_single_width = 1.1 * bank.max_width + 1,
-                                  .split_chi2 = split_chi2(),
-                                  .max_pulses = 16};
-    SegmentSearch search(settings);
-    std::vector<double> y;
-    std::vector<Pulse> in_segment;
-    for (const auto& [from, to] : regions) {
-      const double bg = background_at(0.5 * static_cast<double>(from + to));
-      const std::size_t c = std::min(chunks - 1, (from + to) / 2 / chunk);
-      const double s = sigma[c];
-      if (!(s > 0)) continue;
-      // Gap-free segments of the region.
-      std::size_t i = from;
-      while (i < to) {
-        while (i < to && !std::isfinite(x[i])) ++i;
-        std::size_t j = i;
-        while (j < to && std::isfinite(x[j])) ++j;
-        if (j > i) {
-          y.resize(j - i);
-          for (std::size_t k = i; k < j; ++k) y[k - i] = static_cast<double>(x[k]) - bg;
-          in_segment.clear();
-          search.run(y, s, in_segment, counters);
-          for (const auto& pulse : in_segment) {
-            const double area = pulse.height * pulse.width / fs;
-            found.t.push_back(stream.t0_s() + (static_cast<double>(i) + pulse.centre) / fs);
-            found.sigma_t.push_back(pulse.sigma_centre / fs);
-            found.area.push_back(area);
-            found.sigma_area.push_back(s * std::sqrt(pulse.width) / fs);
-            found.width.push_back(pulse.width / fs);
-            found.snr.push_back(pulse.snr);
-          }
-        }
-        i = j;
-      }
-    }
+
     // Regions are in time order, pulses within a region are not: sort by time.
     std::vector<std::size_t> order(found.t.size());
     for (std::size_t k = 0; k < order.size(); ++k) order[k] = k;
