@@ -82,10 +82,12 @@ class Attitude final : public Stage {
   Param<std::string> covariance{
       this,
       {.name = "covariance",
-       .doc = "star_clusters: sandwich covariance grouped by star (honest when one star's "
-              "transits share an error); independent: every transit independent",
-       .default_value = std::string("star_clusters"),
-       .choices = {"star_clusters", "independent"}}};
+       .doc = "star_offsets: the smallest matrix above both the delete-one-star jackknife and "
+              "a model of random per-star timing offsets with variances pooled over stars of "
+              "like sigma (honest when a few bright stars carry a parameter); star_clusters: "
+              "the jackknife alone; independent: every transit independent",
+       .default_value = std::string("star_offsets"),
+       .choices = {"star_offsets", "star_clusters", "independent"}}};
   Param<double> reject_sigmas{this,
                               {.name = "reject_sigmas",
                                .doc = "reject transits beyond this many robust sigmas",
@@ -315,8 +317,9 @@ void Attitude::run(StageContext& context) {
   options.fit_eta = fit_eta();
   options.fit_tilt = fit_tilt();
   options.reject_sigmas = reject_sigmas();
-  options.covariance = covariance() == "independent" ? attitude::CovarianceModel::independent
-                                                     : attitude::CovarianceModel::star_clusters;
+  options.covariance = covariance() == "independent"     ? attitude::CovarianceModel::independent
+                       : covariance() == "star_clusters" ? attitude::CovarianceModel::star_clusters
+                                                         : attitude::CovarianceModel::star_offsets;
   options.threads = int(threads());
   const auto fit = attitude::fit_attitude(fit_transits, options);
   std::vector<double> residual(n_rows, no_value);

@@ -438,6 +438,7 @@ std::vector<double> cross_rates(std::span<const Transit> transits,
 struct Normal {
   Eigen::MatrixXd information, meat;
   Eigen::MatrixXd jackknife;  // delete-one-star covariance (CR3), see covariances()
+  Eigen::MatrixXd offsets;    // random star offsets with pooled variances, see accumulate()
   Eigen::VectorXd gradient;   // J^T r
   double chi2 = 0;
   std::size_t n = 0, clusters = 0;
@@ -457,6 +458,19 @@ Normal accumulate(std::span<const Transit> transits,
   out.gradient = Eigen::VectorXd::Zero(m);
   std::map<std::int64_t, Eigen::VectorXd> score;
   std::map<std::int64_t, Eigen::MatrixXd> star_information;
+  // Per star, for the offset model (see below): transits, sum of sigmas and of 1 / sigma, and
+  // for every basis function f_l of the shared error (an offset: f = 1; cos CRA, sin CRA and
+  // t made the sigmas of CRA, SRA and omega_s two to three times their spread over 20
+  // simulated skies): sum f_l f_k,
+  // sum f_l r, sum f_l j (the Jacobian rows) and sum f_l j / sigma.
+  constexpr int L = 1;
+  struct StarSums {
+    double n = 0, sigma = 0, inverse_sigma = 0;
+    Eigen::Matrix<double, L, L> ff = Eigen::Matrix<double, L, L>::Zero();
+    Eigen::Matrix<double, L, 1> fr = Eigen::Matrix<double, L, 1>::Zero();
+    Eigen::MatrixXd fj, fj_per_sigma;  // L x m
+  };
+  std::map<std::int64_t, StarSums> sums;
   std::vector<double> slopes(static_cast<std::size_t>(n));
   Eigen::VectorXd j(m);
   for (std::size_t i = 0; i < transits.size(); ++i) {
@@ -472,6 +486,20 @@ Normal accumulate(std::span<const Transit> transits,
     auto [jt, fresh] =
         star_information.try_emplace(transits[i].star_id, Eigen::MatrixXd::Zero(m, m));
     jt->second.noalias() += j * j.transpose();
+    auto [kt, first] = sums.try_emplace(transits[i].star_id);
+    auto& x = kt->second;
+    if (first) {
+      x.fj = Eigen::MatrixXd::Zero(L, m);
+      x.fj_per_sigma = Eigen::MatrixXd::Zero(L, m);
+    }
+    const Eigen::Matrix<double, L, 1> f = Eigen::Matrix<double, L, 1>::Ones();
+    x.n += 1;
+    x.sigma += transits[i].sigma_s;
+    x.inverse_sigma += 1 / transits[i].sigma_s;
+    x.ff.noalias() += f * f.transpose();
+    x.fr.noalias() += f * r;
+    x.fj.noalias() += f * j.transpose();
+    x.fj_per_sigma.noalias() += f * (j.transpose() / transits[i].sigma_s);
     out.gradient.noalias() += j * r;
     out.chi2 += r * r;
     ++out.n;
@@ -482,8 +510,8 @@ Normal accumulate(std::span<const Transit> transits,
   // (H - H_g)^-1 u_g. Unlike the plain sandwich it is not biased low for a parameter that a
   // few stars dominate (the fit has already absorbed part of their shared errors).
   out.jackknife = Eigen::MatrixXd::Zero(m, m);
+  std::vector<Eigen::VectorXd> shifts;
   if (out.clusters > 1) {
-    std::vector<Eigen::VectorXd> shifts;
     Eigen::VectorXd mean = Eigen::VectorXd::Zero(m);
     for (const auto& [id, u] : score) {
       const Eigen::MatrixXd rest = out.information - star_information.at(id);
@@ -496,6 +524,77 @@ Normal accumulate(std::span<const Transit> transits,
     for (const auto& d : shifts) out.jackknife.noalias() += (d - mean) * (d - mean).transpose();
     const double g = double(out.clusters);
     out.jackknife *= (g - 1) / g;
+  }
+
+  // Random star errors. The delete-one-star jackknife rests on the spread of a few shifts
+  // when a few bright stars carry a parameter (Deneb, Vega, Arcturus: their sigma_t is 50
+  // times a V 4 star's), and then it is often several times too small. Instead: every star's
+  // transits share an error sum_l b_gl f_l(t) (s), here an offset (f = 1: faint neighbours
+  // under the blend threshold, the detector's timing bias for the star's width and
+  // brightness). b_gl has variance (k_l sigma_g)^2, sigma_g the star's mean timing sigma,
+  // with k_l^2 pooled over stars of like sigma and estimated from each star's cross-validated
+  // coefficients (its transits' residuals under the fit without the star, so that a dominant
+  // star's error is not hidden by the fit's absorbing it). The meat is then
+  // s^2 H + sum_g sum_l k_l^2 a_gl a_gl^T with a_gl = sum_i j_i f_l(t_i) sigma_g / sigma_i.
+  out.offsets = Eigen::MatrixXd::Zero(m, m);
+  if (out.clusters > 1 && out.n > L * out.clusters) {
+    struct Star {
+      double sigma = 0, scale = 0;
+      Eigen::Matrix<double, L, 1> b2, noise;  // squared coefficients, their noise-only part
+      Eigen::MatrixXd a;                      // L x m
+    };
+    std::vector<Star> stars;
+    double within = out.chi2;  // chi^2 minus what the per-star basis fits take
+    std::size_t k = 0;
+    for (const auto& [id, u] : score) {
+      const auto& x = sums.at(id);
+      const Eigen::VectorXd& d = shifts[k++];
+      Star star;
+      star.sigma = x.sigma / x.n;
+      star.scale = star.sigma * x.inverse_sigma / x.n;  // mean of sigma_g / sigma_i
+      // ff is diagonal-dominant and tiny (L x L): a plain inverse, with a floor.
+      Eigen::Matrix<double, L, L> inverse = Eigen::Matrix<double, L, L>::Zero();
+      for (int l = 0; l < L; ++l) inverse(l, l) = 1.0 / std::max(x.ff(l, l), 1.0);
+      const Eigen::Matrix<double, L, 1> fr_cv = x.fr + x.fj * d;
+      const Eigen::Matrix<double, L, 1> b = inverse * fr_cv;
+      star.b2 = b.cwiseProduct(b);
+      star.noise = inverse.diagonal();
+      star.a = x.fj_per_sigma * star.sigma;
+      within -= x.fr.dot(inverse * x.fr);
+      stars.push_back(std::move(star));
+    }
+    const double s2 =
+        std::max(0.0, within) / std::max(1.0, double(out.n) - double(L * out.clusters));
+    for (auto& star : stars) star.noise *= s2;
+    // Classes of like sigma, at least 16 stars each.
+    std::vector<std::size_t> order(stars.size());
+    std::iota(order.begin(), order.end(), std::size_t(0));
+    std::sort(order.begin(), order.end(),
+              [&](std::size_t a, std::size_t b) { return stars[a].sigma < stars[b].sigma; });
+    const std::size_t classes =
+        std::max<std::size_t>(1, std::min<std::size_t>(8, stars.size() / 16));
+    out.offsets = s2 * out.information;
+    for (std::size_t c = 0; c < classes; ++c) {
+      const std::size_t lo = c * stars.size() / classes, hi = (c + 1) * stars.size() / classes;
+      // Robust (a misidentified or half-blended star has coefficients of many sigmas): the
+      // median of b^2 is 0.455 times its variance for a normal b.
+      double norm = 0;
+      for (std::size_t q = lo; q < hi; ++q) norm += stars[order[q]].scale * stars[order[q]].scale;
+      norm /= double(hi - lo);
+      for (int l = 0; l < L; ++l) {
+        std::vector<double> b2, noise;
+        for (std::size_t q = lo; q < hi; ++q) {
+          b2.push_back(stars[order[q]].b2[l]);
+          noise.push_back(stars[order[q]].noise[l]);
+        }
+        const double k2 =
+            norm > 0 ? std::max(0.0, (median(b2) / 0.455 - median(noise)) / norm) : 0.0;
+        for (std::size_t q = lo; q < hi; ++q) {
+          const Eigen::VectorXd a = stars[order[q]].a.row(l).transpose();
+          out.offsets.noalias() += k2 * a * a.transpose();
+        }
+      }
+    }
   }
   return out;
 }
@@ -517,8 +616,22 @@ void covariances(const Normal& normal,
   const Eigen::MatrixXd& sandwich = normal.jackknife;
   // Too few stars to estimate the between-star scatter: fall back to independent transits.
   const bool clusters_usable = g >= 2.0 * double(m);
-  const Eigen::MatrixXd& chosen =
-      model == CovarianceModel::star_clusters && clusters_usable ? sandwich : plain;
+  // The star-offset model and the jackknife each miss what the other sees (the model: a
+  // star's error that changes along the flight in a way its basis lacks; the jackknife: the
+  // spread of a few dominant stars' shifts). Report the smallest matrix above both: the
+  // jackknife plus the positive part of the difference.
+  Eigen::MatrixXd offsets = bread * normal.offsets * bread;
+  {
+    const Eigen::MatrixXd difference = offsets - sandwich;
+    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> solver(0.5 *
+                                                          (difference + difference.transpose()));
+    const Eigen::VectorXd positive = solver.eigenvalues().cwiseMax(0.0);
+    offsets = sandwich +
+              solver.eigenvectors() * positive.asDiagonal() * solver.eigenvectors().transpose();
+  }
+  const Eigen::MatrixXd& chosen = model == CovarianceModel::independent || !clusters_usable ? plain
+                                  : model == CovarianceModel::star_offsets ? offsets
+                                                                           : sandwich;
   *reported = Eigen::MatrixXd::Zero(n, n);
   *independent = Eigen::MatrixXd::Zero(n, n);
   for (Eigen::Index a = 0; a < m; ++a)

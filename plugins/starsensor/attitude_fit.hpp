@@ -25,6 +25,9 @@ struct Transit {
 };
 
 enum class CovarianceModel {
+  star_offsets,   // every star's transits share a random offset, its variance pooled over
+                  // stars of like timing sigma: honest when a few bright stars carry a
+                  // parameter (the default)
   star_clusters,  // sandwich estimator grouped by star: honest when a star's transits share
                   // an error (a faint neighbour shifts every transit of a star alike)
   independent,    // (J^T J)^-1 scaled by the residuals: every transit independent
@@ -39,7 +42,7 @@ struct FitOptions {
   double reject_sigmas = 5;  // transits beyond this many robust sigmas are rejected
   int max_passes = 4;        // fit-and-reject passes
   int max_iterations = 50;   // Levenberg-Marquardt iterations per pass
-  CovarianceModel covariance = CovarianceModel::star_clusters;
+  CovarianceModel covariance = CovarianceModel::star_offsets;
   int threads = 1;
 };
 

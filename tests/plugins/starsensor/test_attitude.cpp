@@ -345,6 +345,33 @@ TEST(StarAttitude, StarSharedErrorsAreInTheCovariance) {
   EXPECT_GT(rms_independent, 2.5);
 }
 
+// The default covariance (star_offsets) lies above the delete-one-star jackknife in every
+// direction (it is the jackknife plus the positive part of the offset model's excess), and
+// with a per-star shared offset it is well above the independent-transit covariance.
+TEST(StarAttitude, StarOffsetCovarianceIsAboveTheJackknife) {
+  if (!bright_stars()) GTEST_SKIP() << "xplanet is not installed";
+  const auto truth = physics::star_sensor_attitude_1978();
+  att::test_data::Noise noise;
+  noise.seed = 31;
+  noise.raw_detection = true;
+  noise.star_offset_s = 2e-5;
+  const auto transits = att::test_data::simulate(truth, physics::slit_sensor_1978(),
+                                                 *bright_stars(), 5.0, 150, 250, noise);
+  const auto id = identification_of(transits);
+  const auto offsets = run_attitude(id);
+  const auto jackknife = run_attitude(id, {{"covariance", "star_clusters"}});
+  const auto independent = run_attitude(id, {{"covariance", "independent"}});
+  ASSERT_EQ(offsets.parameters().rows(), 1u) << offsets.log;
+  EXPECT_EQ(offsets.parameters().metadata.at("covariance"), "star_offsets");
+  for (const auto* column : {"RA_C_deg", "DE_C_deg", "rho_deg", "CRA_deg", "SRA_deg",
+                             "CRA_plus_SRA_deg", "omega_s_a0_deg_per_s", "omega_c_deg_per_s"}) {
+    SCOPED_TRACE(column);
+    EXPECT_GE(offsets.sigma(column), jackknife.sigma(column) * (1 - 1e-9));
+    EXPECT_LT(offsets.sigma(column), 10 * jackknife.sigma(column));
+  }
+  EXPECT_GT(offsets.sigma("CRA_plus_SRA_deg"), 2 * independent.sigma("CRA_plus_SRA_deg"));
+}
+
 // ---- Undetermined input -------------------------------------------------------------------
 
 void expect_undetermined(const Run& run, std::string_view status) {
