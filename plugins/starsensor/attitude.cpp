@@ -83,11 +83,13 @@ class Attitude final : public Stage {
   Param<std::string> covariance{
       this,
       {.name = "covariance",
-       .doc = "star_offsets: the smallest matrix above both the delete-one-star jackknife and "
-              "a model of random per-star timing offsets with variances pooled over stars of "
-              "like sigma (honest when a few bright stars carry a parameter); star_clusters: "
-              "the jackknife alone; independent: every transit independent",
-       .default_value = std::string("star_offsets"),
+       .doc = "star_clusters: the delete-one-star jackknife (a star's transits count once); "
+              "star_offsets: the smallest matrix above both the jackknife and a model of "
+              "random per-star timing offsets pooled over stars of like sigma (covers the skies "
+              "where a few bright stars carry a parameter, but overstates most sigmas about "
+              "twice and, on a pulse list of the rho = 3 deg flight, C's forty times); "
+              "independent: every transit independent",
+       .default_value = std::string("star_clusters"),
        .choices = {"star_offsets", "star_clusters", "independent"}}};
   Param<double> reject_sigmas{this,
                               {.name = "reject_sigmas",

@@ -345,7 +345,7 @@ TEST(StarAttitude, StarSharedErrorsAreInTheCovariance) {
   EXPECT_GT(rms_independent, 2.5);
 }
 
-// The default covariance (star_offsets) lies above the delete-one-star jackknife in every
+// The star_offsets covariance lies above the delete-one-star jackknife in every
 // direction (it is the jackknife plus the positive part of the offset model's excess), and
 // with a per-star shared offset it is well above the independent-transit covariance.
 TEST(StarAttitude, StarOffsetCovarianceIsAboveTheJackknife) {
@@ -358,8 +358,8 @@ TEST(StarAttitude, StarOffsetCovarianceIsAboveTheJackknife) {
   const auto transits = att::test_data::simulate(truth, physics::slit_sensor_1978(),
                                                  *bright_stars(), 5.0, 150, 250, noise);
   const auto id = identification_of(transits);
-  const auto offsets = run_attitude(id);
-  const auto jackknife = run_attitude(id, {{"covariance", "star_clusters"}});
+  const auto offsets = run_attitude(id, {{"covariance", "star_offsets"}});
+  const auto jackknife = run_attitude(id);
   const auto independent = run_attitude(id, {{"covariance", "independent"}});
   ASSERT_EQ(offsets.parameters().rows(), 1u) << offsets.log;
   EXPECT_EQ(offsets.parameters().metadata.at("covariance"), "star_offsets");
