@@ -875,25 +875,25 @@ Eigen::VectorXd unit(int n, int k, double value = 1.0) {
   return g;
 }
 }  // namespace
-Eigen::VectorXd ra_c(int n, double t_ref, double t) {
-  auto g = unit(n, index::ra);
-  g[index::ra_rate] = t - t_ref;
+namespace {
+// The gradient of a parameter that is linear in time: value(t_ref) + rate (t - t_ref).
+Eigen::VectorXd linear_in_time(int n, int value, int rate, double dt) {
+  auto g = unit(n, value);
+  g[rate] = dt;
   return g;
+}
+}  // namespace
+Eigen::VectorXd ra_c(int n, double t_ref, double t) {
+  return linear_in_time(n, index::ra, index::ra_rate, t - t_ref);
 }
 Eigen::VectorXd de_c(int n, double t_ref, double t) {
-  auto g = unit(n, index::de);
-  g[index::de_rate] = t - t_ref;
-  return g;
+  return linear_in_time(n, index::de, index::de_rate, t - t_ref);
 }
 Eigen::VectorXd rho(int n, double t_ref, double t) {
-  auto g = unit(n, index::rho);
-  g[index::rho_rate] = t - t_ref;
-  return g;
+  return linear_in_time(n, index::rho, index::rho_rate, t - t_ref);
 }
 Eigen::VectorXd cra(int n, double t_ref, double t) {
-  auto g = unit(n, index::cra);
-  g[index::omega_c] = t - t_ref;
-  return g;
+  return linear_in_time(n, index::cra, index::omega_c, t - t_ref);
 }
 Eigen::VectorXd sra(int n, double t_ref, double t) {
   auto g = unit(n, index::sra);
