@@ -38,6 +38,11 @@ class CompositeModel final : public FieldModel {
     return result;
   }
 
+  [[nodiscard]] std::vector<std::shared_ptr<const FieldPerturbation>> perturbations()
+      const override {
+    return perturbations_;
+  }
+
  private:
   [[nodiscard]] FieldVector with_perturbations(FieldVector field,
                                                const geo::Geodetic& position) const {

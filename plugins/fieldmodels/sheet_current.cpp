@@ -80,6 +80,11 @@ class SheetCurrent final : public Stage {
         current_density(), current_density() >= 0 ? "upward" : "downward", t_enter(), t_exit(),
         orientation(), sheet.thickness_m / 1e3, sheet.jump_nT);
     auto product = std::make_shared<physics::SheetCurrentField>(description, sheet);
+    product->truth_kind = "sheet_current";
+    product->truth_parameters = {
+        {"t_enter_s", t_enter()},           {"t_exit_s", t_exit()},
+        {"J_A_per_m2", current_density()},  {"orientation_deg", orientation()},
+        {"thickness_m", sheet.thickness_m}, {"jump_nT", sheet.jump_nT}};
     product->metadata["main_field"] = main->info().name;
     product->metadata["thickness_m"] = fmt::format("{:.3f}", sheet.thickness_m);
     product->metadata["jump_nT"] = fmt::format("{:.4f}", sheet.jump_nT);

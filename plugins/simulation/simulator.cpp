@@ -5,6 +5,7 @@
 
 #include <GeographicLib/Geodesic.hpp>
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <numbers>
@@ -223,6 +224,29 @@ std::string yaml_quoted(const std::string& text) {
     out += c == '\n' ? ' ' : c;
   }
   return out;
+}
+
+// The sheets among a model's perturbations, one row each from its truth parameters.
+std::shared_ptr<TruthSheets> truth_sheets_of(const FieldModel& model) {
+  const std::array columns{TruthSheets::t_enter_s,   TruthSheets::t_exit_s,
+                           TruthSheets::J_A_per_m2,  TruthSheets::orientation_deg,
+                           TruthSheets::thickness_m, TruthSheets::jump_nT};
+  std::array<std::vector<double>, columns.size()> values;
+  for (const auto& perturbation : model.perturbations()) {
+    if (perturbation->truth_kind != "sheet_current") continue;
+    for (std::size_t c = 0; c < columns.size(); ++c) {
+      const auto& parameters = perturbation->truth_parameters;
+      const auto found = std::find_if(parameters.begin(), parameters.end(),
+                                      [&](const auto& p) { return p.first == columns[c].name; });
+      if (found == parameters.end())
+        throw std::logic_error(fmt::format("sheet perturbation '{}' has no truth parameter {}",
+                                           perturbation->description(), columns[c].name));
+      values[c].push_back(found->second);
+    }
+  }
+  auto sheets = std::make_shared<TruthSheets>();
+  for (std::size_t c = 0; c < columns.size(); ++c) sheets->set(columns[c], std::move(values[c]));
+  return sheets;
 }
 
 double seconds_since(std::chrono::steady_clock::time_point start) {
@@ -540,6 +564,19 @@ SimulatedFlight simulate(const Scenario& s,
   // The star sensor (started at the top).
   out.stars = star_simulation.result(context);
 
+  // The field model's perturbations as truth: every sheet as a row, each perturbation's
+  // description and parameters in truth_params.yaml (what telemetry.flight_folder reads back).
+  out.truth_sheets = truth_sheets_of(model);
+  std::string perturbations_text;
+  for (const auto& perturbation : model.perturbations()) {
+    perturbations_text +=
+        fmt::format("  - description: \"{}\"\n", yaml_quoted(perturbation->description()));
+    if (!perturbation->truth_kind.empty())
+      perturbations_text += fmt::format("    kind: {}\n", perturbation->truth_kind);
+    for (const auto& [name, value] : perturbation->truth_parameters)
+      perturbations_text += fmt::format("    {}: {}\n", name, value);
+  }
+
   // truth_params.yaml: what the run used, then the scenario verbatim.
   std::string dropped_text;
   for (std::size_t i = 0; i < dropped_spins.size(); ++i)
@@ -559,6 +596,7 @@ SimulatedFlight simulate(const Scenario& s,
       "larmor_phase_cycles: {}\n"
       "reference_phase_cycles: {}\n"
       "field_model:\n  name: \"{}\"\n  source: \"{}\"\n"
+      "perturbations:{}\n{}"
       "f_ref_Hz: {}\n"
       "f_ref_allowed_Hz: [{:.3f}, {:.3f}]  # largest per-spin minimum, smallest per-spin maximum\n"
       "spins_in_window: {}\n"
@@ -570,9 +608,10 @@ SimulatedFlight simulate(const Scenario& s,
       "scenario: |\n{}",
       s.file.string(), s.seed, s.launch_utc, s.attitude.coning_center_ra_ref / degree,
       settings.larmor_phase_cycles, settings.reference_phase_cycles, yaml_quoted(model.info().name),
-      yaml_quoted(model.info().source), f_ref, highest_min, lowest_max, out.spins_counted,
-      windows_text, dropped_text, s.field_step_s, out.field_interpolation_error_nT,
-      settings.search_step_s, out.stars.truth_params_yaml, scenario_block);
+      yaml_quoted(model.info().source), perturbations_text.empty() ? " []" : "", perturbations_text,
+      f_ref, highest_min, lowest_max, out.spins_counted, windows_text, dropped_text, s.field_step_s,
+      out.field_interpolation_error_nT, settings.search_step_s, out.stars.truth_params_yaml,
+      scenario_block);
 
   // A count is one Larmor cycle in a half spin: the field error's worth is K dB T/2.
   const double error_cycles = K * out.field_interpolation_error_nT * 0.5 * shortest_period_s;

@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "larmor/flight/currents.hpp"
 #include "larmor/flight/flight.hpp"
 #include "larmor/geo/fieldmodel.hpp"
 #include "scenario.hpp"
@@ -44,6 +45,7 @@ struct SimulatedFlight {
   std::shared_ptr<Trajectory> trajectory;
   std::shared_ptr<SpinCounts> spins;
   std::shared_ptr<TruthSpins> truth;
+  std::shared_ptr<TruthSheets> truth_sheets;  // the field model's sheet perturbations
   std::string truth_params_yaml;
   double f_ref_Hz = 0;
   double f_ref_low_Hz = 0, f_ref_high_Hz = 0;  // the allowed range (exclusive)

@@ -103,6 +103,10 @@ class SimulatedFlightStage final : public Stage {
       this, "detector", "the raw star-sensor stream (star_detector.f32), empty without one"};
   Output<TruthStars> truth_stars{this, "truth_stars",
                                  "truth per simulated transit (truth_stars.csv of formats.md)"};
+  Output<TruthSheets> truth_sheets{
+      this, "truth_sheets",
+      "the current sheets of the field model (its sheet_current perturbations), as "
+      "truth_params.yaml's perturbations record them; no row without sheets"};
   Output<Quantities> quantities{this, "quantities",
                                 "the scenario's true quantities (source truth): omega_c, "
                                 "omega_theta, rho_0, rho_rate, theta_c_0, theta_c_rate, and RA_C, "
@@ -181,6 +185,7 @@ class SimulatedFlightStage final : public Stage {
     star_pulses.put(result.stars.pulses);
     detector.put(result.stars.detector);
     truth_stars.put(result.stars.truth);
+    truth_sheets.put(result.truth_sheets);
   }
 
  private:

@@ -35,6 +35,11 @@ class FlightFolder final : public Stage {
                                  "truth_stars.csv of a simulated flight (one row per transit); "
                                  "the columns with no row and truth: none without it"};
 
+  Output<TruthSheets> truth_sheets{
+      this, "truth_sheets",
+      "the current sheets of a simulated flight (truth_params.yaml's perturbations of kind "
+      "sheet_current); no row and metadata truth: none without truth_params.yaml"};
+
   Param<Path> path{this,
                    {.name = "path",
                     .doc = "flight folder (flight.yaml, trajectory.csv, "
@@ -96,6 +101,9 @@ class FlightFolder final : public Stage {
     star_pulses.put(std::move(pulses));
     detector.put(std::move(stream));
     truth_stars.put(std::move(transits));
+    if (fs::exists(folder / "truth_params.yaml"))
+      context.record_input_file(folder / "truth_params.yaml");
+    truth_sheets.put(read_truth_sheets(folder / "truth_params.yaml"));
     meta.put(std::move(flight));
     truth_spins.put(std::move(truth));
     trajectory.put(std::move(track));

@@ -65,6 +65,32 @@ class YamlFields : public plugin_support::YamlFile {
 
 }  // namespace
 
+std::shared_ptr<TruthSheets> read_truth_sheets(const fs::path& truth_params) {
+  auto sheets = std::make_shared<TruthSheets>();
+  const std::array columns{TruthSheets::t_enter_s,   TruthSheets::t_exit_s,
+                           TruthSheets::J_A_per_m2,  TruthSheets::orientation_deg,
+                           TruthSheets::thickness_m, TruthSheets::jump_nT};
+  std::array<std::vector<double>, columns.size()> values;
+  if (fs::exists(truth_params)) {
+    const YamlFields fields(truth_params);
+    const YAML::Node root = fields.load("cannot open the simulator's truth file", "YAML syntax");
+    const YAML::Node list = root.IsMap() ? root["perturbations"] : YAML::Node();
+    if (list && !list.IsSequence())
+      fields.fail(list, "'perturbations' must be a list of the field model's perturbations");
+    for (std::size_t i = 0; list && i < list.size(); ++i) {
+      const YAML::Node item = list[i];
+      if (!item.IsMap() || !item["kind"] || item["kind"].Scalar() != "sheet_current") continue;
+      const auto path = fmt::format("perturbations[{}].", i);
+      for (std::size_t c = 0; c < columns.size(); ++c)
+        values[c].push_back(fields.number(item, std::string(columns[c].name), path));
+    }
+  } else {
+    sheets->metadata["truth"] = "none";
+  }
+  for (std::size_t c = 0; c < columns.size(); ++c) sheets->set(columns[c], std::move(values[c]));
+  return sheets;
+}
+
 std::shared_ptr<FlightMeta> read_flight_yaml(const fs::path& file) {
   const YamlFields fields(file);
   const YAML::Node root = fields.load("cannot open flight metadata file", "YAML syntax");

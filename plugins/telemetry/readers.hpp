@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <memory>
 
+#include "larmor/flight/currents.hpp"
 #include "larmor/flight/flight.hpp"
 #include "larmor/flight/stars.hpp"
 #include "larmor/sdk.hpp"
@@ -68,6 +69,12 @@ std::shared_ptr<TruthStars> read_truth_stars(const std::filesystem::path& file,
                                              StageContext& context);
 // No truth: the TruthStars columns with no row, metadata `truth: none`.
 std::shared_ptr<TruthStars> no_truth_stars();
+
+// The current sheets of a simulated flight: truth_params.yaml's `perturbations` of kind
+// sheet_current (t_enter_s, t_exit_s, J_A_per_m2, orientation_deg, thickness_m, jump_nT, all
+// required), one row each; no row (metadata `truth: none`) when the file is absent. Errors
+// name the file, line and field.
+std::shared_ptr<TruthSheets> read_truth_sheets(const std::filesystem::path& truth_params);
 
 // star_detector.f32, memory-mapped with flight.yaml's star_sensor sample_rate_Hz and t0_s
 // (a DataError naming flight.yaml when the block or the rate is missing). Trailing bytes and

@@ -7,4 +7,5 @@ set(LARMOR_SDK_FLIGHT_SOURCES
     src/flight/spin.cpp
     src/flight/stars.cpp
     src/flight/star_attitude.cpp
-    src/flight/light_time.cpp)
+    src/flight/light_time.cpp
+    src/flight/currents.cpp)

@@ -18,6 +18,7 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "larmor/context.hpp"
@@ -67,6 +68,8 @@ struct FieldModelInfo {
   bool strict = false;  ///< use outside [first_year, last_year] is an error, not a warning
 };
 
+class FieldPerturbation;
+
 class FieldModel : public Product {
  public:
   using Base = Product;
@@ -94,6 +97,13 @@ class FieldModel : public Product {
   /// Warns through `context` when the span leaves the validity; throws DataError instead
   /// when the model is strict.
   void check_years(double first_year, double last_year, StageContext& context) const;
+
+  /// The perturbations this model adds to a main field (a composite's), so that a simulation
+  /// can record them as truth; none by default.
+  [[nodiscard]] virtual std::vector<std::shared_ptr<const FieldPerturbation>> perturbations()
+      const {
+    return {};
+  }
 
  private:
   FieldModelInfo info_;
@@ -182,6 +192,12 @@ class FieldPerturbation : public Product {
   void write(std::ostream& out) const override;
   [[nodiscard]] std::string_view file_extension() const override { return "yaml"; }
   [[nodiscard]] const std::string& description() const { return description_; }
+
+  /// What a simulation records of this perturbation as truth (truth_params.yaml's
+  /// `perturbations`): its kind (`sheet_current`) and defining parameters, each name with its
+  /// unit (`t_enter_s`, `J_A_per_m2`). An empty kind records only the description.
+  std::string truth_kind;
+  std::vector<std::pair<std::string, double>> truth_parameters;
 
   /// The perturbation at a point, as ECEF components in nT.
   [[nodiscard]] virtual Eigen::Vector3d ecef_nT(const EarthFixedPoint& point) const = 0;
