@@ -20,6 +20,7 @@
 #include <sstream>
 
 #include "harness.hpp"
+#include "larmor/flight/currents.hpp"
 #include "larmor/flight/flight.hpp"
 #include "larmor/flight/quantities.hpp"
 #include "larmor/flight/truth.hpp"
@@ -287,6 +288,36 @@ TEST(SimulatedFlight, FolderReadsBackToExactlyTheProducts) {
             44.32);
   EXPECT_NE(params["field_model"]["source"].as<std::string>().find("sheet current"),
             std::string::npos);
+
+  // The sheets are truth: the pipeline's two sheet stages, as rows of truth_sheets and as
+  // truth_params.yaml's perturbations, read back to exactly the same numbers.
+  const auto& sheets = get<TruthSheets>(f.flight, "truth_sheets");
+  const auto& sheets_read = get<TruthSheets>(read, "truth_sheets");
+  ASSERT_EQ(sheets.rows(), 2u);
+  EXPECT_EQ(TruthSheets::kind_schema().problems_of(sheets), std::vector<std::string>{});
+  const std::vector<double> enter{95, 170}, exit{170, 220}, J{-5e-6, 4e-6};
+  EXPECT_EQ(std::vector<double>(sheets[TruthSheets::t_enter_s].begin(),
+                                sheets[TruthSheets::t_enter_s].end()),
+            enter);
+  EXPECT_EQ(std::vector<double>(sheets[TruthSheets::t_exit_s].begin(),
+                                sheets[TruthSheets::t_exit_s].end()),
+            exit);
+  EXPECT_EQ(std::vector<double>(sheets[TruthSheets::J_A_per_m2].begin(),
+                                sheets[TruthSheets::J_A_per_m2].end()),
+            J);
+  for (std::size_t row = 0; row < 2; ++row) {
+    // mu0 J w: the jump follows from the current and the thickness.
+    const double mu0 = 4e-7 * std::numbers::pi;
+    EXPECT_NEAR(sheets.value(TruthSheets::jump_nT, row),
+                mu0 * J[row] * sheets.value(TruthSheets::thickness_m, row) * 1e9, 1e-6);
+    EXPECT_GT(sheets.value(TruthSheets::thickness_m, row), 1e4);
+  }
+  ASSERT_EQ(sheets_read.rows(), sheets.rows());
+  for (std::size_t c = 0; c < sheets.columns().size(); ++c)
+    EXPECT_TRUE(sheets_read.columns()[c].data == sheets.columns()[c].data)
+        << sheets.columns()[c].name;
+  EXPECT_EQ(params["perturbations"].size(), 2u);
+  EXPECT_EQ(params["perturbations"][1]["kind"].as<std::string>(), "sheet_current");
 }
 
 TEST(SimulatedFlight, HasThe1978SpinCountAndTruthColumns) {
