@@ -1,3 +1,7 @@
+# A copy of the main job (pipelines/poker-flat-1978.yaml) with the sheet inversion on both
+# instruments and its scores (currents.sheet_inversion, currents.sheet_scores), for the lead to
+# merge into the main job.
+#
 # The 1978 Poker Flat flight end to end (the README's main job): simulate the flight with the
 # star sensor's attitude as truth (pipelines/scenarios/poker-flat-1978.yaml, Debian's IGRF-12
 # and the two field-aligned sheets of physics.md sec. 7), then reduce both instruments from the
@@ -118,6 +122,10 @@ stages:
     use: currents.sheet_inversion
     in: { star_spin_phase: star_spin.star_spin_phase, attitude: attitude.parameters,
           model: igrf.model, trajectory: flight.trajectory, flight: flight.meta }
+  sheet_scores:  # against the true sheets; the omega_s the magnetometer's spin fit absorbs
+    use: currents.sheet_scores
+    in: { sheets: [sheets_magnetometer.sheets, sheets_star.sheets], truth: flight.truth_sheets,
+          spin_fit: spin.spin_fit, attitude: attitude.parameters, series: sheets_star.series }
 
   # --- The summary: every family's quantities, truth and scores, paired by quantity and time;
   # and the comparison of the two instruments (summary.comparison)
@@ -137,7 +145,8 @@ stages:
                        theta_c.quantities, center.quantities, spin.quantities,
                        detect.quantities, identify.quantities, attitude.quantities,
                        star_spin.quantities, detection_scores.quantities,
-                       identification_scores.quantities] }
+                       identification_scores.quantities, sheets_magnetometer.quantities,
+                       sheets_star.quantities, sheet_scores.quantities] }
 
 # What the run folder gets: every product but the raw stream (flight.detector, written only as
 # a short YAML anyway), the 1.8 M-row truth per transit (flight.truth_stars), the catalogue (a
@@ -201,3 +210,7 @@ outputs:
   - sheets_star.sheets
   - sheets_star.series
   - sheets_star.quantities
+  - flight.truth_sheets
+  - sheet_scores.scores
+  - sheet_scores.spin_absorption
+  - sheet_scores.quantities

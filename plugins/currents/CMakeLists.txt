@@ -4,5 +4,6 @@
 larmor_add_plugin(currents
   SOURCES plugin.cpp
           sheet_inversion.cpp
+          sheet_scores.cpp
   LIBRARIES Larmor::physics Ceres::ceres larmor_plugin_parameters)
 install(TARGETS currents LIBRARY DESTINATION ${LARMOR_INSTALL_PLUGIN_DIR})

@@ -8,7 +8,7 @@
 namespace larmor {
 
 namespace {
-constexpr std::array<QuantityInfo, 22> canonical{{
+constexpr std::array<QuantityInfo, 27> canonical{{
     {"omega_c", "deg/s", false, "coning rate dCRA/dt, inertial (physics.md sec. 3)"},
     {"omega_theta", "deg/s", false,
      "rate of the coning modulation of theta: omega_c - dphi_c/dt (sec. 4.3)"},
@@ -32,6 +32,13 @@ constexpr std::array<QuantityInfo, 22> canonical{{
     {"theta_rms_vs_truth", "deg", false, "per-spin theta RMS error against the midpoint truth"},
     {"omega_s_fit_max_error", "deg/s", false, "largest |omega_s fit - truth| over the scored span"},
     {"J_sheet", "A/m^2", true, "field-aligned sheet current density, + upward"},
+    {"J_sheet_ratio", "", true, "found sheet J / true J (at the true sheet's midpoint)"},
+    {"J_sheet_error", "%", true, "found sheet J - true J, per cent of |true J|"},
+    {"sheet_entry_error", "s", true, "found sheet entry - true entry"},
+    {"sheet_exit_error", "s", true, "found sheet exit - true exit"},
+    {"omega_s_absorbed", "deg/s", true,
+     "omega_s (star sensor) - omega_s (magnetometer-only fit): what a slow current puts into "
+     "the magnetometer's spin fit"},
 }};
 }  // namespace
 

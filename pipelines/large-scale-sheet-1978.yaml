@@ -1,0 +1,185 @@
+# The 1978 Poker Flat flight with the large-scale sheet of physics.md sec. 6 instead of the two
+# sheets of the main job: 1e-6 A/m^2 downward, elongation rotated 20 deg clockwise from magnetic
+# east-west, and the payload inside it for the whole flight (it enters at the trajectory's first
+# row, 60 s, and leaves at its last, 530 s; the data window 70-520 s is inside). Reduced like
+# pipelines/poker-flat-1978.yaml (without the extrema, bias and approximation stages), then
+# the sheet inversion on both instruments' Delta phi_c and the scores: the thesis's finding in
+# numbers (how much of J the magnetometer-only path loses, and the omega_s it absorbs).
+#   larmor run pipelines/large-scale-sheet-1978.yaml --print sheet_scores.scores \
+#     --print sheet_scores.spin_absorption
+larmor: 1
+name: large-scale-sheet-1978
+stages:
+  # The main field: one stage, swapped with --set igrf.use=... (the simulation and the
+  # reduction share it; the reduction does not know the sheets).
+  igrf:  # Debian's IGRF-12 by default; --set igrf.path=FILE loads any coefficient file instead
+    use: fieldmodels.file
+
+  # --- The simulated flight -------------------------------------------------------------
+  scenario:
+    use: simulation.trajectory
+    with: { scenario: scenarios/poker-flat-1978.yaml }
+  large_sheet:  # physics.md sec. 6: the payload inside it from the first trajectory row to the last
+    use: fieldmodels.sheet_current
+    with: { t_enter_s: 60, t_exit_s: 530, J_A_per_m2: -1e-6, orientation_deg: 20 }
+    in: { main: igrf.model, trajectory: scenario.trajectory, flight: scenario.meta }
+  field:
+    use: fieldmodels.composite
+    in: { main: igrf.model, perturbations: [large_sheet.perturbation] }
+  stars:  # BSC5 (Debian's xplanet) to V 6.5, the stars the simulated sensor sees
+    use: starsensor.catalogue
+  flight:
+    use: simulation.flight
+    with: { scenario: scenarios/poker-flat-1978.yaml }
+    in: { field: field.model, trajectory: scenario.trajectory, flight: scenario.meta,
+          catalogue: stars.catalogue }
+
+  # --- The reduction (the same stages as reduce-flight.yaml) ------------------------------
+  timing:
+    use: magnetometer.light_time
+    in: { spins: flight.spins, flight: flight.meta, trajectory: flight.trajectory }
+  per_spin:
+    use: magnetometer.per_spin_elliptic
+    in: { spins: timing.spins, flight: flight.meta }
+  coning:
+    use: magnetometer.coning_fit
+    in: { per_spin: per_spin.per_spin }
+  theta_c:
+    use: magnetometer.theta_c
+    in: { per_spin: per_spin.per_spin, parameters: coning.parameters }
+  center:  # C from theta_c and the model; also the inertial omega_c = omega_theta + dphi_c/dt
+    use: magnetometer.coning_center
+    with: { t_ref_s: 90 }  # the time the thesis gives C for (physics.md sec. 4.6)
+    in: { theta_c: theta_c.theta_c, fit: theta_c.fit, coning: coning.parameters,
+          model: igrf.model, trajectory: flight.trajectory, flight: flight.meta }
+  spin:
+    use: magnetometer.spin_phase
+    in: { per_spin: per_spin.per_spin, coning: coning.parameters, center: center.center,
+          model: igrf.model, trajectory: flight.trajectory, flight: flight.meta }
+  # --- The star sensor (physics.md sec. 5.1; the same stages as reduce-flight.yaml) ---------
+  detect:  # pulses in the raw detector stream
+    use: starsensor.detect_pulses
+    in: { detector: flight.detector, flight: flight.meta }
+  star_timing:  # the ground station's pulse list, receiver time to payload time
+    use: starsensor.light_time
+    in: { pulses: flight.star_pulses, flight: flight.meta, trajectory: flight.trajectory }
+  select:  # auto: the detected pulses (the raw stream has some); --set select.from=list
+    use: starsensor.select_pulses
+    in: { detected: detect.pulses, listed: star_timing.pulses }
+  identify:  # lost in space by default
+    use: starsensor.identify
+    in:
+      pulses: select.pulses
+      catalogue: stars.catalogue
+      flight: flight.meta
+      # With the magnetometer's coning center and theta as a prior instead (a smaller search):
+      # center: center.center
+      # coning: coning.parameters
+  attitude:  # batch fit with covariance, and the time history
+    use: starsensor.attitude
+    with: { t_ref_s: 200, times_s: "90, 200" }  # the thesis's times (physics.md sec. 4.6, 5)
+    in: { identification: identify.identification, flight: flight.meta }
+  star_spin:  # Delta phi_c with the star sensor's spin phase, beside the magnetometer-only one
+    use: magnetometer.star_spin_phase
+    in: { per_spin: per_spin.per_spin, parameters: attitude.parameters,
+          spin_phase: spin.spin_phase, model: igrf.model, trajectory: flight.trajectory,
+          flight: flight.meta, truth_spins: flight.truth_spins }
+  detection_scores:  # the raw-stream detection against the simulated transits
+    use: starsensor.detection_scores
+    in: { pulses: detect.pulses, truth_stars: flight.truth_stars }
+  identification_scores:
+    use: starsensor.identification_scores
+    in: { identification: identify.identification, truth_stars: flight.truth_stars }
+
+  # --- Field-aligned sheet currents from Delta phi_c (physics.md sec. 6), both instruments ----
+  sheets_magnetometer:  # from the magnetometer-only Delta phi_c (C: the magnetometer's)
+    use: currents.sheet_inversion
+    in: { spin_phase: spin.spin_phase, center: center.center, model: igrf.model,
+          trajectory: flight.trajectory, flight: flight.meta }
+  sheets_star:  # from Delta phi_c with the star sensor's spin phase (C: the star sensor's)
+    use: currents.sheet_inversion
+    in: { star_spin_phase: star_spin.star_spin_phase, attitude: attitude.parameters,
+          model: igrf.model, trajectory: flight.trajectory, flight: flight.meta }
+  sheet_scores:  # against the true sheet; the omega_s the magnetometer's spin fit absorbs
+    use: currents.sheet_scores
+    in: { sheets: [sheets_magnetometer.sheets, sheets_star.sheets], truth: flight.truth_sheets,
+          spin_fit: spin.spin_fit, attitude: attitude.parameters, series: sheets_star.series }
+
+  # --- The summary: every family's quantities, truth and scores, paired by quantity and time;
+  # and the comparison of the two instruments (summary.comparison)
+  truth:  # the simulator's truth as quantities (no rows for a real flight)
+    use: report.truth_quantities
+    with: { times_s: "90, 200" }
+    in: { truth_spins: flight.truth_spins,
+          times_from: [center.quantities, spin.quantities, attitude.quantities] }
+  scores:  # the per-spin field and the spin fit against truth
+    use: report.per_spin_scores
+    in: { per_spin: per_spin.per_spin, spin_fit: spin.spin_fit, truth_spins: flight.truth_spins }
+  summary:
+    use: report.summary
+    with:  # the thesis's magnetometer-only and star-sensor values, each at its own time
+      references: references/thesis-1978.yaml
+    in: { quantities: [truth.quantities, scores.quantities, coning.quantities,
+                       theta_c.quantities, center.quantities, spin.quantities,
+                       detect.quantities, identify.quantities, attitude.quantities,
+                       star_spin.quantities, detection_scores.quantities,
+                       identification_scores.quantities, sheets_magnetometer.quantities,
+                       sheets_star.quantities, sheet_scores.quantities] }
+
+# What the run folder gets: every product but the raw stream (flight.detector, written only as
+# a short YAML anyway), the 1.8 M-row truth per transit (flight.truth_stars), the catalogue (a
+# copy of its file) and the per-pulse tables on the way to the identification (flight.star_pulses,
+# star_timing.pulses, detect.pulses, select.pulses: identify.identification has every pulse).
+# Add any of them here to keep it.
+outputs:
+  - igrf.model
+  - scenario.meta
+  - scenario.trajectory
+  - large_sheet.perturbation
+  - field.model
+  - flight.meta
+  - flight.trajectory
+  - flight.spins
+  - flight.truth_spins
+  - flight.quantities
+  - timing.spins
+  - per_spin.per_spin
+  - coning.parameters
+  - coning.residuals
+  - coning.quantities
+  - coning.windows
+  - theta_c.theta_c
+  - theta_c.fit
+  - theta_c.quantities
+  - center.center
+  - center.quantities
+  - spin.spin_phase
+  - spin.spin_fit
+  - spin.rotation_angles
+  - spin.quantities
+  - detect.quantities
+  - identify.identification
+  - identify.quantities
+  - attitude.parameters
+  - attitude.history
+  - attitude.transits
+  - attitude.quantities
+  - star_spin.star_spin_phase
+  - star_spin.quantities
+  - detection_scores.bins
+  - detection_scores.quantities
+  - identification_scores.quantities
+  - truth.quantities
+  - scores.quantities
+  - summary.summary
+  - summary.comparison
+  - flight.truth_sheets
+  - sheets_magnetometer.sheets
+  - sheets_magnetometer.series
+  - sheets_magnetometer.quantities
+  - sheets_star.sheets
+  - sheets_star.series
+  - sheets_star.quantities
+  - sheet_scores.scores
+  - sheet_scores.spin_absorption
+  - sheet_scores.quantities
