@@ -565,6 +565,39 @@ double correlation_time(const std::vector<double>& r, std::size_t block) {
   return std::max(1.0, double(block) * block_variance / variance);
 }
 
+// sigma^2 tau of the noise from the data alone: sliding block means of `block` spins (of y and
+// of G), each block's mean against the line in G through the means of the blocks on either
+// side (which removes any signal linear in G), normalised to the variance of one block mean;
+// from the lower quartile of |r| for robustness (breakpoints are outliers), times the block
+// length. Nothing with
+// fewer than 3 blocks.
+std::optional<double> long_run_variance(const std::vector<double>& G,
+                                        const std::vector<double>& y,
+                                        std::size_t block) {
+  const std::size_t n = y.size();
+  if (block < 1 || n < 3 * block + 1) return std::nullopt;
+  std::vector<double> cy(n + 1, 0.0), cg(n + 1, 0.0);
+  for (std::size_t i = 0; i < n; ++i) cy[i + 1] = cy[i] + y[i], cg[i + 1] = cg[i] + G[i];
+  const auto mean = [&](const std::vector<double>& c, std::size_t from) {
+    return (c[from + block] - c[from]) / double(block);
+  };
+  std::vector<double> normalised;
+  for (std::size_t i = block; i + 2 * block <= n; ++i) {
+    const double gl = mean(cg, i - block), gc = mean(cg, i), gr = mean(cg, i + block);
+    if (!(std::abs(gr - gl) > 0)) continue;
+    const double wl = (gr - gc) / (gr - gl), wr = 1 - wl;
+    const double r = mean(cy, i) - wl * mean(cy, i - block) - wr * mean(cy, i + block);
+    normalised.push_back(std::abs(r) / std::sqrt(1 + wl * wl + wr * wr));
+  }
+  if (normalised.size() < 3) return std::nullopt;
+  // The lower quartile of |r| (0.3186 sigma for a normal): the blocks within 1.5 blocks of a
+  // breakpoint carry signal, and may be half of them.
+  const auto quartile = normalised.begin() + std::ptrdiff_t(normalised.size() / 4);
+  std::nth_element(normalised.begin(), quartile, normalised.end());
+  const double sigma_mean = *quartile / 0.3186;
+  return sigma_mean * sigma_mean * double(block);
+}
+
 // The sheets' model along one run. A sheet's field is fixed in the Earth frame, so what
 // Delta phi_c shows at a spin is the accumulated jump A(t) projected at that spin:
 //   f(t) = c + P(t) A(t),   A(t) = sum_j J_j (D(clamp(t, T_j, T_j+1)) - D(T_j)),
@@ -657,6 +690,7 @@ struct RunFit {
   std::vector<double> fit;                 // rad
   double offset = 0;                       // rad
   double noise = 0, tau = 1;               // rad, spins
+  double scale = 0;                        // s^2 tau, rad^2 (at least noise_floor^2)
   bool converged = true;
   std::string why_not;
 };
@@ -667,7 +701,8 @@ RunFit refine(const std::vector<double>& t,
               const std::vector<double>& D,
               const std::vector<double>& y,
               const std::vector<std::size_t>& starts,
-              const SheetSettings& settings) {
+              const SheetSettings& settings,
+              double least_scale) {
   const std::size_t n = t.size(), m = starts.size();
   const RunModel model{t, P, D, m};
   // Start: the breaks between spins, c and J by linear least squares for those knots.
@@ -747,8 +782,10 @@ RunFit refine(const std::vector<double>& t,
     for (int k = jacobian.rows[row]; k < jacobian.rows[row + 1]; ++k)
       dense(row, jacobian.cols[k]) = jacobian.values[k];
   const Eigen::MatrixXd information = dense.transpose() * dense;
-  const Eigen::MatrixXd covariance = information.completeOrthogonalDecomposition().pseudoInverse() *
-                                     (fit.noise * fit.noise * fit.tau);
+  fit.scale = std::max(
+      {fit.noise * fit.noise * fit.tau, settings.noise_floor * settings.noise_floor, least_scale});
+  const Eigen::MatrixXd covariance =
+      information.completeOrthogonalDecomposition().pseudoInverse() * fit.scale;
   fit.sigma_J.resize(m);
   for (std::size_t j = 0; j < m; ++j) fit.sigma_J[j] = std::sqrt(covariance(1 + j, 1 + j));
   fit.sigma_knots.assign(m + 1, no_value);
@@ -842,25 +879,36 @@ SheetResult invert_sheets(std::vector<KernelSample> samples,
       D.push_back((depth[i] - depth[run.begin]) * micro);  // T per uA/m^2
       y.push_back(samples[i].phi);
     }
-    // Pass 0: lines in G, with the white-noise level from first differences. Passes 1 and 2:
-    // lines of the accumulated jump z = (y - c) / P against D (exactly piecewise linear for the
-    // model above), with c, s^2 and tau from the previous pass's refined fit.
+    // The noise, from above: pass 0 takes sigma^2 tau (what the slopes feel when the noise is
+    // correlated) from the data alone, block means of half a correlation block each against the
+    // line in G through its two neighbours (robust: breakpoints are outliers; it errs high,
+    // which keeps pass 0 from fitting the noise), and lines in G; passes 1 and 2 take s^2 tau
+    // from the previous pass's residuals (batch means over correlation_block_s) and fit lines
+    // of the accumulated jump z = (y - c) / P against D (exactly piecewise linear for the model
+    // above), c from the previous pass. A segmentation that fits part of a red noise leaves
+    // residuals that understate it (by 2-4 times in variance for an AR(1) of 0.8 per spin), so
+    // s^2 tau never goes below half the data's estimate (which is about 1.5 times the truth for
+    // white noise). The short-term level (first differences) gives tau for the BIC's n / tau.
     std::vector<double> differences;
     for (std::size_t i = 1; i < y.size(); ++i) differences.push_back(std::abs(y[i] - y[i - 1]));
     std::nth_element(differences.begin(), differences.begin() + differences.size() / 2,
                      differences.end());
-    double noise = std::max(1.4826 * differences[differences.size() / 2] / std::sqrt(2.0),
-                            settings.noise_floor);
-    double tau = 1;
-    if (!(noise > 0)) noise = 1e-9;
+    const double white = std::max({1.4826 * differences[differences.size() / 2] / std::sqrt(2.0),
+                                   settings.noise_floor, 1e-12});
+    const double spins_per_s = double(t.size() - 1) / (t.back() - t.front());
+    const auto half_block =
+        std::size_t(std::max(1.0, std::round(0.5 * settings.correlation_block_s * spins_per_s)));
+    const double data_scale =
+        std::max(long_run_variance(G, y, half_block).value_or(white * white), white * white);
+    double scale = data_scale;  // sigma^2 tau, rad^2
     double P_mean = 0;
     for (double v : P) P_mean += v / double(P.size());
     std::vector<std::size_t> starts;
     RunFit fit;
     for (int pass = 0; pass < 3; ++pass) {
-      const double count = double(t.size());
+      const double tau = std::max(1.0, scale / (white * white));
       double penalty =
-          settings.penalty_scale * 3 * std::log(std::max(2.0, count / tau)) * noise * noise * tau;
+          settings.penalty_scale * 3 * std::log(std::max(2.0, double(t.size()) / tau)) * scale;
       if (pass == 0) {
         starts = optimal_partition(t, G, y, penalty, settings.min_segment_s);
       } else {
@@ -869,9 +917,8 @@ SheetResult invert_sheets(std::vector<KernelSample> samples,
         penalty /= P_mean * P_mean;
         starts = optimal_partition(t, D, z, penalty, settings.min_segment_s);
       }
-      fit = refine(t, P, D, y, starts, settings);
-      noise = std::max({fit.noise, settings.noise_floor, 1e-12});
-      tau = fit.tau;
+      fit = refine(t, P, D, y, starts, settings, 0.5 * data_scale);
+      scale = fit.scale;
     }
     // Merging: two neighbours that are both below detection, or whose J differ by less than
     // merge_fraction of the larger, are one sheet (the kernel is good to a few per cent, so finer
@@ -899,13 +946,13 @@ SheetResult invert_sheets(std::vector<KernelSample> samples,
         if (first_after > merged.back() && first_after < t.size()) merged.push_back(first_after);
       }
       starts = merged;
-      fit = refine(t, P, D, y, starts, settings);
+      fit = refine(t, P, D, y, starts, settings, 0.5 * data_scale);
     }
     context.info(
-        "run {:.1f}-{:.1f} s: {} spins, {} segments, residual {:.4f} deg, correlation time {:.1f} "
-        "spins (n_eff {:.0f})",
-        t_first, t_last, t.size(), starts.size(), fit.noise / degree, fit.tau,
-        double(t.size()) / fit.tau);
+        "run {:.1f}-{:.1f} s: {} spins, {} segments, residual {:.4f} deg, noise sigma^2 tau {:.1f} "
+        "times the short-term (n_eff {:.0f})",
+        t_first, t_last, t.size(), starts.size(), fit.noise / degree, fit.scale / (white * white),
+        double(t.size()) * white * white / fit.scale);
     const std::size_t m = starts.size();
     for (std::size_t j = 0; j < m; ++j) {
       FoundSheet row;
