@@ -145,8 +145,9 @@ stages:
                        theta_c.quantities, center.quantities, spin.quantities,
                        detect.quantities, identify.quantities, attitude.quantities,
                        star_spin.quantities, detection_scores.quantities,
-                       identification_scores.quantities, sheets_magnetometer.quantities,
-                       sheets_star.quantities, sheet_scores.quantities] }
+                       identification_scores.quantities, sheet_scores.quantities] }
+    # (sheets_magnetometer.quantities and sheets_star.quantities give J_sheet at the found sheets'
+    # midpoints without truth; sheet_scores gives the same at the true sheets' with it)
 
 # What the run folder gets: every product but the raw stream (flight.detector, written only as
 # a short YAML anyway), the 1.8 M-row truth per transit (flight.truth_stars), the catalogue (a

@@ -398,8 +398,9 @@ void SheetInversion::run(StageContext& context) {
   auto table = to_sheets(result, sheets, source);
   table->metadata["rule"] = result.rule;
   table->metadata["method"] =
-      "Delta phi_c = J G(t), G = integral of the exact kernel k(t) (physics.md sec. 6), "
-      "segments by optimal partitioning in G, refined with Ceres";
+      "Delta phi_c = c + P(t) A(t), A the accumulated jump mu0 sum J (depth crossed), P its "
+      "projection on phi_c; dphi_c/dt = J k inside a sheet, k the exact kernel (physics.md sec. "
+      "6); segments by optimal partitioning, refined with Ceres; see plugins/currents/README.md";
   table->metadata["orientation_deg"] = fmt::format("{}", orientation());
   sheets.put(std::move(table));
   series.put(to_series(result, series));

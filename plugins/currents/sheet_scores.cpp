@@ -17,8 +17,8 @@
 // of the star-sensor inversion's `series`: inside a true window, J k(t)).
 //
 // Quantities (so report.summary shows them): J_sheet at each true sheet's midpoint per source
-// (sources magnetometer.sheet_inversion, starsensor.sheet_inversion, ...: the comparison pairs
-// them) with the truth, J_sheet_ratio (found / true), J_sheet_error (%), sheet_entry_error and
+// (sources magnetometer.sheet_scores, starsensor.sheet_scores, ...: the comparison pairs them) with
+// the truth, J_sheet_ratio (found / true), J_sheet_error (%), sheet_entry_error and
 // sheet_exit_error (s); omega_s_absorbed at the times with the sheets' dphi_c/dt as its truth.
 
 #include <algorithm>
@@ -134,6 +134,14 @@ struct FoundRow {
   std::uint32_t flags;
 };
 
+// The quantities' source of a sheets source: magnetometer.sheet_scores, starsensor.sheet_scores
+// (so the summary's comparison pairs the two instruments' rows), vector.sheet_scores.
+std::string score_source(const std::string& source) {
+  if (source == sheet_source::star_sensor) return "starsensor.sheet_scores";
+  if (source == sheet_source::magnetometer) return "magnetometer.sheet_scores";
+  return source + ".sheet_scores";
+}
+
 double overlap_of(double a0, double a1, double b0, double b1) {
   return std::max(0.0, std::min(a1, b1) - std::max(a0, b0));
 }
@@ -223,11 +231,9 @@ void SheetScores::run(StageContext& context) {
       col_tx0.push_back(tb);
       col_J0.push_back(J_true);
       col_weighted.push_back(covered > 0 ? weighted / covered : no_value);
-      QuantityRow J_row{.quantity = "J_sheet",
-                        .t_s = middle,
-                        .unit = "A/m^2",
-                        .source = quantity_source(source),
-                        .truth = J_true};
+      const std::string scored = score_source(source);
+      QuantityRow J_row{
+          .quantity = "J_sheet", .t_s = middle, .unit = "A/m^2", .source = scored, .truth = J_true};
       if (!best) {
         for (auto* column : {&col_te, &col_tx, &col_J, &col_sJ, &col_err, &col_ratio, &col_entry,
                              &col_exit, &col_overlap})
@@ -261,7 +267,6 @@ void SheetScores::run(StageContext& context) {
       J_row.value = f.J;
       J_row.sigma = f.sigma_J;
       rows.add(J_row);
-      const std::string scored = quantity_source(source);
       rows.add({.quantity = "J_sheet_ratio",
                 .t_s = middle,
                 .unit = "",
