@@ -23,7 +23,10 @@
 // |k| = mu0 V_H sin(beta + I) / (B cos(beta) cos(I - alpha_c)); the sign comes from Ampere's law
 // through the forward model, and a test proves it by a round trip through that forward model.
 // A constant J with beta varying along the segment makes Delta phi_c linear not in t but in
-// G(t) = integral of k dt, so segments are fitted in G.
+// G(t) = integral of k dt. More exactly, since the jump is fixed in the Earth frame, Delta phi_c
+// is c + P(t) A(t), with A the accumulated jump (mu0 J times the depth crossed, D) and
+// P = k / (mu0 n . v) its projection on phi_c at each spin (it changes by a few per cent along
+// a sheet as B falls with height): that is the model fitted.
 //
 // Along the field. Where the velocity is within `along_field_deg` of the sheet plane (the plane
 // of b and e: beta near -I for a meridian flight), n . v and k vanish and no J follows from
@@ -31,22 +34,27 @@
 //
 // Segmentation (rule). On each run of usable spins, optimal partitioning (exact dynamic
 // programming over every spin as a possible breakpoint, segments of at least `min_segment_s`)
-// of Delta phi_c into straight lines in G, minimising SSR / (s^2 tau) + 3 ln(n / tau) per segment
-// (BIC for a line and a breakpoint, with the noise variance s^2 and the correlation time tau of
-// the residuals, both estimated from the data: two passes, the second from the first's
-// residuals), times `penalty_scale`. Then Ceres refines the continuous piecewise-linear model
-// (an offset, J per segment, the breakpoint times) with bounds that keep the breakpoints ordered.
+// into straight lines, minimising SSR / (s^2 tau) + 3 ln(n / tau) per segment (BIC for a line
+// and a breakpoint with n / tau effective spins) times `penalty_scale`: pass 0 in G, passes 1
+// and 2 in (D, (Delta phi_c - c) / P), exactly piecewise linear for the model. After each pass
+// Ceres refines the continuous model (c, J per segment, the inner knot times; analytic
+// Jacobian, bounds that keep the knots ordered). Neighbours both undetected, or whose J differ
+// by less than `merge_fraction` of the larger, are then merged (closest first, refitting).
 //
-// Sigmas. Ceres's covariance of the refined fit, scaled by the residual variance SSR / (n - p)
-// and by tau: the residuals are correlated (the coning-rate ripple, slow attitude errors), so
-// the effective number of independent spins is n / tau, with tau = L var(block means) / var
-// (residuals) over blocks of L spins spanning `correlation_block_s` (batch means; at least 1).
-// A segment with |J| < `significance` sigma is flagged not_significant and kept (it says there
-// is no detectable current there); entries and exits at the data's edges are flagged
-// at_data_edge (a bound, not a crossing); a segment across a gap longer than `max_gap_s`, gap.
+// Noise and sigmas. The residuals are correlated (the coning-rate ripple, slow attitude
+// errors), so s^2 tau (tau: correlation time in spins) is what matters. It comes from above:
+// pass 0 from the data alone (block means against their neighbours' line in G, robust), later
+// passes from the previous fit's residuals by batch means over `correlation_block_s`, never
+// below half the data's estimate (a fit that follows part of a red noise understates it). The
+// covariance is the pseudo-inverse of J^T J at the solution times s^2 tau.
+//
+// Flags. |J| < `significance` sigma or below `min_J_A_per_m2`: not_significant (kept: it says
+// there is no detectable current there); the first and last segment of a run: at_data_edge (a
+// bound, not a crossing); a segment across a gap longer than `max_gap_s`: gap; Ceres stopped
+// early: not_converged, with its message.
 //
 // Outputs. `sheets` (one row per segment), `series` (per spin: the kernel, G, beta, the fit and
-// its residual), `quantities` (J_sheet at each significant sheet's midpoint).
+// its residual), `quantities` (J_sheet at each detected sheet's midpoint).
 
 #include "sheet_inversion.hpp"
 
@@ -951,7 +959,7 @@ SheetResult invert_sheets(std::vector<KernelSample> samples,
     }
     context.info(
         "run {:.1f}-{:.1f} s: {} spins, {} segments, residual {:.4f} deg, noise sigma^2 tau {:.1f} "
-        "times the short-term (n_eff {:.0f})",
+        "times the short-term (n / tau {:.1f})",
         t_first, t_last, t.size(), starts.size(), fit.noise / degree, fit.scale / (white * white),
         double(t.size()) * white * white / fit.scale);
     const std::size_t m = starts.size();
