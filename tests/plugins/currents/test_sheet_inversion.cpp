@@ -18,6 +18,7 @@
 #include "larmor/flight/currents.hpp"
 #include "larmor/flight/quantities.hpp"
 #include "larmor/flight/spin.hpp"
+#include "larmor/flight/star_attitude.hpp"
 #include "larmor/geo/fieldmodel.hpp"
 #include "larmor/geo/geodesy.hpp"
 #include "larmor/physics/cone.hpp"
@@ -335,4 +336,58 @@ TEST(SheetInversion, AFitThatDoesNotConvergeIsFlagged) {
                 std::string::npos);
     }
   EXPECT_TRUE(flagged) << result.log;
+}
+
+// currents.sheet_scores: the true sheet's match is the detection with the most overlap, its
+// errors follow from the rows; the absorbed spin rate is the star sensor's omega_s minus the
+// magnetometer fit's, both evaluated here from their polynomials.
+TEST(SheetScores, MatchesByOverlapAndScoresTheMatch) {
+  auto found = std::make_shared<Sheets>();
+  found->set(Sheets::source, {"star_sensor", "star_sensor", "star_sensor"})
+      .set(Sheets::t_enter_s, {70.0, 95.5, 169.0})
+      .set(Sheets::sigma_t_enter_s, {std::nan(""), 0.1, 0.1})
+      .set(Sheets::t_exit_s, {95.5, 169.0, 220.0})
+      .set(Sheets::sigma_t_exit_s, {0.1, 0.1, 0.1})
+      .set(Sheets::J_A_per_m2, {1e-9, -4.5e-6, 4e-6})
+      .set(Sheets::sigma_J_A_per_m2, {1e-9, 1e-8, 1e-8})
+      .set(Sheets::orientation_deg, {std::nan(""), std::nan(""), std::nan("")})
+      .set(Sheets::sigma_orientation_deg, {std::nan(""), std::nan(""), std::nan("")})
+      .set(Sheets::reason, {"not significant", "", ""});
+  found->set_flags({sheet_flag::not_significant, 0, 0});
+  auto truth = std::make_shared<TruthSheets>();
+  truth->set(TruthSheets::t_enter_s, {95.0})
+      .set(TruthSheets::t_exit_s, {170.0})
+      .set(TruthSheets::J_A_per_m2, {-5e-6})
+      .set(TruthSheets::orientation_deg, {0.0})
+      .set(TruthSheets::thickness_m, {5e4})
+      .set(TruthSheets::jump_nT, {-300.0});
+  auto fit = std::make_shared<SpinFit>();
+  fit->set(SpinFit::rate, {"omega_s"})
+      .set(SpinFit::degree, {1})
+      .set(SpinFit::a0, {848.0})
+      .set(SpinFit::a1, {-1e-3})
+      .set(SpinFit::a2, {0.0});
+  auto attitude = std::make_shared<StarAttitudeParameters>();
+  attitude->set(StarAttitudeParameters::t_ref_s, {200.0})
+      .set(StarAttitudeParameters::omega_s_a0_deg_per_s, {847.9})
+      .set(StarAttitudeParameters::omega_s_a1_deg_per_s2, {-5e-4});
+  harness::RecordingContext context;
+  const auto out = harness::run_stage_with_lists(
+      "currents.sheet_scores", {{"times_s", "100"}},
+      {{"sheets", {found}}, {"truth", {truth}}, {"spin_fit", {fit}}, {"attitude", {attitude}}},
+      context);
+  const auto& scores = harness::product<Table>(out, "scores");
+  ASSERT_EQ(scores.rows(), 1u) << context.text();
+  EXPECT_DOUBLE_EQ(scores.value(RealColumn{"t_enter_s", "s", ""}), 95.5);
+  EXPECT_NEAR(scores.value(RealColumn{"J_error_percent", "%", ""}), 10.0, 1e-9);
+  EXPECT_NEAR(scores.value(RealColumn{"entry_error_s", "s", ""}), 0.5, 1e-12);
+  EXPECT_NEAR(scores.value(RealColumn{"exit_error_s", "s", ""}), -1.0, 1e-12);
+  // (0.5 x 1e-9 + 73.5 x -4.5e-6 + 1 x 4e-6) / 75
+  EXPECT_NEAR(scores.value(RealColumn{"weighted_J_A_per_m2", "A/m^2", ""}),
+              (0.5 * 1e-9 + 73.5 * -4.5e-6 + 1.0 * 4e-6) / 75.0, 1e-15);
+  const auto& absorption = harness::product<Table>(out, "spin_absorption");
+  ASSERT_EQ(absorption.rows(), 1u);
+  const double star = 847.9 - 5e-4 * (100 - 200), magnetometer = 848.0 - 1e-3 * 100;
+  EXPECT_NEAR(absorption.value(RealColumn{"omega_s_absorbed_deg_per_s", "deg/s", ""}),
+              star - magnetometer, 1e-9);
 }
