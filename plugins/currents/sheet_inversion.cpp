@@ -216,7 +216,9 @@ class SheetInversion final : public Stage {
     std::string source;
   };
   Series read_series(StageContext& context) const;
-  physics::CenterTrack coning_center(const std::string& source, StageContext& context) const;
+  // C(t), nullopt when the connected input has no finite row (C undetermined).
+  std::optional<physics::CenterTrack> coning_center(const std::string& source,
+                                                    StageContext& context) const;
 };
 
 namespace {
@@ -272,8 +274,8 @@ SheetInversion::Series SheetInversion::read_series(StageContext& context) const 
   return series;
 }
 
-physics::CenterTrack SheetInversion::coning_center(const std::string& source,
-                                                   StageContext& context) const {
+std::optional<physics::CenterTrack> SheetInversion::coning_center(const std::string& source,
+                                                                  StageContext& context) const {
   const auto from_center = [&]() -> std::optional<physics::CenterTrack> {
     const auto* c = center.get();
     if (!c || c->rows() == 0) return std::nullopt;
@@ -313,11 +315,12 @@ physics::CenterTrack SheetInversion::coning_center(const std::string& source,
                  star ? "magnetometer" : "star sensor");
     return *other;
   }
-  throw DataError(fmt::format(
-      "{} Delta phi_c needs the coning center it was measured about: connect {} (with a row)",
-      source,
-      star ? "attitude (starsensor.attitude's parameters)"
-           : "center (magnetometer.coning_center's center)"));
+  if (!center.get() && !attitude.get())
+    throw DataError(fmt::format(
+        "{} Delta phi_c needs the coning center it was measured about: connect {}", source,
+        star ? "attitude (starsensor.attitude's parameters)"
+             : "center (magnetometer.coning_center's center)"));
+  return std::nullopt;  // connected, but C is undetermined
 }
 
 void SheetInversion::run(StageContext& context) {
@@ -380,7 +383,9 @@ void SheetInversion::run(StageContext& context) {
         settings.min_segment_s));
 
   // --- The kernel at each spin ------------------------------------------------------------
-  const auto C = coning_center(source, context);
+  const auto center_track = coning_center(source, context);
+  if (!center_track) return put_empty("the coning center is undetermined (no finite row)");
+  const auto& C = *center_track;
   const FlightField field(model.get(), flight->clock(), t.front() - velocity_step_s,
                           t.back() + velocity_step_s, context);
   const auto position = track.cursor();

@@ -391,3 +391,31 @@ TEST(SheetScores, MatchesByOverlapAndScoresTheMatch) {
   EXPECT_NEAR(absorption.value(RealColumn{"omega_s_absorbed_deg_per_s", "deg/s", ""}),
               star - magnetometer, 1e-9);
 }
+
+// The coning center undetermined (its table has no row): no sheets, J_sheet undetermined; with
+// no C input connected at all, a named error.
+TEST(SheetInversion, AnUndeterminedConingCenterGivesUndeterminedRows) {
+  const auto& f = test_flight();
+  const auto [t, phi] = f.delta_phi_c({{95, 170, -5e-6}}, 70, 250);
+  auto empty_center = std::make_shared<ConingCenter>();
+  for (const auto& key : {ConingCenter::t_s, ConingCenter::ra, ConingCenter::de,
+                          ConingCenter::ra_rate, ConingCenter::de_rate})
+    empty_center->set(key, {});
+  harness::RecordingContext context;
+  harness::Products inputs{{"spin_phase", spin_phase_of(t, phi)},
+                           {"center", empty_center},
+                           {"model", f.model},
+                           {"trajectory", f.trajectory},
+                           {"flight", f.meta}};
+  const auto out = harness::run_stage("currents.sheet_inversion", {}, inputs, context);
+  EXPECT_EQ(harness::product<Sheets>(out, "sheets").rows(), 0u);
+  EXPECT_EQ(harness::product<Quantities>(out, "quantities").value(Quantities::status),
+            quantity_status::undetermined);
+  inputs.erase("center");
+  try {
+    harness::run_stage("currents.sheet_inversion", {}, inputs, context);
+    FAIL() << "no error";
+  } catch (const DataError& error) {
+    EXPECT_NE(std::string(error.what()).find("center"), std::string::npos) << error.what();
+  }
+}
