@@ -48,6 +48,10 @@
 // below half the data's estimate (a fit that follows part of a red noise understates it). The
 // covariance is the pseudo-inverse of J^T J at the solution times s^2 tau.
 //
+// Orientation. Delta phi_c cannot fit it: `orientation_deg` is assumed, except for segments that
+// a sheet of the optional `orientations` input (the vector fit's) covers by more than half,
+// which take its orientation (per segment P and D in the model).
+//
 // Flags. |J| < `significance` sigma or below `min_J_A_per_m2`: not_significant (kept: it says
 // there is no detectable current there); the first and last segment of a run: at_data_edge (a
 // bound, not a crossing); a segment across a gap longer than `max_gap_s`: gap; Ceres stopped
@@ -121,6 +125,12 @@ class SheetInversion final : public Stage {
        StarAttitudeParameters::DE_C_deg.optional(),
        StarAttitudeParameters::RA_C_rate_deg_per_s.optional(),
        StarAttitudeParameters::DE_C_rate_deg_per_s.optional()}};
+  OptionalInput<Sheets> orientations{
+      this,
+      "orientations",
+      "sheets with a fitted orientation (the vector fit's): a segment one of them covers by more "
+      "than half takes its orientation instead of orientation_deg",
+      {Sheets::t_enter_s, Sheets::t_exit_s, Sheets::orientation_deg}};
   Input<FieldModel> model{this, "model", "main field model (B, I, D along the trajectory)"};
   Input<Trajectory> trajectory{this, "trajectory", "payload track (position and velocity)"};
   Input<FlightMeta> flight{this, "flight", "flight metadata (launch_utc)"};
@@ -389,6 +399,22 @@ void SheetInversion::run(StageContext& context) {
   const FlightField field(model.get(), flight->clock(), t.front() - velocity_step_s,
                           t.back() + velocity_step_s, context);
   const auto position = track.cursor();
+  // The orientations other fits found (the vector fit's sheets), for the segments they cover.
+  std::vector<OrientedSheet> oriented;
+  if (const auto* fitted = orientations.get()) {
+    const auto te = (*fitted)[Sheets::t_enter_s], tx = (*fitted)[Sheets::t_exit_s];
+    const auto angle = (*fitted)[Sheets::orientation_deg];
+    const auto flags = fitted->flags();
+    const std::uint32_t unusable =
+        sheet_flag::along_field | sheet_flag::not_converged | sheet_flag::not_significant;
+    for (std::size_t r = 0; r < fitted->rows(); ++r)
+      if (std::isfinite(te[r]) && std::isfinite(tx[r]) && tx[r] > te[r] &&
+          std::isfinite(angle[r]) && std::abs(angle[r]) <= 80 &&
+          (flags.empty() || (flags[r] & unusable) == 0))
+        oriented.push_back({te[r], tx[r], angle[r] * degree, {}, {}});
+    context.info("{} of {} fitted sheets give an orientation to the segments they cover",
+                 oriented.size(), fitted->rows());
+  }
   std::vector<KernelSample> samples;
   samples.reserve(t.size());
   for (std::size_t i = 0; i < t.size(); ++i) {
@@ -404,9 +430,15 @@ void SheetInversion::run(StageContext& context) {
     k.t = t[i];
     k.phi = phi[i];
     samples.push_back(k);
+    for (auto& sheet : oriented) {
+      const auto other = sheet_kernel(here, velocity_ecef, sample.field.ned_nT, ecef_to_inertial,
+                                      C.at(t[i]), sheet.orientation);
+      sheet.projection.push_back(other.projection);
+      sheet.speed_across.push_back(other.speed_across);
+    }
   }
 
-  const auto result = invert_sheets(samples, settings, context);
+  const auto result = invert_sheets(samples, settings, context, oriented);
 
   auto table = to_sheets(result, sheets, source);
   table->metadata["rule"] = result.rule;
@@ -415,6 +447,7 @@ void SheetInversion::run(StageContext& context) {
       "projection on phi_c; dphi_c/dt = J k inside a sheet, k the exact kernel (physics.md sec. "
       "6); segments by optimal partitioning, refined with Ceres; see plugins/currents/README.md";
   table->metadata["orientation_deg"] = fmt::format("{}", orientation());
+  table->metadata["orientations_from_input"] = fmt::format("{}", oriented.size());
   sheets.put(std::move(table));
   series.put(to_series(result, series));
 
@@ -430,9 +463,12 @@ void SheetInversion::run(StageContext& context) {
 
   for (const auto& s : result.sheets)
     context.info(
-        "{} sheet {:.1f} (+-{:.1f}) to {:.1f} (+-{:.1f}) s: J = {:.3g} +- {:.2g} A/m^2{}{}", source,
-        s.t_enter, s.sigma_t_enter, s.t_exit, s.sigma_t_exit, s.J, s.sigma_J,
-        s.flags ? " flagged: " : "", s.reason);
+        "{} sheet {:.1f} (+-{:.1f}) to {:.1f} (+-{:.1f}) s: J = {:.3g} +- {:.2g} A/m^2 at "
+        "orientation {:g} deg{}{}{}",
+        source, s.t_enter, s.sigma_t_enter, s.t_exit, s.sigma_t_exit, s.J, s.sigma_J,
+        std::isfinite(s.orientation) ? s.orientation / degree : orientation(),
+        std::isfinite(s.orientation) ? " (from the orientations input)" : "",
+        s.flags ? "; flagged: " : "", s.reason);
 }
 
 // --- The algorithm ----------------------------------------------------------------------
@@ -612,6 +648,25 @@ std::optional<double> long_run_variance(const std::vector<double>& G,
   return sigma_mean * sigma_mean * double(block);
 }
 
+// The sheet orientations a run's segments may take: index 0 the assumed one (orientation_deg),
+// then one per sheet of the `orientations` input, each with its time window; per spin of the
+// run, P and D for each.
+struct Orientations {
+  std::vector<double> t_enter, t_exit;    // windows of 1, 2, ... (index 0 has none)
+  std::vector<std::vector<double>> P, D;  // per orientation, per spin of the run
+
+  // The orientation of the sheet that covers more than half of [from, to], else 0.
+  [[nodiscard]] std::size_t of(double from, double to) const {
+    std::size_t best = 0;
+    double most = 0.5 * (to - from);
+    for (std::size_t k = 1; k < P.size(); ++k) {
+      const double o = std::min(to, t_exit[k]) - std::max(from, t_enter[k]);
+      if (o > most) most = o, best = k;
+    }
+    return best;
+  }
+};
+
 // The sheets' model along one run. A sheet's field is fixed in the Earth frame, so what
 // Delta phi_c shows at a spin is the accumulated jump A(t) projected at that spin:
 //   f(t) = c + P(t) A(t),   A(t) = sum_j J_j (D(clamp(t, T_j, T_j+1)) - D(T_j)),
@@ -622,8 +677,8 @@ std::optional<double> long_run_variance(const std::vector<double>& G,
 // right there). Linear in c and J for given knots; D and P are interpolated between spins.
 struct RunModel {
   const std::vector<double>& t;
-  const std::vector<double>& P;  // rad per T
-  const std::vector<double>& D;  // T per uA/m^2
+  // Per segment, P (rad per T) and D (T per uA/m^2) for the segment's sheet orientation.
+  std::vector<const std::vector<double>*> P, D;
   std::size_t segments;
 
   // The segment of each spin and the model at it; with `jacobian` (row-major, n x (2m)), the
@@ -634,33 +689,45 @@ struct RunModel {
                 std::vector<double>& f,
                 double* jacobian = nullptr) const {
     const std::size_t n = t.size(), m = segments, columns = 2 * m;
-    std::vector<double> knots(m + 1), D_knots(m + 1), D_slope(m + 1, 0.0), A_knots(m + 1, 0.0);
+    std::vector<double> knots(m + 1);
     knots.front() = t.front();
     knots.back() = t.back();
     for (std::size_t j = 1; j < m; ++j) knots[j] = breaks[j - 1];
-    for (std::size_t j = 0; j <= m; ++j) {
-      D_knots[j] = interpolate(t, D, knots[j]);
-      // dD/dT at a knot: the slope of the interpolant's interval that holds it.
+    // D of each segment's sheet at its two knots, and dD/dT there (the slope of the
+    // interpolant's interval that holds the knot).
+    const auto slope = [&](const std::vector<double>& d, double at) {
       const auto k = std::clamp<std::size_t>(
-          std::size_t(std::upper_bound(t.begin(), t.end(), knots[j]) - t.begin()), 1, n - 1);
-      D_slope[j] = (D[k] - D[k - 1]) / (t[k] - t[k - 1]);
+          std::size_t(std::upper_bound(t.begin(), t.end(), at) - t.begin()), 1, n - 1);
+      return (d[k] - d[k - 1]) / (t[k] - t[k - 1]);
+    };
+    std::vector<double> D_low(m), D_high(m), slope_low(m), slope_high(m);
+    for (std::size_t j = 0; j < m; ++j) {
+      D_low[j] = interpolate(t, *D[j], knots[j]);
+      D_high[j] = interpolate(t, *D[j], knots[j + 1]);
+      slope_low[j] = slope(*D[j], knots[j]);
+      slope_high[j] = slope(*D[j], knots[j + 1]);
     }
-    for (std::size_t j = 0; j < m; ++j)
-      A_knots[j + 1] = A_knots[j] + J[j] * (D_knots[j + 1] - D_knots[j]);
     f.assign(n, 0.0);
     std::size_t segment = 0;
     for (std::size_t i = 0; i < n; ++i) {
       while (segment + 1 < m && t[i] >= knots[segment + 1]) ++segment;
-      const double within = D[i] - D_knots[segment];  // D is monotonic within a run
-      f[i] = *offset + P[i] * (A_knots[segment] + J[segment] * within);
+      // Each sheet crossed so far adds its full jump, the current one the part crossed; D is
+      // monotonic within a run.
+      double value = *offset;
+      for (std::size_t j = 0; j < segment; ++j) value += J[j] * (*P[j])[i] * (D_high[j] - D_low[j]);
+      const double within = (*D[segment])[i] - D_low[segment];
+      value += J[segment] * (*P[segment])[i] * within;
+      f[i] = value;
       if (!jacobian) continue;
       double* row = jacobian + i * columns;
       std::fill(row, row + columns, 0.0);
       row[0] = 1.0;
-      for (std::size_t j = 0; j < segment; ++j) row[1 + j] = P[i] * (D_knots[j + 1] - D_knots[j]);
-      row[1 + segment] = P[i] * within;
-      // Moving knot T_j (j = 1..segment) changes A beyond it by (J_j-1 - J_j) dD/dT.
-      for (std::size_t j = 1; j <= segment; ++j) row[m + j] = P[i] * (J[j - 1] - J[j]) * D_slope[j];
+      for (std::size_t j = 0; j < segment; ++j) row[1 + j] = (*P[j])[i] * (D_high[j] - D_low[j]);
+      row[1 + segment] = (*P[segment])[i] * within;
+      // Knot T_q (q = 1..segment) ends sheet q-1 and starts sheet q.
+      for (std::size_t q = 1; q <= segment; ++q)
+        row[m + q] =
+            J[q - 1] * (*P[q - 1])[i] * slope_high[q - 1] - J[q] * (*P[q])[i] * slope_low[q];
     }
   }
 };
@@ -705,23 +772,30 @@ struct RunFit {
   double offset = 0;                       // rad
   double noise = 0, tau = 1;               // rad, spins
   double scale = 0;                        // s^2 tau, rad^2 (at least noise_floor^2)
+  std::vector<std::size_t> orientation;    // per segment, index into Orientations
   bool converged = true;
   std::string why_not;
 };
 
 // Refines the partition `starts` of the run with Ceres; covariance scaled by s^2 tau.
 RunFit refine(const std::vector<double>& t,
-              const std::vector<double>& P,
-              const std::vector<double>& D,
+              const Orientations& orientations,
               const std::vector<double>& y,
               const std::vector<std::size_t>& starts,
               const SheetSettings& settings,
               double least_scale) {
   const std::size_t n = t.size(), m = starts.size();
-  const RunModel model{t, P, D, m};
-  // Start: the breaks between spins, c and J by linear least squares for those knots.
+  // Start: the breaks between spins, c and J by linear least squares for those knots; each
+  // segment with the orientation of the sheet that covers most of it.
   std::vector<double> breaks;
   for (std::size_t j = 1; j < m; ++j) breaks.push_back(0.5 * (t[starts[j] - 1] + t[starts[j]]));
+  RunModel model{t, {}, {}, m};
+  std::vector<std::size_t> used(m);
+  for (std::size_t j = 0; j < m; ++j) {
+    used[j] = orientations.of(j == 0 ? t.front() : breaks[j - 1], j + 1 < m ? breaks[j] : t.back());
+    model.P.push_back(&orientations.P[used[j]]);
+    model.D.push_back(&orientations.D[used[j]]);
+  }
   double offset = 0;
   std::vector<double> J(m, 0.0);
   {
@@ -768,6 +842,7 @@ RunFit refine(const std::vector<double>& t,
   RunFit fit;
   fit.J = J;
   fit.offset = offset;
+  fit.orientation = used;
   fit.knots.push_back(t.front());
   fit.knots.insert(fit.knots.end(), breaks.begin(), breaks.end());
   fit.knots.push_back(t.back());
@@ -818,7 +893,8 @@ std::string join(const std::vector<std::string>& parts) {
 
 SheetResult invert_sheets(std::vector<KernelSample> samples,
                           const SheetSettings& settings,
-                          StageContext& context) {
+                          StageContext& context,
+                          const std::vector<OrientedSheet>& oriented) {
   SheetResult result;
   const std::size_t n = samples.size();
   result.G.assign(n, 0.0);
@@ -893,6 +969,22 @@ SheetResult invert_sheets(std::vector<KernelSample> samples,
       D.push_back((depth[i] - depth[run.begin]) * micro);  // T per uA/m^2
       y.push_back(samples[i].phi);
     }
+    Orientations orientations{{no_value}, {no_value}, {P}, {D}};
+    for (const auto& sheet : oriented) {
+      orientations.t_enter.push_back(sheet.t_enter);
+      orientations.t_exit.push_back(sheet.t_exit);
+      std::vector<double> sheet_P, sheet_D{0.0};
+      for (std::size_t i = run.begin; i < run.end; ++i) {
+        sheet_P.push_back(sheet.projection[i]);
+        if (i > run.begin)
+          sheet_D.push_back(sheet_D.back() +
+                            0.5 * units::mu0_T_m_per_A * micro *
+                                (sheet.speed_across[i - 1] + sheet.speed_across[i]) *
+                                (samples[i].t - samples[i - 1].t));
+      }
+      orientations.P.push_back(std::move(sheet_P));
+      orientations.D.push_back(std::move(sheet_D));
+    }
     // The noise, from above: pass 0 takes sigma^2 tau (what the slopes feel when the noise is
     // correlated) from the data alone, block means of half a correlation block each against the
     // line in G through its two neighbours (robust: breakpoints are outliers; it errs high,
@@ -931,7 +1023,7 @@ SheetResult invert_sheets(std::vector<KernelSample> samples,
         penalty /= P_mean * P_mean;
         starts = optimal_partition(t, D, z, penalty, settings.min_segment_s);
       }
-      fit = refine(t, P, D, y, starts, settings, 0.5 * data_scale);
+      fit = refine(t, orientations, y, starts, settings, 0.5 * data_scale);
       scale = fit.scale;
     }
     // Merging: two neighbours that are both below detection, or whose J differ by less than
@@ -960,7 +1052,7 @@ SheetResult invert_sheets(std::vector<KernelSample> samples,
         if (first_after > merged.back() && first_after < t.size()) merged.push_back(first_after);
       }
       starts = merged;
-      fit = refine(t, P, D, y, starts, settings, 0.5 * data_scale);
+      fit = refine(t, orientations, y, starts, settings, 0.5 * data_scale);
     }
     context.info(
         "run {:.1f}-{:.1f} s: {} spins, {} segments, residual {:.4f} deg, noise sigma^2 tau {:.1f} "
@@ -976,6 +1068,7 @@ SheetResult invert_sheets(std::vector<KernelSample> samples,
       row.sigma_t_exit = fit.sigma_knots[j + 1];
       row.J = fit.J[j] * micro;
       row.sigma_J = fit.sigma_J[j] * micro;
+      if (fit.orientation[j] > 0) row.orientation = oriented[fit.orientation[j] - 1].orientation;
       std::vector<std::string> why;
       if (!fit.converged) {
         row.flags |= sheet_flag::not_converged;

@@ -5,6 +5,7 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -84,6 +85,7 @@ struct FoundSheet {
   double J = 0, sigma_J = 0;  // A/m^2
   std::uint32_t flags = 0;
   std::string reason;
+  double orientation = std::numeric_limits<double>::quiet_NaN();  // rad, when from an input
 };
 
 struct SheetResult {
@@ -94,10 +96,19 @@ struct SheetResult {
   std::string rule;
 };
 
-// Segments and J from the spins' Delta phi_c and kernel.
+// A sheet whose orientation another method fitted (the vector fit): its window, and at every
+// spin of the samples the projection and n . v for that orientation.
+struct OrientedSheet {
+  double t_enter = 0, t_exit = 0, orientation = 0;  // s, s, rad
+  std::vector<double> projection, speed_across;
+};
+
+// Segments and J from the spins' Delta phi_c and kernel; a segment that an oriented sheet
+// covers by more than half takes that sheet's orientation.
 SheetResult invert_sheets(std::vector<KernelSample> samples,
                           const SheetSettings& settings,
-                          StageContext& context);
+                          StageContext& context,
+                          const std::vector<OrientedSheet>& oriented = {});
 
 std::shared_ptr<Sheets> to_sheets(const SheetResult& result,
                                   const Output<Sheets>& output,

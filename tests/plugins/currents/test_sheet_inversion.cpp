@@ -419,3 +419,47 @@ TEST(SheetInversion, AnUndeterminedConingCenterGivesUndeterminedRows) {
     EXPECT_NE(std::string(error.what()).find("center"), std::string::npos) << error.what();
   }
 }
+
+// A sheet rotated 20 deg clockwise, through the forward model: with the assumed orientation 0 its
+// J comes out biased (Delta phi_c sees only part of the jump); with the orientation given, as a
+// fitted sheet of the `orientations` input or as orientation_deg, J comes back within 2 %.
+TEST(SheetInversion, AGivenOrientationCorrectsARotatedSheet) {
+  const auto& f = test_flight();
+  const auto [t, phi] = f.delta_phi_c({{95, 170, -5e-6, 20}}, 70, 300);
+  const auto J_of = [&](const Inverted& result) {
+    const auto row = matching_row(result.sheets(), 95, 170);
+    return row ? result.sheets().value(Sheets::J_A_per_m2, *row) : std::nan("");
+  };
+  const double assumed = J_of(invert(t, phi));
+  EXPECT_GT(std::abs(assumed / -5e-6 - 1), 0.03) << "the orientation should matter here";
+  EXPECT_NEAR(J_of(invert(t, phi, {{"orientation_deg", "20"}})) / -5e-6, 1.0, 0.02);
+
+  auto fitted = std::make_shared<Sheets>();
+  fitted->set(Sheets::source, {"vector"})
+      .set(Sheets::t_enter_s, {96.0})
+      .set(Sheets::sigma_t_enter_s, {0.5})
+      .set(Sheets::t_exit_s, {169.0})
+      .set(Sheets::sigma_t_exit_s, {0.5})
+      .set(Sheets::J_A_per_m2, {-5e-6})
+      .set(Sheets::sigma_J_A_per_m2, {1e-8})
+      .set(Sheets::orientation_deg, {20.0})
+      .set(Sheets::sigma_orientation_deg, {0.5})
+      .set(Sheets::reason, {""});
+  fitted->set_flags({0});
+  harness::RecordingContext context;
+  const auto out = harness::run_stage("currents.sheet_inversion", {},
+                                      {{"spin_phase", spin_phase_of(t, phi)},
+                                       {"center", f.center},
+                                       {"orientations", fitted},
+                                       {"model", f.model},
+                                       {"trajectory", f.trajectory},
+                                       {"flight", f.meta}},
+                                      context);
+  const auto& sheets = harness::product<Sheets>(out, "sheets");
+  const auto row = matching_row(sheets, 95, 170);
+  ASSERT_TRUE(row) << context.text();
+  EXPECT_NEAR(sheets.value(Sheets::J_A_per_m2, *row) / -5e-6, 1.0, 0.02) << context.text();
+  EXPECT_NE(context.text().find("from the orientations input"), std::string::npos);
+  std::cout << "rotated 20 deg: J assumed 0 deg " << assumed << ", with the orientation "
+            << sheets.value(Sheets::J_A_per_m2, *row) << " A/m^2\n";
+}
