@@ -102,6 +102,7 @@ stages:
     use: currents.sheet_inversion
     in: { star_spin_phase: star_spin.star_spin_phase, attitude: attitude.parameters,
           model: igrf.model, trajectory: flight.trajectory, flight: flight.meta }
+    # With the vector fit's sheets, rotated sheets keep their J: in: { ..., orientations: VECTOR.sheets }
   sheet_scores:  # against truth_params.yaml's sheets (no rows for a real flight)
     use: currents.sheet_scores
     in: { sheets: [sheets_magnetometer.sheets, sheets_star.sheets], truth: flight.truth_sheets,
