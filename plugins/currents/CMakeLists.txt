@@ -3,5 +3,7 @@
 # attitude (sheets and the in-flight bias calibration fitted with Ceres).
 larmor_add_plugin(currents
   SOURCES plugin.cpp
+          sheet_inversion.cpp
+          sheet_scores.cpp
   LIBRARIES Larmor::physics Ceres::ceres larmor_plugin_parameters)
 install(TARGETS currents LIBRARY DESTINATION ${LARMOR_INSTALL_PLUGIN_DIR})
