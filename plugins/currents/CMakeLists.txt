@@ -3,5 +3,8 @@
 # attitude (sheets and the in-flight bias calibration fitted with Ceres).
 larmor_add_plugin(currents
   SOURCES plugin.cpp
+          vector_field.cpp
+          vector_sheets.cpp
+          vector_fit.cpp
   LIBRARIES Larmor::physics Ceres::ceres larmor_plugin_parameters)
 install(TARGETS currents LIBRARY DESTINATION ${LARMOR_INSTALL_PLUGIN_DIR})

@@ -43,6 +43,7 @@
 #include "larmor/flight/quantities.hpp"
 #include "larmor/flight/spin.hpp"
 #include "larmor/flight/star_attitude.hpp"
+#include "larmor/flight/star_attitude_model.hpp"
 #include "larmor/geo/angles.hpp"
 #include "larmor/geo/fieldmodel.hpp"
 #include "larmor/physics/attitude.hpp"
@@ -182,41 +183,6 @@ double interpolate(const std::vector<double>& t, const std::vector<double>& y, d
   return y[k - 1] + s * (y[k] - y[k - 1]);
 }
 
-// The star sensor's attitude model (physics.md sec. 3, 5.1) from its parameters row; nullopt
-// when the row is absent or a value the model needs is not finite.
-std::optional<physics::ConingAttitude> star_attitude(const StarAttitudeParameters& p) {
-  using P = StarAttitudeParameters;
-  if (p.rows() == 0) return std::nullopt;
-  const auto cell = [&](const RealColumn& key) {
-    return p.has(key) ? p.value(key) : std::numeric_limits<double>::quiet_NaN();
-  };
-  physics::ConingAttitude a;
-  a.t_ref_s = cell(P::t_ref_s);
-  a.coning_center_ra_ref = cell(P::RA_C_deg) * degree;
-  a.coning_center_de_ref = cell(P::DE_C_deg) * degree;
-  a.coning_center_ra_rate = cell(P::RA_C_rate_deg_per_s) * degree;
-  a.coning_center_de_rate = cell(P::DE_C_rate_deg_per_s) * degree;
-  a.coning_angle_rate = cell(P::rho_rate_deg_per_s) * degree;
-  a.coning_angle_ref = cell(P::rho_deg) * degree + a.coning_angle_rate * a.t_ref_s;  // rho at 0
-  a.coning_rotation_ref = cell(P::CRA_deg) * degree;
-  a.coning_rate = cell(P::omega_c_deg_per_s) * degree;
-  a.spin_rotation_ref = cell(P::SRA_deg) * degree;
-  for (double v : {a.t_ref_s, a.coning_center_ra_ref, a.coning_center_de_ref,
-                   a.coning_center_ra_rate, a.coning_center_de_rate, a.coning_angle_rate,
-                   a.coning_angle_ref, a.coning_rotation_ref, a.coning_rate, a.spin_rotation_ref})
-    if (!std::isfinite(v)) return std::nullopt;
-  // omega_s(t) = a0 + a1 (t - t_ref) + a2 (t - t_ref)^2: the columns present give the degree.
-  for (const RealColumn& key :
-       {P::omega_s_a0_deg_per_s, P::omega_s_a1_deg_per_s2, P::omega_s_a2_deg_per_s3}) {
-    if (!p.has(key)) break;
-    const double c = p.value(key);
-    if (!std::isfinite(c)) break;
-    a.spin_rate_coefficients.push_back(c * degree);
-  }
-  if (a.spin_rate_coefficients.empty()) return std::nullopt;
-  return a;
-}
-
 }  // namespace
 
 void StarSpinPhase::run(StageContext& context) {
@@ -282,7 +248,8 @@ void StarSpinPhase::run(StageContext& context) {
   const auto status_it = params.metadata.find("status");
   const std::string status =
       status_it != params.metadata.end() ? status_it->second : std::string(star_status::identified);
-  const auto attitude = status == star_status::identified ? star_attitude(params) : std::nullopt;
+  const auto attitude =
+      status == star_status::identified ? star_coning_attitude(params) : std::nullopt;
   const auto put_undetermined = [&](const std::string& why) {
     context.info("{}: no Delta phi_c with the star sensor's spin phase", why);
     namespace c = star_phase;

@@ -367,7 +367,8 @@ Scenario read_scenario(const std::filesystem::path& file) {
   a.spin_rotation_ref = r.number(at, "SRA_ref_deg", "attitude.") * degree;
 
   // Magnetometer (sec. 4, 4.1).
-  const auto mag = r.map(root, "magnetometer", "", {"K_Hz_per_nT", "f_R_Hz", "f_ref_Hz", "bias"});
+  const auto mag = r.map(root, "magnetometer", "",
+                         {"K_Hz_per_nT", "f_R_Hz", "f_ref_Hz", "bias", "preflight_offset"});
   auto& m = s.magnetometer;
   m.K_Hz_per_nT = r.bounded(mag, "K_Hz_per_nT", "magnetometer.", 0, 1e3, true);
   m.f_R_Hz = r.bounded(mag, "f_R_Hz", "magnetometer.", 0, 1e12, true);
@@ -377,13 +378,30 @@ Scenario read_scenario(const std::filesystem::path& file) {
   s.f_ref_where = r.where(f_ref);
   if (!(f_ref.IsScalar() && f_ref.Scalar() == "midway"))
     m.f_ref_Hz = r.bounded(mag, "f_ref_Hz", "magnetometer.", 0, 1e9, true);
-  const auto bias = r.map(mag, "bias", "magnetometer.",
-                          {"B0_nT", "gamma_deg", "psi0_deg", "sigma_B0_nT", "sigma_gamma_deg"});
+  const auto bias =
+      r.map(mag, "bias", "magnetometer.",
+            {"B0_nT", "gamma_deg", "psi0_deg", "sigma_B0_nT", "sigma_gamma_deg", "sigma_psi0_deg"});
   const std::string bp = "magnetometer.bias.";
-  m.bias = {r.bounded(bias, "B0_nT", bp, 0, 1e6), r.bounded(bias, "gamma_deg", bp, -90, 90),
+  m.bias = {r.bounded(bias, "B0_nT", bp, 0, 1e6),
+            r.bounded(bias, "gamma_deg", bp, -90, 90),
             r.bounded(bias, "psi0_deg", bp, -360, 360),
             r.bounded(bias, "sigma_B0_nT", bp, 0, 1e6, false, 0.0),
-            r.bounded(bias, "sigma_gamma_deg", bp, 0, 90, false, 0.0)};
+            r.bounded(bias, "sigma_gamma_deg", bp, 0, 90, false, 0.0),
+            r.bounded(bias, "sigma_psi0_deg", bp, 0, 90, false, 0.0)};
+  // The pre-flight calibration flight.yaml states: the true bias above plus this offset (a
+  // calibration that was off; the truth stays in truth_params.yaml). Absent: no offset.
+  if (const auto offset = r.map(mag, "preflight_offset", "magnetometer.",
+                                {"B0_nT", "gamma_deg", "psi0_deg"}, false)) {
+    const std::string op = "magnetometer.preflight_offset.";
+    s.preflight_offset = {r.bounded(offset, "B0_nT", op, -1e4, 1e4, false, 0.0),
+                          r.bounded(offset, "gamma_deg", op, -10, 10, false, 0.0),
+                          r.bounded(offset, "psi0_deg", op, -30, 30, false, 0.0)};
+    if (m.bias.B0_nT + s.preflight_offset.B0_nT <= 0)
+      r.fail(offset,
+             fmt::format("'magnetometer.preflight_offset.B0_nT' = {} nT makes the "
+                         "pre-flight B0 {} nT: expected a positive B0",
+                         s.preflight_offset.B0_nT, m.bias.B0_nT + s.preflight_offset.B0_nT));
+  }
 
   // Telemetry: data window and dropouts, in receiver time.
   const auto tel = r.map(root, "telemetry", "", {"data_window_rx_s", "dropouts"});

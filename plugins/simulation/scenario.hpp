@@ -73,7 +73,13 @@ struct Scenario {
   physics::ConingAttitude attitude;
 
   FlightMeta::Magnetometer magnetometer;  // f_ref_Hz unset means "midway"
-  std::string f_ref_where;                // file:line:column of magnetometer.f_ref_Hz
+  // magnetometer.preflight_offset: flight.yaml's pre-flight bias is magnetometer.bias (the
+  // truth, which the simulation flies) plus these (B0_nT, gamma_deg, psi0_deg); zero if absent.
+  struct BiasOffset {
+    double B0_nT = 0, gamma_deg = 0, psi0_deg = 0;
+  };
+  BiasOffset preflight_offset;
+  std::string f_ref_where;  // file:line:column of magnetometer.f_ref_Hz
 
   double data_begin_rx_s = 0, data_end_rx_s = 0;  // receiver time
   struct Dropout {

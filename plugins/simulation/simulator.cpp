@@ -102,6 +102,10 @@ std::shared_ptr<FlightMeta> make_meta(const Scenario& s, std::optional<double> f
   meta->station = s.station;
   meta->magnetometer = s.magnetometer;
   meta->magnetometer->f_ref_Hz = f_ref_Hz;
+  auto& preflight = meta->magnetometer->bias;  // the calibration the flight states
+  preflight.B0_nT += s.preflight_offset.B0_nT;
+  preflight.gamma_deg += s.preflight_offset.gamma_deg;
+  preflight.psi0_deg += s.preflight_offset.psi0_deg;
   if (s.star_sensor) {
     const auto& star = *s.star_sensor;
     meta->star_sensor = FlightMeta::StarSensor{.eta_deg = star.eta_deg,
@@ -547,6 +551,10 @@ SimulatedFlight simulate(const Scenario& s,
   truth->set(TruthSpins::theta_mid_deg, std::move(theta_mid));
   truth->metadata["scenario"] = s.file.string();
   truth->metadata["field_model"] = model.info().name;
+  // The bias the simulation flew (flight.yaml may state an offset pre-flight calibration).
+  truth->metadata["true_B0_nT"] = fmt::format("{}", s.magnetometer.bias.B0_nT);
+  truth->metadata["true_gamma_deg"] = fmt::format("{}", s.magnetometer.bias.gamma_deg);
+  truth->metadata["true_psi0_deg"] = fmt::format("{}", s.magnetometer.bias.psi0_deg);
   out.truth = truth;
 
   auto spins = std::make_shared<SpinCounts>();
@@ -595,6 +603,8 @@ SimulatedFlight simulate(const Scenario& s,
       "RA_C_ref_deg: {}  # RA of C at t_ref_s (it turns with the Earth when the launch moves)\n"
       "larmor_phase_cycles: {}\n"
       "reference_phase_cycles: {}\n"
+      "bias:  # the bias the simulation flew; flight.yaml states the pre-flight calibration\n"
+      "  B0_nT: {}\n  gamma_deg: {}\n  psi0_deg: {}\n"
       "field_model:\n  name: \"{}\"\n  source: \"{}\"\n"
       "perturbations:{}\n{}"
       "f_ref_Hz: {}\n"
@@ -607,7 +617,8 @@ SimulatedFlight simulate(const Scenario& s,
       "{}"
       "scenario: |\n{}",
       s.file.string(), s.seed, s.launch_utc, s.attitude.coning_center_ra_ref / degree,
-      settings.larmor_phase_cycles, settings.reference_phase_cycles, yaml_quoted(model.info().name),
+      settings.larmor_phase_cycles, settings.reference_phase_cycles, s.magnetometer.bias.B0_nT,
+      s.magnetometer.bias.gamma_deg, s.magnetometer.bias.psi0_deg, yaml_quoted(model.info().name),
       yaml_quoted(model.info().source), perturbations_text.empty() ? " []" : "", perturbations_text,
       f_ref, highest_min, lowest_max, out.spins_counted, windows_text, dropped_text, s.field_step_s,
       out.field_interpolation_error_nT, settings.search_step_s, out.stars.truth_params_yaml,

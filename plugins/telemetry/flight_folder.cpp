@@ -104,6 +104,7 @@ class FlightFolder final : public Stage {
     if (fs::exists(folder / "truth_params.yaml"))
       context.record_input_file(folder / "truth_params.yaml");
     truth_sheets.put(read_truth_sheets(folder / "truth_params.yaml"));
+    add_truth_bias(folder / "truth_params.yaml", *truth);
     meta.put(std::move(flight));
     truth_spins.put(std::move(truth));
     trajectory.put(std::move(track));

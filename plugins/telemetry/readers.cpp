@@ -91,6 +91,18 @@ std::shared_ptr<TruthSheets> read_truth_sheets(const fs::path& truth_params) {
   return sheets;
 }
 
+void add_truth_bias(const fs::path& truth_params, Table& truth) {
+  if (!fs::exists(truth_params)) return;
+  const YamlFields fields(truth_params);
+  const YAML::Node root = fields.load("cannot open the simulator's truth file", "YAML syntax");
+  const YAML::Node bias = root.IsMap() ? root["bias"] : YAML::Node();
+  if (!bias) return;  // written before the simulator recorded its bias
+  if (!bias.IsMap()) fields.fail(bias, "'bias' must be a map of the bias the simulation flew");
+  for (const char* key : {"B0_nT", "gamma_deg", "psi0_deg"})
+    truth.metadata[fmt::format("true_{}", key)] =
+        fmt::format("{}", fields.number(bias, key, "bias."));
+}
+
 std::shared_ptr<FlightMeta> read_flight_yaml(const fs::path& file) {
   const YamlFields fields(file);
   const YAML::Node root = fields.load("cannot open flight metadata file", "YAML syntax");
@@ -115,9 +127,12 @@ std::shared_ptr<FlightMeta> read_flight_yaml(const fs::path& file) {
     if (mag["f_ref_Hz"]) m.f_ref_Hz = fields.number(mag, "f_ref_Hz", "magnetometer.");
     const auto bias = fields.block(mag, "bias", "magnetometer.", true);
     const std::string path = "magnetometer.bias.";
-    m.bias = {fields.number(bias, "B0_nT", path), fields.number(bias, "gamma_deg", path),
-              fields.number(bias, "psi0_deg", path), fields.number(bias, "sigma_B0_nT", path, 0.0),
-              fields.number(bias, "sigma_gamma_deg", path, 0.0)};
+    m.bias = {fields.number(bias, "B0_nT", path),
+              fields.number(bias, "gamma_deg", path),
+              fields.number(bias, "psi0_deg", path),
+              fields.number(bias, "sigma_B0_nT", path, 0.0),
+              fields.number(bias, "sigma_gamma_deg", path, 0.0),
+              fields.number(bias, "sigma_psi0_deg", path, 0.0)};
     if (m.K_Hz_per_nT <= 0 || m.f_R_Hz <= 0)
       throw DataError(fmt::format("{}: magnetometer.K_Hz_per_nT and f_R_Hz must be positive",
                                   fields.where(mag)));

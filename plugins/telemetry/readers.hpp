@@ -75,6 +75,10 @@ std::shared_ptr<TruthStars> no_truth_stars();
 // required), one row each; no row (metadata `truth: none`) when the file is absent. Errors
 // name the file, line and field.
 std::shared_ptr<TruthSheets> read_truth_sheets(const std::filesystem::path& truth_params);
+// The bias a simulation flew (truth_params.yaml's `bias`: B0_nT, gamma_deg, psi0_deg) as the
+// truth table's metadata true_B0_nT, true_gamma_deg, true_psi0_deg; nothing when the file or
+// the block is absent. Errors name file:line:column.
+void add_truth_bias(const std::filesystem::path& truth_params, Table& truth);
 
 // star_detector.f32, memory-mapped with flight.yaml's star_sensor sample_rate_Hz and t0_s
 // (a DataError naming flight.yaml when the block or the rate is missing). Trailing bytes and

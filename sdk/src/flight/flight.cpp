@@ -29,6 +29,8 @@ void FlightMeta::write(std::ostream& out) const {
         "    sigma_gamma_deg: {}\n",
         m.bias.B0_nT, m.bias.gamma_deg, m.bias.psi0_deg, m.bias.sigma_B0_nT,
         m.bias.sigma_gamma_deg);
+    if (m.bias.sigma_psi0_deg > 0)
+      out << fmt::format("    sigma_psi0_deg: {}\n", m.bias.sigma_psi0_deg);
   }
   if (star_sensor) {
     const auto& s = *star_sensor;

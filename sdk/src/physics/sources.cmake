@@ -3,6 +3,7 @@ set(LARMOR_SDK_PHYSICS_SOURCES
     # larmor/flight/truth.hpp (the truth quantities of a simulated flight) fits with
     # physics/polynomial.hpp, so it is built here rather than in libLarmorFlight.
     src/flight/truth.cpp
+    src/flight/star_attitude_model.cpp
     src/physics/attitude.cpp
     src/physics/elliptic.cpp
     src/physics/magnetometer.cpp

@@ -32,6 +32,7 @@ class FlightMeta : public Product {
   struct Bias {
     double B0_nT = 0, gamma_deg = 0, psi0_deg = 0;
     double sigma_B0_nT = 0, sigma_gamma_deg = 0;
+    double sigma_psi0_deg = 0;  // 0: not given (flight.yaml's optional sigma_psi0_deg)
   };
   struct Magnetometer {
     double K_Hz_per_nT = 0;
