@@ -1,0 +1,201 @@
+# pipelines/poker-flat-1978-vector.yaml with the large-scale sheet of physics.md sec. 6 in place
+# of the two 1978 sheets (as pipelines/large-scale-sheet-1978.yaml of the sheet inversion): 1e-6
+# A/m^2 downward, rotated 20 deg clockwise, the payload inside it from the trajectory's first row
+# (60 s) to its last (530 s). The vector fit starts from that window; both faces lie beyond the
+# data (70-520 s), so the fit holds them (flag at_data_edge) and psi0, degenerate with the sheet's
+# constant offset in the azimuth, is reported undetermined.
+#   larmor run pipelines/large-scale-sheet-vector-1978.yaml --print vector_sheets.sheets \
+#     --print vector_sheets.calibration
+larmor: 1
+name: large-scale-sheet-vector-1978
+stages:
+  # The main field: one stage, swapped with --set igrf.use=... (the simulation and the
+  # reduction share it; the reduction does not know the sheets).
+  igrf:  # Debian's IGRF-12 by default; --set igrf.path=FILE loads any coefficient file instead
+    use: fieldmodels.file
+
+  # --- The simulated flight -------------------------------------------------------------
+  scenario:
+    use: simulation.trajectory
+    with: { scenario: scenarios/poker-flat-1978.yaml }
+  large_sheet:  # physics.md sec. 6: the payload inside it from the first trajectory row to the last
+    use: fieldmodels.sheet_current
+    with: { t_enter_s: 60, t_exit_s: 530, J_A_per_m2: -1e-6, orientation_deg: 20 }
+    in: { main: igrf.model, trajectory: scenario.trajectory, flight: scenario.meta }
+  field:
+    use: fieldmodels.composite
+    in: { main: igrf.model, perturbations: [large_sheet.perturbation] }
+  stars:  # BSC5 (Debian's xplanet) to V 6.5, the stars the simulated sensor sees
+    use: starsensor.catalogue
+  flight:
+    use: simulation.flight
+    with: { scenario: scenarios/poker-flat-1978.yaml }
+    in: { field: field.model, trajectory: scenario.trajectory, flight: scenario.meta,
+          catalogue: stars.catalogue }
+
+  # --- The reduction (the same stages as reduce-flight.yaml) ------------------------------
+  timing:
+    use: magnetometer.light_time
+    in: { spins: flight.spins, flight: flight.meta, trajectory: flight.trajectory }
+  per_spin:
+    use: magnetometer.per_spin_elliptic
+    in: { spins: timing.spins, flight: flight.meta }
+  extrema:  # the thesis's extremum-polynomial method, for comparison
+    use: magnetometer.coning_extrema
+    in: { per_spin: per_spin.per_spin }
+  coning:
+    use: magnetometer.coning_fit
+    in: { per_spin: per_spin.per_spin }
+  theta_c:
+    use: magnetometer.theta_c
+    in: { per_spin: per_spin.per_spin, parameters: coning.parameters }
+  center:  # C from theta_c and the model; also the inertial omega_c = omega_theta + dphi_c/dt
+    use: magnetometer.coning_center
+    with: { t_ref_s: 90 }  # the time the thesis gives C for (physics.md sec. 4.6)
+    in: { theta_c: theta_c.theta_c, fit: theta_c.fit, coning: coning.parameters,
+          model: igrf.model, trajectory: flight.trajectory, flight: flight.meta }
+  spin:
+    use: magnetometer.spin_phase
+    in: { per_spin: per_spin.per_spin, coning: coning.parameters, center: center.center,
+          model: igrf.model, trajectory: flight.trajectory, flight: flight.meta }
+  approximation:  # the flight's own bias, field, coning and spin
+    use: magnetometer.approximation_error
+    in: { flight: flight.meta, per_spin: per_spin.per_spin, coning: coning.parameters,
+          center: center.center, spin_fit: spin.spin_fit }
+  bias:
+    use: magnetometer.bias_sensitivity
+    in: { flight: flight.meta, per_spin: per_spin.per_spin, coning: coning.parameters,
+          center: center.center, spin_fit: spin.spin_fit }
+
+  # --- The star sensor (physics.md sec. 5.1; the same stages as reduce-flight.yaml) ---------
+  detect:  # pulses in the raw detector stream
+    use: starsensor.detect_pulses
+    in: { detector: flight.detector, flight: flight.meta }
+  star_timing:  # the ground station's pulse list, receiver time to payload time
+    use: starsensor.light_time
+    in: { pulses: flight.star_pulses, flight: flight.meta, trajectory: flight.trajectory }
+  select:  # auto: the detected pulses (the raw stream has some); --set select.from=list
+    use: starsensor.select_pulses
+    in: { detected: detect.pulses, listed: star_timing.pulses }
+  identify:  # lost in space by default
+    use: starsensor.identify
+    in:
+      pulses: select.pulses
+      catalogue: stars.catalogue
+      flight: flight.meta
+      # With the magnetometer's coning center and theta as a prior instead (a smaller search):
+      # center: center.center
+      # coning: coning.parameters
+  attitude:  # batch fit with covariance, and the time history
+    use: starsensor.attitude
+    with: { t_ref_s: 200, times_s: "90, 200" }  # the thesis's times (physics.md sec. 4.6, 5)
+    in: { identification: identify.identification, flight: flight.meta }
+  star_spin:  # Delta phi_c with the star sensor's spin phase, beside the magnetometer-only one
+    use: magnetometer.star_spin_phase
+    in: { per_spin: per_spin.per_spin, parameters: attitude.parameters,
+          spin_phase: spin.spin_phase, model: igrf.model, trajectory: flight.trajectory,
+          flight: flight.meta, truth_spins: flight.truth_spins }
+  detection_scores:  # the raw-stream detection against the simulated transits
+    use: starsensor.detection_scores
+    in: { pulses: detect.pulses, truth_stars: flight.truth_stars }
+  identification_scores:
+    use: starsensor.identification_scores
+    in: { identification: identify.identification, truth_stars: flight.truth_stars }
+
+  # --- The magnetometer as a vector instrument with the star attitude (currents.vector_*) -----
+  vector:  # per spin the field vector in I and NED, the model there, the residual
+    use: currents.vector_field
+    in: { per_spin: per_spin.per_spin, star_spin_phase: star_spin.star_spin_phase,
+          parameters: attitude.parameters, model: igrf.model, trajectory: flight.trajectory,
+          flight: flight.meta }
+  vector_sheets:  # sheets and the in-flight bias (B0, gamma, psi0) in one Ceres fit
+    use: currents.vector_sheets
+    # Started from the sheet windows given here; with currents.sheet_inversion in the
+    # pipeline, connect its sheets instead (initial_sheets: inversion.sheets) and drop sheets_s.
+    with: { sheets_s: "60:530" }
+    in: { vector_field: vector.vector_field, parameters: attitude.parameters, model: igrf.model,
+          trajectory: flight.trajectory, flight: flight.meta, truth_sheets: flight.truth_sheets,
+          truth_spins: flight.truth_spins }
+
+  # --- The summary: every family's quantities, truth and scores, paired by quantity and time;
+  # and the comparison of the two instruments (summary.comparison)
+  truth:  # the simulator's truth as quantities (no rows for a real flight)
+    use: report.truth_quantities
+    with: { times_s: "90, 200" }
+    in: { truth_spins: flight.truth_spins,
+          times_from: [center.quantities, spin.quantities, attitude.quantities] }
+  scores:  # the per-spin field and the spin fit against truth
+    use: report.per_spin_scores
+    in: { per_spin: per_spin.per_spin, spin_fit: spin.spin_fit, truth_spins: flight.truth_spins }
+  summary:
+    use: report.summary
+    with:  # the thesis's magnetometer-only and star-sensor values, each at its own time
+      references: references/thesis-1978.yaml
+    in: { quantities: [truth.quantities, scores.quantities, extrema.quantities, coning.quantities,
+                       theta_c.quantities, center.quantities, spin.quantities,
+                       detect.quantities, identify.quantities, attitude.quantities,
+                       star_spin.quantities, detection_scores.quantities,
+                       identification_scores.quantities, vector.quantities,
+                       vector_sheets.quantities] }
+
+# What the run folder gets: every product but the raw stream (flight.detector, written only as
+# a short YAML anyway), the 1.8 M-row truth per transit (flight.truth_stars), the catalogue (a
+# copy of its file) and the per-pulse tables on the way to the identification (flight.star_pulses,
+# star_timing.pulses, detect.pulses, select.pulses: identify.identification has every pulse).
+# Add any of them here to keep it.
+outputs:
+  - igrf.model
+  - scenario.meta
+  - scenario.trajectory
+  - large_sheet.perturbation
+  - field.model
+  - flight.meta
+  - flight.trajectory
+  - flight.spins
+  - flight.truth_spins
+  - flight.quantities
+  - timing.spins
+  - per_spin.per_spin
+  - extrema.parameters
+  - extrema.residuals
+  - extrema.quantities
+  - extrema.extrema
+  - coning.parameters
+  - coning.residuals
+  - coning.quantities
+  - coning.windows
+  - theta_c.theta_c
+  - theta_c.fit
+  - theta_c.quantities
+  - center.center
+  - center.quantities
+  - spin.spin_phase
+  - spin.spin_fit
+  - spin.rotation_angles
+  - spin.quantities
+  - approximation.errors
+  - approximation.summary
+  - bias.sensitivity
+  - bias.recovered_bias
+  - detect.quantities
+  - identify.identification
+  - identify.quantities
+  - attitude.parameters
+  - attitude.history
+  - attitude.transits
+  - attitude.quantities
+  - star_spin.star_spin_phase
+  - star_spin.quantities
+  - detection_scores.bins
+  - detection_scores.quantities
+  - identification_scores.quantities
+  - truth.quantities
+  - scores.quantities
+  - vector.vector_field
+  - vector.quantities
+  - vector_sheets.sheets
+  - vector_sheets.calibration
+  - vector_sheets.residuals
+  - vector_sheets.quantities
+  - summary.summary
+  - summary.comparison
