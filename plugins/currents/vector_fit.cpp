@@ -267,6 +267,45 @@ Solve solve(const Model& model,
   return out;
 }
 
+// The integrated correlation time, in spins, of each residual kind along the used spins:
+// 1 + 2 sum of the autocorrelation up to its first non-positive lag (at most 200); the largest
+// over the kinds, and at least 1.
+double correlation_time(const Model& model, const std::vector<double>& x, const Problem& problem) {
+  std::vector<physics::SheetCurrent> built;
+  if (!model.sheets(x.data(), built)) return 1.0;
+  std::array<std::vector<double>, kinds> series;
+  for (const auto& s : problem.spins) {
+    if (!s.used) continue;
+    const auto r = model.spin_residual(x.data(), built, s);
+    series[0].push_back(r.largest_nT);
+    series[1].push_back(r.smallest_nT);
+    series[2].push_back(r.azimuth_rad * r.transverse_nT);
+  }
+  double largest = 1.0;
+  for (auto& v : series) {
+    if (v.size() < 10) continue;
+    double mean = 0;
+    for (double r : v) mean += r;
+    mean /= double(v.size());
+    double power = 0;
+    for (auto& r : v) {
+      r -= mean;
+      power += r * r;
+    }
+    if (!(power > 0)) continue;
+    double tau = 1.0;
+    for (std::size_t lag = 1; lag < std::min<std::size_t>(200, v.size() / 2); ++lag) {
+      double sum = 0;
+      for (std::size_t i = 0; i + lag < v.size(); ++i) sum += v[i] * v[i + lag];
+      const double rho = sum / power;
+      if (rho <= 0) break;
+      tau += 2 * rho;
+    }
+    largest = std::max(largest, tau);
+  }
+  return largest;
+}
+
 }  // namespace
 
 std::vector<SheetStart> parse_sheet_windows(const std::string& text, const std::string& what) {
@@ -518,9 +557,16 @@ Result fit(Problem& problem,
       for (bool h : held) free += h ? 0 : 1;
       const double dof = double(kinds * used) - double(free);
       const double chi2 = 2 * last_solve.summary.final_cost;
-      const double scale = dof > 0 ? std::max(1.0, chi2 / dof) : nan;
+      // Residuals correlated from spin to spin (a model error, the attitude's) carry fewer
+      // independent samples than spins: inflate by the largest integrated correlation time.
+      const double correlation_spins = correlation_time(model, x, problem);
+      const double scale = dof > 0 ? std::max(1.0, chi2 / dof) * correlation_spins : nan;
       covariance = c * scale;
-      context.info("chi^2/dof {:.3f} ({} spins used, {} parameters)", chi2 / dof, used, free);
+      result.correlation_spins = correlation_spins;
+      context.info(
+          "chi^2/dof {:.3f} ({} spins used, {} parameters); residual correlation time {:.2f} "
+          "spins: covariance scaled by {:.3f}",
+          chi2 / dof, used, free, correlation_spins, scale);
     } else {
       covariance_problem = "the covariance is rank-deficient (a parameter the data do not fix)";
     }

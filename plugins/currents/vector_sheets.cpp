@@ -26,7 +26,11 @@
 // currents.sheet_inversion (input `initial_sheets`) or from the `sheets_s` parameter: first J and
 // the bias alone with the times and orientations held, then everything.
 //
-// Covariance: ceres::Covariance (dense SVD) of the weighted problem, scaled by chi^2/dof.
+// Covariance: ceres::Covariance (dense SVD) of the weighted problem, scaled by chi^2/dof (at
+// least 1) and by the residuals' integrated correlation time in spins (the largest of the three
+// kinds): a model error or the attitude's leaves residuals that run over many spins, and those
+// are fewer independent samples. Systematic errors the residuals do not show (a main-field
+// model error that the bias absorbs) are not in it: see the README.
 // What the data cannot fix is reported undetermined, with its limit, and the run goes on:
 // - a bias parameter whose sigma exceeds its limit (undetermined_sigma_*);
 // - psi0 when its correlation with a sheet parameter exceeds max_psi0_correlation, or when a

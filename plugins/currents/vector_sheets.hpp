@@ -89,6 +89,7 @@ struct Result {
   std::vector<Eigen::Vector3d> sheets_ned_nT;
   std::array<double, 3> scatter_nT{0, 0, 0};  // robust sigma of each residual kind
   int iterations = 0;
+  double correlation_spins = 1;  // the covariance's inflation for correlated residuals
 };
 
 // The fit; `problem.spins[i].used` is updated by the clipping.

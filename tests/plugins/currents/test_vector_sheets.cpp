@@ -1,0 +1,505 @@
+// currents.vector_sheets and currents.vector_field: the magnetometer as a vector instrument with
+// the star attitude.
+// - Round trip: per-spin data made with the SDK's exact sheet forward model (physics::
+//   sheet_current), a known bias different from flight.yaml's and noise; the fit must give the
+//   sheets and the bias back.
+// - The covariance against the scatter of the estimates over noise realisations.
+// - Non-convergence, a missing star attitude and a bad parameter: flags and named errors.
+// - The issue's targets on the simulated 1978 flights, through the pipelines.
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <filesystem>
+#include <iostream>
+#include <map>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "flight_fixtures.hpp"
+#include "harness.hpp"
+#include "larmor/csv.hpp"
+#include "larmor/flight/currents.hpp"
+#include "larmor/flight/quantities.hpp"
+#include "larmor/flight/star_attitude.hpp"
+#include "larmor/flight/star_attitude_model.hpp"
+#include "larmor/geo/fieldmodel.hpp"
+#include "larmor/geo/geodesy.hpp"
+#include "larmor/physics/attitude.hpp"
+#include "larmor/physics/sheet_current.hpp"
+#include "larmor/units.hpp"
+#include "pipeline.hpp"
+#include "runner.hpp"
+#include "vector_field.hpp"
+
+namespace fs = std::filesystem;
+using namespace larmor;
+using units::degree;
+
+namespace {
+
+// --- Synthetic data through the exact forward model -------------------------------------------
+
+struct TrueSheet {
+  double t_enter_s, t_exit_s, J_A_per_m2, orientation_deg;
+};
+struct TrueFlight {
+  double B0_nT, gamma_deg, psi0_deg;  // the bias flown (flight.yaml states the fixture's)
+  std::vector<TrueSheet> sheets;
+};
+struct Noise {
+  double Bg_nT = 0, theta_deg = 0, lambda_deg = 0;
+};
+
+std::shared_ptr<const FieldModel> igrf() {
+  harness::RecordingContext context;
+  auto out = harness::run_stage("fieldmodels.igrf", {}, {}, context);
+  return std::dynamic_pointer_cast<const FieldModel>(out.at("model"));
+}
+
+// The star attitude's parameters row of an attitude model (status identified).
+std::shared_ptr<StarAttitudeParameters> parameters_of(const physics::ConingAttitude& a) {
+  using P = StarAttitudeParameters;
+  auto p = std::make_shared<P>();
+  const auto one = [&](const RealColumn& key, double value) { p->set(key, {value}); };
+  one(P::t_ref_s, a.t_ref_s);
+  one(P::RA_C_deg, a.coning_center_ra_ref / degree);
+  one(P::DE_C_deg, a.coning_center_de_ref / degree);
+  one(P::RA_C_rate_deg_per_s, a.coning_center_ra_rate / degree);
+  one(P::DE_C_rate_deg_per_s, a.coning_center_de_rate / degree);
+  one(P::omega_c_deg_per_s, a.coning_rate / degree);
+  one(P::rho_deg, (a.coning_angle_ref - a.coning_angle_rate * a.t_ref_s) / degree);  // at t = 0
+  one(P::rho_rate_deg_per_s, a.coning_angle_rate / degree);
+  one(P::CRA_deg, a.coning_rotation_ref / degree);
+  one(P::SRA_deg, a.spin_rotation_ref / degree);
+  one(P::omega_s_a0_deg_per_s, a.spin_rate_coefficients.at(0) / degree);
+  one(P::omega_s_a1_deg_per_s2, a.spin_rate_coefficients.at(1) / degree);
+  p->metadata["status"] = "identified";
+  return p;
+}
+
+struct Fixture {
+  std::shared_ptr<const FieldModel> model = igrf();
+  std::shared_ptr<Trajectory> track = test_fixtures::smooth_1978_trajectory(60, 530);
+  std::shared_ptr<FlightMeta> flight = test_fixtures::flight_1978_with_magnetometer();
+  physics::ConingAttitude attitude = physics::star_sensor_attitude_1978();
+
+  // One row per spin (every 0.4 s from 70.2 to 519.8 s): Bg and theta as an inversion with
+  // flight.yaml's bias finds them, lambda as star_spin_phase finds it with flight.yaml's psi0.
+  std::shared_ptr<Table> data(const TrueFlight& truth, const Noise& noise, unsigned seed) const {
+    harness::RecordingContext context;
+    const auto clock = flight->clock();
+    const FlightField field(*model, clock, 69, 521, context);
+    std::vector<physics::SheetCurrent> sheets;
+    for (const auto& s : truth.sheets)
+      sheets.push_back(physics::sheet_current(
+          *model, {.entry_ecef_m = geo::geodetic_to_ecef(track->geodetic_at(s.t_enter_s)),
+                   .exit_ecef_m = geo::geodetic_to_ecef(track->geodetic_at(s.t_exit_s)),
+                   .year = clock.decimal_year_utc(0.5 * (s.t_enter_s + s.t_exit_s)),
+                   .current_density_A_per_m2 = s.J_A_per_m2,
+                   .orientation_rad = s.orientation_deg * degree}));
+    const auto in_P = [&](double t) {
+      const auto where = track->geodetic_at(t);
+      Eigen::Vector3d B = field.at(t, where).field.ecef_nT;
+      for (const auto& sheet : sheets) B += sheet.change_ecef_nT(geo::geodetic_to_ecef(where));
+      const Eigen::Matrix3d R_IP =
+          attitude.coning_to_inertial(t) * physics::precessing_to_coning(attitude.angles(t));
+      return Eigen::Vector3d(R_IP.transpose() * field.rotation().ecef_to_inertial(t) * B);
+    };
+    const auto& pre = flight->magnetometer->bias;
+    std::mt19937 random(seed);
+    std::normal_distribution<double> gauss(0.0, 1.0);
+    namespace v = currents::vector;
+    std::vector<std::int64_t> spin;
+    std::vector<double> t_max, t_mid, Bg, theta, lambda;
+    for (int k = 0; 70.2 + 0.4 * k <= 519.8; ++k) {
+      const double mid = 70.2 + 0.4 * k, max = mid - 0.1;
+      const Eigen::Vector3d B_mid = in_P(mid), B_max = in_P(max);
+      const auto extremes = v::spin_extremes(std::hypot(B_mid.x(), B_mid.y()), B_mid.z(),
+                                             truth.B0_nT, truth.gamma_deg * degree);
+      const auto inverted = v::invert_spin_extremes(extremes, pre.B0_nT, pre.gamma_deg * degree);
+      spin.push_back(k);
+      t_mid.push_back(mid);
+      t_max.push_back(max);
+      Bg.push_back(inverted.Bg_nT + noise.Bg_nT * gauss(random));
+      theta.push_back(inverted.theta / degree + noise.theta_deg * gauss(random));
+      lambda.push_back(std::atan2(B_max.y(), B_max.x()) / degree + pre.psi0_deg - truth.psi0_deg +
+                       noise.lambda_deg * gauss(random));
+    }
+    auto table = std::make_shared<Table>(v::vector_field_schema());
+    const std::vector<double> empty(spin.size(), std::nan(""));
+    table->set(v::spin, spin)
+        .set(v::t_max_s, t_max)
+        .set(v::t_mid_s, t_mid)
+        .set(v::Bg_nT, Bg)
+        .set(v::theta_deg, theta)
+        .set(v::lambda_deg, lambda);
+    for (const auto* key : {&v::B_I_x_nT, &v::B_I_y_nT, &v::B_I_z_nT, &v::B_north_nT, &v::B_east_nT,
+                            &v::B_down_nT, &v::model_north_nT, &v::model_east_nT, &v::model_down_nT,
+                            &v::dB_north_nT, &v::dB_east_nT, &v::dB_down_nT})
+      table->set(*key, empty);
+    return table;
+  }
+
+  harness::Products fit(const std::shared_ptr<Table>& data,
+                        const std::map<std::string, std::string>& params,
+                        harness::RecordingContext& context,
+                        std::shared_ptr<StarAttitudeParameters> star = nullptr) const {
+    return harness::run_stage("currents.vector_sheets", params,
+                              {{"vector_field", data},
+                               {"parameters", star ? star : parameters_of(attitude)},
+                               {"model", model},
+                               {"trajectory", track},
+                               {"flight", flight}},
+                              context);
+  }
+};
+
+// The fixture's flight.yaml states 9957 nT, 7.78 deg, 22.6 deg; the payload flies the issue's
+// offsets the other way round (the pre-flight values are +50 nT, +1 deg, +1 deg off).
+const TrueFlight kTwoSheets{9907, 6.78, 21.6, {{95, 170, -5e-6, 0.0}, {170, 220, 4e-6, 20.0}}};
+
+struct Bias {
+  double value, sigma;
+  std::string status;
+};
+Bias bias_row(const Table& calibration, const std::string& name) {
+  const auto names = calibration.strings("parameter");
+  const auto status = calibration.strings("status");
+  for (std::size_t i = 0; i < calibration.rows(); ++i)
+    if (names[i] == name)
+      return {calibration.doubles("fitted")[i], calibration.doubles("sigma")[i], status[i]};
+  throw std::runtime_error("no calibration row " + name);
+}
+
+}  // namespace
+
+TEST(StarConingAttitude, TheParametersRowGivesTheAttitudeBack) {
+  const auto attitude = physics::star_sensor_attitude_1978();
+  const auto back = star_coning_attitude(*parameters_of(attitude));
+  ASSERT_TRUE(back);
+  for (double t : {70.0, 200.0, 519.0}) {
+    const Eigen::Matrix3d difference = back->body_to_inertial(t) - attitude.body_to_inertial(t);
+    EXPECT_LT(difference.cwiseAbs().maxCoeff(), 1e-12) << t;
+  }
+  StarAttitudeParameters empty;
+  EXPECT_FALSE(star_coning_attitude(empty));
+}
+
+TEST(VectorSheets, InvertingTheExtremesIsExact) {
+  namespace v = currents::vector;
+  const auto extremes = v::spin_extremes_of_inversion(52000, 45 * degree, 9957, 7.78 * degree);
+  const auto back = v::invert_spin_extremes(extremes, 9957, 7.78 * degree);
+  EXPECT_NEAR(back.Bg_nT, 52000, 1e-6);
+  EXPECT_NEAR(back.theta / degree, 45, 1e-9);
+  // sec. 4.2: X = Bg^2 + B0^2 + 2 Bg B0 sin(theta + gamma), k^2 X = 4 Bg B0 sin theta cos gamma.
+  const double X = 52000.0 * 52000 + 9957.0 * 9957 + 2 * 52000.0 * 9957 * std::sin(52.78 * degree);
+  const double k2X = 4 * 52000.0 * 9957 * std::sin(45 * degree) * std::cos(7.78 * degree);
+  EXPECT_NEAR(extremes.largest_nT, std::sqrt(X), 1e-6);
+  EXPECT_NEAR(extremes.smallest_nT, std::sqrt(X - k2X), 1e-6);
+}
+
+TEST(VectorSheets, RoundTripThroughTheForwardModelRecoversSheetsAndBias) {
+  const Fixture fixture;
+  const auto data = fixture.data(kTwoSheets, {1.0, 0.01, 0.01}, 7);
+  harness::RecordingContext context;
+  const auto out = fixture.fit(data, {{"sheets_s", "97:168, 172:218"}}, context);
+  std::cout << context.text() << "\n";
+  const auto& sheets = harness::product<Sheets>(out, "sheets");
+  ASSERT_EQ(sheets.rows(), 2u);
+  for (std::size_t k = 0; k < 2; ++k) {
+    const auto& truth = kTwoSheets.sheets[k];
+    EXPECT_EQ(sheets.flags()[k], 0u) << sheets.strings("reason")[k];
+    const double J = sheets.value(Sheets::J_A_per_m2, k);
+    const double sJ = sheets.value(Sheets::sigma_J_A_per_m2, k);
+    EXPECT_NEAR(J, truth.J_A_per_m2, 0.01 * std::abs(truth.J_A_per_m2)) << k;
+    EXPECT_NEAR(J, truth.J_A_per_m2, 5 * sJ) << k;
+    // Two sheets meet at 170 s: the noise (30 times the simulated 1978 flight's in azimuth)
+    // moves the shared face by about a second, within its sigma.
+    const double te = sheets.value(Sheets::t_enter_s, k), tx = sheets.value(Sheets::t_exit_s, k);
+    EXPECT_NEAR(te, truth.t_enter_s, 1.5) << k;
+    EXPECT_NEAR(tx, truth.t_exit_s, 1.5) << k;
+    EXPECT_NEAR(te, truth.t_enter_s, 4 * sheets.value(Sheets::sigma_t_enter_s, k)) << k;
+    EXPECT_NEAR(tx, truth.t_exit_s, 4 * sheets.value(Sheets::sigma_t_exit_s, k)) << k;
+    EXPECT_NEAR(sheets.value(Sheets::orientation_deg, k), truth.orientation_deg, 1.0) << k;
+    EXPECT_EQ(sheets.strings("source")[k], "vector");
+  }
+  const auto& calibration = harness::product<Table>(out, "calibration");
+  const auto B0 = bias_row(calibration, "B0"), gamma = bias_row(calibration, "gamma"),
+             psi0 = bias_row(calibration, "psi0");
+  EXPECT_EQ(B0.status, "measured");
+  EXPECT_EQ(gamma.status, "measured");
+  EXPECT_EQ(psi0.status, "measured");
+  EXPECT_NEAR(B0.value, kTwoSheets.B0_nT, 1.0);
+  EXPECT_NEAR(gamma.value, kTwoSheets.gamma_deg, 0.01);
+  EXPECT_NEAR(psi0.value, kTwoSheets.psi0_deg, 0.01);
+  EXPECT_NEAR(B0.value, kTwoSheets.B0_nT, 5 * B0.sigma);
+  EXPECT_NEAR(psi0.value, kTwoSheets.psi0_deg, 5 * psi0.sigma);
+  // The per-spin residuals after the fit are at the noise level.
+  const auto& residuals = harness::product<Table>(out, "residuals");
+  double sum2 = 0;
+  for (double r : residuals.doubles("F_max_residual_nT")) sum2 += r * r;
+  EXPECT_LT(std::sqrt(sum2 / double(residuals.rows())), 2.0);
+}
+
+TEST(VectorSheets, CovarianceMatchesTheScatterOverNoiseRealisations) {
+  const Fixture fixture;
+  const TrueFlight truth{9907, 6.78, 21.6, {{120, 200, -3e-6, 10.0}}};
+  const Noise noise{2.0, 0.02, 0.02};
+  std::vector<double> J, B0, gamma, psi0, sJ, sB0, sgamma, spsi0;
+  const int realisations = 16;
+  for (int r = 0; r < realisations; ++r) {
+    harness::RecordingContext context;
+    const auto out = fixture.fit(fixture.data(truth, noise, 100 + unsigned(r)),
+                                 {{"sheets_s", "120:200"}}, context);
+    const auto& sheets = harness::product<Sheets>(out, "sheets");
+    ASSERT_EQ(sheets.rows(), 1u);
+    J.push_back(sheets.value(Sheets::J_A_per_m2));
+    sJ.push_back(sheets.value(Sheets::sigma_J_A_per_m2));
+    const auto& calibration = harness::product<Table>(out, "calibration");
+    for (auto [name, value, sigma] :
+         {std::tuple{"B0", &B0, &sB0}, {"gamma", &gamma, &sgamma}, {"psi0", &psi0, &spsi0}}) {
+      const auto row = bias_row(calibration, name);
+      value->push_back(row.value);
+      sigma->push_back(row.sigma);
+    }
+  }
+  const auto scatter = [](const std::vector<double>& v) {
+    double mean = 0, sum2 = 0;
+    for (double x : v) mean += x / double(v.size());
+    for (double x : v) sum2 += (x - mean) * (x - mean);
+    return std::sqrt(sum2 / double(v.size() - 1));
+  };
+  const auto mean = [](const std::vector<double>& v) {
+    double m = 0;
+    for (double x : v) m += x / double(v.size());
+    return m;
+  };
+  for (auto [name, values, sigmas] : {std::tuple{"J", &J, &sJ},
+                                      {"B0", &B0, &sB0},
+                                      {"gamma", &gamma, &sgamma},
+                                      {"psi0", &psi0, &spsi0}}) {
+    const double ratio = scatter(*values) / mean(*sigmas);
+    std::cout << name << ": scatter " << scatter(*values) << ", mean sigma " << mean(*sigmas)
+              << ", ratio " << ratio << "\n";
+    // 16 realisations fix a scatter to about 18 %; the correlation-time factor may add a few %.
+    EXPECT_GT(ratio, 0.55) << name;
+    EXPECT_LT(ratio, 1.6) << name;
+  }
+}
+
+TEST(VectorSheets, AFitThatDoesNotConvergeIsFlaggedWithItsReasonAndNoNaN) {
+  const Fixture fixture;
+  const auto data = fixture.data(kTwoSheets, {1.0, 0.01, 0.01}, 3);
+  harness::RecordingContext context;
+  const auto out =
+      fixture.fit(data, {{"sheets_s", "100:160, 180:210"}, {"max_iterations", "1"}}, context);
+  const auto& sheets = harness::product<Sheets>(out, "sheets");
+  ASSERT_EQ(sheets.rows(), 2u);
+  for (std::size_t k = 0; k < 2; ++k) {
+    EXPECT_NE(sheets.flags()[k] & sheet_flag::not_converged, 0u);
+    EXPECT_NE(sheets.strings("reason")[k].find("no convergence"), std::string::npos)
+        << sheets.strings("reason")[k];
+    EXPECT_TRUE(std::isfinite(sheets.value(Sheets::J_A_per_m2, k)));
+    EXPECT_TRUE(std::isfinite(sheets.value(Sheets::t_enter_s, k)));
+  }
+  const auto& calibration = harness::product<Table>(out, "calibration");
+  for (const char* name : {"B0", "gamma", "psi0"})
+    EXPECT_EQ(bias_row(calibration, name).status, "undetermined") << name;
+  const auto& quantities = harness::product<Quantities>(out, "quantities");
+  for (std::size_t i = 0; i < quantities.rows(); ++i)
+    EXPECT_EQ(quantities.strings("status")[i], "undetermined") << quantities.strings("quantity")[i];
+}
+
+TEST(VectorSheets, WithoutAStarAttitudeEverythingIsUndeterminedAndTheRunGoesOn) {
+  const Fixture fixture;
+  auto star = std::make_shared<StarAttitudeParameters>();
+  for (const auto& column : StarAttitudeParameters::kind_schema().columns)
+    if (column.type == ColumnType::real)
+      star->add_column(column.name, column.unit, std::vector<double>{});
+  star->metadata["status"] = "undetermined";
+  harness::RecordingContext context;
+  const auto out =
+      fixture.fit(fixture.data(kTwoSheets, {}, 1), {{"sheets_s", "95:170"}}, context, star);
+  const auto& sheets = harness::product<Sheets>(out, "sheets");
+  ASSERT_EQ(sheets.rows(), 1u);
+  EXPECT_NE(sheets.flags()[0] & sheet_flag::not_converged, 0u);
+  EXPECT_NE(sheets.strings("reason")[0].find("star attitude undetermined"), std::string::npos);
+  const auto& calibration = harness::product<Table>(out, "calibration");
+  EXPECT_EQ(bias_row(calibration, "B0").status, "undetermined");
+  EXPECT_EQ(harness::product<Table>(out, "residuals").rows(), 0u);
+}
+
+TEST(VectorSheets, ABadSheetWindowIsANamedError) {
+  const Fixture fixture;
+  harness::RecordingContext context;
+  try {
+    fixture.fit(fixture.data(kTwoSheets, {}, 1), {{"sheets_s", "95-170"}}, context);
+    FAIL() << "expected a DataError";
+  } catch (const DataError& error) {
+    EXPECT_NE(std::string(error.what()).find("sheets_s: '95-170' is not a window"),
+              std::string::npos)
+        << error.what();
+  }
+}
+
+// --- The issue's targets on the simulated flights ---------------------------------------------
+
+namespace {
+
+const fs::path kPipelines = fs::path(LARMOR_SOURCE_DIR) / "pipelines";
+
+fs::path run(const std::string& pipeline,
+             const std::vector<std::string>& overrides,
+             const std::string& name) {
+  host::Diagnostics problems;
+  auto spec = host::parse_pipeline(kPipelines / pipeline, problems);
+  host::apply_overrides(spec, overrides, problems);
+  auto resolved = host::resolve_pipeline(std::move(spec), harness::build_registry(), problems);
+  for (const auto& p : problems) ADD_FAILURE() << p.text();
+  if (!resolved) throw std::runtime_error("pipeline did not resolve");
+  host::RunOptions options;
+  options.run_folder =
+      fs::temp_directory_path() / ("larmor-vector-" + name + "-" + std::to_string(::getpid()));
+  fs::remove_all(options.run_folder);
+  const auto result = host::run_pipeline(*resolved, options);
+  EXPECT_TRUE(result.ok) << result.failed_stage << ": " << result.message;
+  return options.run_folder;
+}
+
+struct CsvTable {
+  explicit CsvTable(const fs::path& file) : doc(read_csv(file)) {}
+  [[nodiscard]] std::string text(std::size_t row, const std::string& column) const {
+    return doc.rows.at(row).fields.at(doc.require_column(column));
+  }
+  [[nodiscard]] double number(std::size_t row, const std::string& column) const {
+    const auto field = text(row, column);
+    return field.empty() ? std::nan("") : std::stod(field);
+  }
+  [[nodiscard]] std::size_t row_where(const std::string& column, const std::string& value) const {
+    for (std::size_t i = 0; i < doc.rows.size(); ++i)
+      if (text(i, column) == value) return i;
+    throw std::runtime_error("no row with " + column + " = " + value);
+  }
+  CsvDocument doc;
+};
+
+const std::vector<std::string> kBiasOffsetScenario{
+    "scenario.scenario=" + (kPipelines / "scenarios/poker-flat-1978-bias-offset.yaml").string(),
+    "flight.scenario=" + (kPipelines / "scenarios/poker-flat-1978-bias-offset.yaml").string()};
+
+void print(const fs::path& file) {
+  std::cout << file.filename().string() << ":\n";
+  for (const auto& row : read_csv(file).rows) {
+    for (const auto& field : row.fields) std::cout << field << ",";
+    std::cout << "\n";
+  }
+}
+
+}  // namespace
+
+// Issue 10, case (a): the 1978 flight, pre-flight bias off by +50 nT, +1 deg, +1 deg, reduced
+// with the simulation's model. Vector fit: J within 5 %, orientation within 5 deg, entry and
+// exit within 2 s; B0 within 5 nT, gamma within 0.05 deg; psi0 within 0.1 deg (jointly with the
+// sheets) or undetermined.
+TEST(VectorSheetsPipeline, PokerFlat1978WithABiasOffsetMeetsTheTargets) {
+  const auto folder = run("poker-flat-1978-vector.yaml", kBiasOffsetScenario, "a");
+  print(folder / "vector_sheets.sheets.csv");
+  print(folder / "vector_sheets.calibration.csv");
+  const CsvTable sheets(folder / "vector_sheets.sheets.csv");
+  const double truth[2][4] = {{95, 170, -5e-6, 0}, {170, 220, 4e-6, 0}};
+  ASSERT_EQ(sheets.doc.rows.size(), 2u);
+  for (std::size_t k = 0; k < 2; ++k) {
+    EXPECT_EQ(sheets.text(k, "flag"), "0") << sheets.text(k, "reason");
+    EXPECT_NEAR(sheets.number(k, "J_A_per_m2"), truth[k][2], 0.05 * std::abs(truth[k][2])) << k;
+    EXPECT_NEAR(sheets.number(k, "orientation_deg"), truth[k][3], 5.0) << k;
+    EXPECT_NEAR(sheets.number(k, "t_enter_s"), truth[k][0], 2.0) << k;
+    EXPECT_NEAR(sheets.number(k, "t_exit_s"), truth[k][1], 2.0) << k;
+  }
+  const CsvTable calibration(folder / "vector_sheets.calibration.csv");
+  const auto B0 = calibration.row_where("parameter", "B0");
+  const auto gamma = calibration.row_where("parameter", "gamma");
+  const auto psi0 = calibration.row_where("parameter", "psi0");
+  EXPECT_DOUBLE_EQ(calibration.number(B0, "preflight"), 10007);  // the offset pre-flight value
+  EXPECT_DOUBLE_EQ(calibration.number(B0, "truth"), 9957);
+  EXPECT_LE(std::abs(calibration.number(B0, "fitted_minus_truth")), 5.0);
+  EXPECT_LE(std::abs(calibration.number(gamma, "fitted_minus_truth")), 0.05);
+  if (calibration.text(psi0, "status") == "measured")
+    EXPECT_LE(std::abs(calibration.number(psi0, "fitted_minus_truth")), 0.1);
+  else
+    EXPECT_EQ(calibration.text(psi0, "status"), "undetermined");
+}
+
+// Case (b): the same flight without sheets: psi0 within 0.1 deg.
+TEST(VectorSheetsPipeline, WithoutSheetsPsi0IsWithinATenthOfADegree) {
+  auto overrides = kBiasOffsetScenario;
+  overrides.insert(overrides.end(), {"sheet_down.J_A_per_m2=0", "sheet_up.J_A_per_m2=0",
+                                     "vector_sheets.sheets_s=none"});
+  const auto folder = run("poker-flat-1978-vector.yaml", overrides, "b");
+  print(folder / "vector_sheets.calibration.csv");
+  const CsvTable calibration(folder / "vector_sheets.calibration.csv");
+  const auto psi0 = calibration.row_where("parameter", "psi0");
+  EXPECT_EQ(calibration.text(psi0, "status"), "measured");
+  EXPECT_LE(std::abs(calibration.number(psi0, "fitted_minus_truth")), 0.1);
+  EXPECT_LE(
+      std::abs(calibration.number(calibration.row_where("parameter", "B0"), "fitted_minus_truth")),
+      5.0);
+  EXPECT_LE(std::abs(calibration.number(calibration.row_where("parameter", "gamma"),
+                                        "fitted_minus_truth")),
+            0.05);
+}
+
+// Case (d): the large-scale sheet (1e-6 A/m^2 down, rotated 20 deg, the payload inside it all
+// flight): J within 5 %, orientation within 5 deg; psi0 undetermined (degenerate with the
+// sheet's offset).
+TEST(VectorSheetsPipeline, TheLargeScaleSheetIsRecoveredWithItsRotation) {
+  const auto folder = run("large-scale-sheet-vector-1978.yaml", {}, "d");
+  print(folder / "vector_sheets.sheets.csv");
+  print(folder / "vector_sheets.calibration.csv");
+  const CsvTable sheets(folder / "vector_sheets.sheets.csv");
+  ASSERT_EQ(sheets.doc.rows.size(), 1u);
+  EXPECT_NEAR(sheets.number(0, "J_A_per_m2"), -1e-6, 0.05e-6);
+  EXPECT_NEAR(sheets.number(0, "orientation_deg"), 20.0, 5.0);
+  EXPECT_EQ(std::stoul(sheets.text(0, "flag")) & sheet_flag::at_data_edge,
+            sheet_flag::at_data_edge);
+  const CsvTable calibration(folder / "vector_sheets.calibration.csv");
+  EXPECT_EQ(calibration.text(calibration.row_where("parameter", "psi0"), "status"), "undetermined");
+}
+
+// Case (c): simulated with IGRF-12, reduced with IGRF 1975 (physics.md sec. 4.4: the model's
+// own error enters the same residuals). No target: the fit must still run and say what it
+// found, and the model's error must show in the calibration (gamma absorbs a constant error of
+// |B|: 1 deg in gamma is about 100 nT in Bg) beyond the same-model error.
+TEST(VectorSheetsPipeline, ReducedWithAnotherModelTheCalibrationCarriesTheModelError) {
+  const fs::path flight =
+      fs::temp_directory_path() / ("larmor-vector-c-flight-" + std::to_string(::getpid()));
+  fs::remove_all(flight);
+  const auto simulated = harness::run_command(
+      {"simulate", (kPipelines / "scenarios/poker-flat-1978-bias-offset.yaml").string(), "--out",
+       flight.string()});
+  ASSERT_EQ(simulated.code, 0) << simulated.errors;
+  const auto same = run("reduce-flight-vector.yaml", {"flight.path=" + flight.string()}, "c-same");
+  const auto other = run("reduce-flight-vector.yaml",
+                         {"flight.path=" + flight.string(),
+                          "igrf.path=" + (fs::path(LARMOR_SHARED_DATA_DIR) /
+                                          "fieldmodels/igrf1975_IGRF2_epoch1975_n8.txt")
+                                             .string()},
+                         "c-1975");
+  print(same / "vector_sheets.calibration.csv");
+  print(other / "vector_sheets.calibration.csv");
+  print(other / "vector_sheets.sheets.csv");
+  const CsvTable with_same(same / "vector_sheets.calibration.csv");
+  const CsvTable with_other(other / "vector_sheets.calibration.csv");
+  const auto gamma_error = [](const CsvTable& table) {
+    return std::abs(table.number(table.row_where("parameter", "gamma"), "fitted_minus_truth"));
+  };
+  EXPECT_LE(gamma_error(with_same), 0.05);
+  EXPECT_GT(gamma_error(with_other), 5 * gamma_error(with_same));
+  for (const char* name : {"B0", "gamma", "psi0"}) {
+    const auto status = with_other.text(with_other.row_where("parameter", name), "status");
+    EXPECT_TRUE(status == "measured" || status == "undetermined") << name << ": " << status;
+  }
+  fs::remove_all(flight);
+}
