@@ -244,6 +244,50 @@ TEST(VectorSheets, RoundTripThroughTheForwardModelRecoversSheetsAndBias) {
   EXPECT_LT(std::sqrt(sum2 / double(residuals.rows())), 2.0);
 }
 
+// The fit starts from currents.sheet_inversion's sheets: rows of from_source (star_sensor by
+// default) without flags; another source's rows and flagged rows are left out.
+TEST(VectorSheets, StartsFromTheStarSensorSheetsOfTheInversion) {
+  const Fixture fixture;
+  auto initial = std::make_shared<Sheets>();
+  const double nan = std::nan("");
+  initial->set(Sheets::source, {"magnetometer", "star_sensor", "star_sensor", "star_sensor"})
+      .set(Sheets::t_enter_s, {90, 96.5, 300, 171})
+      .set(Sheets::sigma_t_enter_s, {1, 1, 1, 1})
+      .set(Sheets::t_exit_s, {160, 168.5, 320, 219})
+      .set(Sheets::sigma_t_exit_s, {1, 1, 1, 1})
+      .set(Sheets::J_A_per_m2, {-3e-6, -4.5e-6, 1e-8, 3.5e-6})
+      .set(Sheets::sigma_J_A_per_m2, {1e-7, 1e-7, 1e-7, 1e-7})
+      .set(Sheets::orientation_deg, {nan, nan, nan, nan})
+      .set(Sheets::sigma_orientation_deg, {nan, nan, nan, nan})
+      .set(Sheets::reason, {"", "", "below the rule", ""});
+  initial->set_flags({0, 0, sheet_flag::not_significant, 0});
+  harness::RecordingContext context;
+  const auto out =
+      harness::run_stage("currents.vector_sheets", {},
+                         {{"vector_field", fixture.data(kTwoSheets, {0.5, 0.005, 0.005}, 11)},
+                          {"parameters", parameters_of(fixture.attitude)},
+                          {"model", fixture.model},
+                          {"trajectory", fixture.track},
+                          {"flight", fixture.flight},
+                          {"initial_sheets", initial}},
+                         context);
+  const auto& sheets = harness::product<Sheets>(out, "sheets");
+  ASSERT_EQ(sheets.rows(), 2u) << context.text();
+  for (std::size_t k = 0; k < 2; ++k) {
+    const auto& truth = kTwoSheets.sheets[k];
+    EXPECT_NEAR(sheets.value(Sheets::J_A_per_m2, k), truth.J_A_per_m2,
+                0.01 * std::abs(truth.J_A_per_m2));
+    EXPECT_NEAR(sheets.value(Sheets::orientation_deg, k), truth.orientation_deg, 1.0);
+  }
+  // Its J_sheet rows are at the starting sheets' midpoints, where the inversion reports its own.
+  const auto& quantities = harness::product<Quantities>(out, "quantities");
+  std::vector<double> times;
+  for (std::size_t i = 0; i < quantities.rows(); ++i)
+    if (quantities.strings("quantity")[i] == "J_sheet")
+      times.push_back(quantities.doubles("t_s")[i]);
+  EXPECT_EQ(times, (std::vector<double>{132.5, 195.0}));
+}
+
 TEST(VectorSheets, CovarianceMatchesTheScatterOverNoiseRealisations) {
   const Fixture fixture;
   const TrueFlight truth{9907, 6.78, 21.6, {{120, 200, -3e-6, 10.0}}};
