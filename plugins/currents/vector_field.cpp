@@ -9,7 +9,9 @@
 // gives the whole field vector: |B| = Bg, 180 deg - theta from z_B, azimuth lambda about it.
 // magnetometer.star_spin_phase already computes lambda(T_n) = SRA(T_n) + alpha_bias with the
 // forward model's peak-timing correction; this stage reads it there (one home for that code)
-// and adds Bg and theta, interpolated from the spin midpoints to T_n.
+// and adds the same spin's Bg and theta, carried from its midpoint to T_n by the model field's
+// change in P over that interval (an interpolation between spins would miss the coning
+// modulation of theta: about 2 nT of error at rho = 0.2 deg).
 //
 // The result, in I and in local NED at the payload, beside the field model's vector there: the
 // residual is the vector perturbation (sheets, the model's own error, and the bias
@@ -106,15 +108,6 @@ namespace {
 
 using units::degree;
 
-double interpolate(const std::vector<double>& t, const std::vector<double>& y, double at) {
-  if (t.empty() || !(at >= t.front() && at <= t.back())) return no_value;
-  if (t.size() == 1) return y.front();
-  const auto k = std::clamp<std::size_t>(
-      std::size_t(std::upper_bound(t.begin(), t.end(), at) - t.begin()), 1, t.size() - 1);
-  const double s = (at - t[k - 1]) / (t[k] - t[k - 1]);
-  return y[k - 1] + s * (y[k] - y[k - 1]);
-}
-
 }  // namespace
 
 void VectorField::run(StageContext& context) {
@@ -152,22 +145,18 @@ void VectorField::run(StageContext& context) {
   if (phase.rows() == 0)
     return put_empty("no star spin phase (magnetometer.star_spin_phase empty)");
 
-  // --- Bg and theta at the midpoints (good rows, increasing), by spin for t_mid itself --------
+  // --- The good per-spin rows, by spin ------------------------------------------------------
   const auto numbers = input[PerSpinField::spin];
   const auto t_mid_in = input[PerSpinField::t_mid_s];
   const auto Bg_in = input[PerSpinField::Bg_nT];
   const auto theta_in = input[PerSpinField::theta_deg];
   const auto flags = input.flags();
-  std::vector<double> mid_t, mid_Bg, mid_theta;
   std::map<std::int64_t, std::size_t> row_of_spin;
   for (std::size_t i = 0; i < input.rows(); ++i) {
     if ((flags[i] & per_spin_flag::no_solution) != 0) continue;
     if (!std::isfinite(t_mid_in[i]) || !(Bg_in[i] > 0) || !std::isfinite(theta_in[i])) continue;
-    if (!mid_t.empty() && t_mid_in[i] <= mid_t.back()) continue;
-    mid_t.push_back(t_mid_in[i]);
-    mid_Bg.push_back(Bg_in[i]);
-    mid_theta.push_back(theta_in[i] * degree);
-    row_of_spin[numbers[i]] = i;
+    if (t_mid_in[i] < track.first_time_s() || t_mid_in[i] > track.last_time_s()) continue;
+    row_of_spin.emplace(numbers[i], i);
   }
 
   // --- Each maximum of the star spin phase with a per-spin row ------------------------------
@@ -176,7 +165,7 @@ void VectorField::run(StageContext& context) {
   const auto phase_lambda = phase[star_phase_columns::lambda];
   struct Spin {
     std::int64_t number;
-    double t_max, t_mid, Bg_mid, theta_mid, Bg, theta, lambda;
+    double t_max, t_mid, Bg_mid, theta_mid, lambda;
   };
   std::vector<Spin> spins;
   std::size_t left_out = 0;
@@ -189,11 +178,8 @@ void VectorField::run(StageContext& context) {
       continue;
     }
     const std::size_t i = it->second;
-    // Bg and theta at T_n; before the first (after the last) midpoint the nearest one's.
-    const double tn = std::clamp(t, mid_t.front(), mid_t.back());
-    spins.push_back({phase_spin[k], t, t_mid_in[i], Bg_in[i], theta_in[i] * degree,
-                     interpolate(mid_t, mid_Bg, tn), interpolate(mid_t, mid_theta, tn),
-                     phase_lambda[k] * degree});
+    spins.push_back(
+        {phase_spin[k], t, t_mid_in[i], Bg_in[i], theta_in[i] * degree, phase_lambda[k] * degree});
   }
   if (left_out > 0)
     context.warn(
@@ -202,20 +188,35 @@ void VectorField::run(StageContext& context) {
         left_out);
   if (spins.empty()) return put_empty("no maximum with both a star spin phase and a per-spin row");
 
-  const FlightField field(model.get(), flight->clock(), spins.front().t_max, spins.back().t_max,
-                          context);
+  double t_begin = spins.front().t_max, t_end = t_begin;
+  for (const auto& s : spins) {
+    t_begin = std::min({t_begin, s.t_max, s.t_mid});
+    t_end = std::max({t_end, s.t_max, s.t_mid});
+  }
+  const FlightField field(model.get(), flight->clock(), t_begin, t_end, context);
   const auto position = track.cursor();
   const std::size_t n = spins.size();
   std::vector<std::int64_t> number(n);
   std::vector<std::vector<double>> columns(17, std::vector<double>(n));
   for (std::size_t k = 0; k < n; ++k) {
     const auto& s = spins[k];
-    const auto angles = attitude->angles(s.t_max);
-    const Eigen::Matrix3d R_IP =
-        attitude->coning_to_inertial(s.t_max) * physics::precessing_to_coning(angles);
-    const Eigen::Vector3d measured_I = R_IP * v::field_in_precessing_frame(s.Bg, s.theta, s.lambda);
+    const auto P_to_I = [&](double t) {
+      return Eigen::Matrix3d(attitude->coning_to_inertial(t) *
+                             physics::precessing_to_coning(attitude->angles(t)));
+    };
+    const Eigen::Matrix3d R_IP = P_to_I(s.t_max);
     const auto where = position.geodetic_at(s.t_max);
     const auto sample = field.at(s.t_max, where);
+    // Bg and theta at T_n: the midpoint's, moved by the model's change in P between the two.
+    const Eigen::Vector3d model_max_P = R_IP.transpose() * sample.inertial_nT;
+    const Eigen::Vector3d model_mid_P =
+        P_to_I(s.t_mid).transpose() * field.at(s.t_mid, position.geodetic_at(s.t_mid)).inertial_nT;
+    const auto tail_angle = [](const Eigen::Vector3d& B) {
+      return std::atan2(std::hypot(B.x(), B.y()), -B.z());
+    };
+    const double Bg = s.Bg_mid + model_max_P.norm() - model_mid_P.norm();
+    const double theta = s.theta_mid + tail_angle(model_max_P) - tail_angle(model_mid_P);
+    const Eigen::Vector3d measured_I = R_IP * v::field_in_precessing_frame(Bg, theta, s.lambda);
     const Eigen::Matrix3d ecef_to_ned = geo::ned_to_ecef(where).transpose();
     const Eigen::Vector3d measured_ned =
         ecef_to_ned * (field.rotation().inertial_to_ecef(s.t_max) * measured_I);

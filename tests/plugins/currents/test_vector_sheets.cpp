@@ -288,6 +288,117 @@ TEST(VectorSheets, StartsFromTheStarSensorSheetsOfTheInversion) {
   EXPECT_EQ(times, (std::vector<double>{132.5, 195.0}));
 }
 
+// currents.vector_field: per-spin Bg, theta and lambda made from the model field plus a sheet
+// in P give back, in NED at T_n, the sheet's field as the residual against the model (the
+// whole chain P -> I -> ECEF -> NED; a wrong frame or sign is off by hundreds of nT).
+TEST(VectorField, TheResidualIsTheSheetsFieldInNED) {
+  const Fixture fixture;
+  harness::RecordingContext context;
+  const auto clock = fixture.flight->clock();
+  const FlightField field(*fixture.model, clock, 69, 200, context);
+  const auto sheet = physics::sheet_current(
+      *fixture.model, {.entry_ecef_m = geo::geodetic_to_ecef(fixture.track->geodetic_at(95)),
+                       .exit_ecef_m = geo::geodetic_to_ecef(fixture.track->geodetic_at(170)),
+                       .year = clock.decimal_year_utc(132.5),
+                       .current_density_A_per_m2 = -5e-6,
+                       .orientation_rad = 20 * degree});
+  const auto in_P = [&](double t) {
+    const auto where = fixture.track->geodetic_at(t);
+    const Eigen::Vector3d B =
+        field.at(t, where).field.ecef_nT + sheet.change_ecef_nT(geo::geodetic_to_ecef(where));
+    const auto& a = fixture.attitude;
+    const Eigen::Matrix3d R_IP =
+        a.coning_to_inertial(t) * physics::precessing_to_coning(a.angles(t));
+    return Eigen::Vector3d(R_IP.transpose() * field.rotation().ecef_to_inertial(t) * B);
+  };
+  auto per_spin = std::make_shared<PerSpinField>();
+  auto phase = std::make_shared<Table>();
+  std::vector<std::int64_t> spin;
+  std::vector<double> t_max, t_mid, Bg, theta, lambda;
+  for (int k = 0; 70.2 + 0.4 * k <= 190; ++k) {
+    const double mid = 70.2 + 0.4 * k, max = mid - 0.1;
+    const Eigen::Vector3d B_mid = in_P(mid), B_max = in_P(max);
+    spin.push_back(k);
+    t_mid.push_back(mid);
+    t_max.push_back(max);
+    Bg.push_back(B_mid.norm());
+    theta.push_back(std::atan2(std::hypot(B_mid.x(), B_mid.y()), -B_mid.z()) / degree);
+    lambda.push_back(std::atan2(B_max.y(), B_max.x()) / degree);
+  }
+  per_spin->set(PerSpinField::spin, spin)
+      .set(PerSpinField::t_max_s, t_max)
+      .set(PerSpinField::t_mid_s, t_mid)
+      .set(PerSpinField::Bg_nT, Bg)
+      .set(PerSpinField::theta_deg, theta);
+  phase->add_column("spin", "", spin);
+  phase->add_column("t_s", "s", t_max);
+  phase->add_column("lambda_deg", "deg", lambda);
+  const auto out = harness::run_stage("currents.vector_field", {},
+                                      {{"per_spin", per_spin},
+                                       {"star_spin_phase", phase},
+                                       {"parameters", parameters_of(fixture.attitude)},
+                                       {"model", fixture.model},
+                                       {"trajectory", fixture.track},
+                                       {"flight", fixture.flight}},
+                                      context);
+  namespace v = currents::vector;
+  const auto& table = harness::product<Table>(out, "vector_field");
+  ASSERT_EQ(table.rows(), spin.size()) << context.text();
+  double largest_error = 0, largest_change = 0;
+  // Bg and theta are carried from t_mid to T_n (0.1 s) by the model's change alone: the sheet's
+  // own change over that interval (up to 0.43 nT here) is the error left.
+  for (std::size_t i = 0; i < table.rows(); ++i) {
+    const double t = table.value(v::t_max_s, i);
+    const auto where = fixture.track->geodetic_at(t);
+    const Eigen::Vector3d expected =
+        geo::ned_to_ecef(where).transpose() * sheet.change_ecef_nT(geo::geodetic_to_ecef(where));
+    const Eigen::Vector3d found(table.value(v::dB_north_nT, i), table.value(v::dB_east_nT, i),
+                                table.value(v::dB_down_nT, i));
+    largest_error = std::max(largest_error, (found - expected).norm());
+    largest_change = std::max(largest_change, expected.norm());
+  }
+  std::cout << "largest sheet field " << largest_change << " nT, largest error " << largest_error
+            << " nT\n";
+  EXPECT_GT(largest_change, 100.0);  // the sheet is seen
+  EXPECT_LT(largest_error, 0.5);
+  // Without a star attitude: an empty table and undetermined quantities.
+  auto undetermined = std::make_shared<StarAttitudeParameters>();
+  for (const auto& column : StarAttitudeParameters::kind_schema().columns)
+    if (column.type == ColumnType::real)
+      undetermined->add_column(column.name, column.unit, std::vector<double>{});
+  undetermined->metadata["status"] = "undetermined";
+  const auto none = harness::run_stage("currents.vector_field", {},
+                                       {{"per_spin", per_spin},
+                                        {"star_spin_phase", phase},
+                                        {"parameters", undetermined},
+                                        {"model", fixture.model},
+                                        {"trajectory", fixture.track},
+                                        {"flight", fixture.flight}},
+                                       context);
+  EXPECT_EQ(harness::product<Table>(none, "vector_field").rows(), 0u);
+  const auto& quantities = harness::product<Quantities>(none, "quantities");
+  ASSERT_GT(quantities.rows(), 0u);
+  for (std::size_t i = 0; i < quantities.rows(); ++i)
+    EXPECT_EQ(quantities.strings("status")[i], "undetermined");
+}
+
+// A starting sheet the trajectory cannot hold: every sheet flagged, the reason, no NaN.
+TEST(VectorSheets, ASheetOutsideTheTrajectoryIsFlaggedNotFitted) {
+  const Fixture fixture;
+  harness::RecordingContext context;
+  const auto out =
+      fixture.fit(fixture.data(kTwoSheets, {}, 1), {{"sheets_s", "95:170, 600:700"}}, context);
+  const auto& sheets = harness::product<Sheets>(out, "sheets");
+  ASSERT_EQ(sheets.rows(), 2u);
+  for (std::size_t k = 0; k < 2; ++k) {
+    EXPECT_NE(sheets.flags()[k] & sheet_flag::not_converged, 0u);
+    EXPECT_NE(sheets.strings("reason")[k].find("impossible"), std::string::npos)
+        << sheets.strings("reason")[k];
+    EXPECT_TRUE(std::isfinite(sheets.value(Sheets::J_A_per_m2, k)));
+  }
+  EXPECT_EQ(bias_row(harness::product<Table>(out, "calibration"), "gamma").status, "undetermined");
+}
+
 TEST(VectorSheets, CovarianceMatchesTheScatterOverNoiseRealisations) {
   const Fixture fixture;
   const TrueFlight truth{9907, 6.78, 21.6, {{120, 200, -3e-6, 10.0}}};
