@@ -503,6 +503,7 @@ Result fit(Problem& problem,
         "crossed along their faces)";
   }
   Solve last_solve;
+  std::string misfit;
   if (result.status.empty()) {
     last_solve =
         solve(model, x, geometry_held, steps, problem, sheet_count, settings.max_iterations);
@@ -511,26 +512,39 @@ Result fit(Problem& problem,
     last_solve = solve(model, x, held, steps, problem, sheet_count, settings.max_iterations);
     result.iterations += int(last_solve.summary.iterations.size());
     reweight(x);
-    // Leave out spins beyond clip_sigma in any kind, weight by the rest, fit again.
+    // Leave out spins beyond clip_sigma in any kind, weight by the rest, fit again; unless that
+    // would be more than max_clipped_fraction of them: then the sheets do not describe the data
+    // (one missing, or far off), and clipping would only hide it.
+    std::vector<bool> keep(problem.spins.size(), true);
     std::size_t clipped = 0;
     if (model.sheets(x.data(), built))
-      for (auto& s : problem.spins) {
-        const auto r = model.spin_residual(x.data(), built, s);
+      for (std::size_t i = 0; i < problem.spins.size(); ++i) {
+        const auto r = model.spin_residual(x.data(), built, problem.spins[i]);
         const double values[kinds] = {r.largest_nT, r.smallest_nT, r.azimuth_rad * r.transverse_nT};
-        bool keep = true;
         for (int k = 0; k < kinds; ++k)
-          keep = keep &&
-                 std::abs(values[k]) <= settings.clip_sigma * model.weight_sigma[std::size_t(k)];
-        if (!keep) ++clipped;
-        s.used = keep;
+          keep[i] = keep[i] &&
+                    std::abs(values[k]) <= settings.clip_sigma * model.weight_sigma[std::size_t(k)];
+        if (!keep[i]) ++clipped;
       }
+    const double clipped_fraction = double(clipped) / double(problem.spins.size());
+    if (clipped_fraction > settings.max_clipped_fraction) {
+      misfit = fmt::format(
+          "the fit leaves {} of {} spins ({:.0f} %) beyond {} robust sigmas (more than "
+          "max_clipped_fraction {}): the sheets do not describe the data (one missing or far "
+          "off?)",
+          clipped, problem.spins.size(), 100 * clipped_fraction, settings.clip_sigma,
+          settings.max_clipped_fraction);
+      context.warn("{}", misfit);
+    } else {
+      for (std::size_t i = 0; i < problem.spins.size(); ++i) problem.spins[i].used = keep[i];
+      if (clipped > 0)
+        context.info("{} of {} spins beyond {} robust sigmas left out of the final fit", clipped,
+                     problem.spins.size(), settings.clip_sigma);
+    }
     reweight(x);
     last_solve = solve(model, x, held, steps, problem, sheet_count, settings.max_iterations);
     result.iterations += int(last_solve.summary.iterations.size());
-    if (clipped > 0)
-      context.info("{} of {} spins beyond {} robust sigmas left out of the final fit", clipped,
-                   problem.spins.size(), settings.clip_sigma);
-    result.status = last_solve.converged ? "converged" : last_solve.why;
+    result.status = !last_solve.converged ? last_solve.why : misfit.empty() ? "converged" : misfit;
   }
   const bool converged = result.status == "converged";
   for (int k = 0; k < kinds; ++k)

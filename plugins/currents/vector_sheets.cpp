@@ -39,8 +39,10 @@
 // - a sheet whose |J| is below 3 sigma gets flag not_significant.
 // A sheet whose entry or exit lies within edge_margin_s of the data's edge has that time held at
 // its starting value (the data do not see the face) and flag at_data_edge.
-// A fit that does not converge (or fails) gives every sheet flag not_converged with the reason,
-// the last iterate's values and no sigma, and undetermined bias rows.
+// A fit that does not converge (or fails), or one that leaves more than max_clipped_fraction of
+// the spins beyond clip_sigma (the sheets do not describe the data: one missing or far off),
+// gives every sheet flag not_converged with the reason, the last iterate's values and no sigma,
+// and undetermined bias rows.
 
 #include "vector_sheets.hpp"
 
@@ -237,6 +239,14 @@ class VectorSheets final : public Stage {
                                    "left out of the final fit",
                             .default_value = 5.0,
                             .min = 1.0}};
+  Param<double> max_clipped_fraction{
+      this,
+      {.name = "max_clipped_fraction",
+       .doc = "when more spins than this fraction lie beyond clip_sigma, none is left out and "
+              "the fit is reported as not describing the data (flag not_converged)",
+       .default_value = 0.05,
+       .min = 0.0,
+       .max = 1.0}};
   Param<std::int64_t> max_iterations{this,
                                      {.name = "max_iterations",
                                       .doc = "Levenberg-Marquardt iterations per fit",
@@ -530,6 +540,7 @@ void VectorSheets::run(StageContext& context) {
   settings.priors = priors();
   settings.edge_margin_s = edge_margin();
   settings.clip_sigma = clip_sigma();
+  settings.max_clipped_fraction = max_clipped_fraction();
   settings.max_iterations = int(max_iterations());
   settings.limit_sigma = {limit_B0(), limit_gamma(), limit_psi0()};
   settings.max_psi0_correlation = max_psi0_correlation();

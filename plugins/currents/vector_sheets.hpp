@@ -62,6 +62,7 @@ struct Settings {
   bool priors = false;
   double edge_margin_s = 2;
   double clip_sigma = 5;
+  double max_clipped_fraction = 0.05;
   int max_iterations = 100;
   std::array<double, 3> limit_sigma{5.0, 0.05, 0.1};  // B0 nT, gamma deg, psi0 deg
   double max_psi0_correlation = 0.95;

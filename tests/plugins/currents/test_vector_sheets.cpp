@@ -468,6 +468,25 @@ TEST(VectorSheets, AFitThatDoesNotConvergeIsFlaggedWithItsReasonAndNoNaN) {
     EXPECT_EQ(quantities.strings("status")[i], "undetermined") << quantities.strings("quantity")[i];
 }
 
+// One sheet started where the data have two: the fit would have to leave most spins out to
+// look good; it says that the sheets do not describe the data instead.
+TEST(VectorSheets, AMissingSheetIsReportedNotHiddenByClipping) {
+  const Fixture fixture;
+  harness::RecordingContext context;
+  const auto out = fixture.fit(fixture.data(kTwoSheets, {1.0, 0.01, 0.01}, 5),
+                               {{"sheets_s", "95:220"}}, context);
+  const auto& sheets = harness::product<Sheets>(out, "sheets");
+  ASSERT_EQ(sheets.rows(), 1u);
+  EXPECT_NE(sheets.flags()[0] & sheet_flag::not_converged, 0u);
+  EXPECT_NE(sheets.strings("reason")[0].find("the sheets do not describe the data"),
+            std::string::npos)
+      << sheets.strings("reason")[0];
+  EXPECT_TRUE(std::isfinite(sheets.value(Sheets::J_A_per_m2)));
+  EXPECT_EQ(bias_row(harness::product<Table>(out, "calibration"), "psi0").status, "undetermined");
+  // Every spin stays in the fit.
+  for (auto used : harness::product<Table>(out, "residuals").integers("used")) EXPECT_EQ(used, 1);
+}
+
 TEST(VectorSheets, WithoutAStarAttitudeEverythingIsUndeterminedAndTheRunGoesOn) {
   const Fixture fixture;
   auto star = std::make_shared<StarAttitudeParameters>();
