@@ -399,6 +399,25 @@ TEST(VectorSheets, ASheetOutsideTheTrajectoryIsFlaggedNotFitted) {
   EXPECT_EQ(bias_row(harness::product<Table>(out, "calibration"), "gamma").status, "undetermined");
 }
 
+// fit_bias: false keeps flight.yaml's bias (status fixed) and fits the sheets alone.
+TEST(VectorSheets, WithTheBiasHeldTheCalibrationIsFlightYamls) {
+  const Fixture fixture;
+  const TrueFlight truth{9957, 7.78, 22.6, {{95, 170, -5e-6, 0.0}}};
+  harness::RecordingContext context;
+  const auto out = fixture.fit(fixture.data(truth, {1.0, 0.01, 0.01}, 9),
+                               {{"sheets_s", "96:168"}, {"fit_bias", "false"}}, context);
+  const auto& calibration = harness::product<Table>(out, "calibration");
+  for (const auto& [name, value] : {std::pair{"B0", 9957.0}, {"gamma", 7.78}, {"psi0", 22.6}}) {
+    const auto row = bias_row(calibration, name);
+    EXPECT_EQ(row.status, "fixed") << name;
+    EXPECT_DOUBLE_EQ(row.value, value) << name;
+    EXPECT_TRUE(std::isnan(row.sigma)) << name;
+  }
+  const auto& sheets = harness::product<Sheets>(out, "sheets");
+  ASSERT_EQ(sheets.rows(), 1u);
+  EXPECT_NEAR(sheets.value(Sheets::J_A_per_m2), -5e-6, 0.05e-6);
+}
+
 TEST(VectorSheets, CovarianceMatchesTheScatterOverNoiseRealisations) {
   const Fixture fixture;
   const TrueFlight truth{9907, 6.78, 21.6, {{120, 200, -3e-6, 10.0}}};
