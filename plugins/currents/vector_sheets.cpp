@@ -516,6 +516,8 @@ void VectorSheets::run(StageContext& context) {
       s.t_exit_s = start.t_exit_s;
       s.J_A_per_m2 = start.J_A_per_m2;
       s.orientation_deg = start.orientation_deg;
+      s.sigma_t_enter_s = s.sigma_t_exit_s = s.sigma_J_A_per_m2 = s.sigma_orientation_deg =
+          std::numeric_limits<double>::quiet_NaN();
       s.flags = sheet_flag::not_converged;
       s.reason = "not fitted: " + why;
       result.sheets.push_back(s);
@@ -525,7 +527,7 @@ void VectorSheets::run(StageContext& context) {
 
   if (status != star_status::identified || !attitude) {
     const std::string why = status != star_status::identified
-                                ? fmt::format("star attitude {}", status)
+                                ? fmt::format("star attitude: {}", status)
                                 : std::string("star attitude incomplete (no finite row)");
     context.info("{}: no vector fit", why);
     return write_outputs(undetermined_result(why), nullptr);

@@ -519,7 +519,8 @@ TEST(VectorSheets, WithoutAStarAttitudeEverythingIsUndeterminedAndTheRunGoesOn) 
   const auto& sheets = harness::product<Sheets>(out, "sheets");
   ASSERT_EQ(sheets.rows(), 1u);
   EXPECT_NE(sheets.flags()[0] & sheet_flag::not_converged, 0u);
-  EXPECT_NE(sheets.strings("reason")[0].find("star attitude undetermined"), std::string::npos);
+  EXPECT_NE(sheets.strings("reason")[0].find("star attitude: undetermined"), std::string::npos);
+  EXPECT_TRUE(std::isnan(sheets.value(Sheets::sigma_J_A_per_m2)));  // no sigma: not fitted
   const auto& calibration = harness::product<Table>(out, "calibration");
   EXPECT_EQ(bias_row(calibration, "B0").status, "undetermined");
   EXPECT_EQ(harness::product<Table>(out, "residuals").rows(), 0u);
