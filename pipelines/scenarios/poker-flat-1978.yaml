@@ -46,6 +46,9 @@ attitude:
 # so the level is set mid-way, 188,258 Hz: 14.3 kHz (about 4,000 nT of field) from either edge,
 # so it stays crossed for any IGRF-like main field and sheets (they move f by < 1.2 kHz).
 # (`f_ref_Hz: midway` makes the stage compute it; truth_params.yaml records the range.)
+# Optional: bias.sigma_psi0_deg (written to flight.yaml), and magnetometer.preflight_offset
+# {B0_nT, gamma_deg, psi0_deg}: flight.yaml then states bias + offset as the pre-flight
+# calibration while the simulation flies `bias` (scenarios/poker-flat-1978-bias-offset.yaml).
 magnetometer:
   K_Hz_per_nT: 3.49854
   f_R_Hz: 1.0e6

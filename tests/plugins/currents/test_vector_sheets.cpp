@@ -12,6 +12,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <map>
 #include <random>
@@ -537,6 +538,49 @@ TEST(VectorSheets, ABadSheetWindowIsANamedError) {
               std::string::npos)
         << error.what();
   }
+}
+
+// The bias scenario key: flight.yaml states the flown bias plus magnetometer.preflight_offset;
+// a bad key or an impossible offset is an error naming the file, line and key.
+TEST(BiasScenario, ThePreflightOffsetGoesIntoFlightYamlAndBadKeysAreNamed) {
+  const fs::path pipelines = fs::path(LARMOR_SOURCE_DIR) / "pipelines";
+  harness::RecordingContext context;
+  const auto out = harness::run_stage(
+      "simulation.trajectory",
+      {{"scenario", (pipelines / "scenarios/poker-flat-1978-bias-offset.yaml").string()}}, {},
+      context);
+  const auto& meta = harness::product<FlightMeta>(out, "meta");
+  ASSERT_TRUE(meta.magnetometer);
+  EXPECT_DOUBLE_EQ(meta.magnetometer->bias.B0_nT, 9957 + 50);
+  EXPECT_DOUBLE_EQ(meta.magnetometer->bias.gamma_deg, 7.78 + 1);
+  EXPECT_DOUBLE_EQ(meta.magnetometer->bias.psi0_deg, 22.6 + 1);
+  EXPECT_DOUBLE_EQ(meta.magnetometer->bias.sigma_psi0_deg, 0.2);
+
+  std::ifstream in(pipelines / "scenarios/poker-flat-1978-bias-offset.yaml");
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const auto message_for = [&](const std::string& from, const std::string& to) {
+    const auto at = text.find(from);
+    EXPECT_NE(at, std::string::npos) << from;
+    std::string changed = text;
+    changed.replace(at, from.size(), to);
+    const fs::path file = fs::temp_directory_path() /
+                          ("larmor-bias-scenario-" + std::to_string(::getpid()) + ".yaml");
+    std::ofstream(file) << changed;
+    try {
+      harness::run_stage("simulation.trajectory", {{"scenario", file.string()}}, {}, context);
+    } catch (const DataError& error) {
+      fs::remove(file);
+      return std::string(error.what());
+    }
+    fs::remove(file);
+    return std::string("no error");
+  };
+  const auto unknown = message_for("    gamma_deg: 1\n", "    gama_deg: 1\n");
+  EXPECT_NE(unknown.find("unknown key 'magnetometer.preflight_offset.gama_deg'"), std::string::npos)
+      << unknown;
+  EXPECT_NE(unknown.find(".yaml:"), std::string::npos) << unknown;  // file:line:column
+  const auto negative = message_for("    B0_nT: 50\n", "    B0_nT: -9990\n");
+  EXPECT_NE(negative.find("expected a positive B0"), std::string::npos) << negative;
 }
 
 // --- The targets on the simulated flights ---------------------------------------------
