@@ -649,6 +649,8 @@ Result fit(Problem& problem,
       b.reason = covariance_problem;
       continue;
     }
+    if (j == bias_psi0 && settings.attitude_phase_sigma_deg > 0)
+      b.sigma = std::hypot(b.sigma, settings.attitude_phase_sigma_deg);
     b.status = "measured";
     if (!(b.sigma <= settings.limit_sigma[std::size_t(j)])) {
       b.status = "undetermined";

@@ -26,6 +26,9 @@
 // currents.sheet_inversion (input `initial_sheets`) or from the `sheets_s` parameter: first J and
 // the bias alone with the times and orientations held, then everything.
 //
+// psi0's sigma also holds the star attitude's sigma of CRA + SRA (the body's orientation about
+// the spin axis, which psi0 inherits one to one), in quadrature; the attitude's other errors
+// (C, rho) move theta by about 1e-4 deg in the simulated flights, 0.01 nT of B0: left out.
 // Covariance: ceres::Covariance (dense SVD) of the weighted problem, scaled by chi^2/dof (at
 // least 1) and by the residuals' integrated correlation time in spins (the largest of the three
 // kinds): a model error or the attitude's leaves residuals that run over many spins, and those
@@ -74,6 +77,9 @@
 #include "vector_field.hpp"
 
 namespace larmor::currents {
+
+// The star attitude's sigma of CRA + SRA (its sigma_ columns are made from the value columns).
+inline constexpr RealColumn sigma_phase{"sigma_CRA_plus_SRA_deg", "deg", "one sigma of CRA + SRA"};
 
 namespace calibration_columns {
 inline constexpr TextColumn parameter{"parameter", "", "B0, gamma or psi0 (physics.md sec. 4)"};
@@ -151,7 +157,7 @@ class VectorSheets final : public Stage {
        StarAttitudeParameters::CRA_deg.optional(), StarAttitudeParameters::SRA_deg.optional(),
        StarAttitudeParameters::omega_s_a0_deg_per_s.optional(),
        StarAttitudeParameters::omega_s_a1_deg_per_s2.optional(),
-       StarAttitudeParameters::omega_s_a2_deg_per_s3.optional()}};
+       StarAttitudeParameters::omega_s_a2_deg_per_s3.optional(), sigma_phase.optional()}};
   Input<FieldModel> model{this, "model", "main field model of the reduction (no sheets)"};
   Input<Trajectory> trajectory{this, "trajectory", "payload track (the sheets' faces)"};
   Input<FlightMeta> flight{this, "flight", "flight metadata: launch_utc, the pre-flight bias"};
@@ -546,6 +552,8 @@ void VectorSheets::run(StageContext& context) {
   settings.max_iterations = int(max_iterations());
   settings.limit_sigma = {limit_B0(), limit_gamma(), limit_psi0()};
   settings.max_psi0_correlation = max_psi0_correlation();
+  if (params.has(sigma_phase) && std::isfinite(params.value(sigma_phase)))
+    settings.attitude_phase_sigma_deg = params.value(sigma_phase);
 
   auto problem =
       vector_fit::make_problem(data, *attitude, model.get(), track, flight.get(), context);

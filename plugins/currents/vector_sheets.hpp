@@ -66,6 +66,9 @@ struct Settings {
   int max_iterations = 100;
   std::array<double, 3> limit_sigma{5.0, 0.05, 0.1};  // B0 nT, gamma deg, psi0 deg
   double max_psi0_correlation = 0.95;
+  // The star attitude's sigma of CRA + SRA (deg; 0 when unknown): the body's orientation about
+  // the spin axis, which psi0 inherits one to one; added to psi0's sigma in quadrature.
+  double attitude_phase_sigma_deg = 0;
 };
 
 struct SheetResult {
