@@ -419,6 +419,31 @@ TEST(VectorSheets, WithTheBiasHeldTheCalibrationIsFlightYamls) {
   EXPECT_NEAR(sheets.value(Sheets::J_A_per_m2), -5e-6, 0.05e-6);
 }
 
+// priors: true adds flight.yaml's sigmas (20 nT, 0.29 deg) as priors. With noisy data the prior
+// pulls B0 towards the pre-flight value and shrinks its sigma; the data still dominate gamma.
+TEST(VectorSheets, PriorsFromFlightYamlPullTowardsThePreflightValues) {
+  const Fixture fixture;
+  const auto data = fixture.data(kTwoSheets, {30.0, 0.3, 0.01}, 21);
+  harness::RecordingContext context;
+  const auto free = fixture.fit(data, {{"sheets_s", "95:170, 170:220"}}, context);
+  const auto with =
+      fixture.fit(data, {{"sheets_s", "95:170, 170:220"}, {"priors", "true"}}, context);
+  const auto B0_free = bias_row(harness::product<Table>(free, "calibration"), "B0");
+  const auto B0_with = bias_row(harness::product<Table>(with, "calibration"), "B0");
+  std::cout << "B0 without priors " << B0_free.value << " +- " << B0_free.sigma << ", with "
+            << B0_with.value << " +- " << B0_with.sigma << "\n";
+  EXPECT_LT(B0_with.sigma, B0_free.sigma);
+  // The prior is at 9957 nT (flight.yaml), the truth at 9907 nT: alone, a prior of sigma s_p on
+  // an estimate of sigma s moves it by s^2 / (s^2 + s_p^2) of the way (gamma's correlation with
+  // B0 changes that somewhat).
+  const double s2 = B0_free.sigma * B0_free.sigma;
+  const double expected = s2 / (s2 + 20.0 * 20.0) * (9957 - B0_free.value);
+  EXPECT_GT(B0_with.value - B0_free.value, 0.3 * expected);
+  EXPECT_LT(B0_with.value - B0_free.value, 3.0 * expected);
+  const auto gamma_with = bias_row(harness::product<Table>(with, "calibration"), "gamma");
+  EXPECT_NEAR(gamma_with.value, kTwoSheets.gamma_deg, 0.05);
+}
+
 TEST(VectorSheets, CovarianceMatchesTheScatterOverNoiseRealisations) {
   const Fixture fixture;
   const TrueFlight truth{9907, 6.78, 21.6, {{120, 200, -3e-6, 10.0}}};
