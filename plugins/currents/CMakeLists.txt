@@ -5,5 +5,8 @@ larmor_add_plugin(currents
   SOURCES plugin.cpp
           sheet_inversion.cpp
           sheet_scores.cpp
+          vector_field.cpp
+          vector_sheets.cpp
+          vector_fit.cpp
   LIBRARIES Larmor::physics Ceres::ceres larmor_plugin_parameters)
 install(TARGETS currents LIBRARY DESTINATION ${LARMOR_INSTALL_PLUGIN_DIR})
