@@ -100,10 +100,20 @@ stages:
     use: currents.sheet_inversion
     in: { star_spin_phase: star_spin.star_spin_phase, attitude: attitude.parameters,
           model: igrf.model, trajectory: flight.trajectory, flight: flight.meta }
-    # With the vector fit's sheets, rotated sheets keep their J: in: { ..., orientations: VECTOR.sheets }
+  vector:  # the magnetometer as a vector instrument: per spin the field in I and NED, the residual
+    use: currents.vector_field
+    in: { per_spin: per_spin.per_spin, star_spin_phase: star_spin.star_spin_phase,
+          parameters: attitude.parameters, model: igrf.model, trajectory: flight.trajectory,
+          flight: flight.meta }
+  vector_sheets:  # sheets (entry, exit, J, orientation) and the bias B0, gamma, psi0: one Ceres fit
+    use: currents.vector_sheets
+    in: { vector_field: vector.vector_field, initial_sheets: sheets_star.sheets,
+          parameters: attitude.parameters, model: igrf.model, trajectory: flight.trajectory,
+          flight: flight.meta, truth_sheets: flight.truth_sheets, truth_spins: flight.truth_spins }
   sheet_scores:  # against the true sheet; the omega_s the magnetometer's spin fit absorbs
     use: currents.sheet_scores
-    in: { sheets: [sheets_magnetometer.sheets, sheets_star.sheets], truth: flight.truth_sheets,
+    in: { sheets: [sheets_magnetometer.sheets, sheets_star.sheets, vector_sheets.sheets],
+          truth: flight.truth_sheets,
           spin_fit: spin.spin_fit, attitude: attitude.parameters, series: sheets_star.series }
 
   # --- The summary: every family's quantities, truth and scores, paired by quantity and time;
@@ -124,7 +134,8 @@ stages:
                        theta_c.quantities, center.quantities, spin.quantities,
                        detect.quantities, identify.quantities, attitude.quantities,
                        star_spin.quantities, detection_scores.quantities,
-                       identification_scores.quantities, sheet_scores.quantities] }
+                       identification_scores.quantities, vector.quantities, vector_sheets.quantities,
+                       sheet_scores.quantities] }
     # (sheets_magnetometer.quantities and sheets_star.quantities give J_sheet at the found sheets'
     # midpoints without truth; sheet_scores gives the same at the true sheets' with it)
 
@@ -182,6 +193,12 @@ outputs:
   - sheets_star.sheets
   - sheets_star.series
   - sheets_star.quantities
+  - vector.vector_field
+  - vector.quantities
+  - vector_sheets.sheets
+  - vector_sheets.calibration
+  - vector_sheets.residuals
+  - vector_sheets.quantities
   - sheet_scores.scores
   - sheet_scores.spin_absorption
   - sheet_scores.quantities

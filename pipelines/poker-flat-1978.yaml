@@ -5,7 +5,9 @@
 # the star sensor from its raw detector stream (sec. 5.1: detection, lost-in-space
 # identification, attitude). Score every result against truth and against the thesis, and
 # compare the two instruments (thesis ch. 3.3), with Delta phi_c from the star sensor's spin
-# phase beside the magnetometer-only one (sec. 4.5).
+# phase beside the magnetometer-only one (sec. 4.5); find the field-aligned sheet currents from
+# both Delta phi_c and, with the star attitude, from the magnetometer as a vector instrument, with
+# the in-flight bias calibration (sec. 6; plugins/currents/README.md).
 #   larmor run pipelines/poker-flat-1978.yaml --print summary.summary --print summary.comparison
 #   larmor run pipelines/poker-flat-1978.yaml --set select.from=list   # star sensor from the list
 #   larmor run pipelines/poker-flat-1978.yaml --set igrf.path=/data/igrf1975.txt  # IGRF 1975
@@ -102,6 +104,30 @@ stages:
     in: { per_spin: per_spin.per_spin, parameters: attitude.parameters,
           spin_phase: spin.spin_phase, model: igrf.model, trajectory: flight.trajectory,
           flight: flight.meta, truth_spins: flight.truth_spins }
+  # --- Field-aligned sheet currents (physics.md sec. 4.5, 6; plugins/currents/README.md) ------
+  sheets_magnetometer:  # from the magnetometer-only Delta phi_c (C: the magnetometer's)
+    use: currents.sheet_inversion
+    in: { spin_phase: spin.spin_phase, center: center.center, model: igrf.model,
+          trajectory: flight.trajectory, flight: flight.meta }
+  sheets_star:  # from Delta phi_c with the star sensor's spin phase (C: the star sensor's)
+    use: currents.sheet_inversion
+    in: { star_spin_phase: star_spin.star_spin_phase, attitude: attitude.parameters,
+          model: igrf.model, trajectory: flight.trajectory, flight: flight.meta }
+  vector:  # the magnetometer as a vector instrument: per spin the field in I and NED, the residual
+    use: currents.vector_field
+    in: { per_spin: per_spin.per_spin, star_spin_phase: star_spin.star_spin_phase,
+          parameters: attitude.parameters, model: igrf.model, trajectory: flight.trajectory,
+          flight: flight.meta }
+  vector_sheets:  # sheets (entry, exit, J, orientation) and the bias B0, gamma, psi0: one Ceres fit
+    use: currents.vector_sheets
+    in: { vector_field: vector.vector_field, initial_sheets: sheets_star.sheets,
+          parameters: attitude.parameters, model: igrf.model, trajectory: flight.trajectory,
+          flight: flight.meta, truth_sheets: flight.truth_sheets, truth_spins: flight.truth_spins }
+  sheet_scores:  # every source against the true sheets; the omega_s the magnetometer's fit absorbs
+    use: currents.sheet_scores
+    in: { sheets: [sheets_magnetometer.sheets, sheets_star.sheets, vector_sheets.sheets],
+          truth: flight.truth_sheets, spin_fit: spin.spin_fit, attitude: attitude.parameters,
+          series: sheets_star.series }
   detection_scores:  # the raw-stream detection against the simulated transits
     use: starsensor.detection_scores
     in: { pulses: detect.pulses, truth_stars: flight.truth_stars }
@@ -127,7 +153,8 @@ stages:
                        theta_c.quantities, center.quantities, spin.quantities,
                        detect.quantities, identify.quantities, attitude.quantities,
                        star_spin.quantities, detection_scores.quantities,
-                       identification_scores.quantities] }
+                       identification_scores.quantities, vector.quantities,
+                       vector_sheets.quantities, sheet_scores.quantities] }
 
 # What the run folder gets: every product but the raw stream (flight.detector, written only as
 # a short YAML anyway), the 1.8 M-row truth per transit (flight.truth_stars), the catalogue (a
@@ -178,6 +205,22 @@ outputs:
   - attitude.quantities
   - star_spin.star_spin_phase
   - star_spin.quantities
+  - flight.truth_sheets
+  - sheets_magnetometer.sheets
+  - sheets_magnetometer.series
+  - sheets_magnetometer.quantities
+  - sheets_star.sheets
+  - sheets_star.series
+  - sheets_star.quantities
+  - vector.vector_field
+  - vector.quantities
+  - vector_sheets.sheets
+  - vector_sheets.calibration
+  - vector_sheets.residuals
+  - vector_sheets.quantities
+  - sheet_scores.scores
+  - sheet_scores.spin_absorption
+  - sheet_scores.quantities
   - detection_scores.bins
   - detection_scores.quantities
   - identification_scores.quantities

@@ -90,6 +90,31 @@ stages:
     use: starsensor.identification_scores
     in: { identification: identify.identification, truth_stars: flight.truth_stars }
 
+  # --- Field-aligned sheet currents from Delta phi_c (physics.md sec. 6), both instruments ----
+  sheets_magnetometer:  # from the magnetometer-only Delta phi_c (C: the magnetometer's)
+    use: currents.sheet_inversion
+    in: { spin_phase: spin.spin_phase, center: center.center, model: igrf.model,
+          trajectory: flight.trajectory, flight: flight.meta }
+  sheets_star:  # from Delta phi_c with the star sensor's spin phase (none without star data)
+    use: currents.sheet_inversion
+    in: { star_spin_phase: star_spin.star_spin_phase, attitude: attitude.parameters,
+          model: igrf.model, trajectory: flight.trajectory, flight: flight.meta }
+  vector:  # the magnetometer as a vector instrument: per spin the field in I and NED, the residual
+    use: currents.vector_field
+    in: { per_spin: per_spin.per_spin, star_spin_phase: star_spin.star_spin_phase,
+          parameters: attitude.parameters, model: igrf.model, trajectory: flight.trajectory,
+          flight: flight.meta }
+  vector_sheets:  # sheets (entry, exit, J, orientation) and the bias B0, gamma, psi0: one Ceres fit
+    use: currents.vector_sheets
+    in: { vector_field: vector.vector_field, initial_sheets: sheets_star.sheets,
+          parameters: attitude.parameters, model: igrf.model, trajectory: flight.trajectory,
+          flight: flight.meta, truth_sheets: flight.truth_sheets, truth_spins: flight.truth_spins }
+  sheet_scores:  # against truth_params.yaml's sheets (no rows for a real flight)
+    use: currents.sheet_scores
+    in: { sheets: [sheets_magnetometer.sheets, sheets_star.sheets, vector_sheets.sheets],
+          truth: flight.truth_sheets,
+          spin_fit: spin.spin_fit, attitude: attitude.parameters, series: sheets_star.series }
+
   # --- The summary: every family's quantities, truth and scores, paired by quantity and time;
   # and the comparison of the two instruments (summary.comparison)
   truth:  # the simulator's truth as quantities (no rows for a real flight)
@@ -107,7 +132,9 @@ stages:
                        theta_c.quantities, center.quantities, spin.quantities,
                        detect.quantities, identify.quantities, attitude.quantities,
                        star_spin.quantities, detection_scores.quantities,
-                       identification_scores.quantities] }
+                       identification_scores.quantities, sheets_magnetometer.quantities,
+                       sheets_star.quantities, vector.quantities, vector_sheets.quantities,
+                       sheet_scores.quantities] }
 
 # What the run folder gets: every product but the raw stream (flight.detector, a short YAML
 # anyway), the truth per transit (flight.truth_stars, 1.8 M rows for a simulated 1978 flight),
@@ -159,3 +186,19 @@ outputs:
   - scores.quantities
   - summary.summary
   - summary.comparison
+  - flight.truth_sheets
+  - sheets_magnetometer.sheets
+  - sheets_magnetometer.series
+  - sheets_magnetometer.quantities
+  - sheets_star.sheets
+  - sheets_star.series
+  - sheets_star.quantities
+  - vector.vector_field
+  - vector.quantities
+  - vector_sheets.sheets
+  - vector_sheets.calibration
+  - vector_sheets.residuals
+  - vector_sheets.quantities
+  - sheet_scores.scores
+  - sheet_scores.spin_absorption
+  - sheet_scores.quantities

@@ -80,7 +80,7 @@ void print(const std::map<std::string, std::string>& row) {
 }  // namespace
 
 TEST(CurrentsPipeline, The1978SheetsFromTheStarSensorPathAreWithinTheTargets) {
-  const auto folder = run("poker-flat-1978-sheets.yaml", "sheets-1978");
+  const auto folder = run("poker-flat-1978.yaml", "sheets-1978");
   for (int sheet : {0, 1}) {
     const auto star = score(folder, "star_sensor", sheet);
     const auto magnetometer = score(folder, "magnetometer", sheet);

@@ -668,7 +668,7 @@ void print(const fs::path& file) {
 // exit within 2 s; B0 within 5 nT, gamma within 0.05 deg; psi0 within 0.1 deg (jointly with the
 // sheets) or undetermined.
 TEST(VectorSheetsPipeline, PokerFlat1978WithABiasOffsetMeetsTheTargets) {
-  const auto folder = run("poker-flat-1978-vector.yaml", kBiasOffsetScenario, "a");
+  const auto folder = run("poker-flat-1978.yaml", kBiasOffsetScenario, "a");
   print(folder / "vector_sheets.sheets.csv");
   print(folder / "vector_sheets.calibration.csv");
   const CsvTable sheets(folder / "vector_sheets.sheets.csv");
@@ -700,7 +700,7 @@ TEST(VectorSheetsPipeline, WithoutSheetsPsi0IsWithinATenthOfADegree) {
   auto overrides = kBiasOffsetScenario;
   overrides.insert(overrides.end(), {"sheet_down.J_A_per_m2=0", "sheet_up.J_A_per_m2=0",
                                      "vector_sheets.sheets_s=none"});
-  const auto folder = run("poker-flat-1978-vector.yaml", overrides, "b");
+  const auto folder = run("poker-flat-1978.yaml", overrides, "b");
   print(folder / "vector_sheets.calibration.csv");
   const CsvTable calibration(folder / "vector_sheets.calibration.csv");
   const auto psi0 = calibration.row_where("parameter", "psi0");
@@ -718,7 +718,7 @@ TEST(VectorSheetsPipeline, WithoutSheetsPsi0IsWithinATenthOfADegree) {
 // flight): J within 5 %, orientation within 5 deg; psi0 undetermined (degenerate with the
 // sheet's offset).
 TEST(VectorSheetsPipeline, TheLargeScaleSheetIsRecoveredWithItsRotation) {
-  const auto folder = run("large-scale-sheet-vector-1978.yaml", {}, "d");
+  const auto folder = run("large-scale-sheet-1978.yaml", {}, "d");
   print(folder / "vector_sheets.sheets.csv");
   print(folder / "vector_sheets.calibration.csv");
   const CsvTable sheets(folder / "vector_sheets.sheets.csv");
@@ -743,8 +743,8 @@ TEST(VectorSheetsPipeline, ReducedWithAnotherModelTheCalibrationCarriesTheModelE
       {"simulate", (kPipelines / "scenarios/poker-flat-1978-bias-offset.yaml").string(), "--out",
        flight.string()});
   ASSERT_EQ(simulated.code, 0) << simulated.errors;
-  const auto same = run("reduce-flight-vector.yaml", {"flight.path=" + flight.string()}, "c-same");
-  const auto other = run("reduce-flight-vector.yaml",
+  const auto same = run("reduce-flight.yaml", {"flight.path=" + flight.string()}, "c-same");
+  const auto other = run("reduce-flight.yaml",
                          {"flight.path=" + flight.string(),
                           "igrf.path=" + (fs::path(LARMOR_SHARED_DATA_DIR) /
                                           "fieldmodels/igrf1975_IGRF2_epoch1975_n8.txt")
