@@ -50,6 +50,11 @@ larmor_require(Ceres_FOUND libceres-dev "Ceres Solver (nonlinear least squares)"
 find_package(OpenCV QUIET COMPONENTS core imgproc)
 larmor_require(OpenCV_FOUND libopencv-dev "OpenCV (star-camera image processing)")
 
+# The report's figures (plugins/report); its PDFs need the pdfcairo driver at run time
+# (plplot-driver-cairo), checked when a figure is drawn.
+pkg_check_modules(PLPLOT QUIET IMPORTED_TARGET plplot-c++ plplot)
+larmor_require(PLPLOT_FOUND libplplot-dev "PLplot (the report's figures, C++ binding)")
+
 if(LARMOR_BUILD_TESTS)
   find_package(GTest QUIET)
   larmor_require(GTest_FOUND libgtest-dev "GoogleTest")

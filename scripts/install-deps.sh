@@ -8,6 +8,8 @@ packages=(
   libgtest-dev libbenchmark-dev
   casacore-dev casacore-data-igrf morse-simulator-data acm
   xplanet
+  libplplot-dev plplot-driver-cairo fonts-dejavu-core
+  chromium
 )
 missing=()
 for p in "${packages[@]}"; do

@@ -247,6 +247,9 @@ int main(int argc, char** argv) {
                                  product);
         return result.ok ? 2 : 1;
       }
+    // A document (a report page) is what a person opens next: its path is the last line.
+    for (const auto& document : result.documents)
+      std::cout << fmt::format("report: {}\n", fs::absolute(document).lexically_normal().string());
     return result.ok ? 0 : 1;
   } catch (const std::exception& e) {
     std::cerr << "error: " << e.what() << '\n';

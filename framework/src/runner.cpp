@@ -9,6 +9,7 @@
 #include <chrono>
 #include <condition_variable>
 #include <fstream>
+#include <functional>
 #include <iostream>
 #include <map>
 #include <mutex>
@@ -19,6 +20,7 @@
 #include <thread>
 
 #include "larmor/atomic_file.hpp"
+#include "larmor/document.hpp"
 #include "larmor/flight/flight.hpp"
 #include "larmor/geo/versions.hpp"
 #include "larmor/physics/version.hpp"
@@ -95,9 +97,32 @@ class RunLog {
     const std::lock_guard lock(mutex_);
     input_files_.insert(fs::absolute(file));
   }
+  // The input files recorded until now with their SHA-256, each file hashed once per run (a
+  // report stage asks during the run, provenance.json at its end).
+  std::vector<RunProvenance::InputFile> hashed_input_files() {
+    std::set<fs::path> files;
+    {
+      const std::lock_guard lock(mutex_);
+      files = input_files_;
+    }
+    std::vector<RunProvenance::InputFile> hashed;
+    for (const auto& file : files) {
+      std::string hash;
+      {
+        const std::lock_guard lock(mutex_);
+        if (const auto found = hashes_.find(file); found != hashes_.end()) hash = found->second;
+      }
+      if (hash.empty()) {
+        hash = sha256_of_file(file);
+        const std::lock_guard lock(mutex_);
+        hashes_[file] = hash;
+      }
+      hashed.push_back({file.string(), hash});
+    }
+    return hashed;
+  }
   // After the run (no stage running).
   [[nodiscard]] const std::string& text() const { return text_; }
-  [[nodiscard]] const std::set<fs::path>& input_files() const { return input_files_; }
 
  private:
   void clear_progress_locked() {
@@ -106,6 +131,7 @@ class RunLog {
   }
   std::mutex mutex_;
   std::set<fs::path> input_files_;
+  std::map<fs::path, std::string> hashes_;
   bool verbose_;
   bool tty_;
   bool progress_shown_ = false;
@@ -114,20 +140,58 @@ class RunLog {
 
 class HostContext final : public StageContext {
  public:
-  HostContext(std::string id, RunLog& log) : id_(std::move(id)), log_(log) {}
+  HostContext(std::string id, RunLog& log, std::function<RunProvenance()> provenance)
+      : id_(std::move(id)), log_(log), provenance_(std::move(provenance)) {}
   [[nodiscard]] std::string_view stage_id() const override { return id_; }
   void log(LogLevel level, std::string message) override { log_.write(level, id_, message); }
   void progress(double fraction) override { log_.progress(id_, fraction); }
   void record_input_file(const fs::path& file) override { log_.record_input_file(file); }
+  [[nodiscard]] RunProvenance run_provenance() const override { return provenance_(); }
 
  private:
   std::string id_;
   RunLog& log_;
+  std::function<RunProvenance()> provenance_;
 };
+
+std::map<std::string, std::string> all_library_versions() {
+  auto libraries = geo::library_versions();
+  libraries["LarmorCore"] = sdk_version();
+  libraries["LarmorFlight"] = flight::library_version();
+  libraries["LarmorPhysics"] = physics::library_version();
+  libraries["nlohmann_json"] =
+      fmt::format("{}.{}.{}", NLOHMANN_JSON_VERSION_MAJOR, NLOHMANN_JSON_VERSION_MINOR,
+                  NLOHMANN_JSON_VERSION_PATCH);
+  return libraries;
+}
+
+// What provenance.json will say, as far as it is known while stages run.
+RunProvenance provenance_so_far(const ResolvedPipeline& pipeline,
+                                const RunOptions& options,
+                                const std::string& pipeline_sha256,
+                                const std::string& started,
+                                RunLog& log) {
+  RunProvenance p;
+  p.known = true;
+  p.larmor_version = LARMOR_HOST_VERSION;
+  p.sdk_abi_tag = LARMOR_SDK_ABI_TAG;
+  p.pipeline_file = fs::absolute(pipeline.spec.file).string();
+  p.pipeline_name = pipeline.spec.name;
+  p.pipeline_sha256 = pipeline_sha256;
+  p.overrides = options.overrides;
+  p.started_utc = started;
+  for (const auto& stage : pipeline.stages)
+    p.stages.push_back(
+        {stage.id, stage.type, stage.loaded->plugin_name, stage.loaded->plugin_version});
+  p.input_files = log.hashed_input_files();
+  for (const auto& [name, version] : all_library_versions())
+    p.libraries.emplace_back(name, version);
+  return p;
+}
 
 nlohmann::json provenance(const ResolvedPipeline& pipeline,
                           const RunOptions& options,
-                          const std::set<fs::path>& input_files,
+                          const std::vector<RunProvenance::InputFile>& input_files,
                           const std::string& started,
                           const RunResult& result) {
   nlohmann::json doc;
@@ -156,14 +220,8 @@ nlohmann::json provenance(const ResolvedPipeline& pipeline,
   }
   doc["input_files"] = nlohmann::json::array();
   for (const auto& file : input_files)
-    doc["input_files"].push_back({{"path", file.string()}, {"sha256", sha256_of_file(file)}});
-  doc["libraries"] = geo::library_versions();
-  doc["libraries"]["LarmorCore"] = sdk_version();
-  doc["libraries"]["LarmorFlight"] = flight::library_version();
-  doc["libraries"]["LarmorPhysics"] = physics::library_version();
-  doc["libraries"]["nlohmann_json"] =
-      fmt::format("{}.{}.{}", NLOHMANN_JSON_VERSION_MAJOR, NLOHMANN_JSON_VERSION_MINOR,
-                  NLOHMANN_JSON_VERSION_PATCH);
+    doc["input_files"].push_back({{"path", file.path}, {"sha256", file.sha256}});
+  doc["libraries"] = all_library_versions();
   doc["time_conventions"] = geo::time_conventions();
   doc["started_utc"] = started;
   doc["finished_utc"] = utc_now();
@@ -215,6 +273,7 @@ RunResult run_pipeline(ResolvedPipeline& pipeline, const RunOptions& options) {
   RunLog log(options.verbose);
   const auto started = utc_now();
   const auto run_begin = std::chrono::steady_clock::now();
+  const std::string pipeline_sha256 = sha256_of_file(pipeline.spec.file);
   std::map<std::pair<std::string, std::string>, std::shared_ptr<const Product>> store;
 
   log.write(
@@ -254,7 +313,9 @@ RunResult run_pipeline(ResolvedPipeline& pipeline, const RunOptions& options) {
 
   const auto run_stage = [&](std::size_t i) {
     auto& stage = pipeline.stages[i];
-    HostContext context(stage.id, log);
+    HostContext context(stage.id, log, [&] {
+      return provenance_so_far(pipeline, options, pipeline_sha256, started, log);
+    });
     const auto begin = std::chrono::steady_clock::now();
     try {
       stage.instance->run(context);
@@ -341,14 +402,53 @@ RunResult run_pipeline(ResolvedPipeline& pipeline, const RunOptions& options) {
   remove_previous_products(options.run_folder);
   const auto write_begin = std::chrono::steady_clock::now();
   if (result.ok || options.keep_going) {
+    // Every file first, so that two products naming the same file stop the run before any
+    // is written. A document is named after its stage (document.hpp), its files beside it.
+    struct PlannedFile {
+      std::string stage;
+      fs::path file;
+      std::function<void(std::ostream&)> writer;
+    };
+    std::vector<PlannedFile> planned;
     for (const auto& [stage_id, output_name] : pipeline.outputs) {
       const auto found = store.find({stage_id, output_name});
       if (found == store.end()) continue;  // its stage failed or was skipped (--keep-going)
-      const auto& product = found->second;
-      const auto file = options.run_folder /
-                        fmt::format("{}.{}.{}", stage_id, output_name, product->file_extension());
-      write_file_atomically(file, [&](std::ostream& out) { product->write(out); });
-      result.written.push_back(file);
+      const auto* product = found->second.get();
+      if (const auto* document = dynamic_cast<const Document*>(product)) {
+        const auto page =
+            options.run_folder / fmt::format("{}.{}", stage_id, document->file_extension());
+        planned.push_back(
+            {stage_id, page, [document](std::ostream& out) { document->write(out); }});
+        result.documents.push_back(page);
+        for (const auto& attached : document->files())
+          planned.push_back({stage_id, options.run_folder / (stage_id + "." + attached.name),
+                             [&attached](std::ostream& out) { out << attached.content; }});
+        continue;
+      }
+      planned.push_back({stage_id,
+                         options.run_folder / fmt::format("{}.{}.{}", stage_id, output_name,
+                                                          product->file_extension()),
+                         [product](std::ostream& out) { product->write(out); }});
+    }
+    std::map<fs::path, std::string> writer_of;
+    for (const auto& p : planned) {
+      const auto [existing, inserted] = writer_of.emplace(p.file.filename(), p.stage);
+      if (inserted) continue;
+      const auto message =
+          fmt::format("the products of stages '{}' and '{}' would both be written as {}",
+                      existing->second, p.stage, p.file.filename().string());
+      log.write(LogLevel::error, p.stage, message);
+      result.failures.push_back({p.stage, message});
+      result.ok = false;
+      result.failed_stage = result.failures.front().stage;
+      result.message = result.failures.front().message;
+      planned.clear();
+      result.documents.clear();
+      break;
+    }
+    for (const auto& p : planned) {
+      write_file_atomically(p.file, p.writer);
+      result.written.push_back(p.file);
     }
     log.write(
         LogLevel::info, "larmor",
@@ -370,7 +470,7 @@ RunResult run_pipeline(ResolvedPipeline& pipeline, const RunOptions& options) {
   result.total_seconds = seconds_since(run_begin);
   write_file_atomically(
       options.run_folder / "provenance.json",
-      provenance(pipeline, options, log.input_files(), started, result).dump(2) + "\n");
+      provenance(pipeline, options, log.hashed_input_files(), started, result).dump(2) + "\n");
   write_file_atomically(options.run_folder / "larmor.log", log.text());
   return result;
 }

@@ -42,6 +42,9 @@ struct RunResult {
   std::vector<StageProblem> failures;
   std::vector<StageProblem> skipped;  // not run: an input came from a failed stage
   std::vector<std::filesystem::path> written;
+  // The documents among them (document.hpp, e.g. a report page), for the command line to
+  // name last.
+  std::vector<std::filesystem::path> documents;
   std::vector<StageTiming> timings;  // every stage that ran, in run order
   double write_seconds = 0;          // writing the products into the run folder
   double total_seconds = 0;          // the whole run, from the first stage to provenance.json

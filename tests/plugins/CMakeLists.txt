@@ -13,6 +13,7 @@ add_subdirectory(magnetometer)
 add_subdirectory(simulation)
 add_subdirectory(starsensor)
 add_subdirectory(currents)
+add_subdirectory(report_html)
 
 add_executable(test_report test_report.cpp)
 target_link_libraries(test_report PRIVATE larmor_test_support GTest::gtest_main)

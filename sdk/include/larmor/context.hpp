@@ -8,6 +8,8 @@
 #include <string>
 #include <string_view>
 
+#include "larmor/provenance.hpp"
+
 namespace larmor {
 
 enum class LogLevel { debug, info, warning, error };
@@ -22,6 +24,9 @@ class StageContext {
   virtual void progress(double fraction) = 0;
   // Records a file the stage read, so provenance can hash it.
   virtual void record_input_file(const std::filesystem::path& file) = 0;
+  // The run's provenance so far (pipeline, versions, stages, input files recorded until now
+  // with their SHA-256). A context without a run gives one with `known` false.
+  [[nodiscard]] virtual RunProvenance run_provenance() const { return {}; }
 
   template <class... Args>
   void info(fmt::format_string<Args...> format, Args&&... args) {

@@ -6,6 +6,7 @@
 #include "larmor/atomic_file.hpp"
 #include "larmor/context.hpp"
 #include "larmor/csv.hpp"
+#include "larmor/document.hpp"
 #include "larmor/parameter.hpp"
 #include "larmor/plugin.hpp"
 #include "larmor/port.hpp"

@@ -5,6 +5,7 @@ set(LARMOR_SDK_CORE_SOURCES
   src/core/atomic_file.cpp
   src/core/command.cpp
   src/core/csv.cpp
+  src/core/document.cpp
   src/core/parameter.cpp
   src/core/schema.cpp
   src/core/stage.cpp

@@ -1,0 +1,273 @@
+// report.html: the page says which figure it left out and why; and the main job's page, opened
+// from its run folder by headless Chromium, has every figure with its axis labels, no network
+// reference, the run's provenance, and a screenshot that is not blank.
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <regex>
+#include <set>
+#include <sstream>
+
+#include "harness.hpp"
+#include "larmor/document.hpp"
+#include "larmor/flight/flight.hpp"
+#include "pipeline.hpp"
+#include "runner.hpp"
+
+namespace fs = std::filesystem;
+using namespace larmor;
+
+namespace {
+
+const fs::path kPipelines = fs::path(LARMOR_SOURCE_DIR) / "pipelines";
+
+std::string read_file(const fs::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  std::ostringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+std::size_t count_of(const std::string& text, const std::string& what) {
+  std::size_t n = 0;
+  for (auto at = text.find(what); at != std::string::npos; at = text.find(what, at + 1)) ++n;
+  return n;
+}
+
+// The figures of the page and the axis labels each must show: written here from the
+// figure list of the issue, not read from the stage.
+const std::map<std::string, std::vector<std::string>> kExpectedLabels = {
+    {"theta", {"flight time t (s)", "θ (deg)", "θ − fit (deg)"}},
+    {"theta_c", {"flight time t (s)", "θ_c (deg)"}},
+    {"omega_s", {"flight time t (s)", "ω_s (deg/s)", "residual (deg/s)"}},
+    {"delta_phi_c", {"flight time t (s)", "Δφ_c (deg)"}},
+    {"currents", {"flight time t (s)", "J (µA/m²)"}},
+    {"star_residuals", {"flight time t (s)", "residual (µs)"}},
+    {"field_models", {"flight time t (s)", "F (nT)", "ΔF (nT)", "ΔI (deg)", "ΔD (deg)"}},
+    {"approximation_error", {"coning phase (deg)", "ΔBg (nT)", "Δθ (deg)"}},
+    {"truth_errors", {"flight time t (s)", "Bg − truth (nT)", "θ − truth (deg)"}},
+    {"star_completeness", {"V magnitude (mag)", "completeness (fraction)"}},
+};
+
+// The report stage with no inputs at all: no figure, and one line per figure saying why.
+TEST(ReportHtml, WithoutInputsEveryFigureIsLeftOutWithItsReason) {
+  harness::RecordingContext context;
+  const auto outputs = harness::run_stage("report.html", {}, {}, context);
+  const auto& page = harness::product<Document>(outputs, "page");
+  EXPECT_TRUE(page.files().empty());
+  EXPECT_EQ(count_of(page.text, "<figure"), 0u);
+  for (const std::string line :
+       {"θ(t) with the coning fit: no per-spin field (input per_spin)",
+        "θ_c(t): no θ_c series (input theta_c)",
+        "ω_s(t) and its residual: no spin phase (input spin_phase)",
+        "Δφ_c from both instruments: no star spin phase", "J(t): no current sheets (input sheets)",
+        "star-sensor residuals: no transits",
+        "field models along the trajectory: no model (input models)",
+        "approximation error against coning phase: no table",
+        "errors against truth: no truth (input truth_spins",
+        "star completeness per magnitude: no detection scores"}) {
+    EXPECT_NE(page.text.find("<li>" + line), std::string::npos) << line;
+    EXPECT_NE(context.text().find("left out: " + line), std::string::npos) << line;
+  }
+  EXPECT_NE(page.text.find("No run provenance"), std::string::npos);
+  EXPECT_NE(page.text.find("0 figures, 10 left out"), std::string::npos);
+}
+
+// Only a per-spin field: theta(t) is drawn, the page says its fit is missing, and the figure's
+// files go with the document (svg and pdf).
+TEST(ReportHtml, APartialFigureSaysWhatItLacks) {
+  auto per_spin = std::make_shared<PerSpinField>();
+  std::vector<double> t, bg, theta;
+  std::vector<std::int64_t> spin;
+  for (int i = 0; i < 50; ++i) {
+    spin.push_back(i);
+    t.push_back(100 + i);
+    bg.push_back(50000 + i);
+    theta.push_back(20 + 0.1 * std::sin(i));
+  }
+  per_spin->set(PerSpinField::spin, spin);
+  per_spin->set(PerSpinField::t_max_s, t);
+  per_spin->set(PerSpinField::t_mid_s, t);
+  per_spin->set(PerSpinField::period_s, std::vector<double>(50, 1.0));
+  per_spin->set(PerSpinField::Bg_nT, bg);
+  per_spin->set(PerSpinField::theta_deg, theta);
+  per_spin->set(PerSpinField::branch, std::vector<std::string>(50, "plus"));
+  per_spin->set_flags(std::vector<std::uint32_t>(50, 0));
+  harness::RecordingContext context;
+  const auto outputs = harness::run_stage("report.html", {}, {{"per_spin", per_spin}}, context);
+  const auto& page = harness::product<Document>(outputs, "page");
+  EXPECT_EQ(count_of(page.text, "<figure"), 1u);
+  EXPECT_NE(page.text.find("id=\"fig-theta\""), std::string::npos);
+  EXPECT_NE(page.text.find("<li>θ(t): the coning fit's line"), std::string::npos);
+  EXPECT_NE(page.text.find("no coning residuals (input coning_residuals)"), std::string::npos);
+  // The truth-errors figure needs truth too, and says so although per_spin is there.
+  EXPECT_NE(page.text.find("errors against truth: no truth"), std::string::npos);
+  ASSERT_EQ(page.files().size(), 2u);
+  EXPECT_EQ(page.files()[0].name, "theta.svg");
+  EXPECT_EQ(page.files()[1].name, "theta.pdf");
+  EXPECT_EQ(page.files()[1].content.substr(0, 5), "%PDF-");
+}
+
+fs::path run_pipeline_into(const std::string& pipeline,
+                           const std::vector<std::string>& overrides,
+                           const std::string& name) {
+  host::Diagnostics problems;
+  auto spec = host::parse_pipeline(kPipelines / pipeline, problems);
+  host::apply_overrides(spec, overrides, problems);
+  auto resolved = host::resolve_pipeline(std::move(spec), harness::build_registry(), problems);
+  for (const auto& p : problems) ADD_FAILURE() << p.text();
+  if (!resolved) throw std::runtime_error("pipeline did not resolve");
+  host::RunOptions options;
+  options.run_folder =
+      fs::temp_directory_path() / ("larmor-" + name + "-" + std::to_string(::getpid()));
+  fs::remove_all(options.run_folder);
+  options.jobs = 2;
+  const auto result = host::run_pipeline(*resolved, options);
+  EXPECT_TRUE(result.ok) << result.failed_stage << ": " << result.message;
+  EXPECT_EQ(result.documents, std::vector<fs::path>{options.run_folder / "report.html"});
+  return options.run_folder;
+}
+
+// Chromium's command: headless, no sandbox (tests may run as root), no network, no GPU.
+int chromium(const std::string& arguments, const fs::path& output) {
+  const std::string command = std::string(LARMOR_CHROMIUM) +
+                              " --headless --no-sandbox --disable-gpu --no-first-run "
+                              "--disable-extensions --user-data-dir=" +
+                              (output.parent_path() / "chromium-profile").string() + " " +
+                              arguments + " > " + output.string() + " 2> " +
+                              (output.string() + ".stderr");
+  return std::system(command.c_str());
+}
+
+// Each figure's text in the DOM Chromium built: every <tspan>'s content, decoded.
+std::map<std::string, std::set<std::string>> figure_texts(const std::string& dom) {
+  std::map<std::string, std::set<std::string>> texts;
+  const std::regex figure(R"re(<figure id="fig-([a-z_]+)")re");
+  const std::regex tspan(R"re(<tspan[^>]*>([^<]*)</tspan>)re");
+  for (auto it = std::sregex_iterator(dom.begin(), dom.end(), figure); it != std::sregex_iterator();
+       ++it) {
+    const auto begin = static_cast<std::size_t>(it->position(0));
+    const auto end = dom.find("</figure>", begin);
+    const std::string body = dom.substr(begin, end - begin);
+    auto& set = texts[(*it)[1].str()];
+    for (auto t = std::sregex_iterator(body.begin(), body.end(), tspan);
+         t != std::sregex_iterator(); ++t)
+      set.insert((*t)[1].str());
+  }
+  return texts;
+}
+
+class MainJobReport : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    folder_ = new fs::path(run_pipeline_into("poker-flat-1978-report.yaml", {}, "report-main"));
+  }
+  static void TearDownTestSuite() {
+    delete folder_;
+    folder_ = nullptr;
+  }
+  static fs::path* folder_;
+};
+fs::path* MainJobReport::folder_ = nullptr;
+
+TEST_F(MainJobReport, PageAndFiguresAreProductsListedInProvenance) {
+  const auto& folder = *folder_;
+  ASSERT_TRUE(fs::exists(folder / "report.html"));
+  std::ifstream in(folder / "provenance.json");
+  const auto provenance = nlohmann::json::parse(in);
+  std::set<std::string> products;
+  for (const auto& p : provenance["products"]) products.insert(p.get<std::string>());
+  EXPECT_TRUE(products.count("report.html"));
+  for (const auto& [id, labels] : kExpectedLabels) {
+    EXPECT_TRUE(products.count("report." + id + ".svg")) << id;
+    EXPECT_TRUE(products.count("report." + id + ".pdf")) << id;
+    EXPECT_TRUE(fs::exists(folder / ("report." + id + ".svg"))) << id;
+    EXPECT_EQ(read_file(folder / ("report." + id + ".pdf")).substr(0, 5), "%PDF-") << id;
+  }
+  // The page shows the provenance the host writes: the same pipeline hash, the input files.
+  const std::string page = read_file(folder / "report.html");
+  EXPECT_NE(page.find(provenance["pipeline"]["sha256"].get<std::string>()), std::string::npos);
+  for (const auto& file : provenance["input_files"]) {
+    EXPECT_NE(page.find(file["sha256"].get<std::string>()), std::string::npos) << file["path"];
+  }
+  EXPECT_GT(provenance["input_files"].size(), 0u);
+  // Self-contained: nothing to fetch (the only URLs are SVG's XML namespaces).
+  EXPECT_EQ(page.find("src="), std::string::npos);
+  EXPECT_EQ(page.find("<link"), std::string::npos);
+  EXPECT_EQ(page.find("<script"), std::string::npos);
+  const std::regex url(R"(https?://[^"]*)");
+  for (auto it = std::sregex_iterator(page.begin(), page.end(), url); it != std::sregex_iterator();
+       ++it)
+    EXPECT_TRUE((*it).str().starts_with("http://www.w3.org/")) << (*it).str();
+}
+
+TEST_F(MainJobReport, ChromiumShowsEveryFigureWithItsAxisLabels) {
+  if (std::string(LARMOR_CHROMIUM).empty() || !fs::exists(LARMOR_CHROMIUM))
+    GTEST_SKIP() << "chromium is not installed (Debian package chromium): the browser test "
+                    "cannot run";
+  const auto& folder = *folder_;
+  const auto url = "file://" + fs::absolute(folder / "report.html").string();
+  const auto dom_file = folder / "dom.html";
+  ASSERT_EQ(chromium("--dump-dom " + url, dom_file), 0) << read_file(dom_file.string() + ".stderr");
+  const std::string dom = read_file(dom_file);
+  ASSERT_GT(dom.size(), 10000u);
+
+  // The 1978 scenario has every input but the currents stages' sheets (only their truth).
+  EXPECT_EQ(count_of(dom, "<figure "), kExpectedLabels.size());
+  const auto texts = figure_texts(dom);
+  EXPECT_EQ(texts.size(), kExpectedLabels.size());
+  for (const auto& [id, labels] : kExpectedLabels) {
+    ASSERT_TRUE(texts.count(id)) << "no figure " << id;
+    for (const auto& label : labels)
+      EXPECT_TRUE(texts.at(id).count(label))
+          << "figure " << id << " lacks the axis label '" << label << "'";
+  }
+  // What is missing is said: the currents figure draws only the truth here.
+  EXPECT_NE(dom.find("J(t): only the truth is drawn: no sheets found (input sheets)"),
+            std::string::npos);
+  // The tables are there with numbers.
+  EXPECT_NE(dom.find("<section id=\"summary\">"), std::string::npos);
+  EXPECT_NE(dom.find("<section id=\"comparison\">"), std::string::npos);
+  EXPECT_NE(dom.find("omega_s"), std::string::npos);
+}
+
+TEST_F(MainJobReport, ChromiumScreenshotIsNotBlank) {
+  if (std::string(LARMOR_CHROMIUM).empty() || !fs::exists(LARMOR_CHROMIUM))
+    GTEST_SKIP() << "chromium is not installed (Debian package chromium): the browser test "
+                    "cannot run";
+  const auto& folder = *folder_;
+  const auto url = "file://" + fs::absolute(folder / "report.html").string();
+  const auto png = folder / "screenshot.png";
+  // A tall window: the summary, the comparison and the first figures.
+  ASSERT_EQ(
+      chromium("--hide-scrollbars --window-size=1280,4000 --screenshot=" + png.string() + " " + url,
+               folder / "screenshot.log"),
+      0);
+  const cv::Mat image = cv::imread(png.string(), cv::IMREAD_GRAYSCALE);
+  ASSERT_FALSE(image.empty()) << "no screenshot at " << png;
+  EXPECT_EQ(image.cols, 1280);
+  cv::Scalar mean, deviation;
+  cv::meanStdDev(image, mean, deviation);
+  // A blank page is one grey level; text, tables and plots spread them.
+  EXPECT_GT(deviation[0], 20.0) << "mean " << mean[0];
+  const double dark =
+      static_cast<double>(cv::countNonZero(image < 128)) / static_cast<double>(image.total());
+  EXPECT_GT(dark, 0.01);
+  EXPECT_LT(dark, 0.5);
+  // Every band of 500 rows down the page holds something (no figure blank at its place).
+  for (int top = 0; top + 500 <= image.rows; top += 500) {
+    cv::Scalar band_mean, band_deviation;
+    cv::meanStdDev(image.rowRange(top, top + 500), band_mean, band_deviation);
+    EXPECT_GT(band_deviation[0], 5.0) << "rows " << top << "-" << top + 500;
+  }
+}
+
+}  // namespace
