@@ -731,6 +731,30 @@ Built completeness_figure(const Table* bins) {
   return {std::move(f), {}, {}};
 }
 
+// A series without one finite point would draw nothing, silently: it is dropped and named; a
+// figure with a panel left empty is left out.
+void drop_empty_series(Built& built) {
+  if (!built.figure) return;
+  auto& f = *built.figure;
+  for (auto& panel : f.panels) {
+    std::erase_if(panel.series, [&](const Series& s) {
+      for (std::size_t i = 0; i < std::min(s.x.size(), s.y.size()); ++i)
+        if (std::isfinite(s.x[i]) && std::isfinite(s.y[i])) return false;
+      built.notes.push_back(
+          fmt::format("{}: the series '{}' of the panel '{}' has no finite "
+                      "value and is not drawn",
+                      f.title, s.label.empty() ? "(unnamed)" : s.label, panel.y_label));
+      return true;
+    });
+    if (panel.series.empty()) {
+      built.left_out =
+          fmt::format("{}: the panel '{}' has no finite value to draw", f.title, panel.y_label);
+      built.figure.reset();
+      return;
+    }
+  }
+}
+
 std::string provenance_html(const RunProvenance& p) {
   if (!p.known) return "<p>No run provenance: the stage ran outside a pipeline run.</p>\n";
   std::string out = "<table>\n";
@@ -791,6 +815,7 @@ void HtmlReport::run(StageContext& context) {
   std::string figures_html;
   int number = 0;
   for (auto& b : built) {
+    drop_empty_series(b);
     for (auto& note : b.notes) missing.push_back(std::move(note));
     if (!b.figure) {
       missing.push_back(std::move(b.left_out));

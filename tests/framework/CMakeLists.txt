@@ -3,7 +3,8 @@ set(LARMOR_TEST_STAGE_DIR ${CMAKE_CURRENT_BINARY_DIR}/test_stage_plugins)
 larmor_add_plugin(test_stages SOURCES test_stages/test_stages.cpp
                   OUTPUT_DIRECTORY ${LARMOR_TEST_STAGE_DIR})
 
-add_executable(test_framework test_bad_pipelines.cpp test_run.cpp test_field_command.cpp)
+add_executable(test_framework test_bad_pipelines.cpp test_run.cpp test_field_command.cpp
+               test_documents.cpp)
 target_link_libraries(test_framework PRIVATE larmor_test_support GTest::gtest_main)
 target_compile_definitions(test_framework PRIVATE
   LARMOR_BAD_PIPELINE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/bad_pipelines"

@@ -58,6 +58,30 @@ class Reader final : public Stage {
 };
 LARMOR_STAGE(Reader, "test.reader", "copies the time of a TestTable");
 
+// Two documents (document.hpp): a page with a file beside it, and notes whose extension is a
+// parameter (set it to "html" and both name one file). The page's text is the run's pipeline
+// name and its first stage, from the host's provenance.
+class DocumentWriter final : public Stage {
+ public:
+  Output<Document> page{this, "page", "a page and one file"};
+  Output<Document> notes{this, "notes", "a second document"};
+  Param<std::string> notes_extension{
+      this, {.name = "notes_extension", .doc = "extension of the notes", .default_value = "txt"}};
+
+  void run(StageContext& context) override {
+    const auto provenance = context.run_provenance();
+    auto document = std::make_shared<Document>("html");
+    document->text = provenance.known ? provenance.pipeline_name + " " + provenance.stages.at(0).id
+                                      : std::string("no provenance");
+    document->add_file("figure.svg", "<svg/>");
+    page.put(document);
+    auto second = std::make_shared<Document>(notes_extension());
+    second->text = "notes";
+    notes.put(second);
+  }
+};
+LARMOR_STAGE(DocumentWriter, "test.documents", "writes two Document products");
+
 // Runs a pipeline through CommandHost::run_pipeline and prints its exit code.
 class RunThroughHost final : public Command {
  public:

@@ -18,6 +18,7 @@
 
 #include "harness.hpp"
 #include "larmor/document.hpp"
+#include "larmor/flight/currents.hpp"
 #include "larmor/flight/flight.hpp"
 #include "pipeline.hpp"
 #include "runner.hpp"
@@ -114,6 +115,64 @@ TEST(ReportHtml, APartialFigureSaysWhatItLacks) {
   EXPECT_EQ(page.files()[0].name, "theta.svg");
   EXPECT_EQ(page.files()[1].name, "theta.pdf");
   EXPECT_EQ(page.files()[1].content.substr(0, 5), "%PDF-");
+}
+
+// Sheets from two sources beside the truth: J(t) is drawn, the flagged sheet is not, the
+// source with none determined is named, and the table prints J to the digits of its sigma.
+TEST(ReportHtml, SheetsAreDrawnAndTabulatedToTheirSigma) {
+  const auto sheets_of = [](const std::string& source, std::vector<double> J,
+                            std::vector<std::uint32_t> flags) {
+    auto table = std::make_shared<Sheets>();
+    const std::size_t n = J.size();
+    table->set(Sheets::source, std::vector<std::string>(n, source));
+    std::vector<double> enter, exit;
+    for (std::size_t i = 0; i < n; ++i) {
+      enter.push_back(95.0 + 75.0 * static_cast<double>(i));
+      exit.push_back(170.0 + 50.0 * static_cast<double>(i));
+    }
+    table->set(Sheets::t_enter_s, enter);
+    table->set(Sheets::sigma_t_enter_s, std::vector<double>(n, 0.43));
+    table->set(Sheets::t_exit_s, exit);
+    table->set(Sheets::sigma_t_exit_s, std::vector<double>(n, 0.43));
+    table->set(Sheets::J_A_per_m2, J);
+    table->set(Sheets::sigma_J_A_per_m2, std::vector<double>(n, 3.1e-7));
+    table->set(Sheets::orientation_deg, std::vector<double>(n, std::nan("")));
+    table->set(Sheets::sigma_orientation_deg, std::vector<double>(n, std::nan("")));
+    std::vector<std::string> reasons;
+    for (auto f : flags) reasons.push_back(f ? "beta near -I" : "");
+    table->set(Sheets::reason, reasons);
+    table->set_flags(flags);
+    return table;
+  };
+  auto truth = std::make_shared<TruthSheets>();
+  truth->set(TruthSheets::t_enter_s, std::vector<double>{95, 170});
+  truth->set(TruthSheets::t_exit_s, std::vector<double>{170, 220});
+  truth->set(TruthSheets::J_A_per_m2, std::vector<double>{-5e-6, 4e-6});
+  truth->set(TruthSheets::orientation_deg, std::vector<double>{0, 0});
+  truth->set(TruthSheets::thickness_m, std::vector<double>{5e4, 3e4});
+  truth->set(TruthSheets::jump_nT, std::vector<double>{-334, 153});
+  truth->set_flags({0, 0});
+  harness::RecordingContext context;
+  const auto outputs = harness::run_stage_with_lists(
+      "report.html", {},
+      {{"sheets",
+        {sheets_of("star_sensor", {-5.04e-6, 4.1e-6}, {0, 0}),
+         sheets_of("magnetometer", {-3.0e-6}, {sheet_flag::along_field})}},
+       {"truth_sheets", {truth}}},
+      context);
+  const auto& page = harness::product<Document>(outputs, "page");
+  EXPECT_EQ(count_of(page.text, "<figure"), 1u);
+  EXPECT_NE(page.text.find("id=\"fig-currents\""), std::string::npos);
+  EXPECT_NE(page.text.find("<td class=\"num\">-5.04e-6</td><td class=\"num\">0.31e-6</td>"),
+            std::string::npos);
+  EXPECT_NE(page.text.find("<td class=\"num\">95.00</td><td class=\"num\">0.43</td>"),
+            std::string::npos);
+  EXPECT_NE(page.text.find("<td>along_field</td>"), std::string::npos);
+  EXPECT_NE(page.text.find("J(t): source magnetometer has no sheet with a determined J"),
+            std::string::npos);
+  // The legend names the truth beside star_sensor (magnetometer has nothing to draw).
+  const std::string svg = page.files().at(0).content;
+  EXPECT_NE(svg.find("&#x74;&#x72;&#x75;&#x74;&#x68;"), std::string::npos);  // "truth"
 }
 
 fs::path run_pipeline_into(const std::string& pipeline,
@@ -268,6 +327,68 @@ TEST_F(MainJobReport, ChromiumScreenshotIsNotBlank) {
     cv::meanStdDev(image.rowRange(top, top + 500), band_mean, band_deviation);
     EXPECT_GT(band_deviation[0], 5.0) << "rows " << top << "-" << top + 500;
   }
+}
+
+}  // namespace
+
+namespace {
+
+// A flight folder without star data and without sheets (tests/data/example-flight): the page
+// draws the magnetometer's figures and says which it left out, in the browser too.
+TEST(ReportHtml, AFlightWithoutStarDataSaysWhichFiguresAreMissing) {
+  const auto folder = run_pipeline_into("reduce-flight-report.yaml",
+                                        {"flight.path=" + std::string(LARMOR_EXAMPLE_FLIGHT_DIR)},
+                                        "report-example");
+  const std::string page = read_file(folder / "report.html");
+  for (const std::string id : {"theta", "theta_c", "omega_s", "delta_phi_c", "field_models",
+                               "approximation_error", "truth_errors"})
+    EXPECT_NE(page.find("<figure id=\"fig-" + id + "\""), std::string::npos) << id;
+  for (const std::string line :
+       {"Δφ_c: the star sensor's curve is left out: no star spin phase",
+        "J(t): no current sheets (input sheets) and no true sheets (input truth_sheets)",
+        "star-sensor residuals: no transits of a star attitude fit",
+        "star completeness per magnitude: no detection scores"})
+    EXPECT_NE(page.find("<li>" + line), std::string::npos) << line;
+  EXPECT_FALSE(fs::exists(folder / "report.star_residuals.svg"));
+  if (std::string(LARMOR_CHROMIUM).empty() || !fs::exists(LARMOR_CHROMIUM))
+    GTEST_SKIP() << "chromium is not installed (Debian package chromium): the page was checked "
+                    "as a file only";
+  const auto dom_file = folder / "dom.html";
+  ASSERT_EQ(
+      chromium("--dump-dom file://" + fs::absolute(folder / "report.html").string(), dom_file), 0);
+  const std::string dom = read_file(dom_file);
+  EXPECT_EQ(count_of(dom, "<figure "), 7u);
+  EXPECT_EQ(count_of(dom, "<li>"), 4u + 6u);  // the left-out lines and the contents
+}
+
+}  // namespace
+
+namespace {
+
+// theta all NaN (bad input upstream): no empty figure drawn without a word.
+TEST(ReportHtml, AFigureWithoutAFiniteValueIsLeftOutWithItsReason) {
+  auto per_spin = std::make_shared<PerSpinField>();
+  const std::size_t n = 20;
+  std::vector<double> t;
+  std::vector<std::int64_t> spin;
+  for (std::size_t i = 0; i < n; ++i) {
+    spin.push_back(static_cast<std::int64_t>(i));
+    t.push_back(100.0 + static_cast<double>(i));
+  }
+  per_spin->set(PerSpinField::spin, spin);
+  per_spin->set(PerSpinField::t_max_s, t);
+  per_spin->set(PerSpinField::t_mid_s, t);
+  per_spin->set(PerSpinField::period_s, std::vector<double>(n, 1.0));
+  per_spin->set(PerSpinField::Bg_nT, std::vector<double>(n, 5e4));
+  per_spin->set(PerSpinField::theta_deg, std::vector<double>(n, std::nan("")));
+  per_spin->set(PerSpinField::branch, std::vector<std::string>(n, "plus"));
+  per_spin->set_flags(std::vector<std::uint32_t>(n, 0));
+  harness::RecordingContext context;
+  const auto outputs = harness::run_stage("report.html", {}, {{"per_spin", per_spin}}, context);
+  const auto& page = harness::product<Document>(outputs, "page");
+  EXPECT_EQ(count_of(page.text, "<figure"), 0u);
+  EXPECT_NE(page.text.find("the panel 'θ (deg)' has no finite value to draw"), std::string::npos);
+  EXPECT_TRUE(page.files().empty());
 }
 
 }  // namespace
