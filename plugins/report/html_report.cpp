@@ -42,6 +42,9 @@ inline constexpr RealColumn theta_model{"theta_model_deg", "deg", "theta of the 
 inline constexpr RealColumn theta_residual{"residual_deg", "deg", "theta minus the model"};
 // magnetometer.star_spin_phase `star_spin_phase`
 inline constexpr RealColumn star_t{"t_s", "s", "payload time of the maximum"};
+inline constexpr RealColumn star_total{"Delta_phi_c_deg", "deg", "star spin phase, total"};
+inline constexpr RealColumn magnetometer_total{"magnetometer_Delta_phi_c_deg", "deg",
+                                               "magnetometer only, total"};
 inline constexpr RealColumn star_delta_phi_c{"Delta_phi_c_corrected_deg", "deg",
                                              "star spin phase, beyond the model"};
 inline constexpr RealColumn magnetometer_delta_phi_c{"magnetometer_Delta_phi_c_corrected_deg",
@@ -96,7 +99,8 @@ class HtmlReport final : public Stage {
       "spin_phase",
       "omega_s per spin (magnetometer.spin_phase)",
       {SpinPhase::t_max_s, SpinPhase::omega_s.optional(),
-       SpinPhase::omega_s_plus_omega_c.optional(), SpinPhase::delta_phi_c_corrected.optional()}};
+       SpinPhase::omega_s_plus_omega_c.optional(), SpinPhase::delta_phi_c.optional(),
+       SpinPhase::delta_phi_c_corrected.optional()}};
   OptionalInput<SpinFit> spin_fit{
       this,
       "spin_fit",
@@ -106,7 +110,8 @@ class HtmlReport final : public Stage {
       this,
       "star_spin_phase",
       "Delta phi_c from both instruments (magnetometer.star_spin_phase)",
-      {columns::star_t, columns::star_delta_phi_c, columns::magnetometer_delta_phi_c}};
+      {columns::star_t, columns::star_total, columns::magnetometer_total, columns::star_delta_phi_c,
+       columns::magnetometer_delta_phi_c}};
   OptionalInput<StarTransits> transits{this,
                                        "transits",
                                        "the star attitude fit's transit residuals",
@@ -366,7 +371,9 @@ Built theta_c_figure(const ThetaCSeries* series_in, const ThetaCFit* fit) {
   const auto t = copy((*series_in)[ThetaCSeries::t_mid_s]);
   Figure f{.id = "theta_c",
            .title = "Angle θ_c from the coning center C to the field, per spin",
-           .caption = "θ_c with the coning removed (points) and its linear fit (line).",
+           .caption =
+               "θ_c with the coning removed (points) and its linear fit (line); cf. the thesis's "
+               "Fig. 3-7.",
            .x_label = kTime,
            .panels = {}};
   Panel p{.y_label = "θ_c (deg)", .series = {}};
@@ -400,9 +407,10 @@ Built omega_s_figure(const SpinPhase* phase, const SpinFit* fit) {
   const auto rate = copy((*phase)[key]);
   Figure f{.id = "omega_s",
            .title = fmt::format("Spin rate {} per spin, with its polynomial fit", name),
-           .caption = fmt::format("{} from consecutive maxima (points) and the fitted polynomial "
-                                  "(line); below, the per-spin value minus the fit.",
-                                  name),
+           .caption = fmt::format(
+               "{} from consecutive maxima (points) and the fitted polynomial "
+               "(line); below, the per-spin value minus the fit; cf. the thesis's Fig. 3-12.",
+               name),
            .x_label = kTime,
            .panels = {}};
   Panel p{.y_label = name + " (deg/s)", .series = {}};
@@ -435,24 +443,31 @@ Built omega_s_figure(const SpinPhase* phase, const SpinFit* fit) {
 
 Built delta_phi_c_figure(const Table* star, const SpinPhase* phase) {
   Figure f{.id = "delta_phi_c",
-           .title = "Change Δφ_c of the field's azimuth about C, beyond the model (eq. 3-24)",
+           .title = "Change Δφ_c of the field's azimuth about C",
            .caption =
                "Δφ_c from the star sensor's spin phase and from the magnetometer alone "
                "(whose fitted spin rate absorbs a slow change), both zero at the "
-               "reference time.",
+               "reference time: the total change (cf. the thesis's Fig. 3-8, magnetometer, "
+               "and 3-11, star sensor), and below, the change beyond the model's normal "
+               "change along the trajectory (eq. 3-24; cf. Fig. 3-14).",
            .x_label = kTime,
            .panels = {}};
-  Panel p{.y_label = "Δφ_c (deg)", .series = {}};
+  Panel total{.y_label = "Δφ_c (deg)", .series = {}};
+  Panel beyond{.y_label = "Δφ_c − model (deg)", .series = {}};
   Built built;
   if (star != nullptr && star->rows() > 0) {
     const auto t = copy((*star)[columns::star_t]);
-    p.series.push_back(series("star sensor", t, copy((*star)[columns::star_delta_phi_c]), 1));
-    p.series.push_back(
-        series("magnetometer only", t, copy((*star)[columns::magnetometer_delta_phi_c]), 2));
-  } else if (phase != nullptr && phase->rows() > 0 &&
+    total.series.push_back(series("star sensor", t, copy((*star)[columns::star_total]), 1));
+    total.series.push_back(
+        series("magnetometer only", t, copy((*star)[columns::magnetometer_total]), 2));
+    beyond.series.push_back(series("", t, copy((*star)[columns::star_delta_phi_c]), 1));
+    beyond.series.push_back(series("", t, copy((*star)[columns::magnetometer_delta_phi_c]), 2));
+  } else if (phase != nullptr && phase->rows() > 0 && phase->has(SpinPhase::delta_phi_c) &&
              phase->has(SpinPhase::delta_phi_c_corrected)) {
-    p.series.push_back(series("magnetometer only", copy((*phase)[SpinPhase::t_max_s]),
-                              copy((*phase)[SpinPhase::delta_phi_c_corrected]), 2));
+    const auto t = copy((*phase)[SpinPhase::t_max_s]);
+    total.series.push_back(
+        series("magnetometer only", t, copy((*phase)[SpinPhase::delta_phi_c]), 2));
+    beyond.series.push_back(series("", t, copy((*phase)[SpinPhase::delta_phi_c_corrected]), 2));
     built.notes.push_back(
         "Δφ_c: the star sensor's curve is left out: no star spin phase "
         "(input star_spin_phase, or no star attitude)");
@@ -461,7 +476,8 @@ Built delta_phi_c_figure(const Table* star, const SpinPhase* phase) {
         "Δφ_c from both instruments: no star spin phase (input star_spin_phase) "
         "and no magnetometer spin phase (input spin_phase)");
   }
-  f.panels.push_back(std::move(p));
+  f.panels.push_back(std::move(total));
+  f.panels.push_back(std::move(beyond));
   built.figure = std::move(f);
   return built;
 }

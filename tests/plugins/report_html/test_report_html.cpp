@@ -49,7 +49,7 @@ const std::map<std::string, std::vector<std::string>> kExpectedLabels = {
     {"theta", {"flight time t (s)", "θ (deg)", "θ − fit (deg)"}},
     {"theta_c", {"flight time t (s)", "θ_c (deg)"}},
     {"omega_s", {"flight time t (s)", "ω_s (deg/s)", "residual (deg/s)"}},
-    {"delta_phi_c", {"flight time t (s)", "Δφ_c (deg)"}},
+    {"delta_phi_c", {"flight time t (s)", "Δφ_c (deg)", "Δφ_c − model (deg)"}},
     {"currents", {"flight time t (s)", "J (µA/m²)"}},
     {"star_residuals", {"flight time t (s)", "residual (µs)"}},
     {"field_models", {"flight time t (s)", "F (nT)", "ΔF (nT)", "ΔI (deg)", "ΔD (deg)"}},

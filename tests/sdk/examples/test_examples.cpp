@@ -80,7 +80,7 @@ TEST(SdkExamples, PageBlocksAreTheMarkedRegionsOfTheirFiles) {
     EXPECT_EQ(shown, region) << "sdk/README.md's block for " << file << " differs from the file";
     ++examples;
   }
-  EXPECT_EQ(examples, 5U) << "the page shows five examples";
+  EXPECT_EQ(examples, 6U) << "the page shows six examples";
 }
 
 TEST(SdkExamples, SchemaOutputIsFilledThroughItsKeysAndRefusesUndeclaredColumns) {
@@ -142,6 +142,17 @@ TEST(SdkExamples, QuantitiesRowsPairInTheSummary) {
   EXPECT_EQ(table.strings("source")[row], "example.spin_rate");
   EXPECT_DOUBLE_EQ(table.doubles("value")[row], 720.0);
   EXPECT_DOUBLE_EQ(table.doubles("value_minus_truth")[row], 1.0);
+}
+
+TEST(SdkExamples, DocumentCarriesItsTextAndFiles) {
+  harness::RecordingContext context;
+  const auto out =
+      run_example("example.field_page", {}, {{"per_spin", spins({1, 2}, {5e4, 5e4})}}, context);
+  const auto& page = dynamic_cast<const Document&>(*out.at("page"));
+  EXPECT_EQ(page.file_extension(), "html");
+  EXPECT_NE(page.text.find("2 spins, pipeline (none)"), std::string::npos) << page.text;
+  ASSERT_EQ(page.files().size(), 1U);
+  EXPECT_EQ(page.files()[0].name, "Bg.csv");
 }
 
 }  // namespace
