@@ -263,6 +263,12 @@ std::string render(const Figure& figure, Format format) {
   return bytes;
 }
 
+std::string plplot_version() {
+  char version[80] = {};
+  plgver(version);
+  return version;
+}
+
 std::string compact_svg(const std::string& svg) {
   // PLplot's svg driver writes every line as its own <polyline> with four attributes; runs of
   // them with the same attributes become one <path>, which is what keeps scatter plots small.

@@ -42,6 +42,9 @@ enum class Format { svg, pdf };
 // std::runtime_error when PLplot cannot draw (a driver missing).
 std::string render(const Figure& figure, Format format);
 
+// The PLplot library's version, for provenance.
+std::string plplot_version();
+
 // PLplot's SVG with runs of plain <polyline>s of one style merged into one <path> each (the
 // same drawing, a tenth of the bytes for a scatter plot). render() applies it.
 std::string compact_svg(const std::string& svg);

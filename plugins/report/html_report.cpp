@@ -801,6 +801,7 @@ std::string provenance_html(const RunProvenance& p) {
   }
   out += "<h3>Libraries</h3>\n<table>\n";
   for (const auto& [name, version] : p.libraries) row(name, version);
+  row("PLplot (the figures)", plplot_version());
   return out + "</table>\n";
 }
 

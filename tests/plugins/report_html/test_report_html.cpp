@@ -258,6 +258,7 @@ TEST_F(MainJobReport, PageAndFiguresAreProductsListedInProvenance) {
     EXPECT_NE(page.find(file["sha256"].get<std::string>()), std::string::npos) << file["path"];
   }
   EXPECT_GT(provenance["input_files"].size(), 0u);
+  EXPECT_NE(page.find("<th>PLplot (the figures)</th><td>5."), std::string::npos);
   // Self-contained: nothing to fetch (the only URLs are SVG's XML namespaces).
   EXPECT_EQ(page.find("src="), std::string::npos);
   EXPECT_EQ(page.find("<link"), std::string::npos);
