@@ -54,7 +54,21 @@ struct Range {
   }
 };
 
-// The runs of consecutive finite points, so a line breaks at a gap.
+// A step in x that counts as a gap in the data (a telemetry dropout): more than five times the
+// series' median step; none for a series without a typical step (steps, a few vertices).
+double gap_step(const Series& s) {
+  const std::size_t n = std::min(s.x.size(), s.y.size());
+  std::vector<double> steps;
+  for (std::size_t i = 1; i < n; ++i)
+    if (std::isfinite(s.x[i]) && std::isfinite(s.x[i - 1])) steps.push_back(s.x[i] - s.x[i - 1]);
+  if (steps.size() < 10) return std::numeric_limits<double>::infinity();
+  std::nth_element(steps.begin(), steps.begin() + static_cast<std::ptrdiff_t>(steps.size() / 2),
+                   steps.end());
+  const double median = steps[steps.size() / 2];
+  return median > 0 ? 5.0 * median : std::numeric_limits<double>::infinity();
+}
+
+// The runs of consecutive finite points, so a line breaks at a NaN and across a gap.
 template <class Draw>
 void for_each_finite_run(const Series& s, Draw draw) {
   std::vector<PLFLT> x, y;
@@ -63,9 +77,11 @@ void for_each_finite_run(const Series& s, Draw draw) {
     x.clear();
     y.clear();
   };
+  const double gap = s.mark == Mark::line ? gap_step(s) : std::numeric_limits<double>::infinity();
   const std::size_t n = std::min(s.x.size(), s.y.size());
   for (std::size_t i = 0; i < n; ++i) {
     if (std::isfinite(s.x[i]) && std::isfinite(s.y[i])) {
+      if (!x.empty() && s.x[i] - x.back() > gap) flush();
       x.push_back(s.x[i]);
       y.push_back(s.y[i]);
     } else {

@@ -112,6 +112,25 @@ TEST(ReportFigures, SvgKeepsAxisLabelsAsTextAndPdfIsAPdf) {
   EXPECT_NE(inlined.find("viewBox"), std::string::npos);
 }
 
+// A line breaks at a NaN and across a gap of more than five median steps (a dropout), so it
+// never draws data that is not there.
+TEST(ReportFigures, ALineBreaksAtNaNAndAtAGapInTime) {
+  Series line{"", {}, {}, Mark::line, 1, false};  // palette colour 1: #0072B2
+  for (int i = 0; i < 100; ++i) {
+    line.x.push_back(i < 50 ? i : i + 20);  // a 21 s step after 49 s, the others 1 s
+    line.y.push_back(i == 80 ? std::nan("") : std::sin(i / 10.0));
+  }
+  Figure f{.id = "gap", .title = "", .caption = "", .x_label = "t (s)", .panels = {}};
+  f.panels.push_back({.y_label = "y", .series = {line}});
+  const std::string svg = render(f, Format::svg);
+  const auto at = svg.find("stroke=\"#0072B2\"");
+  ASSERT_NE(at, std::string::npos);
+  const auto d = svg.find("d=\"", at);
+  const std::string path = svg.substr(d, svg.find('"', d + 3) - d);
+  // Three runs: x 0-49, 70-99 and 101-119 (the NaN at x = 100).
+  EXPECT_EQ(std::count(path.begin(), path.end(), 'M'), 3) << path;
+}
+
 TEST(ReportFigures, CompactingMergesOnlyPlainPolylinesOfOneStyle) {
   const std::string svg =
       "<svg>\n<polyline stroke-width=\"1\" stroke=\"#000000\" stroke-opacity=\"1\" fill=\"none\" "
