@@ -145,6 +145,7 @@ stages:
       spin_phase: spin.spin_phase
       spin_fit: spin.spin_fit
       star_spin_phase: star_spin.star_spin_phase
+      star_parameters: attitude.parameters
       transits: attitude.transits
       models: [igrf.model, field.model]  # the reduction's model and the simulated field
       trajectory: flight.trajectory

@@ -125,6 +125,7 @@ stages:
       spin_phase: spin.spin_phase
       spin_fit: spin.spin_fit
       star_spin_phase: star_spin.star_spin_phase
+      star_parameters: attitude.parameters
       transits: attitude.transits
       models: [igrf.model]
       trajectory: flight.trajectory

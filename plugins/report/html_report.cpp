@@ -106,6 +106,13 @@ class HtmlReport final : public Stage {
       "spin_fit",
       "the omega_s polynomial",
       {SpinFit::rate, SpinFit::a0, SpinFit::a1.optional(), SpinFit::a2.optional()}};
+  OptionalInput<StarAttitudeParameters> star_parameters{
+      this,
+      "star_parameters",
+      "the star sensor's attitude: its omega_s polynomial (ω_s(t))",
+      {StarAttitudeParameters::t_ref_s, StarAttitudeParameters::omega_s_a0_deg_per_s,
+       StarAttitudeParameters::omega_s_a1_deg_per_s2.optional(),
+       StarAttitudeParameters::omega_s_a2_deg_per_s3.optional()}};
   OptionalInput<Table> star_spin_phase{
       this,
       "star_spin_phase",
@@ -333,7 +340,9 @@ constexpr std::size_t kMaxScatterPoints = 5000;
 
 namespace {
 
-Built theta_figure(const PerSpinField* per_spin, const Table* residuals) {
+Built theta_figure(const PerSpinField* per_spin,
+                   const Table* residuals,
+                   const ConingParameters* coning) {
   if (per_spin == nullptr || per_spin->rows() == 0)
     return left_out("θ(t) with the coning fit: no per-spin field (input per_spin)");
   Figure f{.id = "theta",
@@ -343,6 +352,9 @@ Built theta_figure(const PerSpinField* per_spin, const Table* residuals) {
                "(line); below, θ minus the model.",
            .x_label = kTime,
            .panels = {}};
+  if (coning != nullptr && coning->rows() > 0 &&
+      coning->value(ConingParameters::status) == coning_status::upper_limit)
+    f.caption += " The coning is not measurable (an upper limit): the fit is the trend.";
   Panel theta{.y_label = "θ (deg)", .series = {}};
   theta.series.push_back(series("per spin", copy((*per_spin)[PerSpinField::t_mid_s]),
                                 copy((*per_spin)[PerSpinField::theta_deg]), 1, Mark::points));
@@ -393,7 +405,19 @@ Built theta_c_figure(const ThetaCSeries* series_in, const ThetaCFit* fit) {
   return built;
 }
 
-Built omega_s_figure(const SpinPhase* phase, const SpinFit* fit) {
+// A spin-rate polynomial sum c_i (t - t_ref)^i; a missing coefficient is zero.
+double polynomial_at(const std::vector<double>& c, double t_ref, double t) {
+  double value = 0, power = 1;
+  for (double coefficient : c) {
+    value += coefficient * power;
+    power *= t - t_ref;
+  }
+  return value;
+}
+
+Built omega_s_figure(const SpinPhase* phase,
+                     const SpinFit* fit,
+                     const StarAttitudeParameters* star) {
   if (phase == nullptr || phase->rows() == 0)
     return left_out("ω_s(t) and its residual: no spin phase (input spin_phase)");
   // The fit is of omega_s, or of omega_s + omega_c where the coning is not measurable.
@@ -408,35 +432,66 @@ Built omega_s_figure(const SpinPhase* phase, const SpinFit* fit) {
   Figure f{.id = "omega_s",
            .title = fmt::format("Spin rate {} per spin, with its polynomial fit", name),
            .caption = fmt::format(
-               "{} from consecutive maxima (points) and the fitted polynomial "
-               "(line); below, the per-spin value minus the fit; cf. the thesis's Fig. 3-12.",
+               "{} from consecutive maxima (points) and the magnetometer's fitted polynomial "
+               "(line), with the star sensor's spin rate (dashed) where it has one; below, "
+               "each minus the magnetometer's fit; cf. the thesis's Fig. 3-12.",
                name),
            .x_label = kTime,
            .panels = {}};
   Panel p{.y_label = name + " (deg/s)", .series = {}};
   p.series.push_back(series("per spin", t, rate, 1, Mark::points));
   Built built;
-  if (fit != nullptr && fit->rows() > 0) {
-    std::vector<double> c{fit->value(SpinFit::a0)};
-    c.push_back(fit->has(SpinFit::a1) ? fit->value(SpinFit::a1) : 0.0);
-    c.push_back(fit->has(SpinFit::a2) ? fit->value(SpinFit::a2) : 0.0);
-    for (double& v : c)
-      if (!std::isfinite(v)) v = 0;
-    std::vector<double> model(t.size()), residual(t.size());
-    for (std::size_t i = 0; i < t.size(); ++i) {
-      model[i] = c[0] + c[1] * t[i] + c[2] * t[i] * t[i];
-      residual[i] = rate[i] - model[i];
-    }
-    p.series.push_back(series("fit", t, model, 2));
-    f.panels.push_back(std::move(p));
-    f.panels.push_back(
-        {.y_label = "residual (deg/s)", .series = {series("", t, residual, 0, Mark::points)}});
-  } else {
+  if (fit == nullptr || fit->rows() == 0) {
     f.panels.push_back(std::move(p));
     built.notes.push_back(
-        "ω_s(t): the fit and the residual are left out: no spin fit (input "
-        "spin_fit)");
+        "ω_s(t): the fit and the residual are left out: no spin fit (input spin_fit)");
+    built.figure = std::move(f);
+    return built;
   }
+  std::vector<double> c{fit->value(SpinFit::a0)};
+  c.push_back(fit->has(SpinFit::a1) ? fit->value(SpinFit::a1) : 0.0);
+  c.push_back(fit->has(SpinFit::a2) ? fit->value(SpinFit::a2) : 0.0);
+  for (double& v : c)
+    if (!std::isfinite(v)) v = 0;  // a degree the fit did not use
+  std::vector<double> model(t.size()), residual(t.size());
+  for (std::size_t i = 0; i < t.size(); ++i) {
+    model[i] = polynomial_at(c, 0.0, t[i]);  // SpinFit: omega_s(t) = a0 + a1 t + a2 t^2
+    residual[i] = rate[i] - model[i];
+  }
+  p.series.push_back(series("magnetometer fit", t, model, 2));
+  Panel r{.y_label = name + " − fit (deg/s)", .series = {}};
+  r.series.push_back(series("", t, residual, 0, Mark::points));
+  // The star sensor's omega_s (the inertial spin rate; not comparable to omega_s + omega_c).
+  if (star != nullptr && star->rows() > 0 && !sum &&
+      std::isfinite(star->value(StarAttitudeParameters::omega_s_a0_deg_per_s))) {
+    std::vector<double> s{star->value(StarAttitudeParameters::omega_s_a0_deg_per_s)};
+    if (star->has(StarAttitudeParameters::omega_s_a1_deg_per_s2))
+      s.push_back(star->value(StarAttitudeParameters::omega_s_a1_deg_per_s2));
+    if (star->has(StarAttitudeParameters::omega_s_a2_deg_per_s3))
+      s.push_back(star->value(StarAttitudeParameters::omega_s_a2_deg_per_s3));
+    for (double& v : s)
+      if (!std::isfinite(v)) v = 0;
+    const double t_ref = star->value(StarAttitudeParameters::t_ref_s);
+    std::vector<double> star_rate(t.size()), star_minus_fit(t.size());
+    for (std::size_t i = 0; i < t.size(); ++i) {
+      star_rate[i] = polynomial_at(s, t_ref, t[i]);
+      star_minus_fit[i] = star_rate[i] - model[i];
+    }
+    auto dashed = series("star sensor", t, star_rate, 3);
+    dashed.dashed = true;
+    p.series.push_back(dashed);
+    dashed = series("", t, star_minus_fit, 3);
+    dashed.dashed = true;
+    r.series.push_back(std::move(dashed));
+  } else {
+    built.notes.push_back(
+        sum ? "ω_s(t): the star sensor's spin rate is not drawn: the magnetometer fits ω_s + ω_c "
+              "(no measurable coning)"
+            : "ω_s(t): the star sensor's spin rate is not drawn: no star attitude (input "
+              "star_parameters)");
+  }
+  f.panels.push_back(std::move(p));
+  f.panels.push_back(std::move(r));
   built.figure = std::move(f);
   return built;
 }
@@ -815,9 +870,9 @@ void HtmlReport::run(StageContext& context) {
                                             : std::string("Larmor reduction report"));
 
   std::vector<Built> built;
-  built.push_back(theta_figure(per_spin.get(), coning_residuals.get()));
+  built.push_back(theta_figure(per_spin.get(), coning_residuals.get(), coning.get()));
   built.push_back(theta_c_figure(theta_c.get(), theta_c_fit.get()));
-  built.push_back(omega_s_figure(spin_phase.get(), spin_fit.get()));
+  built.push_back(omega_s_figure(spin_phase.get(), spin_fit.get(), star_parameters.get()));
   built.push_back(delta_phi_c_figure(star_spin_phase.get(), spin_phase.get()));
   built.push_back(currents_figure(sheets, truth_sheets.get()));
   built.push_back(star_residuals_figure(transits.get()));

@@ -48,7 +48,7 @@ std::size_t count_of(const std::string& text, const std::string& what) {
 const std::map<std::string, std::vector<std::string>> kExpectedLabels = {
     {"theta", {"flight time t (s)", "θ (deg)", "θ − fit (deg)"}},
     {"theta_c", {"flight time t (s)", "θ_c (deg)"}},
-    {"omega_s", {"flight time t (s)", "ω_s (deg/s)", "residual (deg/s)"}},
+    {"omega_s", {"flight time t (s)", "ω_s (deg/s)", "ω_s − fit (deg/s)"}},
     {"delta_phi_c", {"flight time t (s)", "Δφ_c (deg)", "Δφ_c − model (deg)"}},
     {"currents", {"flight time t (s)", "J (µA/m²)"}},
     {"star_residuals", {"flight time t (s)", "residual (µs)"}},
