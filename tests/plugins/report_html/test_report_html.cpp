@@ -345,7 +345,8 @@ TEST(ReportHtml, AFlightWithoutStarDataSaysWhichFiguresAreMissing) {
                                "approximation_error", "truth_errors"})
     EXPECT_NE(page.find("<figure id=\"fig-" + id + "\""), std::string::npos) << id;
   for (const std::string line :
-       {"Δφ_c: the star sensor's curve is left out: no star spin phase",
+       {"ω_s(t): the star sensor's spin rate is not drawn: no star attitude",
+        "Δφ_c: the star sensor's curve is left out: no star spin phase",
         "J(t): no current sheets (input sheets) and no true sheets (input truth_sheets)",
         "star-sensor residuals: no transits of a star attitude fit",
         "star completeness per magnitude: no detection scores"})
@@ -359,7 +360,7 @@ TEST(ReportHtml, AFlightWithoutStarDataSaysWhichFiguresAreMissing) {
       chromium("--dump-dom file://" + fs::absolute(folder / "report.html").string(), dom_file), 0);
   const std::string dom = read_file(dom_file);
   EXPECT_EQ(count_of(dom, "<figure "), 7u);
-  EXPECT_EQ(count_of(dom, "<li>"), 4u + 6u);  // the left-out lines and the contents
+  EXPECT_EQ(count_of(dom, "<li>"), 5u + 6u);  // the left-out lines and the contents
 }
 
 }  // namespace
