@@ -51,3 +51,9 @@ target_include_directories(bench_identify PRIVATE ${PROJECT_SOURCE_DIR}/tests/pl
 target_link_libraries(bench_identify PRIVATE
   larmor_test_support Larmor::physics benchmark::benchmark benchmark::benchmark_main)
 add_dependencies(bench_identify starsensor)
+
+# The report's figures through PLplot: one 1978-sized figure as SVG and as PDF
+add_executable(bench_report bench_report.cpp ${PROJECT_SOURCE_DIR}/plugins/report/figures.cpp)
+target_include_directories(bench_report PRIVATE ${PROJECT_SOURCE_DIR}/plugins/report)
+target_link_libraries(bench_report PRIVATE
+  PkgConfig::PLPLOT fmt::fmt benchmark::benchmark benchmark::benchmark_main)
