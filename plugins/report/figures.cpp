@@ -104,6 +104,16 @@ std::size_t tick_label_chars(const Range& y) {
   return longest;
 }
 
+// Text as PLplot draws it literally: '#' starts PLplot's escape sequences, "##" is a '#'.
+std::string literal(std::string_view text) {
+  std::string out;
+  for (char c : text) {
+    out += c;
+    if (c == '#') out += '#';
+  }
+  return out;
+}
+
 // The corner of the panel where the fewest points lie, for the legend.
 PLINT emptiest_corner(const Panel& panel, const Range& x, const Range& y) {
   const PLINT corners[] = {PL_POSITION_RIGHT | PL_POSITION_TOP, PL_POSITION_LEFT | PL_POSITION_TOP,
@@ -142,6 +152,9 @@ void draw_legend(plstream& pls, const Panel& panel, const Range& x, const Range&
   std::vector<PLINT> options, colours, styles, symbol_numbers, box_colours, box_patterns;
   std::vector<PLFLT> widths, symbol_scales, box_scales, box_widths;
   std::vector<const char*> texts, symbols;
+  std::vector<std::string> labels;
+  labels.reserve(shown.size());
+  for (const auto* s : shown) labels.push_back(literal(s->label));
   for (const auto* s : shown) {
     options.push_back(s->mark == Mark::line ? PL_LEGEND_LINE : PL_LEGEND_SYMBOL);
     colours.push_back(colour_index(s->colour));
@@ -150,7 +163,7 @@ void draw_legend(plstream& pls, const Panel& panel, const Range& x, const Range&
     symbol_numbers.push_back(3);
     symbol_scales.push_back(0.8);
     symbols.push_back("•");
-    texts.push_back(s->label.c_str());
+    texts.push_back(labels[texts.size()].c_str());
     box_colours.push_back(0);
     box_patterns.push_back(0);
     box_scales.push_back(0);
@@ -245,9 +258,9 @@ std::string render(const Figure& figure, Format format) {
       pls.box(last ? "bcnst" : "bcst", 0, 0, "bcnstv", 0, 0);
       // The y axis's name clear of its tick labels, however long they are.
       pls.mtex("l", 1.4 + 0.85 * static_cast<double>(tick_label_chars(y)), 0.5, 0.5,
-               panel.y_label.c_str());
-      if (last) pls.mtex("b", 2.8, 0.5, 0.5, figure.x_label.c_str());
-      if (k == 0) pls.mtex("t", 1.2, 0.5, 0.5, figure.title.c_str());
+               literal(panel.y_label).c_str());
+      if (last) pls.mtex("b", 2.8, 0.5, 0.5, literal(figure.x_label).c_str());
+      if (k == 0) pls.mtex("t", 1.2, 0.5, 0.5, literal(figure.title).c_str());
       for (const auto& s : panel.series) {
         pls.col0(colour_index(s.colour));
         pls.lsty(s.dashed ? 2 : 1);

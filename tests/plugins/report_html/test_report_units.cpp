@@ -75,7 +75,7 @@ TEST(ReportFigures, SvgKeepsAxisLabelsAsTextAndPdfIsAPdf) {
            .caption = "",
            .x_label = "flight time t (s)",
            .panels = {}};
-  Series points{"per spin", {}, {}, Mark::points, 1, false};
+  Series points{"per spin #1", {}, {}, Mark::points, 1, false};  // '#' is PLplot's escape
   for (int i = 0; i < 500; ++i) {
     points.x.push_back(i);
     points.y.push_back(std::sin(i / 20.0));
@@ -96,8 +96,9 @@ TEST(ReportFigures, SvgKeepsAxisLabelsAsTextAndPdfIsAPdf) {
        ++it)
     text += (*it)[1].str() + "\n";
   EXPECT_NE(text.find("&#x74;&#x20;&#x28;&#x73;&#x29;"),
-            std::string::npos);                        // "t (s)" in "flight time t (s)"
-  EXPECT_NE(text.find("&#x3b8;"), std::string::npos);  // θ
+            std::string::npos);                                   // "t (s)" in "flight time t (s)"
+  EXPECT_NE(text.find("&#x3b8;"), std::string::npos);             // θ
+  EXPECT_NE(text.find("&#x20;&#x23;&#x31;"), std::string::npos);  // " #1", drawn literally
   // 500 points as crosses, merged: a few <path>s, not a thousand <polyline>s.
   EXPECT_LT(std::count(svg.begin(), svg.end(), '<'), 200);
 
