@@ -224,21 +224,9 @@ std::map<std::string, std::set<std::string>> figure_texts(const std::string& dom
   return texts;
 }
 
-class MainJobReport : public ::testing::Test {
- protected:
-  static void SetUpTestSuite() {
-    folder_ = new fs::path(run_pipeline_into("poker-flat-1978-report.yaml", {}, "report-main"));
-  }
-  static void TearDownTestSuite() {
-    delete folder_;
-    folder_ = nullptr;
-  }
-  static fs::path* folder_;
-};
-fs::path* MainJobReport::folder_ = nullptr;
-
-TEST_F(MainJobReport, PageAndFiguresAreProductsListedInProvenance) {
-  const auto& folder = *folder_;
+// The page and its figures are products of the run, listed in provenance.json, with the
+// host's provenance on the page and nothing to fetch.
+void check_page_in_run_folder(const fs::path& folder) {
   ASSERT_TRUE(fs::exists(folder / "report.html"));
   std::ifstream in(folder / "provenance.json");
   const auto provenance = nlohmann::json::parse(in);
@@ -269,11 +257,8 @@ TEST_F(MainJobReport, PageAndFiguresAreProductsListedInProvenance) {
     EXPECT_TRUE((*it).str().starts_with("http://www.w3.org/")) << (*it).str();
 }
 
-TEST_F(MainJobReport, ChromiumShowsEveryFigureWithItsAxisLabels) {
-  if (std::string(LARMOR_CHROMIUM).empty() || !fs::exists(LARMOR_CHROMIUM))
-    GTEST_SKIP() << "chromium is not installed (Debian package chromium): the browser test "
-                    "cannot run";
-  const auto& folder = *folder_;
+// Chromium's DOM: every figure with its axis labels; the tables; what is missing, said.
+void check_dom_in_chromium(const fs::path& folder) {
   const auto url = "file://" + fs::absolute(folder / "report.html").string();
   const auto dom_file = folder / "dom.html";
   ASSERT_EQ(chromium("--dump-dom " + url, dom_file), 0) << read_file(dom_file.string() + ".stderr");
@@ -299,11 +284,8 @@ TEST_F(MainJobReport, ChromiumShowsEveryFigureWithItsAxisLabels) {
   EXPECT_NE(dom.find("omega_s"), std::string::npos);
 }
 
-TEST_F(MainJobReport, ChromiumScreenshotIsNotBlank) {
-  if (std::string(LARMOR_CHROMIUM).empty() || !fs::exists(LARMOR_CHROMIUM))
-    GTEST_SKIP() << "chromium is not installed (Debian package chromium): the browser test "
-                    "cannot run";
-  const auto& folder = *folder_;
+// Chromium's screenshot: real pixel variance, in every band down the page.
+void check_screenshot_in_chromium(const fs::path& folder) {
   const auto url = "file://" + fs::absolute(folder / "report.html").string();
   const auto png = folder / "screenshot.png";
   // A tall window: the summary, the comparison and the first figures.
@@ -327,6 +309,26 @@ TEST_F(MainJobReport, ChromiumScreenshotIsNotBlank) {
     cv::Scalar band_mean, band_deviation;
     cv::meanStdDev(image.rowRange(top, top + 500), band_mean, band_deviation);
     EXPECT_GT(band_deviation[0], 5.0) << "rows " << top << "-" << top + 500;
+  }
+}
+
+// The main job with the report stage, run once (about 7 s), checked three ways.
+TEST(MainJobReport, PageInTheRunFolderAndInHeadlessChromium) {
+  const auto folder = run_pipeline_into("poker-flat-1978-report.yaml", {}, "report-main");
+  {
+    SCOPED_TRACE("the run folder");
+    check_page_in_run_folder(folder);
+  }
+  if (std::string(LARMOR_CHROMIUM).empty() || !fs::exists(LARMOR_CHROMIUM))
+    GTEST_SKIP() << "chromium is not installed (Debian package chromium): the page was checked "
+                    "as a file only, not in a browser";
+  {
+    SCOPED_TRACE("Chromium's DOM");
+    check_dom_in_chromium(folder);
+  }
+  {
+    SCOPED_TRACE("Chromium's screenshot");
+    check_screenshot_in_chromium(folder);
   }
 }
 
