@@ -210,6 +210,7 @@ figure svg.plot { width: 100%; height: auto; display: block; }
 figcaption { font-size: 0.9em; color: #333; margin-top: 0.4em; }
 ul.left-out li { margin: 0.2em 0; }
 code { font-size: 0.95em; }
+@media print { .scroll { max-height: none; overflow: visible; } figure { break-inside: avoid; } }
 )";
 
 // A table of a product: every column, numbers to the precision `precision_for` gives them.
