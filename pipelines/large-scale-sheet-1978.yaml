@@ -139,6 +139,31 @@ stages:
     # (sheets_magnetometer.quantities and sheets_star.quantities give J_sheet at the found sheets'
     # midpoints without truth; sheet_scores gives the same at the true sheets' with it)
 
+  # --- The report: one self-contained page, report.html in the run folder, and each figure
+  # as report.ID.svg and report.ID.pdf (every input optional; what is missing is listed)
+  report:
+    use: report.html
+    in:
+      summary: summary.summary
+      comparison: summary.comparison
+      per_spin: per_spin.per_spin
+      coning_residuals: coning.residuals
+      coning: coning.parameters
+      theta_c: theta_c.theta_c
+      theta_c_fit: theta_c.fit
+      spin_phase: spin.spin_phase
+      spin_fit: spin.spin_fit
+      star_spin_phase: star_spin.star_spin_phase
+      star_parameters: attitude.parameters
+      transits: attitude.transits
+      models: [igrf.model, field.model]  # the reduction's model and the simulated field
+      trajectory: flight.trajectory
+      flight: flight.meta
+      truth_spins: flight.truth_spins
+      truth_sheets: flight.truth_sheets
+      detection_bins: detection_scores.bins
+      sheets: [sheets_magnetometer.sheets, sheets_star.sheets, vector_sheets.sheets]
+
 # What the run folder gets: every product but the raw stream (flight.detector, written only as
 # a short YAML anyway), the 1.8 M-row truth per transit (flight.truth_stars), the catalogue (a
 # copy of its file) and the per-pulse tables on the way to the identification (flight.star_pulses,
@@ -202,3 +227,4 @@ outputs:
   - sheet_scores.scores
   - sheet_scores.spin_absorption
   - sheet_scores.quantities
+  - report.page

@@ -156,6 +156,32 @@ stages:
                        identification_scores.quantities, vector.quantities,
                        vector_sheets.quantities, sheet_scores.quantities] }
 
+  # --- The report: one self-contained page, report.html in the run folder, and each figure
+  # as report.ID.svg and report.ID.pdf (every input optional; what is missing is listed)
+  report:
+    use: report.html
+    in:
+      summary: summary.summary
+      comparison: summary.comparison
+      per_spin: per_spin.per_spin
+      coning_residuals: coning.residuals
+      coning: coning.parameters
+      theta_c: theta_c.theta_c
+      theta_c_fit: theta_c.fit
+      spin_phase: spin.spin_phase
+      spin_fit: spin.spin_fit
+      star_spin_phase: star_spin.star_spin_phase
+      star_parameters: attitude.parameters
+      transits: attitude.transits
+      models: [igrf.model, field.model]  # the reduction's model and the simulated field
+      trajectory: flight.trajectory
+      flight: flight.meta
+      approximation: approximation.errors
+      truth_spins: flight.truth_spins
+      truth_sheets: flight.truth_sheets
+      detection_bins: detection_scores.bins
+      sheets: [sheets_magnetometer.sheets, sheets_star.sheets, vector_sheets.sheets]
+
 # What the run folder gets: every product but the raw stream (flight.detector, written only as
 # a short YAML anyway), the 1.8 M-row truth per transit (flight.truth_stars), the catalogue (a
 # copy of its file) and the per-pulse tables on the way to the identification (flight.star_pulses,
@@ -228,3 +254,4 @@ outputs:
   - scores.quantities
   - summary.summary
   - summary.comparison
+  - report.page

@@ -136,6 +136,32 @@ stages:
                        sheets_star.quantities, vector.quantities, vector_sheets.quantities,
                        sheet_scores.quantities] }
 
+  # --- The report: one self-contained page, report.html in the run folder, and each figure
+  # as report.ID.svg and report.ID.pdf (every input optional; what is missing is listed)
+  report:
+    use: report.html
+    in:
+      summary: summary.summary
+      comparison: summary.comparison
+      per_spin: per_spin.per_spin
+      coning_residuals: coning.residuals
+      coning: coning.parameters
+      theta_c: theta_c.theta_c
+      theta_c_fit: theta_c.fit
+      spin_phase: spin.spin_phase
+      spin_fit: spin.spin_fit
+      star_spin_phase: star_spin.star_spin_phase
+      star_parameters: attitude.parameters
+      transits: attitude.transits
+      models: [igrf.model]
+      trajectory: flight.trajectory
+      flight: flight.meta
+      approximation: approximation.errors
+      truth_spins: flight.truth_spins
+      truth_sheets: flight.truth_sheets
+      detection_bins: detection_scores.bins
+      sheets: [sheets_magnetometer.sheets, sheets_star.sheets, vector_sheets.sheets]
+
 # What the run folder gets: every product but the raw stream (flight.detector, a short YAML
 # anyway), the truth per transit (flight.truth_stars, 1.8 M rows for a simulated 1978 flight),
 # the catalogue and the per-pulse tables on the way to the identification (flight.star_pulses,
@@ -202,3 +228,4 @@ outputs:
   - sheet_scores.scores
   - sheet_scores.spin_absorption
   - sheet_scores.quantities
+  - report.page

@@ -261,6 +261,19 @@ double Scenario::trajectory_last_s() const {
 }
 
 void apply_overrides(Scenario& s, const ScenarioOverrides& overrides) {
+  if (overrides.preflight_offset_B0_nT) {
+    const double B0 = s.magnetometer.bias.B0_nT + *overrides.preflight_offset_B0_nT;
+    if (B0 <= 0)
+      throw DataError(fmt::format(
+          "parameter preflight_offset_B0_nT = {} nT makes the pre-flight B0 {} nT: expected "
+          "a positive bias field",
+          *overrides.preflight_offset_B0_nT, B0));
+    s.preflight_offset.B0_nT = *overrides.preflight_offset_B0_nT;
+  }
+  if (overrides.preflight_offset_gamma_deg)
+    s.preflight_offset.gamma_deg = *overrides.preflight_offset_gamma_deg;
+  if (overrides.preflight_offset_psi0_deg)
+    s.preflight_offset.psi0_deg = *overrides.preflight_offset_psi0_deg;
   if (overrides.seed) {
     if (*overrides.seed < 0)
       throw DataError(

@@ -113,6 +113,9 @@ struct Scenario {
 struct ScenarioOverrides {
   std::optional<std::int64_t> seed;
   std::optional<std::string> launch_utc;
+  std::optional<double> preflight_offset_B0_nT;
+  std::optional<double> preflight_offset_gamma_deg;
+  std::optional<double> preflight_offset_psi0_deg;
 };
 void apply_overrides(Scenario& scenario, const ScenarioOverrides& overrides);
 

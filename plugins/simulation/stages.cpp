@@ -46,12 +46,42 @@ struct OverrideParams : ParamGroup {
               "orientation relative to the Earth (RA of C turns with it), so the magnetometer "
               "sees the same geometry and the star sensor another sky",
        .optional = true}};
+  // The pre-flight calibration flight.yaml states, off from the bias the payload flies (a
+  // reduction's in-flight calibration is scored against the truth; a Monte Carlo draws them).
+  Param<double> preflight_offset_B0{
+      owner(),
+      {.name = "preflight_offset_B0_nT",
+       .unit = "nT",
+       .doc = "replaces the scenario's magnetometer.preflight_offset.B0_nT",
+       .optional = true,
+       .min = -1e4,
+       .max = 1e4}};
+  Param<double> preflight_offset_gamma{
+      owner(),
+      {.name = "preflight_offset_gamma_deg",
+       .unit = "deg",
+       .doc = "replaces the scenario's magnetometer.preflight_offset.gamma_deg",
+       .optional = true,
+       .min = -90.0,
+       .max = 90.0}};
+  Param<double> preflight_offset_psi0{
+      owner(),
+      {.name = "preflight_offset_psi0_deg",
+       .unit = "deg",
+       .doc = "replaces the scenario's magnetometer.preflight_offset.psi0_deg",
+       .optional = true,
+       .min = -180.0,
+       .max = 180.0}};
 };
 
 Scenario load(const Param<Path>& scenario, const OverrideParams& overrides, StageContext& context) {
   auto s = read_scenario(scenario().value);
   context.record_input_file(scenario().value);
-  apply_overrides(s, {.seed = overrides.seed.get(), .launch_utc = overrides.launch_utc.get()});
+  apply_overrides(s, {.seed = overrides.seed.get(),
+                      .launch_utc = overrides.launch_utc.get(),
+                      .preflight_offset_B0_nT = overrides.preflight_offset_B0.get(),
+                      .preflight_offset_gamma_deg = overrides.preflight_offset_gamma.get(),
+                      .preflight_offset_psi0_deg = overrides.preflight_offset_psi0.get()});
   return s;
 }
 

@@ -314,7 +314,7 @@ void check_screenshot_in_chromium(const fs::path& folder) {
 
 // The main job with the report stage, run once (about 7 s), checked three ways.
 TEST(MainJobReport, PageInTheRunFolderAndInHeadlessChromium) {
-  const auto folder = run_pipeline_into("poker-flat-1978-report.yaml", {}, "report-main");
+  const auto folder = run_pipeline_into("poker-flat-1978.yaml", {}, "report-main");
   {
     SCOPED_TRACE("the run folder");
     check_page_in_run_folder(folder);
@@ -339,7 +339,7 @@ namespace {
 // A flight folder without star data and without sheets (tests/data/example-flight): the page
 // draws the magnetometer's figures and says which it left out, in the browser too.
 TEST(ReportHtml, AFlightWithoutStarDataSaysWhichFiguresAreMissing) {
-  const auto folder = run_pipeline_into("reduce-flight-report.yaml",
+  const auto folder = run_pipeline_into("reduce-flight.yaml",
                                         {"flight.path=" + std::string(LARMOR_EXAMPLE_FLIGHT_DIR)},
                                         "report-example");
   const std::string page = read_file(folder / "report.html");
