@@ -56,6 +56,7 @@ class Model {
   Model(const Problem& problem, int sheet_count, bool priors)
       : problem_(problem), sheet_count_(sheet_count), priors_(priors) {}
 
+  void set_sheet_count(int sheet_count) { sheet_count_ = sheet_count; }
   [[nodiscard]] int parameter_count() const { return bias_count + per_sheet * sheet_count_; }
   [[nodiscard]] int residual_count() const {
     return kinds * int(problem_.spins.size()) + (priors_ ? bias_count : 0);
@@ -306,6 +307,259 @@ double correlation_time(const Model& model, const std::vector<double>& x, const 
   return largest;
 }
 
+// Flag at_data_edge, and say why, for a sheet whose entry (exit) is at or before the data's
+// start (at or after its end): the data see that face only through the field offset it leaves
+// inside the sheet, which rests on the main field model; or it was held there.
+void describe_edge_faces(SheetResult& sheet,
+                         double enter,
+                         double exit,
+                         bool enter_held,
+                         bool exit_held,
+                         const Problem& problem,
+                         double margin_s) {
+  sheet.flags &= ~sheet_flag::at_data_edge;
+  sheet.reason.clear();
+  const auto add = [&](const std::string& why) {
+    sheet.flags |= sheet_flag::at_data_edge;
+    sheet.reason += (sheet.reason.empty() ? "" : "; ") + why;
+  };
+  if (enter_held)
+    add(fmt::format("entry held at {:.1f} s: at or before the data's start ({:.1f} s)", enter,
+                    problem.first_spin_s));
+  else if (enter <= problem.first_spin_s + margin_s)
+    add(
+        fmt::format("entry {:.1f} s at or before the data's start ({:.1f} s): seen only through "
+                    "the field offset inside the sheet",
+                    enter, problem.first_spin_s));
+  if (exit_held)
+    add(fmt::format("exit held at {:.1f} s: at or after the data's end ({:.1f} s)", exit,
+                    problem.last_spin_s));
+  else if (exit >= problem.last_spin_s - margin_s)
+    add(
+        fmt::format("exit {:.1f} s at or after the data's end ({:.1f} s): seen only through the "
+                    "field offset inside the sheet",
+                    exit, problem.last_spin_s));
+}
+
+// chi^2 of the weighted problem at x (NaN when the sheets are impossible).
+double chi2_of(const Model& model, const std::vector<double>& x) {
+  std::vector<double> r(static_cast<std::size_t>(model.residual_count()));
+  if (!model.residuals(x.data(), r.data())) return nan;
+  double sum = 0;
+  for (double v : r) sum += v * v;
+  return sum;
+}
+
+std::size_t used_spins(const Problem& problem) {
+  std::size_t used = 0;
+  for (const auto& s : problem.spins) used += s.used ? 1 : 0;
+  return used;
+}
+
+std::size_t free_parameters(const std::vector<bool>& held) {
+  return std::size_t(std::count(held.begin(), held.end(), false));
+}
+
+// The covariance of the weighted problem at x (ceres::Covariance, dense SVD), scaled by
+// max(1, chi^2/dof) and by the residuals' correlation time in spins.
+struct Covariance {
+  Eigen::MatrixXd matrix;  // NaN where not computed
+  bool computed = false;
+  double chi2 = nan, dof = nan, correlation_spins = 1, scale = nan;
+};
+Covariance covariance_of(const Model& model,
+                         const std::vector<double>& x,
+                         const std::vector<bool>& held,
+                         const std::vector<double>& steps,
+                         const Problem& problem,
+                         int sheet_count) {
+  const int n = model.parameter_count();
+  Covariance out;
+  out.matrix = Eigen::MatrixXd::Constant(n, n, nan);
+  out.chi2 = chi2_of(model, x);
+  out.dof = double(kinds * used_spins(problem)) - double(free_parameters(held));
+  // Residuals correlated from spin to spin (a model error, the attitude's) carry fewer
+  // independent samples than spins: inflate by the largest integrated correlation time.
+  out.correlation_spins = correlation_time(model, x, problem);
+  out.scale = out.dof > 0 ? std::max(1.0, out.chi2 / out.dof) * out.correlation_spins : nan;
+  std::vector<double> at = x;
+  const auto final_problem = make_ceres_problem(model, at, held, steps, problem, sheet_count);
+  ceres::Covariance::Options options;
+  options.algorithm_type = ceres::DENSE_SVD;
+  options.min_reciprocal_condition_number = 1e-14;
+  options.null_space_rank = 0;
+  ceres::Covariance estimator(options);
+  std::vector<std::pair<const double*, const double*>> blocks{{at.data(), at.data()}};
+  if (estimator.Compute(blocks, final_problem.get())) {
+    Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> c(n, n);
+    estimator.GetCovarianceBlock(at.data(), at.data(), c.data());
+    out.matrix = c * out.scale;
+    out.computed = true;
+  }
+  return out;
+}
+
+// The parameter vector (and what is held, and the steps) with sheets k and k + 1 replaced by
+// one from the entry of k to the exit of k + 1, J and orientation the averages of the two
+// weighted by the time each covers; its SheetResult starts from both starts.
+struct MergedPair {
+  std::vector<double> x, steps;
+  std::vector<bool> held;
+  SheetResult sheet;
+};
+MergedPair merge_pair(const std::vector<double>& x,
+                      const std::vector<bool>& held,
+                      const std::vector<double>& steps,
+                      const std::vector<SheetResult>& sheets,
+                      int k) {
+  MergedPair out{x, steps, held, {}};
+  const auto first = std::size_t(bias_count + per_sheet * k);
+  const auto second = first + per_sheet;
+  const auto weighted = [](double a, double wa, double b, double wb) {
+    return wa + wb > 0 ? (a * wa + b * wb) / (wa + wb) : 0.5 * (a + b);
+  };
+  const double w1 = x[first + sheet_exit] - x[first + sheet_enter];
+  const double w2 = x[second + sheet_exit] - x[second + sheet_enter];
+  out.x[first + sheet_exit] = x[second + sheet_exit];
+  out.held[first + sheet_exit] = held[second + sheet_exit];
+  for (int j : {sheet_J, sheet_orientation}) {
+    out.x[first + std::size_t(j)] =
+        weighted(x[first + std::size_t(j)], w1, x[second + std::size_t(j)], w2);
+    out.held[first + std::size_t(j)] =
+        held[first + std::size_t(j)] && held[second + std::size_t(j)];
+  }
+  const auto erase = [&](auto& v) {
+    v.erase(v.begin() + std::ptrdiff_t(second), v.begin() + std::ptrdiff_t(second + per_sheet));
+  };
+  erase(out.x);
+  erase(out.steps);
+  erase(out.held);
+  const auto& a = sheets[std::size_t(k)].start;
+  const auto& b = sheets[std::size_t(k) + 1].start;
+  const double s1 = a.t_exit_s - a.t_enter_s, s2 = b.t_exit_s - b.t_enter_s;
+  out.sheet.start = {a.t_enter_s, b.t_exit_s, weighted(a.J_A_per_m2, s1, b.J_A_per_m2, s2),
+                     weighted(a.orientation_deg, s1, b.orientation_deg, s2)};
+  return out;
+}
+
+// Model selection between neighbours (the rule is stated at the top of vector_sheets.cpp):
+// while a pair of neighbouring sheets that share a face is better described as one sheet by
+// the Bayesian information criterion of the weighted residuals, counted in independent samples,
+// merge the pair whose merge lowers it most. Updates x, held, steps, sheets and last; the
+// weights and the spins used stay those of the fit.
+void merge_adjacent_sheets(Model& model,
+                           std::vector<double>& x,
+                           std::vector<bool>& held,
+                           std::vector<double>& steps,
+                           std::vector<SheetResult>& sheets,
+                           Solve& last,
+                           const Problem& problem,
+                           const Settings& settings,
+                           StageContext& context,
+                           int& iterations) {
+  while (sheets.size() >= 2) {
+    const int count = int(sheets.size());
+    model.set_sheet_count(count);
+    const auto covariance = covariance_of(model, x, held, steps, problem, count);
+    const double chi2_split = covariance.chi2;
+    const double noise = std::max(1.0, covariance.chi2 / covariance.dof);
+    const double tau = covariance.correlation_spins;
+    const double samples = double(kinds * used_spins(problem)) / tau;
+    if (!std::isfinite(chi2_split) || !(samples > 1)) return;
+    const auto sigma_of = [&](std::size_t j) {
+      return held[j] || !covariance.computed
+                 ? 0.0
+                 : std::sqrt(std::max(0.0, covariance.matrix(Eigen::Index(j), Eigen::Index(j))));
+    };
+    struct Best {
+      int k = -1;
+      double delta_bic = 0;
+      MergedPair merged;
+      Solve solve;
+    } best;
+    for (int k = 0; k + 1 < count; ++k) {
+      const auto exit_index = std::size_t(bias_count + per_sheet * k + sheet_exit);
+      const auto enter_index = std::size_t(bias_count + per_sheet * (k + 1) + sheet_enter);
+      // Overlapping neighbours (gap below zero) share a face too.
+      const double gap = x[enter_index] - x[exit_index];
+      const double limit = std::max(settings.merge_face_tolerance_s,
+                                    3 * std::hypot(sigma_of(exit_index), sigma_of(enter_index)));
+      const auto describe = [&](int index) {
+        const auto base = std::size_t(bias_count + per_sheet * index);
+        return fmt::format("{:.2f}-{:.2f} s J {:.4g} A/m^2 orientation {:.2f} deg",
+                           x[base + sheet_enter], x[base + sheet_exit], x[base + sheet_J] * J_unit,
+                           x[base + sheet_orientation]);
+      };
+      if (gap > limit) {
+        context.info(
+            "sheets {} ({}) and {} ({}): {:.2f} s between exit and entry (limit {:.2f} "
+            "s): no common face, not a merge candidate",
+            k + 1, describe(k), k + 2, describe(k + 1), gap, limit);
+        continue;
+      }
+      auto merged = merge_pair(x, held, steps, sheets, k);
+      model.set_sheet_count(count - 1);
+      std::vector<bool> geometry_held = merged.held;
+      for (int j : {sheet_enter, sheet_exit, sheet_orientation})
+        geometry_held[std::size_t(bias_count + per_sheet * k + j)] = true;
+      auto refit = solve(model, merged.x, geometry_held, merged.steps, problem, count - 1,
+                         settings.merge_max_iterations);
+      int refit_iterations = int(refit.summary.iterations.size());
+      if (refit.converged) {
+        refit = solve(model, merged.x, merged.held, merged.steps, problem, count - 1,
+                      settings.merge_max_iterations);
+        refit_iterations += int(refit.summary.iterations.size());
+      }
+      iterations += refit_iterations;
+      const double chi2_last_iterate = chi2_of(model, merged.x);
+      const double chi2_merged = refit.converged ? chi2_last_iterate : nan;
+      model.set_sheet_count(count);
+      const auto base = std::size_t(bias_count + per_sheet * k);
+      const std::string as_one =
+          fmt::format("{:.2f}-{:.2f} s J {:.4g} A/m^2 orientation {:.2f} deg",
+                      merged.x[base + sheet_enter], merged.x[base + sheet_exit],
+                      merged.x[base + sheet_J] * J_unit, merged.x[base + sheet_orientation]);
+      if (!std::isfinite(chi2_merged)) {
+        context.info(
+            "sheets {} ({}) and {} ({}) share a face; refitted as one, the fit {}: kept apart",
+            k + 1, describe(k), k + 2, describe(k + 1),
+            refit.converged
+                ? std::string("gives impossible sheets")
+                : fmt::format("fails (merge_max_iterations {}): {}; chi^2 {:.1f} at its last "
+                              "iterate, {:.1f} apart",
+                              settings.merge_max_iterations, refit.why, chi2_last_iterate,
+                              chi2_split));
+        continue;
+      }
+      const double fewer = double(free_parameters(held)) - double(free_parameters(merged.held));
+      const double delta_bic =
+          (chi2_merged - chi2_split) / (noise * tau) - fewer * std::log(samples);
+      context.info(
+          "sheets {} ({}) and {} ({}) share a face ({:.2f} s from exit to entry, limit {:.2f} s); "
+          "as one ({} iterations): {}: chi^2 {:.1f} -> {:.1f}, over chi^2/dof {:.3f} x correlation "
+          "time {:.2f} spins: "
+          "{:+.2f}; {} fewer parameters x ln({:.0f} independent samples) = {:.2f}; delta BIC "
+          "{:+.2f}: {}",
+          k + 1, describe(k), k + 2, describe(k + 1), gap, limit, refit_iterations, as_one,
+          chi2_split, chi2_merged, noise, tau, (chi2_merged - chi2_split) / (noise * tau), fewer,
+          samples, fewer * std::log(samples), delta_bic,
+          delta_bic < 0 ? "one sheet preferred" : "kept apart");
+      if (delta_bic < 0 && (best.k < 0 || delta_bic < best.delta_bic))
+        best = {k, delta_bic, std::move(merged), std::move(refit)};
+    }
+    if (best.k < 0) break;
+    context.info("sheets {} and {} merged (delta BIC {:+.2f})", best.k + 1, best.k + 2,
+                 best.delta_bic);
+    x = std::move(best.merged.x);
+    held = std::move(best.merged.held);
+    steps = std::move(best.merged.steps);
+    sheets[std::size_t(best.k)] = best.merged.sheet;
+    sheets.erase(sheets.begin() + best.k + 1);
+    last = std::move(best.solve);
+  }
+  model.set_sheet_count(int(sheets.size()));
+}
+
 }  // namespace
 
 std::vector<SheetStart> parse_sheet_windows(const std::string& text, const std::string& what) {
@@ -429,13 +683,12 @@ Result fit(Problem& problem,
            const Settings& settings,
            StageContext& context) {
   Result result;
-  const int sheet_count = int(starts.size());
+  int sheet_count = int(starts.size());
   Model model(problem, sheet_count, settings.priors);
-  const int n = model.parameter_count();
   const double first = problem.trajectory->first_time_s(), last = problem.trajectory->last_time_s();
 
   // --- Start and what is held ---------------------------------------------------------------
-  const auto size = static_cast<std::size_t>(n);
+  const auto size = static_cast<std::size_t>(model.parameter_count());
   std::vector<double> x(size, 0.0), steps(size);
   std::vector<bool> held(size, false);
   for (int j = 0; j < bias_count; ++j) {
@@ -453,19 +706,13 @@ Result fit(Problem& problem,
     x[base + sheet_J] = start.J_A_per_m2 / J_unit;
     x[base + sheet_orientation] = std::clamp(start.orientation_deg, -80.0, 80.0);
     for (int j = 0; j < per_sheet; ++j) steps[base + std::size_t(j)] = sheet_steps[j];
-    if (x[base + sheet_enter] <= problem.first_spin_s + settings.edge_margin_s) {
-      held[base + sheet_enter] = true;
-      sheet.flags |= sheet_flag::at_data_edge;
-      sheet.reason = fmt::format("entry held at {:.1f} s: at or before the data's start ({:.1f} s)",
-                                 x[base + sheet_enter], problem.first_spin_s);
-    }
-    if (x[base + sheet_exit] >= problem.last_spin_s - settings.edge_margin_s) {
-      held[base + sheet_exit] = true;
-      sheet.flags |= sheet_flag::at_data_edge;
-      sheet.reason +=
-          fmt::format("{}exit held at {:.1f} s: at or after the data's end ({:.1f} s)",
-                      sheet.reason.empty() ? "" : "; ", x[base + sheet_exit], problem.last_spin_s);
-    }
+    // A face at the data's edge is seen only through the field offset it leaves inside the
+    // sheet; it is fitted unless hold_edge_faces holds it.
+    held[base + sheet_enter] =
+        settings.hold_edge_faces &&
+        x[base + sheet_enter] <= problem.first_spin_s + settings.edge_margin_s;
+    held[base + sheet_exit] = settings.hold_edge_faces &&
+                              x[base + sheet_exit] >= problem.last_spin_s - settings.edge_margin_s;
   }
 
   // --- The fits: J and bias with the geometry held; everything; clip and weight; again ------
@@ -546,41 +793,30 @@ Result fit(Problem& problem,
     result.iterations += int(last_solve.summary.iterations.size());
     result.status = !last_solve.converged ? last_solve.why : misfit.empty() ? "converged" : misfit;
   }
+  // --- Model selection: neighbouring sheets that are one --------------------------------------
+  if (result.status == "converged" && settings.merge_adjacent) {
+    merge_adjacent_sheets(model, x, held, steps, sheets, last_solve, problem, settings, context,
+                          result.iterations);
+    sheet_count = int(sheets.size());
+  }
   const bool converged = result.status == "converged";
   for (int k = 0; k < kinds; ++k)
     result.scatter_nT[std::size_t(k)] = model.weight_sigma[std::size_t(k)];
 
   // --- Covariance (ceres::Covariance of the final, weighted problem), scaled by chi^2/dof ------
+  const int n = model.parameter_count();
   Eigen::MatrixXd covariance = Eigen::MatrixXd::Constant(n, n, nan);
   std::string covariance_problem;
   if (converged) {
-    std::vector<double> at = x;
-    const auto final_problem = make_ceres_problem(model, at, held, steps, problem, sheet_count);
-    ceres::Covariance::Options options;
-    options.algorithm_type = ceres::DENSE_SVD;
-    options.min_reciprocal_condition_number = 1e-14;
-    options.null_space_rank = 0;
-    ceres::Covariance estimator(options);
-    std::vector<std::pair<const double*, const double*>> blocks{{at.data(), at.data()}};
-    if (estimator.Compute(blocks, final_problem.get())) {
-      Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> c(n, n);
-      estimator.GetCovarianceBlock(at.data(), at.data(), c.data());
-      std::size_t used = 0;
-      for (const auto& s : problem.spins) used += s.used ? 1 : 0;
-      std::size_t free = 0;
-      for (bool h : held) free += h ? 0 : 1;
-      const double dof = double(kinds * used) - double(free);
-      const double chi2 = 2 * last_solve.summary.final_cost;
-      // Residuals correlated from spin to spin (a model error, the attitude's) carry fewer
-      // independent samples than spins: inflate by the largest integrated correlation time.
-      const double correlation_spins = correlation_time(model, x, problem);
-      const double scale = dof > 0 ? std::max(1.0, chi2 / dof) * correlation_spins : nan;
-      covariance = c * scale;
-      result.correlation_spins = correlation_spins;
+    const auto estimate = covariance_of(model, x, held, steps, problem, sheet_count);
+    if (estimate.computed) {
+      covariance = estimate.matrix;
+      result.correlation_spins = estimate.correlation_spins;
       context.info(
           "chi^2/dof {:.3f} ({} spins used, {} parameters); residual correlation time {:.2f} "
           "spins: covariance scaled by {:.3f}",
-          chi2 / dof, used, free, correlation_spins, scale);
+          estimate.chi2 / estimate.dof, used_spins(problem), free_parameters(held),
+          estimate.correlation_spins, estimate.scale);
     } else {
       covariance_problem = "the covariance is rank-deficient (a parameter the data do not fix)";
     }
@@ -604,6 +840,9 @@ Result fit(Problem& problem,
     sheet.sigma_t_exit_s = sigma_of(base + sheet_exit);
     sheet.sigma_J_A_per_m2 = sigma_of(base + sheet_J) * J_unit;
     sheet.sigma_orientation_deg = sigma_of(base + sheet_orientation);
+    describe_edge_faces(sheet, sheet.t_enter_s, sheet.t_exit_s,
+                        held[std::size_t(base + sheet_enter)], held[std::size_t(base + sheet_exit)],
+                        problem, settings.edge_margin_s);
     const auto add_reason = [&](const std::string& why) {
       sheet.reason += (sheet.reason.empty() ? "" : "; ") + why;
     };

@@ -236,9 +236,17 @@ class VectorSheets final : public Stage {
                             {.name = "edge_margin_s",
                              .unit = "s",
                              .doc = "an entry (exit) this close to the first (last) spin or "
-                                    "beyond is held, flag at_data_edge",
+                                    "beyond gets flag at_data_edge (and is held with "
+                                    "hold_edge_faces)",
                              .default_value = 2.0,
                              .min = 0.0}};
+  Param<bool> hold_edge_faces{
+      this,
+      {.name = "hold_edge_faces",
+       .doc = "hold a starting entry (exit) within edge_margin_s of the data's start (end) at "
+              "its starting value; else it is fitted, seen through the field offset it leaves "
+              "inside the sheet (which rests on the main field model)",
+       .default_value = false}};
   Param<double> clip_sigma{this,
                            {.name = "clip_sigma",
                             .doc = "spins with a residual beyond this many robust sigmas are "
@@ -253,6 +261,28 @@ class VectorSheets final : public Stage {
        .default_value = 0.05,
        .min = 0.0,
        .max = 1.0}};
+  Param<bool> merge_adjacent{
+      this,
+      {.name = "merge_adjacent",
+       .doc = "after the fit, refit each pair of neighbouring sheets that share a face as one "
+              "sheet and keep it when the Bayesian information criterion prefers it",
+       .default_value = true}};
+  Param<double> merge_face_tolerance{
+      this,
+      {.name = "merge_face_tolerance_s",
+       .unit = "s",
+       .doc = "neighbours share a face when the exit of one and the entry of the next are "
+              "within this or 3 sigma of each other",
+       .default_value = 2.0,
+       .min = 0.0}};
+  Param<std::int64_t> merge_max_iterations{
+      this,
+      {.name = "merge_max_iterations",
+       .doc = "Levenberg-Marquardt iterations per refit of a merged pair; a refit that does not "
+              "converge within them keeps the pair apart (a true single sheet started as two "
+              "converges in a few)",
+       .default_value = std::int64_t{30},
+       .min = 1.0}};
   Param<std::int64_t> max_iterations{this,
                                      {.name = "max_iterations",
                                       .doc = "Levenberg-Marquardt iterations per fit",
@@ -547,11 +577,15 @@ void VectorSheets::run(StageContext& context) {
   settings.fit_bias = fit_bias();
   settings.priors = priors();
   settings.edge_margin_s = edge_margin();
+  settings.hold_edge_faces = hold_edge_faces();
   settings.clip_sigma = clip_sigma();
   settings.max_clipped_fraction = max_clipped_fraction();
   settings.max_iterations = int(max_iterations());
   settings.limit_sigma = {limit_B0(), limit_gamma(), limit_psi0()};
   settings.max_psi0_correlation = max_psi0_correlation();
+  settings.merge_adjacent = merge_adjacent();
+  settings.merge_face_tolerance_s = merge_face_tolerance();
+  settings.merge_max_iterations = int(merge_max_iterations());
   if (params.has(sigma_phase) && std::isfinite(params.value(sigma_phase)))
     settings.attitude_phase_sigma_deg = params.value(sigma_phase);
 

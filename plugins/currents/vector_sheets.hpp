@@ -61,11 +61,18 @@ struct Settings {
   bool fit_bias = true;
   bool priors = false;
   double edge_margin_s = 2;
+  bool hold_edge_faces = false;  // hold a face within edge_margin_s of the data's edge
   double clip_sigma = 5;
   double max_clipped_fraction = 0.05;
   int max_iterations = 100;
   std::array<double, 3> limit_sigma{5.0, 0.05, 0.1};  // B0 nT, gamma deg, psi0 deg
   double max_psi0_correlation = 0.95;
+  // Model selection between neighbouring sheets: a pair whose faces meet (exit of one and entry
+  // of the next within merge_face_tolerance_s or 3 sigma) is refitted as one sheet and merged
+  // when the Bayesian information criterion prefers it.
+  bool merge_adjacent = true;
+  double merge_face_tolerance_s = 2;
+  int merge_max_iterations = 30;  // per refit of a merged pair; beyond it the pair stays apart
   // The star attitude's sigma of CRA + SRA (deg; 0 when unknown): the body's orientation about
   // the spin axis, which psi0 inherits one to one; added to psi0's sigma in quadrature.
   double attitude_phase_sigma_deg = 0;
