@@ -245,6 +245,62 @@ TEST(VectorSheets, RoundTripThroughTheForwardModelRecoversSheetsAndBias) {
   EXPECT_LT(std::sqrt(sum2 / double(residuals.rows())), 2.0);
 }
 
+// Model selection between neighbours: one true sheet started as two pieces that share a face
+// comes back as one (the BIC of the weighted residuals prefers it), with its J and rotation;
+// without the rule the two pieces stay.
+TEST(VectorSheets, OneSheetStartedAsTwoPiecesIsMergedByTheInformationCriterion) {
+  const Fixture fixture;
+  const TrueFlight truth{9907, 6.78, 21.6, {{100, 210, -3e-6, 10.0}}};
+  const auto data = fixture.data(truth, {0.5, 0.005, 0.005}, 23);
+  harness::RecordingContext context;
+  const auto out = fixture.fit(data, {{"sheets_s", "101:150, 150:209"}}, context);
+  const auto& sheets = harness::product<Sheets>(out, "sheets");
+  ASSERT_EQ(sheets.rows(), 1u) << context.text();
+  EXPECT_NE(context.text().find("one sheet preferred"), std::string::npos) << context.text();
+  EXPECT_EQ(sheets.flags()[0], 0u) << sheets.strings("reason")[0];
+  const double J = sheets.value(Sheets::J_A_per_m2, 0);
+  EXPECT_NEAR(J, -3e-6, 0.01 * 3e-6);
+  EXPECT_NEAR(J, -3e-6, 5 * sheets.value(Sheets::sigma_J_A_per_m2, 0));
+  EXPECT_NEAR(sheets.value(Sheets::orientation_deg, 0), 10.0, 1.0);
+  EXPECT_NEAR(sheets.value(Sheets::t_enter_s, 0), 100, 1.0);
+  EXPECT_NEAR(sheets.value(Sheets::t_exit_s, 0), 210, 1.0);
+  // Its quantities sit at the middle of the merged start (101-209 s).
+  const auto& quantities = harness::product<Quantities>(out, "quantities");
+  for (std::size_t i = 0; i < quantities.rows(); ++i) {
+    if (quantities.strings("quantity")[i] == "J_sheet") {
+      EXPECT_DOUBLE_EQ(quantities.doubles("t_s")[i], 155.0);
+    }
+  }
+
+  harness::RecordingContext apart_context;
+  const auto apart = fixture.fit(
+      data, {{"sheets_s", "101:150, 150:209"}, {"merge_adjacent", "false"}}, apart_context);
+  EXPECT_EQ(harness::product<Sheets>(apart, "sheets").rows(), 2u);
+}
+
+// Two true sheets of the same sign and different J that share a face at 160 s stay two: the
+// merged model's misfit outweighs the four parameters it saves.
+TEST(VectorSheets, TwoSheetsOfDifferentJStayTwo) {
+  const Fixture fixture;
+  const TrueFlight truth{9907, 6.78, 21.6, {{100, 160, -4e-6, 0.0}, {160, 210, -2.5e-6, 0.0}}};
+  const auto data = fixture.data(truth, {0.5, 0.005, 0.005}, 29);
+  harness::RecordingContext context;
+  const auto out = fixture.fit(data, {{"sheets_s", "101:160, 160:209"}}, context);
+  const auto& sheets = harness::product<Sheets>(out, "sheets");
+  ASSERT_EQ(sheets.rows(), 2u) << context.text();
+  EXPECT_NE(context.text().find("kept apart"), std::string::npos) << context.text();
+  for (std::size_t k = 0; k < 2; ++k) {
+    const auto& sheet = truth.sheets[k];
+    EXPECT_NEAR(sheets.value(Sheets::J_A_per_m2, k), sheet.J_A_per_m2,
+                0.01 * std::abs(sheet.J_A_per_m2))
+        << k;
+    // The shared face, where J changes by 1.5e-6 A/m^2 only, has a sigma of about 1 s with
+    // this noise: within 2.5 s.
+    EXPECT_NEAR(sheets.value(Sheets::t_enter_s, k), sheet.t_enter_s, 2.5) << k;
+    EXPECT_NEAR(sheets.value(Sheets::t_exit_s, k), sheet.t_exit_s, 2.5) << k;
+  }
+}
+
 // The fit starts from currents.sheet_inversion's sheets: rows of from_source (star_sensor by
 // default) without flags; another source's rows and flagged rows are left out.
 TEST(VectorSheets, StartsFromTheStarSensorSheetsOfTheInversion) {
