@@ -40,8 +40,31 @@
 //   sheet's entry is at the data's start: the payload is then inside the sheet from the first
 //   spin, and the sheet's constant offset in the azimuth (phi_c) cannot be told from psi0;
 // - a sheet whose |J| is below 3 sigma gets flag not_significant.
-// A sheet whose entry or exit lies within edge_margin_s of the data's edge has that time held at
-// its starting value (the data do not see the face) and flag at_data_edge.
+// A sheet whose entry (exit) lies within edge_margin_s of the data's start (end) or beyond gets
+// flag at_data_edge. Its face is still fitted (bounded by the trajectory): inside a sheet the
+// field departs from the main field by J times the distance from the entry face, so the data see
+// a face outside them through that offset, as far as the main field model is right (the
+// simulated large-scale sheet's entry, 10 s before the first spin, comes back within 0.1 s);
+// hold_edge_faces holds it at its starting value instead.
+//
+// Model selection between neighbouring sheets (after the fit; merge_adjacent, default on). The
+// starting sheets may cut one sheet in pieces (the star-sensor inversion splits a long sheet
+// where its Delta phi_c turns), and the fit keeps a piece that describes what the others leave.
+// Two neighbours k, k+1 share a face when the entry of k+1 is at most merge_face_tolerance_s
+// (2 s), or 3 sigma of the difference, after the exit of k (overlapping pieces included). Such a
+// pair is refitted as one sheet: entry of k, exit of k+1, J and orientation started from the
+// averages of the two weighted by the time each covers; J and the bias first, then everything;
+// with the same residual weights and the same spins as the fit. With chi^2 the weighted
+// residuals' sum of squares, s^2 = max(1, chi^2/dof) and tau the residuals' correlation time in
+// spins of the model with both sheets (the covariance's scaling), there are N/tau independent
+// samples of the N residuals, and
+//     BIC = chi^2 / (s^2 tau) + (free parameters) ln(N / tau);
+// the merge is kept when BIC(one) < BIC(two), i.e. when the misfit the merge adds,
+// (chi^2_one - chi^2_two) / (s^2 tau), is below 4 ln(N / tau) (about 32 for a flight of 1100
+// spins). Of all pairs the one with the lowest BIC is merged, and the selection repeats until no
+// merge is preferred. A refit that does not converge within merge_max_iterations (30) keeps the
+// pair apart (opposite currents, such as the 1978 pair meeting at 170 s, do not make one sheet:
+// its refit wanders at chi^2 1e4 times the pair's). Every decision is logged with its numbers.
 // A fit that does not converge (or fails), or one that leaves more than max_clipped_fraction of
 // the spins beyond clip_sigma (the sheets do not describe the data: one missing or far off),
 // gives every sheet flag not_converged with the reason, the last iterate's values and no sigma,

@@ -67,9 +67,9 @@ struct Settings {
   int max_iterations = 100;
   std::array<double, 3> limit_sigma{5.0, 0.05, 0.1};  // B0 nT, gamma deg, psi0 deg
   double max_psi0_correlation = 0.95;
-  // Model selection between neighbouring sheets: a pair whose faces meet (exit of one and entry
-  // of the next within merge_face_tolerance_s or 3 sigma) is refitted as one sheet and merged
-  // when the Bayesian information criterion prefers it.
+  // Model selection between neighbouring sheets: a pair that shares a face (the entry of the
+  // next at most merge_face_tolerance_s or 3 sigma after the exit of one; overlaps included) is
+  // refitted as one sheet and merged when the Bayesian information criterion prefers it.
   bool merge_adjacent = true;
   double merge_face_tolerance_s = 2;
   int merge_max_iterations = 30;  // per refit of a merged pair; beyond it the pair stays apart
