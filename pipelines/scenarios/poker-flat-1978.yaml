@@ -48,7 +48,9 @@ attitude:
 # (`f_ref_Hz: midway` makes the stage compute it; truth_params.yaml records the range.)
 # Optional: bias.sigma_psi0_deg (written to flight.yaml), and magnetometer.preflight_offset
 # {B0_nT, gamma_deg, psi0_deg}: flight.yaml then states bias + offset as the pre-flight
-# calibration while the simulation flies `bias` (scenarios/poker-flat-1978-bias-offset.yaml).
+# calibration while the simulation flies `bias`. The parameters preflight_offset_B0_nT,
+# preflight_offset_gamma_deg and preflight_offset_psi0_deg of simulation.trajectory and
+# simulation.flight replace the offsets (set both: --set scenario.preflight_offset_B0_nT=50 ...).
 magnetometer:
   K_Hz_per_nT: 3.49854
   f_R_Hz: 1.0e6

@@ -497,6 +497,16 @@ void merge_adjacent_sheets(Model& model,
             k + 1, describe(k), k + 2, describe(k + 1), gap, limit);
         continue;
       }
+      // One sheet carries one current: neighbours whose J differ in sign by more than three
+      // sigmas each are two sheets, and their merged refit would not converge anyway.
+      const auto J_first = std::size_t(bias_count + per_sheet * k + sheet_J);
+      const auto J_next = std::size_t(bias_count + per_sheet * (k + 1) + sheet_J);
+      if (x[J_first] * x[J_next] < 0 && std::abs(x[J_first]) > 3 * sigma_of(J_first) &&
+          std::abs(x[J_next]) > 3 * sigma_of(J_next)) {
+        context.info("sheets {} ({}) and {} ({}): currents of opposite sign, not a merge candidate",
+                     k + 1, describe(k), k + 2, describe(k + 1));
+        continue;
+      }
       auto merged = merge_pair(x, held, steps, sheets, k);
       model.set_sheet_count(count - 1);
       std::vector<bool> geometry_held = merged.held;

@@ -51,7 +51,8 @@
 // starting sheets may cut one sheet in pieces (the star-sensor inversion splits a long sheet
 // where its Delta phi_c turns), and the fit keeps a piece that describes what the others leave.
 // Two neighbours k, k+1 share a face when the entry of k+1 is at most merge_face_tolerance_s
-// (2 s), or 3 sigma of the difference, after the exit of k (overlapping pieces included). Such a
+// (2 s), or 3 sigma of the difference, after the exit of k (overlapping pieces included), and
+// their J do not differ in sign by more than 3 sigma each (one sheet, one current). Such a
 // pair is refitted as one sheet: entry of k, exit of k+1, J and orientation started from the
 // averages of the two weighted by the time each covers; J and the bias first, then everything;
 // with the same residual weights and the same spins as the fit. With chi^2 the weighted

@@ -622,14 +622,34 @@ TEST(VectorSheets, ABadSheetWindowIsANamedError) {
 }
 
 // The bias scenario key: flight.yaml states the flown bias plus magnetometer.preflight_offset;
-// a bad key or an impossible offset is an error naming the file, line and key.
+// a bad key or an impossible offset is an error naming the file, line and key. The scenario is
+// the 1978 one with the block added (written to a temporary file).
 TEST(BiasScenario, ThePreflightOffsetGoesIntoFlightYamlAndBadKeysAreNamed) {
   const fs::path pipelines = fs::path(LARMOR_SOURCE_DIR) / "pipelines";
+  std::ifstream in(pipelines / "scenarios/poker-flat-1978.yaml");
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::string bias_line = "    sigma_gamma_deg: 0.29\n";
+  ASSERT_NE(text.find(bias_line), std::string::npos);
+  text.replace(text.find(bias_line), bias_line.size(),
+               bias_line +
+                   "    sigma_psi0_deg: 0.2\n"
+                   "  preflight_offset:\n    B0_nT: 50\n    gamma_deg: 1\n    psi0_deg: 1\n");
   harness::RecordingContext context;
-  const auto out = harness::run_stage(
-      "simulation.trajectory",
-      {{"scenario", (pipelines / "scenarios/poker-flat-1978-bias-offset.yaml").string()}}, {},
-      context);
+  const auto run_scenario = [&](const std::string& scenario_text) {
+    const fs::path file = fs::temp_directory_path() /
+                          ("larmor-bias-scenario-" + std::to_string(::getpid()) + ".yaml");
+    std::ofstream(file) << scenario_text;
+    try {
+      auto out =
+          harness::run_stage("simulation.trajectory", {{"scenario", file.string()}}, {}, context);
+      fs::remove(file);
+      return out;
+    } catch (...) {
+      fs::remove(file);
+      throw;
+    }
+  };
+  const auto out = run_scenario(text);
   const auto& meta = harness::product<FlightMeta>(out, "meta");
   ASSERT_TRUE(meta.magnetometer);
   EXPECT_DOUBLE_EQ(meta.magnetometer->bias.B0_nT, 9957 + 50);
@@ -637,23 +657,28 @@ TEST(BiasScenario, ThePreflightOffsetGoesIntoFlightYamlAndBadKeysAreNamed) {
   EXPECT_DOUBLE_EQ(meta.magnetometer->bias.psi0_deg, 22.6 + 1);
   EXPECT_DOUBLE_EQ(meta.magnetometer->bias.sigma_psi0_deg, 0.2);
 
-  std::ifstream in(pipelines / "scenarios/poker-flat-1978-bias-offset.yaml");
-  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  // The stage parameters replace the scenario's offsets.
+  const auto replaced =
+      harness::run_stage("simulation.trajectory",
+                         {{"scenario", (pipelines / "scenarios/poker-flat-1978.yaml").string()},
+                          {"preflight_offset_B0_nT", "-20"},
+                          {"preflight_offset_gamma_deg", "0.5"}},
+                         {}, context);
+  const auto& replaced_meta = harness::product<FlightMeta>(replaced, "meta");
+  EXPECT_DOUBLE_EQ(replaced_meta.magnetometer->bias.B0_nT, 9957 - 20);
+  EXPECT_DOUBLE_EQ(replaced_meta.magnetometer->bias.gamma_deg, 7.78 + 0.5);
+  EXPECT_DOUBLE_EQ(replaced_meta.magnetometer->bias.psi0_deg, 22.6);
+
   const auto message_for = [&](const std::string& from, const std::string& to) {
     const auto at = text.find(from);
     EXPECT_NE(at, std::string::npos) << from;
     std::string changed = text;
     changed.replace(at, from.size(), to);
-    const fs::path file = fs::temp_directory_path() /
-                          ("larmor-bias-scenario-" + std::to_string(::getpid()) + ".yaml");
-    std::ofstream(file) << changed;
     try {
-      harness::run_stage("simulation.trajectory", {{"scenario", file.string()}}, {}, context);
+      run_scenario(changed);
     } catch (const DataError& error) {
-      fs::remove(file);
       return std::string(error.what());
     }
-    fs::remove(file);
     return std::string("no error");
   };
   const auto unknown = message_for("    gamma_deg: 1\n", "    gama_deg: 1\n");
@@ -705,9 +730,11 @@ struct CsvTable {
   CsvDocument doc;
 };
 
+// The pre-flight calibration: +50 nT, +1 deg, +1 deg off the flown bias.
 const std::vector<std::string> kBiasOffsetScenario{
-    "scenario.scenario=" + (kPipelines / "scenarios/poker-flat-1978-bias-offset.yaml").string(),
-    "flight.scenario=" + (kPipelines / "scenarios/poker-flat-1978-bias-offset.yaml").string()};
+    "scenario.preflight_offset_B0_nT=50",   "scenario.preflight_offset_gamma_deg=1",
+    "scenario.preflight_offset_psi0_deg=1", "flight.preflight_offset_B0_nT=50",
+    "flight.preflight_offset_gamma_deg=1",  "flight.preflight_offset_psi0_deg=1"};
 
 void print(const fs::path& file) {
   std::cout << file.filename().string() << ":\n";
@@ -796,8 +823,10 @@ TEST(VectorSheetsPipeline, ReducedWithAnotherModelTheCalibrationCarriesTheModelE
       fs::temp_directory_path() / ("larmor-vector-c-flight-" + std::to_string(::getpid()));
   fs::remove_all(flight);
   const auto simulated = harness::run_command(
-      {"simulate", (kPipelines / "scenarios/poker-flat-1978-bias-offset.yaml").string(), "--out",
-       flight.string()});
+      {"simulate", "--out", flight.string(), "--set", "flight.preflight_offset_B0_nT=50", "--set",
+       "flight.preflight_offset_gamma_deg=1", "--set", "flight.preflight_offset_psi0_deg=1",
+       "--set", "sim.preflight_offset_B0_nT=50", "--set", "sim.preflight_offset_gamma_deg=1",
+       "--set", "sim.preflight_offset_psi0_deg=1"});
   ASSERT_EQ(simulated.code, 0) << simulated.errors;
   const auto same = run("reduce-flight.yaml", {"flight.path=" + flight.string()}, "c-same");
   const auto other = run("reduce-flight.yaml",

@@ -265,7 +265,7 @@ void check_dom_in_chromium(const fs::path& folder) {
   const std::string dom = read_file(dom_file);
   ASSERT_GT(dom.size(), 10000u);
 
-  // The 1978 scenario has every input but the currents stages' sheets (only their truth).
+  // The 1978 scenario has every input.
   EXPECT_EQ(count_of(dom, "<figure "), kExpectedLabels.size());
   const auto texts = figure_texts(dom);
   EXPECT_EQ(texts.size(), kExpectedLabels.size());
@@ -275,9 +275,9 @@ void check_dom_in_chromium(const fs::path& folder) {
       EXPECT_TRUE(texts.at(id).count(label))
           << "figure " << id << " lacks the axis label '" << label << "'";
   }
-  // What is missing is said: the currents figure draws only the truth here.
-  EXPECT_NE(dom.find("J(t): only the truth is drawn: no sheets found (input sheets)"),
-            std::string::npos);
+  // Nothing is missing in the main job: no left-out line.
+  EXPECT_EQ(dom.find("only the truth is drawn"), std::string::npos);
+  EXPECT_EQ(dom.find("<ul class=\"left-out\">"), std::string::npos);
   // The tables are there with numbers.
   EXPECT_NE(dom.find("<section id=\"summary\">"), std::string::npos);
   EXPECT_NE(dom.find("<section id=\"comparison\">"), std::string::npos);
@@ -336,20 +336,21 @@ TEST(MainJobReport, PageInTheRunFolderAndInHeadlessChromium) {
 
 namespace {
 
-// A flight folder without star data and without sheets (tests/data/example-flight): the page
-// draws the magnetometer's figures and says which it left out, in the browser too.
+// A flight folder without star data and without truth sheets (tests/data/example-flight): the
+// page draws the magnetometer's figures (J(t) from its Delta phi_c alone) and says which it left
+// out, in the browser too.
 TEST(ReportHtml, AFlightWithoutStarDataSaysWhichFiguresAreMissing) {
   const auto folder = run_pipeline_into("reduce-flight.yaml",
                                         {"flight.path=" + std::string(LARMOR_EXAMPLE_FLIGHT_DIR)},
                                         "report-example");
   const std::string page = read_file(folder / "report.html");
-  for (const std::string id : {"theta", "theta_c", "omega_s", "delta_phi_c", "field_models",
-                               "approximation_error", "truth_errors"})
+  for (const std::string id : {"theta", "theta_c", "omega_s", "delta_phi_c", "currents",
+                               "field_models", "approximation_error", "truth_errors"})
     EXPECT_NE(page.find("<figure id=\"fig-" + id + "\""), std::string::npos) << id;
   for (const std::string line :
        {"ω_s(t): the star sensor's spin rate is not drawn: no star attitude",
         "Δφ_c: the star sensor's curve is left out: no star spin phase",
-        "J(t): no current sheets (input sheets) and no true sheets (input truth_sheets)",
+        "J(t): no truth drawn: no true sheets (input truth_sheets)",
         "star-sensor residuals: no transits of a star attitude fit",
         "star completeness per magnitude: no detection scores"})
     EXPECT_NE(page.find("<li>" + line), std::string::npos) << line;
@@ -361,7 +362,7 @@ TEST(ReportHtml, AFlightWithoutStarDataSaysWhichFiguresAreMissing) {
   ASSERT_EQ(
       chromium("--dump-dom file://" + fs::absolute(folder / "report.html").string(), dom_file), 0);
   const std::string dom = read_file(dom_file);
-  EXPECT_EQ(count_of(dom, "<figure "), 7u);
+  EXPECT_EQ(count_of(dom, "<figure "), 8u);
   EXPECT_EQ(count_of(dom, "<li>"), 5u + 6u);  // the left-out lines and the contents
 }
 
