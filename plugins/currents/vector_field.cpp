@@ -63,20 +63,9 @@ class VectorField final : public Stage {
       "star attitude)",
       {star_phase_columns::spin, star_phase_columns::t_s, star_phase_columns::lambda}};
   Input<StarAttitudeParameters> parameters{
-      this,
-      "parameters",
+      this, "parameters",
       "the star sensor's attitude (starsensor.attitude): P in I; no row when undetermined",
-      {StarAttitudeParameters::t_ref_s.optional(), StarAttitudeParameters::RA_C_deg.optional(),
-       StarAttitudeParameters::DE_C_deg.optional(),
-       StarAttitudeParameters::RA_C_rate_deg_per_s.optional(),
-       StarAttitudeParameters::DE_C_rate_deg_per_s.optional(),
-       StarAttitudeParameters::omega_c_deg_per_s.optional(),
-       StarAttitudeParameters::rho_deg.optional(),
-       StarAttitudeParameters::rho_rate_deg_per_s.optional(),
-       StarAttitudeParameters::CRA_deg.optional(), StarAttitudeParameters::SRA_deg.optional(),
-       StarAttitudeParameters::omega_s_a0_deg_per_s.optional(),
-       StarAttitudeParameters::omega_s_a1_deg_per_s2.optional(),
-       StarAttitudeParameters::omega_s_a2_deg_per_s3.optional()}};
+      star_coning_attitude_columns()};
   Input<FieldModel> model{this, "model", "geomagnetic field model (the residual's reference)"};
   Input<Trajectory> trajectory{this, "trajectory", "payload track"};
   Input<FlightMeta> flight{this, "flight", "flight metadata (launch_utc)"};

@@ -168,20 +168,12 @@ class VectorSheets final : public Stage {
                             {vector::spin, vector::t_max_s, vector::t_mid_s, vector::Bg_nT,
                              vector::theta_deg, vector::lambda_deg}};
   Input<StarAttitudeParameters> parameters{
-      this,
-      "parameters",
-      "the star sensor's attitude (starsensor.attitude); no row when undetermined",
-      {StarAttitudeParameters::t_ref_s.optional(), StarAttitudeParameters::RA_C_deg.optional(),
-       StarAttitudeParameters::DE_C_deg.optional(),
-       StarAttitudeParameters::RA_C_rate_deg_per_s.optional(),
-       StarAttitudeParameters::DE_C_rate_deg_per_s.optional(),
-       StarAttitudeParameters::omega_c_deg_per_s.optional(),
-       StarAttitudeParameters::rho_deg.optional(),
-       StarAttitudeParameters::rho_rate_deg_per_s.optional(),
-       StarAttitudeParameters::CRA_deg.optional(), StarAttitudeParameters::SRA_deg.optional(),
-       StarAttitudeParameters::omega_s_a0_deg_per_s.optional(),
-       StarAttitudeParameters::omega_s_a1_deg_per_s2.optional(),
-       StarAttitudeParameters::omega_s_a2_deg_per_s3.optional(), sigma_phase.optional()}};
+      this, "parameters",
+      "the star sensor's attitude (starsensor.attitude); no row when undetermined", [] {
+        auto columns = star_coning_attitude_columns();
+        columns.push_back(sigma_phase.optional());
+        return columns;
+      }()};
   Input<FieldModel> model{this, "model", "main field model of the reduction (no sheets)"};
   Input<Trajectory> trajectory{this, "trajectory", "payload track (the sheets' faces)"};
   Input<FlightMeta> flight{this, "flight", "flight metadata: launch_utc, the pre-flight bias"};

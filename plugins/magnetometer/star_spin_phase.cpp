@@ -107,21 +107,10 @@ class StarSpinPhase final : public Stage {
       {PerSpinField::spin, PerSpinField::t_max_s, PerSpinField::t_mid_s, PerSpinField::period_s,
        PerSpinField::theta_deg, PerSpinField::Bg_nT.optional()}};
   Input<StarAttitudeParameters> parameters{
-      this,
-      "parameters",
+      this, "parameters",
       "the star sensor's attitude (starsensor.attitude): C, rho, CRA, SRA at t_ref_s with "
       "their rates and the omega_s polynomial; no row when undetermined",
-      {StarAttitudeParameters::t_ref_s.optional(), StarAttitudeParameters::RA_C_deg.optional(),
-       StarAttitudeParameters::DE_C_deg.optional(),
-       StarAttitudeParameters::RA_C_rate_deg_per_s.optional(),
-       StarAttitudeParameters::DE_C_rate_deg_per_s.optional(),
-       StarAttitudeParameters::omega_c_deg_per_s.optional(),
-       StarAttitudeParameters::rho_deg.optional(),
-       StarAttitudeParameters::rho_rate_deg_per_s.optional(),
-       StarAttitudeParameters::CRA_deg.optional(), StarAttitudeParameters::SRA_deg.optional(),
-       StarAttitudeParameters::omega_s_a0_deg_per_s.optional(),
-       StarAttitudeParameters::omega_s_a1_deg_per_s2.optional(),
-       StarAttitudeParameters::omega_s_a2_deg_per_s3.optional()}};
+      star_coning_attitude_columns()};
   Input<larmor::SpinPhase> spin_phase{
       this,
       "spin_phase",

@@ -1,6 +1,7 @@
 #include "harness.hpp"
 
 #include <fmt/format.h>
+#include <unistd.h>
 
 #include <sstream>
 #include <stdexcept>
@@ -100,6 +101,29 @@ CommandResult run_command(const std::vector<std::string>& arguments, const std::
   result.out = out.str();
   result.errors = errors.str();
   return result;
+}
+
+PipelineRun run_pipeline_file(const std::filesystem::path& pipeline,
+                              const std::vector<std::string>& overrides,
+                              const std::string& name,
+                              std::size_t jobs) {
+  host::Diagnostics problems;
+  auto spec = host::parse_pipeline(pipeline, problems);
+  host::apply_overrides(spec, overrides, problems);
+  auto resolved = host::resolve_pipeline(std::move(spec), build_registry(), problems);
+  if (!problems.empty() || !resolved) {
+    std::string text = pipeline.string() + " does not resolve:";
+    for (const auto& problem : problems) text += "\n" + problem.text();
+    throw std::runtime_error(text);
+  }
+  host::RunOptions options;
+  options.run_folder = std::filesystem::temp_directory_path() /
+                       ("larmor-" + name + "-" + std::to_string(::getpid()));
+  options.overrides = overrides;
+  options.jobs = jobs;
+  std::filesystem::remove_all(options.run_folder);
+  auto result = host::run_pipeline(*resolved, options);
+  return {options.run_folder, std::move(result)};
 }
 
 }  // namespace larmor::harness

@@ -9,6 +9,7 @@
 
 #include "larmor/sdk.hpp"
 #include "plugin_loader.hpp"
+#include "runner.hpp"
 
 namespace larmor::harness {
 
@@ -51,6 +52,19 @@ struct CommandResult {
   std::string out, errors;
 };
 CommandResult run_command(const std::vector<std::string>& arguments, const std::string& input = {});
+
+// Runs a pipeline file with `--set`-style overrides into a fresh folder
+// temp_directory_path()/larmor-NAME-PID, as `larmor run` does (`jobs` stages at once). A
+// pipeline that does not resolve throws std::runtime_error with every problem; a run that fails
+// returns result.ok false with the stage and message.
+struct PipelineRun {
+  std::filesystem::path folder;
+  host::RunResult result;
+};
+PipelineRun run_pipeline_file(const std::filesystem::path& pipeline,
+                              const std::vector<std::string>& overrides,
+                              const std::string& name,
+                              std::size_t jobs = 1);
 
 template <class T>
 const T& product(const Products& products, const std::string& name) {

@@ -40,4 +40,15 @@ std::optional<physics::ConingAttitude> star_coning_attitude(const StarAttitudePa
   return a;
 }
 
+std::vector<ColumnSpec> star_coning_attitude_columns() {
+  using P = StarAttitudeParameters;
+  std::vector<ColumnSpec> columns;
+  for (const auto& key :
+       {P::t_ref_s, P::RA_C_deg, P::DE_C_deg, P::RA_C_rate_deg_per_s, P::DE_C_rate_deg_per_s,
+        P::omega_c_deg_per_s, P::rho_deg, P::rho_rate_deg_per_s, P::CRA_deg, P::SRA_deg,
+        P::omega_s_a0_deg_per_s, P::omega_s_a1_deg_per_s2, P::omega_s_a2_deg_per_s3})
+    columns.push_back(key.optional());
+  return columns;
+}
+
 }  // namespace larmor

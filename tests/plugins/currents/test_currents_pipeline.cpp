@@ -26,18 +26,9 @@ namespace {
 const fs::path kPipelines = fs::path(LARMOR_SOURCE_DIR) / "pipelines";
 
 fs::path run(const std::string& pipeline, const std::string& name) {
-  host::Diagnostics problems;
-  auto spec = host::parse_pipeline(kPipelines / pipeline, problems);
-  auto resolved = host::resolve_pipeline(std::move(spec), harness::build_registry(), problems);
-  for (const auto& p : problems) ADD_FAILURE() << p.text();
-  if (!resolved) throw std::runtime_error("pipeline did not resolve");
-  host::RunOptions options;
-  options.run_folder =
-      fs::temp_directory_path() / ("larmor-" + name + "-" + std::to_string(::getpid()));
-  fs::remove_all(options.run_folder);
-  const auto result = host::run_pipeline(*resolved, options);
-  EXPECT_TRUE(result.ok) << result.failed_stage << ": " << result.message;
-  return options.run_folder;
+  const auto run = harness::run_pipeline_file(kPipelines / pipeline, {}, name);
+  EXPECT_TRUE(run.result.ok) << run.result.failed_stage << ": " << run.result.message;
+  return run.folder;
 }
 
 // The rows of a CSV product as maps of column -> text.

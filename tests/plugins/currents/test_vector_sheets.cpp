@@ -698,19 +698,9 @@ const fs::path kPipelines = fs::path(LARMOR_SOURCE_DIR) / "pipelines";
 fs::path run(const std::string& pipeline,
              const std::vector<std::string>& overrides,
              const std::string& name) {
-  host::Diagnostics problems;
-  auto spec = host::parse_pipeline(kPipelines / pipeline, problems);
-  host::apply_overrides(spec, overrides, problems);
-  auto resolved = host::resolve_pipeline(std::move(spec), harness::build_registry(), problems);
-  for (const auto& p : problems) ADD_FAILURE() << p.text();
-  if (!resolved) throw std::runtime_error("pipeline did not resolve");
-  host::RunOptions options;
-  options.run_folder =
-      fs::temp_directory_path() / ("larmor-vector-" + name + "-" + std::to_string(::getpid()));
-  fs::remove_all(options.run_folder);
-  const auto result = host::run_pipeline(*resolved, options);
-  EXPECT_TRUE(result.ok) << result.failed_stage << ": " << result.message;
-  return options.run_folder;
+  const auto run = harness::run_pipeline_file(kPipelines / pipeline, overrides, "vector-" + name);
+  EXPECT_TRUE(run.result.ok) << run.result.failed_stage << ": " << run.result.message;
+  return run.folder;
 }
 
 struct CsvTable {

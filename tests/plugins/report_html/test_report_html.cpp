@@ -178,21 +178,10 @@ TEST(ReportHtml, SheetsAreDrawnAndTabulatedToTheirSigma) {
 fs::path run_pipeline_into(const std::string& pipeline,
                            const std::vector<std::string>& overrides,
                            const std::string& name) {
-  host::Diagnostics problems;
-  auto spec = host::parse_pipeline(kPipelines / pipeline, problems);
-  host::apply_overrides(spec, overrides, problems);
-  auto resolved = host::resolve_pipeline(std::move(spec), harness::build_registry(), problems);
-  for (const auto& p : problems) ADD_FAILURE() << p.text();
-  if (!resolved) throw std::runtime_error("pipeline did not resolve");
-  host::RunOptions options;
-  options.run_folder =
-      fs::temp_directory_path() / ("larmor-" + name + "-" + std::to_string(::getpid()));
-  fs::remove_all(options.run_folder);
-  options.jobs = 2;
-  const auto result = host::run_pipeline(*resolved, options);
-  EXPECT_TRUE(result.ok) << result.failed_stage << ": " << result.message;
-  EXPECT_EQ(result.documents, std::vector<fs::path>{options.run_folder / "report.html"});
-  return options.run_folder;
+  const auto run = harness::run_pipeline_file(kPipelines / pipeline, overrides, name, 2);
+  EXPECT_TRUE(run.result.ok) << run.result.failed_stage << ": " << run.result.message;
+  EXPECT_EQ(run.result.documents, std::vector<fs::path>{run.folder / "report.html"});
+  return run.folder;
 }
 
 // Chromium's command: headless, no sandbox (tests may run as root), no network, no GPU.

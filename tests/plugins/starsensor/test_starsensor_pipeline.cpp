@@ -38,18 +38,9 @@ fs::path temp_path(const std::string& name) {
 fs::path run(const std::string& pipeline,
              const std::vector<std::string>& overrides,
              const std::string& name) {
-  host::Diagnostics problems;
-  auto spec = host::parse_pipeline(kPipelines / pipeline, problems);
-  host::apply_overrides(spec, overrides, problems);
-  auto resolved = host::resolve_pipeline(std::move(spec), harness::build_registry(), problems);
-  for (const auto& p : problems) ADD_FAILURE() << p.text();
-  if (!resolved) throw std::runtime_error("pipeline did not resolve");
-  host::RunOptions options;
-  options.run_folder = temp_path(name);
-  fs::remove_all(options.run_folder);
-  const auto result = host::run_pipeline(*resolved, options);
-  EXPECT_TRUE(result.ok) << result.failed_stage << ": " << result.message;
-  return options.run_folder;
+  const auto run = harness::run_pipeline_file(kPipelines / pipeline, overrides, "star-" + name);
+  EXPECT_TRUE(run.result.ok) << run.result.failed_stage << ": " << run.result.message;
+  return run.folder;
 }
 
 std::string log_of(const fs::path& folder) {

@@ -6,6 +6,7 @@
 // Part of libLarmorPhysics (link Larmor::physics): it builds a physics::ConingAttitude.
 
 #include <optional>
+#include <vector>
 
 #include "larmor/flight/star_attitude.hpp"
 #include "larmor/physics/attitude.hpp"
@@ -18,5 +19,9 @@ namespace larmor {
 // present, in order, give the degree). nullopt when the table has no row or a value the model
 // needs is absent or not finite. The status metadata is not looked at: callers decide.
 std::optional<physics::ConingAttitude> star_coning_attitude(const StarAttitudeParameters& p);
+
+// The columns star_coning_attitude reads, each optional (an undetermined attitude has no row and
+// may lack them), for the inputs that take starsensor.attitude's parameters.
+std::vector<ColumnSpec> star_coning_attitude_columns();
 
 }  // namespace larmor
