@@ -20,6 +20,9 @@ include(LarmorDependencies)
 add_compile_options(-Wall -Wextra -Wpedantic -Werror)
 if(LARMOR_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  # GCC 12 reports uninitialised members inside libstdc++'s std::regex and std::function under
+  # the sanitizers' instrumentation (false positives); the normal build keeps the warning.
+  add_compile_options($<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
