@@ -47,8 +47,12 @@ larmor_require(OPENSSL_FOUND libssl-dev "OpenSSL libcrypto (SHA-256 file hashes 
 find_package(Ceres QUIET)
 larmor_require(Ceres_FOUND libceres-dev "Ceres Solver (nonlinear least squares)")
 
-find_package(OpenCV QUIET COMPONENTS core imgproc)
+find_package(OpenCV QUIET COMPONENTS core imgproc imgcodecs)
 larmor_require(OpenCV_FOUND libopencv-dev "OpenCV (star-camera image processing)")
+
+# FITS frames for the star camera (OpenCV reads TIFF, PNG and JPEG, not FITS).
+pkg_check_modules(CFITSIO QUIET IMPORTED_TARGET cfitsio)
+larmor_require(CFITSIO_FOUND libcfitsio-dev "CFITSIO (star-camera frames in FITS)")
 
 # The report's figures (plugins/report); its PDFs need the pdfcairo driver at run time
 # (plplot-driver-cairo), checked when a figure is drawn.

@@ -7,7 +7,7 @@ packages=(
   libboost-dev libfmt-dev libcli11-dev nlohmann-json3-dev libssl-dev
   libgtest-dev libbenchmark-dev
   casacore-dev casacore-data-igrf morse-simulator-data acm
-  xplanet
+  xplanet libcfitsio-dev
   libplplot-dev plplot-driver-cairo fonts-dejavu-core
   chromium
 )

@@ -1,6 +1,7 @@
 # The star-sensor family (physics.md sec. 5, 5.1): catalogue, light time of pulse lists, pulse
 # detection on the raw stream, lost-in-space identification, the attitude fit, and the scores
 # against a simulated flight's truth.
+add_subdirectory(camera)
 larmor_add_plugin(starsensor
   SOURCES plugin.cpp
           catalogue.cpp
@@ -13,5 +14,5 @@ larmor_add_plugin(starsensor
           identification_scores.cpp
           attitude.cpp
           attitude_fit.cpp
-  LIBRARIES Larmor::physics Ceres::ceres larmor_plugin_parameters)
+  LIBRARIES Larmor::physics Ceres::ceres larmor_plugin_parameters larmor_star_camera)
 install(TARGETS starsensor LIBRARY DESTINATION ${LARMOR_INSTALL_PLUGIN_DIR})

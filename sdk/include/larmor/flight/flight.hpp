@@ -3,6 +3,7 @@
 // simulator's truth. Each table kind declares its columns and flag bits (schema.hpp) after
 // docs/formats.md; every column name carries its unit.
 
+#include <array>
 #include <cstdint>
 #include <optional>
 #include <span>
@@ -44,12 +45,25 @@ class FlightMeta : public Product {
     double eta_deg = 0, fov_deg = 0, slit_width_deg = 0, sample_rate_Hz = 0, t0_s = 0;
     double limiting_magnitude = 0;
   };
+  // flight.yaml `star_camera:` (the image sensor of issue 11). The lens is known either as
+  // pixel_size_um + focal_length_mm, or as fov_deg (horizontal, across the image width), or
+  // only as a range fov_min_deg..fov_max_deg; lost-in-space identification searches the range.
+  struct StarCamera {
+    // Camera-to-body rotation: v_B = q v_C, q = (w, x, y, z), unit. Camera frame: +z_C the
+    // boresight, +x_C along increasing pixel column, +y_C along increasing pixel row.
+    std::array<double, 4> q_body_from_camera{1, 0, 0, 0};
+    std::optional<double> pixel_size_um, focal_length_mm;  // both or neither
+    std::optional<double> fov_deg;                         // horizontal field of view
+    double fov_min_deg = 5, fov_max_deg = 20;              // search range when fov unknown
+    std::optional<double> distortion_k1;                   // first-order radial, see README
+  };
 
   std::string name;
   std::string launch_utc;  // ISO 8601, UTC
   Station station;
   std::optional<Magnetometer> magnetometer;
   std::optional<StarSensor> star_sensor;
+  std::optional<StarCamera> star_camera;
 
   [[nodiscard]] std::string_view product_kind() const override { return kind; }
   void write(std::ostream& out) const override;  // YAML in the flight.yaml layout

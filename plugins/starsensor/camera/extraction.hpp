@@ -1,0 +1,49 @@
+#pragma once
+// Star extraction from one frame with OpenCV (plugins/starsensor/README.md, "Star camera"):
+// background estimation and subtraction, a threshold in sigmas of a robust noise estimate,
+// connected components, intensity-weighted centroids with sigmas, and rejection of hot pixels
+// and of blobs too large or too elongated for a star. A known smear (the streak a star draws
+// over the exposure) widens the detection kernel and the acceptable blob shape; the centroid of
+// a streak is its mid-exposure point.
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <opencv2/core.hpp>
+#include <string>
+#include <vector>
+
+namespace larmor::starcamera {
+
+struct ExtractionOptions {
+  double threshold_sigma = 5;       // detection threshold over the background, in noise sigmas
+  int background_cell_px = 64;      // scale of the background estimate
+  int min_pixels = 2;               // a blob of fewer pixels above threshold is a hot pixel
+  int max_pixels = 1000;            // a larger blob is not a star (before smear)
+  double max_elongation = 3;        // major/minor axis ratio of a star's blob (before smear)
+  Eigen::Vector2d smear_px{0, 0};   // a star's streak over the exposure, pixels (x, y)
+  std::size_t max_stars = 50;       // the brightest kept
+  double saturated_fraction = 0.5;  // a frame with more pixels at full scale is saturated
+};
+
+struct ExtractedStar {
+  double x_px = 0, y_px = 0;              // mid-exposure centroid
+  double sigma_x_px = 0, sigma_y_px = 0;  // one-sigma centroid errors
+  double flux = 0;                        // background-subtracted sum, DN
+  double snr = 0;                         // of the sum
+  int pixels = 0;                         // above threshold
+};
+
+struct FrameExtraction {
+  std::vector<ExtractedStar> stars;  // brightest first
+  double background = 0;             // median background, DN
+  double noise_sigma = 0;            // robust per-pixel noise, DN
+  std::uint32_t flags = 0;           // camera_frame_flag::saturated / blank
+  std::string reason;                // empty when the frame is usable
+  int hot_pixels = 0;                // single-pixel spikes rejected
+  int rejected_blobs = 0;            // too large or too elongated
+};
+
+// image: CV_8UC1 or CV_16UC1; bits its full scale (8 or 16).
+FrameExtraction extract_stars(const cv::Mat& image, int bits, const ExtractionOptions& options);
+
+}  // namespace larmor::starcamera
