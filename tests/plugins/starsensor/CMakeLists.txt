@@ -1,9 +1,14 @@
 # Tests of the star-sensor family; one executable per test file present.
-foreach(name catalogue light_time detection identification attitude starsensor_pipeline)
+foreach(name catalogue light_time detection identification attitude starsensor_pipeline
+             camera_extraction
+             camera_solve
+             camera_simulator
+             camera_montecarlo
+             camera_flight)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test_${name}.cpp)
     add_executable(test_star_${name} test_${name}.cpp)
     target_link_libraries(test_star_${name} PRIVATE larmor_test_support Larmor::physics
-                          GTest::gtest_main)
+                          larmor_star_camera GTest::gtest_main)
     target_include_directories(test_star_${name} PRIVATE ${PROJECT_SOURCE_DIR}/plugins/starsensor)
     target_compile_definitions(test_star_${name} PRIVATE
                                LARMOR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
