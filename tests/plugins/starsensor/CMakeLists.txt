@@ -1,5 +1,6 @@
 # Tests of the star-sensor family; one executable per test file present.
 foreach(name catalogue light_time detection identification attitude starsensor_pipeline
+             camera_model
              camera_extraction
              camera_solve
              camera_simulator
