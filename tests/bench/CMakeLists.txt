@@ -57,3 +57,10 @@ add_executable(bench_report bench_report.cpp ${PROJECT_SOURCE_DIR}/plugins/repor
 target_include_directories(bench_report PRIVATE ${PROJECT_SOURCE_DIR}/plugins/report)
 target_link_libraries(bench_report PRIVATE
   PkgConfig::PLPLOT fmt::fmt benchmark::benchmark benchmark::benchmark_main)
+
+# Star extraction on the 8 real tetra3 frames, one core (target: median under 20 ms per frame)
+add_executable(bench_camera_extraction bench_camera_extraction.cpp)
+target_compile_definitions(bench_camera_extraction PRIVATE
+  LARMOR_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
+target_link_libraries(bench_camera_extraction PRIVATE
+  larmor_star_camera benchmark::benchmark benchmark::benchmark_main)

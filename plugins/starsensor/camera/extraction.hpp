@@ -17,12 +17,22 @@ namespace larmor::starcamera {
 struct ExtractionOptions {
   double threshold_sigma = 5;       // detection threshold over the background, in noise sigmas
   int background_cell_px = 64;      // scale of the background estimate
-  int min_pixels = 2;               // a blob of fewer pixels above threshold is a hot pixel
+  int min_pixels = 2;               // a blob of fewer pixels above threshold is a noise spike
   int max_pixels = 1000;            // a larger blob is not a star (before smear)
   double max_elongation = 3;        // major/minor axis ratio of a star's blob (before smear)
   Eigen::Vector2d smear_px{0, 0};   // a star's streak over the exposure, pixels (x, y)
   std::size_t max_stars = 50;       // the brightest kept
   double saturated_fraction = 0.5;  // a frame with more pixels at full scale is saturated
+  // Added by camextract:
+  double psf_sigma_px = 1.0;  // Gaussian sigma of the detection (matched) filter, pixels
+  double max_sigma_px = 5;  // a blob wider than this (rms, minor axis, smear removed) is not a star
+  // A pixel above threshold with at most one of its 8 neighbours above this fraction of it is a
+  // hot pixel (a star spreads over its neighbours; one sharper than ~0.4 px sigma would not).
+  double hot_pixel_neighbour_fraction = 0.1;
+  // Sensor gain, electrons per DN: adds each star pixel's shot noise to the centroid sigmas.
+  // 0 = unknown: only the measured background noise (read noise + sky shot noise) is used,
+  // which underestimates the sigmas of stars much brighter than the sky.
+  double gain_e_per_dn = 0;
 };
 
 struct ExtractedStar {
@@ -31,16 +41,17 @@ struct ExtractedStar {
   double flux = 0;                        // background-subtracted sum, DN
   double snr = 0;                         // of the sum
   int pixels = 0;                         // above threshold
+  bool on_edge = false;                   // the centroid window was cut by the frame's edge
 };
 
 struct FrameExtraction {
   std::vector<ExtractedStar> stars;  // brightest first
   double background = 0;             // median background, DN
-  double noise_sigma = 0;            // robust per-pixel noise, DN
+  double noise_sigma = 0;            // robust per-pixel noise, DN (median over the frame)
   std::uint32_t flags = 0;           // camera_frame_flag::saturated / blank
   std::string reason;                // empty when the frame is usable
   int hot_pixels = 0;                // single-pixel spikes rejected
-  int rejected_blobs = 0;            // too large or too elongated
+  int rejected_blobs = 0;            // too small (a noise spike), too large or too elongated
 };
 
 // image: CV_8UC1 or CV_16UC1; bits its full scale (8 or 16).
