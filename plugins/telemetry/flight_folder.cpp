@@ -1,10 +1,12 @@
 // telemetry.flight_folder: reads a flight folder (docs/formats.md) into flight metadata,
 // the trajectory, the per-spin magnetometer counts, the star sensor's pulse list and raw
-// stream when the folder has them and, beside a simulated flight, its truth.
+// stream and the star camera's frame list when the folder has them and, beside a simulated
+// flight, its truth.
 
 #include <fmt/format.h>
 
 #include "larmor/flight/flight.hpp"
+#include "larmor/flight/star_camera.hpp"
 #include "larmor/flight/stars.hpp"
 #include "larmor/sdk.hpp"
 #include "readers.hpp"
@@ -39,6 +41,11 @@ class FlightFolder final : public Stage {
       this, "truth_sheets",
       "the current sheets of a simulated flight (truth_params.yaml's perturbations of kind "
       "sheet_current); no row and metadata truth: none without truth_params.yaml"};
+
+  Output<CameraFrames> camera_frames{
+      this, "camera_frames",
+      "star_camera.csv: frame, t_rx_s, file, exposure_s (+ fov_deg and the file's other "
+      "columns), flag; metadata folder; no row and metadata camera: none without the file"};
 
   Param<Path> path{this,
                    {.name = "path",
@@ -98,6 +105,14 @@ class FlightFolder final : public Stage {
     }
     if (!fs::exists(pulse_file) && !fs::exists(stream_file))
       context.info("{}: no star data (no star_pulses.csv, no star_detector.f32)", folder.string());
+    const auto camera_file = folder / "star_camera.csv";
+    if (fs::exists(camera_file) && !flight->star_camera)
+      throw DataError(fmt::format(
+          "{}: the folder has {} but flight.yaml has no star_camera: block (identification "
+          "needs the camera's q_body_from_camera and its field of view or range)",
+          (folder / "flight.yaml").string(), camera_file.filename().string()));
+    camera_frames.put(fs::exists(camera_file) ? read_camera_frames(camera_file, folder, context)
+                                              : no_camera_frames());
     star_pulses.put(std::move(pulses));
     detector.put(std::move(stream));
     truth_stars.put(std::move(transits));
@@ -118,4 +133,5 @@ LARMOR_STAGE(
     larmor::telemetry::FlightFolder,
     "telemetry.flight_folder",
     "Reads a flight folder: flight.yaml, trajectory.csv, magnetometer_spins.csv, and the star "
-    "sensor's star_pulses.csv and star_detector.f32 when present");
+    "sensor's star_pulses.csv and star_detector.f32 and the star camera's star_camera.csv when "
+    "present");

@@ -63,6 +63,69 @@ class YamlFields : public plugin_support::YamlFile {
   }
 };
 
+// flight.yaml's star_camera: block (README "Star camera: formats"). Every value is checked
+// here, so a stage can trust the block: q_body_from_camera a finite non-zero quaternion
+// (normalised), the focal length and pixel size both or neither and positive, a field of view
+// or a search range within 0-180 deg.
+FlightMeta::StarCamera read_star_camera_block(const YamlFields& fields, const YAML::Node& block) {
+  const std::string path = "star_camera.";
+  FlightMeta::StarCamera camera;
+  const auto q = fields.child(block, "q_body_from_camera", path, true);
+  if (!q.IsSequence() || q.size() != 4)
+    fields.fail(q,
+                "field 'star_camera.q_body_from_camera' must be a list of 4 numbers [w, x, y, z]");
+  double norm = 0;
+  for (std::size_t k = 0; k < 4; ++k) {
+    const auto item = q[k];
+    const auto value = item.IsScalar() ? parse_csv_double(item.Scalar()) : std::nullopt;
+    if (!value || !std::isfinite(*value))
+      fields.fail(item, fmt::format("field 'star_camera.q_body_from_camera[{}]' must be a finite "
+                                    "number, got '{}'",
+                                    k, item.IsScalar() ? item.Scalar() : "a map or list"));
+    camera.q_body_from_camera[k] = *value;
+    norm += *value * *value;
+  }
+  norm = std::sqrt(norm);
+  if (!(norm > 1e-9))
+    fields.fail(q, "field 'star_camera.q_body_from_camera' is a zero quaternion (not a rotation)");
+  for (auto& c : camera.q_body_from_camera) c /= norm;
+
+  auto optional_positive = [&](const char* key) -> std::optional<double> {
+    if (!block[key]) return std::nullopt;
+    const double value = fields.number(block, key, path);
+    if (!(value > 0) || !std::isfinite(value))
+      fields.fail(block[key],
+                  fmt::format("field '{}{}' must be a positive number, got {}", path, key, value));
+    return value;
+  };
+  camera.pixel_size_um = optional_positive("pixel_size_um");
+  camera.focal_length_mm = optional_positive("focal_length_mm");
+  if (camera.pixel_size_um.has_value() != camera.focal_length_mm.has_value())
+    fields.fail(block, "star_camera: give pixel_size_um and focal_length_mm together, or neither");
+  camera.fov_deg = optional_positive("fov_deg");
+  if (camera.fov_deg && camera.focal_length_mm)
+    fields.fail(block["fov_deg"],
+                "star_camera: give either pixel_size_um + focal_length_mm or fov_deg, not both");
+  camera.fov_min_deg = fields.number(block, "fov_min_deg", path, camera.fov_min_deg);
+  camera.fov_max_deg = fields.number(block, "fov_max_deg", path, camera.fov_max_deg);
+  if (!(camera.fov_min_deg > 0 && camera.fov_min_deg < camera.fov_max_deg &&
+        camera.fov_max_deg < 180))
+    fields.fail(block, fmt::format("star_camera: the field-of-view range must satisfy 0 < "
+                                   "fov_min_deg < fov_max_deg < 180, got {} .. {}",
+                                   camera.fov_min_deg, camera.fov_max_deg));
+  if (camera.fov_deg && !(*camera.fov_deg < 180))
+    fields.fail(
+        block["fov_deg"],
+        fmt::format("field 'star_camera.fov_deg' must be below 180, got {}", *camera.fov_deg));
+  if (block["distortion_k1"]) {
+    const double k1 = fields.number(block, "distortion_k1", path);
+    if (!std::isfinite(k1))
+      fields.fail(block["distortion_k1"], "field 'star_camera.distortion_k1' must be finite");
+    camera.distortion_k1 = k1;
+  }
+  return camera;
+}
+
 }  // namespace
 
 std::shared_ptr<TruthSheets> read_truth_sheets(const fs::path& truth_params) {
@@ -148,6 +211,8 @@ std::shared_ptr<FlightMeta> read_flight_yaml(const fs::path& file) {
                                fields.number(star, "t0_s", path, 0.0),
                                fields.number(star, "limiting_magnitude", path, 99.0)};
   }
+  if (const auto camera = fields.block(root, "star_camera", "", false))
+    meta->star_camera = read_star_camera_block(fields, camera);
   return meta;
 }
 
@@ -516,6 +581,125 @@ std::shared_ptr<SpinCounts> read_spin_counts(const fs::path& file,
   table->set_flags(std::move(flags));
   table->always_write_flags = true;
   table->metadata["source"] = file.string();
+  return table;
+}
+
+// ---------------------------------------------------------------------------------------
+// star_camera.csv
+
+std::shared_ptr<CameraFrames> read_camera_frames(const fs::path& file,
+                                                 const fs::path& folder,
+                                                 StageContext& context) {
+  const auto doc = read_csv(file);
+  context.record_input_file(file);
+  const std::size_t frame_column = doc.require_column(std::string(CameraFrames::frame.name));
+  const std::size_t time_column = doc.require_column(std::string(CameraFrames::t_rx_s.name));
+  const std::size_t file_column = doc.require_column(std::string(CameraFrames::file.name));
+  const std::size_t exposure_column =
+      doc.require_column(std::string(CameraFrames::exposure_s.name));
+  const auto fov_column = doc.find_column(std::string(CameraFrames::fov_deg.name));
+  PassedOn passed_on(doc, CameraFrames::kind_schema());
+  Exclusions excluded(context, file);
+
+  std::vector<std::int64_t> frames;
+  std::vector<double> times, exposures, fovs;
+  std::vector<std::string> files;
+  std::vector<std::uint32_t> flags;
+  // The first few problems of each kind in full, then only the counts.
+  std::size_t reported = 0;
+  auto report = [&](std::size_t line, const std::string& why) {
+    if (++reported <= 10) context.warn("{}:{}: frame flagged: {}", file.string(), line, why);
+  };
+  double last_good_t = -INFINITY;
+  for (const auto& row : doc.rows) {
+    if (row.fields.size() != doc.header.size()) {
+      excluded.add(row.line, fmt::format("{} fields, the header has {}", row.fields.size(),
+                                         doc.header.size()));
+      continue;
+    }
+    std::uint32_t flag = 0;
+    std::vector<std::string> problems;
+    const auto frame = parse_csv_integer(row.fields[frame_column]);
+    if (!frame) {
+      flag |= camera_frame_flag::bad_row;
+      problems.push_back(fmt::format("frame is not an integer: '{}'", row.fields[frame_column]));
+    }
+    auto positive = [&](std::size_t column, std::string_view name, bool must_be_positive) {
+      const auto value = parse_csv_double(row.fields[column]);
+      if (!value || !std::isfinite(*value) || (must_be_positive && !(*value > 0))) {
+        flag |= camera_frame_flag::bad_row;
+        problems.push_back(fmt::format("{} is not a {}number: '{}'", name,
+                                       must_be_positive ? "positive " : "finite ",
+                                       row.fields[column]));
+        return value && std::isfinite(*value) ? *value : NAN;
+      }
+      return *value;
+    };
+    const double t = positive(time_column, CameraFrames::t_rx_s.name, false);
+    const double exposure = positive(exposure_column, CameraFrames::exposure_s.name, true);
+    double fov = NAN;
+    if (fov_column && !row.fields[*fov_column].empty())
+      fov = positive(*fov_column, CameraFrames::fov_deg.name, true);
+    if (std::isfinite(t)) {
+      if (t <= last_good_t) {
+        flag |= camera_frame_flag::out_of_order;
+        problems.push_back(fmt::format("t_rx_s = {} does not increase (the previous frame's is {})",
+                                       t, last_good_t));
+      }
+    }
+    const std::string& name = row.fields[file_column];
+    const fs::path image = fs::path(name).is_absolute() ? fs::path(name) : folder / name;
+    std::error_code error;
+    if (name.empty() || !fs::exists(image, error)) {
+      flag |= camera_frame_flag::missing;
+      problems.push_back(name.empty() ? std::string("the file field is empty")
+                                      : fmt::format("{} is not there", image.string()));
+    }
+    // Order is the clock's: judged on every finite time that was itself in order.
+    if (std::isfinite(t) && (flag & camera_frame_flag::out_of_order) == 0) last_good_t = t;
+    if (!problems.empty()) report(row.line, fmt::format("{}", fmt::join(problems, "; ")));
+    frames.push_back(frame.value_or(-1));
+    times.push_back(t);
+    files.push_back(name);
+    exposures.push_back(exposure);
+    fovs.push_back(fov);
+    flags.push_back(flag);
+    passed_on.keep(row);
+  }
+  excluded.summarise(doc.rows.size());
+  std::size_t flagged = 0;
+  for (auto f : flags) flagged += f != 0;
+  for (const auto& bit : CameraFrames::kind_schema().flags) {
+    const auto count =
+        std::count_if(flags.begin(), flags.end(), [&](auto f) { return (f & bit.mask) != 0; });
+    if (count > 0)
+      context.warn("{}: {} frames flagged: {} ({}, flag bit {})", file.string(), count, bit.doc,
+                   bit.name, bit.mask);
+  }
+  context.info("{}: {} camera frames listed, {} usable, {} flagged", file.string(), flags.size(),
+               flags.size() - flagged, flagged);
+
+  auto table = std::make_shared<CameraFrames>();
+  table->set(CameraFrames::frame, std::move(frames));
+  table->set(CameraFrames::t_rx_s, std::move(times));
+  table->set(CameraFrames::file, std::move(files));
+  table->set(CameraFrames::exposure_s, std::move(exposures));
+  if (fov_column) table->set(CameraFrames::fov_deg, std::move(fovs));
+  passed_on.add_to(*table);
+  table->set_flags(std::move(flags));
+  table->always_write_flags = true;
+  table->metadata["source"] = file.string();
+  table->metadata["folder"] = folder.string();
+  return table;
+}
+
+std::shared_ptr<CameraFrames> no_camera_frames() {
+  auto table = std::make_shared<CameraFrames>();
+  table->set(CameraFrames::frame, {});
+  table->set(CameraFrames::t_rx_s, {});
+  table->set(CameraFrames::file, {});
+  table->set(CameraFrames::exposure_s, {});
+  table->metadata["camera"] = "none";
   return table;
 }
 

@@ -7,6 +7,7 @@
 
 #include "larmor/flight/currents.hpp"
 #include "larmor/flight/flight.hpp"
+#include "larmor/flight/star_camera.hpp"
 #include "larmor/flight/stars.hpp"
 #include "larmor/sdk.hpp"
 
@@ -87,5 +88,19 @@ std::shared_ptr<DetectorStream> map_detector_stream(const std::filesystem::path&
                                                     const FlightMeta& flight,
                                                     const std::filesystem::path& flight_yaml,
                                                     StageContext& context);
+
+// star_camera.csv (plugins/starsensor/README.md, "Star camera: formats"): frame, t_rx_s, file,
+// exposure_s required (a missing column is a DataError naming file:line and the column),
+// fov_deg optional (empty = unknown), other columns passed on. `file` is relative to `folder`
+// (metadata `folder`) unless absolute. A row with a field that does not parse, a t_rx_s not
+// finite or an exposure not positive is flagged bad_row; a t_rx_s not after the last finite
+// one in order out_of_order; a file that is not there missing. Flagged rows are kept (each frame
+// gets its row in the attitude table) and counted in the log; a row with the wrong number of
+// fields is excluded and counted.
+std::shared_ptr<CameraFrames> read_camera_frames(const std::filesystem::path& file,
+                                                 const std::filesystem::path& folder,
+                                                 StageContext& context);
+// A folder without a camera: the columns with no row, metadata `camera: none`.
+std::shared_ptr<CameraFrames> no_camera_frames();
 
 }  // namespace larmor::telemetry

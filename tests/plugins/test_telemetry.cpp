@@ -11,6 +11,7 @@
 
 #include "harness.hpp"
 #include "larmor/flight/flight.hpp"
+#include "larmor/flight/star_camera.hpp"
 #include "larmor/flight/stars.hpp"
 
 namespace fs = std::filesystem;
@@ -431,4 +432,185 @@ TEST(FlightFolder, TruthStarsAreReadWhenPresentAndAFolderWithoutStarDataGivesEmp
       error_of(flight.dir()).find("truth_stars.csv:2: field 'width_s' is not a finite number"),
       std::string::npos)
       << error_of(flight.dir());
+}
+
+// --- The star camera's files ----------------------------------------------------------------
+
+namespace {
+
+const std::string kCameraBlock =
+    "star_camera:\n"
+    "  q_body_from_camera: [0.5, 0.5, -0.5, 0.5]\n"
+    "  fov_min_deg: 8\n"
+    "  fov_max_deg: 15\n";
+
+}  // namespace
+
+TEST(FlightFolder, CameraFramesAreReadWithBadRowsFlaggedAndCounted) {
+  const FlightCopy flight("camera-frames");
+  flight.write("flight.yaml", example_flight_yaml() + kCameraBlock);
+  fs::create_directories(flight.dir() / "frames");
+  for (const auto* name : {"frames/f1.tiff", "frames/f2.tiff", "frames/f4.tiff", "frames/f5.tiff",
+                           "frames/f6.tiff", "frames/f7.tiff"})
+    flight.write(name, "not read here");
+  flight.write("star_camera.csv",
+               "# camera frames\n"
+               "frame,t_rx_s,file,exposure_s,fov_deg,gain_db\n"
+               "1,100.05,frames/f1.tiff,0.05,11.4,12\n"  // good
+               "2,100.15,frames/f2.tiff,0.05,,12\n"      // good, fov unknown
+               "3,100.25,frames/f3.tiff,0.05,,12\n"      // file not there
+               "4,100.35,frames/f4.tiff,0,,12\n"         // exposure not positive
+               "5,nan,frames/f5.tiff,0.05,,12\n"         // time not finite
+               "6,100.20,frames/f6.tiff,0.05,,12\n"      // before frame 2
+               "7,100.55,frames/f7.tiff,0.05\n"          // too few fields: excluded
+               "8,100.65,frames/f7.tiff,0.05,-3,12\n");  // fov not positive
+  harness::RecordingContext context;
+  const auto products = read_folder(flight.dir(), context);
+  const auto& frames = harness::product<CameraFrames>(products, "camera_frames");
+  ASSERT_EQ(frames.rows(), 7U);
+  const std::vector<std::uint32_t> expected{0,
+                                            0,
+                                            camera_frame_flag::missing,
+                                            camera_frame_flag::bad_row,
+                                            camera_frame_flag::bad_row,
+                                            camera_frame_flag::out_of_order,
+                                            camera_frame_flag::bad_row};
+  EXPECT_EQ(std::vector<std::uint32_t>(frames.flags().begin(), frames.flags().end()), expected);
+  EXPECT_EQ(frames.value(CameraFrames::frame, 6), 8);
+  EXPECT_EQ(frames.value(CameraFrames::file, 1), "frames/f2.tiff");
+  EXPECT_DOUBLE_EQ(frames.value(CameraFrames::t_rx_s, 0), 100.05);
+  EXPECT_DOUBLE_EQ(frames.value(CameraFrames::exposure_s, 0), 0.05);
+  EXPECT_DOUBLE_EQ(frames.value(CameraFrames::fov_deg, 0), 11.4);
+  EXPECT_TRUE(std::isnan(frames.value(CameraFrames::fov_deg, 1)));
+  EXPECT_EQ(frames.metadata.at("folder"), flight.dir().string());
+  ASSERT_TRUE(frames.has_column("gain_db"));
+  EXPECT_EQ(frames.doubles("gain_db")[0], 12);
+  EXPECT_EQ(CameraFrames::kind_schema().problems_of(frames), std::vector<std::string>{});
+  const auto log = context.text();
+  EXPECT_NE(log.find("star_camera.csv:9: row excluded: 4 fields, the header has 6"),
+            std::string::npos)
+      << log;
+  EXPECT_NE(log.find("1 frames flagged: the frame's file is not there (missing"), std::string::npos)
+      << log;
+  EXPECT_NE(log.find("3 frames flagged: t_rx_s or exposure_s not finite or not positive (bad_row"),
+            std::string::npos)
+      << log;
+  EXPECT_NE(log.find("7 camera frames listed, 2 usable, 5 flagged"), std::string::npos) << log;
+  EXPECT_NE(log.find("f3.tiff is not there"), std::string::npos) << log;
+  const auto& meta = harness::product<FlightMeta>(products, "meta");
+  ASSERT_TRUE(meta.star_camera.has_value());
+  EXPECT_DOUBLE_EQ(meta.star_camera->fov_min_deg, 8);
+  EXPECT_DOUBLE_EQ(meta.star_camera->q_body_from_camera[2], -0.5);
+  EXPECT_FALSE(meta.star_camera->fov_deg.has_value());
+}
+
+TEST(FlightFolder, CameraFileErrorsNameFileLineAndField) {
+  const FlightCopy flight("camera-errors");
+  // A frame list without the camera's block.
+  flight.write("star_camera.csv", "frame,t_rx_s,file,exposure_s\n1,1.0,a.tiff,0.1\n");
+  EXPECT_NE(error_of(flight.dir()).find("has no star_camera: block"), std::string::npos)
+      << error_of(flight.dir());
+  flight.write("flight.yaml", example_flight_yaml() + kCameraBlock);
+  flight.write("star_camera.csv", "frame,t_rx_s,file\n1,1.0,a.tiff\n");
+  EXPECT_NE(error_of(flight.dir()).find("star_camera.csv:1: missing required column 'exposure_s'"),
+            std::string::npos)
+      << error_of(flight.dir());
+  flight.write("star_camera.csv", "frame,t_rx_s,file,exposure_s\n");
+
+  // The block's fields: each bad one named with its line.
+  const std::string base = example_flight_yaml();
+  const auto line_of_block = std::count(base.begin(), base.end(), '\n') + 1;
+  auto error_with = [&](const std::string& block) {
+    flight.write("flight.yaml", base + "star_camera:\n" + block);
+    return error_of(flight.dir());
+  };
+  auto expect_error = [&](const std::string& block, const std::string& message) {
+    const auto error = error_with(block);
+    EXPECT_NE(error.find(message), std::string::npos) << block << " -> " << error;
+    EXPECT_NE(error.find("flight.yaml:"), std::string::npos) << error;
+  };
+  expect_error("  q_body_from_camera: [0, 0, 0, 0]\n",
+               "'star_camera.q_body_from_camera' is a zero quaternion");
+  expect_error("  q_body_from_camera: [1, .nan, 0, 0]\n",
+               "'star_camera.q_body_from_camera[1]' must be a finite number");
+  expect_error("  q_body_from_camera: [1, 0, 0]\n", "must be a list of 4 numbers [w, x, y, z]");
+  expect_error("  fov_deg: 10\n", "missing required field 'star_camera.q_body_from_camera'");
+  expect_error("  q_body_from_camera: [1, 0, 0, 0]\n  pixel_size_um: 6.9\n",
+               "give pixel_size_um and focal_length_mm together, or neither");
+  expect_error(
+      "  q_body_from_camera: [1, 0, 0, 0]\n  pixel_size_um: 6.9\n  focal_length_mm: 35\n"
+      "  fov_deg: 11\n",
+      "not both");
+  expect_error("  q_body_from_camera: [1, 0, 0, 0]\n  fov_min_deg: 20\n  fov_max_deg: 5\n",
+               "0 < fov_min_deg < fov_max_deg < 180, got 20 .. 5");
+  expect_error("  q_body_from_camera: [1, 0, 0, 0]\n  focal_length_mm: -35\n  pixel_size_um: 6\n",
+               "'star_camera.focal_length_mm' must be a positive number");
+  expect_error("  q_body_from_camera: [1, 0, 0, 0]\n  distortion_k1: x\n",
+               "field 'star_camera.distortion_k1' must be a number, got 'x'");
+  // The line of the bad quaternion is the block's second line.
+  EXPECT_NE(error_with("  q_body_from_camera: [0, 0, 0, 0]\n")
+                .find(fmt::format("flight.yaml:{}:", line_of_block + 1)),
+            std::string::npos)
+      << error_with("  q_body_from_camera: [0, 0, 0, 0]\n");
+}
+
+TEST(FlightFolder, CameraBlockRoundTripsThroughFlightMetaWrite) {
+  const FlightCopy flight("camera-roundtrip");
+  // Not normalised in the file: the reader normalises.
+  flight.write("flight.yaml", example_flight_yaml() +
+                                  "star_camera:\n  q_body_from_camera: [2, 0, 0, 2]\n"
+                                  "  pixel_size_um: 6.9\n  focal_length_mm: 34.87\n"
+                                  "  distortion_k1: -0.0123\n");
+  harness::RecordingContext context;
+  const auto first = harness::product<FlightMeta>(read_folder(flight.dir(), context), "meta");
+  ASSERT_TRUE(first.star_camera.has_value());
+  const auto& c = *first.star_camera;
+  EXPECT_DOUBLE_EQ(c.q_body_from_camera[0], std::sqrt(0.5));
+  EXPECT_DOUBLE_EQ(c.q_body_from_camera[3], std::sqrt(0.5));
+  EXPECT_EQ(c.q_body_from_camera[1], 0);
+  EXPECT_EQ(c.pixel_size_um, 6.9);
+  EXPECT_EQ(c.focal_length_mm, 34.87);
+  EXPECT_EQ(c.distortion_k1, -0.0123);
+  EXPECT_EQ(c.fov_min_deg, 5);  // the defaults
+  EXPECT_EQ(c.fov_max_deg, 20);
+  // Written back and read again: the same values, bit for bit.
+  std::ostringstream text;
+  first.write(text);
+  flight.write("flight.yaml", text.str());
+  const auto second = harness::product<FlightMeta>(read_folder(flight.dir(), context), "meta");
+  ASSERT_TRUE(second.star_camera.has_value());
+  const auto& d = *second.star_camera;
+  for (std::size_t k = 0; k < 4; ++k)
+    EXPECT_DOUBLE_EQ(d.q_body_from_camera[k], c.q_body_from_camera[k]) << k;
+  EXPECT_EQ(d.pixel_size_um, c.pixel_size_um);
+  EXPECT_EQ(d.focal_length_mm, c.focal_length_mm);
+  EXPECT_EQ(d.fov_deg, c.fov_deg);
+  EXPECT_EQ(d.fov_min_deg, c.fov_min_deg);
+  EXPECT_EQ(d.fov_max_deg, c.fov_max_deg);
+  EXPECT_EQ(d.distortion_k1, c.distortion_k1);
+  // And a field of view with a range, no focal length.
+  flight.write("flight.yaml", example_flight_yaml() +
+                                  "star_camera:\n  q_body_from_camera: [1, 0, 0, 0]\n"
+                                  "  fov_deg: 11.43\n  fov_min_deg: 10\n  fov_max_deg: 13\n");
+  const auto third = harness::product<FlightMeta>(read_folder(flight.dir(), context), "meta");
+  std::ostringstream again;
+  third.write(again);
+  flight.write("flight.yaml", again.str());
+  const auto fourth = harness::product<FlightMeta>(read_folder(flight.dir(), context), "meta");
+  EXPECT_EQ(fourth.star_camera->fov_deg, 11.43);
+  EXPECT_EQ(fourth.star_camera->fov_min_deg, 10);
+  EXPECT_EQ(fourth.star_camera->fov_max_deg, 13);
+  EXPECT_FALSE(fourth.star_camera->pixel_size_um.has_value());
+  EXPECT_FALSE(fourth.star_camera->distortion_k1.has_value());
+}
+
+TEST(FlightFolder, AFolderWithoutACameraGivesAnEmptyFrameList) {
+  const FlightCopy flight("no-camera");
+  harness::RecordingContext context;
+  const auto products = read_folder(flight.dir(), context);
+  const auto& frames = harness::product<CameraFrames>(products, "camera_frames");
+  EXPECT_EQ(frames.rows(), 0U);
+  EXPECT_EQ(frames.metadata.at("camera"), "none");
+  EXPECT_EQ(CameraFrames::kind_schema().problems_of(frames), std::vector<std::string>{});
+  EXPECT_FALSE(harness::product<FlightMeta>(products, "meta").star_camera.has_value());
 }

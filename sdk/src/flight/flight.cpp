@@ -39,6 +39,19 @@ void FlightMeta::write(std::ostream& out) const {
         "  t0_s: {}\n  limiting_magnitude: {}\n",
         s.eta_deg, s.fov_deg, s.slit_width_deg, s.sample_rate_Hz, s.t0_s, s.limiting_magnitude);
   }
+  if (star_camera) {
+    // Shortest round-trip numbers ({}), so the block reads back to the same values.
+    const auto& c = *star_camera;
+    const auto& q = c.q_body_from_camera;
+    out << fmt::format("star_camera:\n  q_body_from_camera: [{}, {}, {}, {}]\n", q[0], q[1], q[2],
+                       q[3]);
+    if (c.pixel_size_um && c.focal_length_mm)
+      out << fmt::format("  pixel_size_um: {}\n  focal_length_mm: {}\n", *c.pixel_size_um,
+                         *c.focal_length_mm);
+    if (c.fov_deg) out << fmt::format("  fov_deg: {}\n", *c.fov_deg);
+    out << fmt::format("  fov_min_deg: {}\n  fov_max_deg: {}\n", c.fov_min_deg, c.fov_max_deg);
+    if (c.distortion_k1) out << fmt::format("  distortion_k1: {}\n", *c.distortion_k1);
+  }
 }
 
 const FlightMeta::Magnetometer& FlightMeta::require_magnetometer() const {
