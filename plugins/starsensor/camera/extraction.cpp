@@ -86,6 +86,28 @@ AxisWeights axis_weights(int pixels, int cells) {
   return weights;
 }
 
+// A 3x3 median over a grid, the grid first extended by one cell each side along its own
+// slope (2 g_0 - g_1): with a replicated edge the median of a sloping sky would be pulled
+// toward the inner cells at the edges (by one cell's rise), and the extrapolation to the
+// frame's edge would double that.
+cv::Mat median_3x3(const cv::Mat& grid) {
+  cv::Mat padded(grid.rows + 2, grid.cols + 2, CV_32F);
+  grid.copyTo(padded(cv::Rect(1, 1, grid.cols, grid.rows)));
+  for (int j = 1; j <= grid.rows; ++j) {
+    auto* row = padded.ptr<float>(j);
+    row[0] = 2 * row[1] - row[2];
+    row[grid.cols + 1] = 2 * row[grid.cols] - row[grid.cols - 1];
+  }
+  for (int i = 0; i < padded.cols; ++i) {
+    padded.at<float>(0, i) = 2 * padded.at<float>(1, i) - padded.at<float>(2, i);
+    padded.at<float>(grid.rows + 1, i) =
+        2 * padded.at<float>(grid.rows, i) - padded.at<float>(grid.rows - 1, i);
+  }
+  cv::Mat filtered;
+  cv::medianBlur(padded, filtered, 3);
+  return filtered(cv::Rect(1, 1, grid.cols, grid.rows)).clone();
+}
+
 // The sky on a coarse grid: each cell's median (the background) and robust sigma (1.4826
 // MAD), each filtered by a 3x3 median over the grid.
 struct SkyGrid {
@@ -103,9 +125,10 @@ SkyGrid sky_grid(const cv::Mat& image, int cell_px, std::vector<float>& samples)
     const int y0 = j * image.rows / cells_y, y1 = (j + 1) * image.rows / cells_y;
     for (int i = 0; i < cells_x; ++i) {
       const int x0 = i * image.cols / cells_x, x1 = (i + 1) * image.cols / cells_x;
-      // About a thousand samples per cell are plenty for a median.
+      // About 500 samples per cell: the median's own error is then 1.25 / sqrt(500), about
+      // 0.06 of the noise sigma.
       const int area = (x1 - x0) * (y1 - y0);
-      const int step = std::max(1, static_cast<int>(std::sqrt(area / 1024.0)));
+      const int step = std::max(1, static_cast<int>(std::lround(std::sqrt(area / 512.0))));
       samples.clear();
       for (int y = y0 + step / 2; y < y1; y += step) {
         const auto* row = image.ptr<Pixel>(y);
@@ -123,8 +146,8 @@ SkyGrid sky_grid(const cv::Mat& image, int cell_px, std::vector<float>& samples)
   }
   SkyGrid grid;
   if (cells_x >= 3 && cells_y >= 3) {
-    cv::medianBlur(level, grid.level, 3);
-    cv::medianBlur(spread, grid.sigma, 3);
+    grid.level = median_3x3(level);
+    grid.sigma = median_3x3(spread);
   } else {
     grid.level = level;
     grid.sigma = spread;
@@ -319,17 +342,19 @@ FrameExtraction extract_stars(const cv::Mat& image, int bits, const ExtractionOp
   const double smear_length = options.smear_px.norm();
   const bool smeared = smear_length >= 0.5;
   cv::Mat& smooth = w.smooth;
+  const int kernel_size =
+      2 * static_cast<int>(std::ceil(3 * options.psf_sigma_px)) + 1;  // +-3 sigma
   if (smeared)
     cv::filter2D(normalised, smooth, CV_32F, streak_kernel(options.smear_px, options.psf_sigma_px),
                  cv::Point(-1, -1), 0, cv::BORDER_CONSTANT);
   else
-    cv::GaussianBlur(normalised, smooth, cv::Size(0, 0), options.psf_sigma_px, 0,
-                     cv::BORDER_CONSTANT);
+    cv::GaussianBlur(normalised, smooth, cv::Size(kernel_size, kernel_size), options.psf_sigma_px,
+                     0, cv::BORDER_CONSTANT);
   // Outside the frame is zero (the normalised frame's mean): a replicated or mirrored edge
   // would count its pixels twice and raise the smoothed noise along the border.
   // The smoothed frame's own robust sigma (smoothing averages the noise down, by a factor the
   // data tell better than a white-noise formula).
-  const auto smooth_level = robust_level(smooth, 4, w.samples);
+  const auto smooth_level = robust_level(smooth, 5, w.samples);
   const double smooth_sigma = std::max(kMadToSigma * smooth_level.mad, 1e-3);
   const double detection_threshold = smooth_level.median + options.threshold_sigma * smooth_sigma;
   cv::compare(smooth, cv::Scalar(detection_threshold), w.mask, cv::CMP_GT);

@@ -13,6 +13,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <random>
+#include <sstream>
 #include <vector>
 
 #include "extraction.hpp"
@@ -564,4 +565,90 @@ TEST(CameraImageIo, ImageViewWrapsWithoutCopy) {
   EXPECT_EQ(view.at<std::uint16_t>(2, 1), 10);
   frame.pixels.pop_back();  // inconsistent size: an empty view, not a read past the end
   EXPECT_TRUE(image_view(frame).empty());
+}
+
+// ---------------------------------------------------------------------------------------
+// Real frames against the sky: the reference attitudes (tetra3, README: good to 10-20 arcsec)
+// put BSC5 stars on each frame through the pinhole model; the brightest extracted stars must
+// fall on them. This checks detection and centroids on a real sky, independently of any
+// identification code (a pixel is about 40 arcsec).
+
+#include "camera_model.hpp"
+#include "larmor/flight/stars.hpp"
+
+namespace {
+struct Reference {
+  std::string file;
+  double ra_deg, dec_deg, roll_deg, fov_deg;
+};
+std::vector<Reference> reference_solutions() {
+  std::vector<Reference> out;
+  std::ifstream in(kRealFrames / "reference_solutions_tetra3.csv");
+  std::string line;
+  std::getline(in, line);  // header
+  while (std::getline(in, line)) {
+    std::vector<std::string> fields;
+    std::stringstream text(line);
+    for (std::string field; std::getline(text, field, ',');) fields.push_back(field);
+    if (fields.size() < 7) continue;
+    out.push_back({fields[0], std::stod(fields[3]), std::stod(fields[4]), std::stod(fields[5]),
+                   std::stod(fields[6])});
+  }
+  return out;
+}
+}  // namespace
+
+TEST(CameraExtraction, RealFramesBrightestStarsLieOnCatalogueStars) {
+  const fs::path bsc = "/usr/share/xplanet/stars/BSC";
+  const auto references = reference_solutions();
+  if (references.size() != 8 || !fs::exists(bsc))
+    GTEST_SKIP() << "needs " << kRealFrames << " and " << bsc;
+  const auto catalogue = read_star_catalogue(bsc, 7.0);
+  const auto ra = (*catalogue)[StarCatalogue::ra_deg];
+  const auto de = (*catalogue)[StarCatalogue::de_deg];
+  const double to_rad = M_PI / 180;
+  int total_matched = 0;
+  for (const auto& reference : references) {
+    const auto image = load_image(kRealFrames / reference.file);
+    ASSERT_EQ(image.flags, 0u) << image.reason;
+    const auto found = extract_stars(image.pixels, image.bits, {});
+    const auto camera = CameraIntrinsics::from_fov(1024, 768, reference.fov_deg);
+    const Eigen::Quaterniond q =
+        attitude_of({reference.ra_deg, reference.dec_deg, reference.roll_deg});
+    std::vector<Eigen::Vector2d> projected;
+    for (std::size_t i = 0; i < ra.size(); ++i) {
+      const Eigen::Vector3d v_inertial(std::cos(de[i] * to_rad) * std::cos(ra[i] * to_rad),
+                                       std::cos(de[i] * to_rad) * std::sin(ra[i] * to_rad),
+                                       std::sin(de[i] * to_rad));
+      if (const auto pixel = pixel_of(camera, q.conjugate() * v_inertial))
+        if (inside(camera, *pixel, -5)) projected.push_back(*pixel);
+    }
+    // Of the 15 brightest extracted stars, how many have a catalogue star within 2 px, and
+    // how far off they are.
+    int matched = 0;
+    double sum2 = 0;
+    const std::size_t brightest = std::min<std::size_t>(15, found.stars.size());
+    for (std::size_t k = 0; k < brightest; ++k) {
+      double best = 1e9;
+      for (const auto& p : projected)
+        best = std::min(best, std::hypot(p.x() - found.stars[k].x_px, p.y() - found.stars[k].y_px));
+      if (best < 2) {
+        ++matched;
+        sum2 += best * best;
+      } else if (std::getenv("LARMOR_DEBUG_EXTRACTION") != nullptr) {
+        const auto& s = found.stars[k];
+        std::cout << "  unmatched #" << k << " at (" << s.x_px << ", " << s.y_px << ") snr "
+                  << s.snr << " pixels " << s.pixels << " flux " << s.flux << "\n";
+      }
+    }
+    const double rms = matched > 0 ? std::sqrt(sum2 / matched) : 0;
+    std::cout << reference.file << ": " << matched << " of the " << brightest
+              << " brightest on a catalogue star, rms " << rms << " px\n";
+    // Measured: 8-15 of 15 (the others fainter than V 7, or noise, at snr 9-37), rms
+    // 0.16-0.47 px (6-19 arcsec, the references' own accuracy).
+    EXPECT_GE(matched, 7) << reference.file;
+    EXPECT_LT(rms, 0.6) << reference.file;
+    total_matched += matched;
+  }
+  EXPECT_GE(total_matched, 95);
 }
