@@ -596,59 +596,144 @@ std::vector<Reference> reference_solutions() {
   }
   return out;
 }
+
+// How many of the `brightest` extracted stars have a catalogue star (projected with the
+// reference attitude) within 2 px, and their rms distance.
+struct SkyCheck {
+  int matched = 0;
+  std::size_t brightest = 0;
+  double rms_px = 0;
+};
+SkyCheck check_against_sky(const FrameExtraction& found,
+                           const Reference& reference,
+                           const StarCatalogue& catalogue,
+                           std::size_t brightest) {
+  const auto ra = catalogue[StarCatalogue::ra_deg];
+  const auto de = catalogue[StarCatalogue::de_deg];
+  const double to_rad = M_PI / 180;
+  const auto camera = CameraIntrinsics::from_fov(1024, 768, reference.fov_deg);
+  const Eigen::Quaterniond q =
+      attitude_of({reference.ra_deg, reference.dec_deg, reference.roll_deg});
+  std::vector<Eigen::Vector2d> projected;
+  for (std::size_t i = 0; i < ra.size(); ++i) {
+    const Eigen::Vector3d v_inertial(std::cos(de[i] * to_rad) * std::cos(ra[i] * to_rad),
+                                     std::cos(de[i] * to_rad) * std::sin(ra[i] * to_rad),
+                                     std::sin(de[i] * to_rad));
+    if (const auto pixel = pixel_of(camera, q.conjugate() * v_inertial))
+      if (inside(camera, *pixel, -5)) projected.push_back(*pixel);
+  }
+  SkyCheck check;
+  check.brightest = std::min(brightest, found.stars.size());
+  double sum2 = 0;
+  for (std::size_t k = 0; k < check.brightest; ++k) {
+    double best = 1e9;
+    for (const auto& p : projected)
+      best = std::min(best, std::hypot(p.x() - found.stars[k].x_px, p.y() - found.stars[k].y_px));
+    if (best < 2) {
+      ++check.matched;
+      sum2 += best * best;
+    } else if (std::getenv("LARMOR_DEBUG_EXTRACTION") != nullptr) {
+      const auto& s = found.stars[k];
+      std::cout << "  unmatched #" << k << " at (" << s.x_px << ", " << s.y_px << ") snr " << s.snr
+                << " pixels " << s.pixels << " flux " << s.flux << "\n";
+    }
+  }
+  check.rms_px = check.matched > 0 ? std::sqrt(sum2 / check.matched) : 0;
+  return check;
+}
+
+const fs::path kBsc = "/usr/share/xplanet/stars/BSC";
+
 }  // namespace
 
 TEST(CameraExtraction, RealFramesBrightestStarsLieOnCatalogueStars) {
-  const fs::path bsc = "/usr/share/xplanet/stars/BSC";
   const auto references = reference_solutions();
-  if (references.size() != 8 || !fs::exists(bsc))
-    GTEST_SKIP() << "needs " << kRealFrames << " and " << bsc;
-  const auto catalogue = read_star_catalogue(bsc, 7.0);
-  const auto ra = (*catalogue)[StarCatalogue::ra_deg];
-  const auto de = (*catalogue)[StarCatalogue::de_deg];
-  const double to_rad = M_PI / 180;
+  if (references.size() != 8 || !fs::exists(kBsc))
+    GTEST_SKIP() << "needs " << kRealFrames << " and " << kBsc;
+  const auto catalogue = read_star_catalogue(kBsc, 7.0);
   int total_matched = 0;
   for (const auto& reference : references) {
     const auto image = load_image(kRealFrames / reference.file);
     ASSERT_EQ(image.flags, 0u) << image.reason;
     const auto found = extract_stars(image.pixels, image.bits, {});
-    const auto camera = CameraIntrinsics::from_fov(1024, 768, reference.fov_deg);
-    const Eigen::Quaterniond q =
-        attitude_of({reference.ra_deg, reference.dec_deg, reference.roll_deg});
-    std::vector<Eigen::Vector2d> projected;
-    for (std::size_t i = 0; i < ra.size(); ++i) {
-      const Eigen::Vector3d v_inertial(std::cos(de[i] * to_rad) * std::cos(ra[i] * to_rad),
-                                       std::cos(de[i] * to_rad) * std::sin(ra[i] * to_rad),
-                                       std::sin(de[i] * to_rad));
-      if (const auto pixel = pixel_of(camera, q.conjugate() * v_inertial))
-        if (inside(camera, *pixel, -5)) projected.push_back(*pixel);
-    }
-    // Of the 15 brightest extracted stars, how many have a catalogue star within 2 px, and
-    // how far off they are.
-    int matched = 0;
-    double sum2 = 0;
-    const std::size_t brightest = std::min<std::size_t>(15, found.stars.size());
-    for (std::size_t k = 0; k < brightest; ++k) {
-      double best = 1e9;
-      for (const auto& p : projected)
-        best = std::min(best, std::hypot(p.x() - found.stars[k].x_px, p.y() - found.stars[k].y_px));
-      if (best < 2) {
-        ++matched;
-        sum2 += best * best;
-      } else if (std::getenv("LARMOR_DEBUG_EXTRACTION") != nullptr) {
-        const auto& s = found.stars[k];
-        std::cout << "  unmatched #" << k << " at (" << s.x_px << ", " << s.y_px << ") snr "
-                  << s.snr << " pixels " << s.pixels << " flux " << s.flux << "\n";
-      }
-    }
-    const double rms = matched > 0 ? std::sqrt(sum2 / matched) : 0;
-    std::cout << reference.file << ": " << matched << " of the " << brightest
-              << " brightest on a catalogue star, rms " << rms << " px\n";
+    const auto check = check_against_sky(found, reference, *catalogue, 15);
+    std::cout << reference.file << ": " << check.matched << " of the " << check.brightest
+              << " brightest on a catalogue star, rms " << check.rms_px << " px\n";
     // Measured: 8-15 of 15 (the others fainter than V 7, or noise, at snr 9-37), rms
-    // 0.16-0.47 px (6-19 arcsec, the references' own accuracy).
-    EXPECT_GE(matched, 7) << reference.file;
-    EXPECT_LT(rms, 0.6) << reference.file;
-    total_matched += matched;
+    // 0.17-0.48 px (6-19 arcsec, the references' own accuracy).
+    EXPECT_GE(check.matched, 7) << reference.file;
+    EXPECT_LT(check.rms_px, 0.6) << reference.file;
+    total_matched += check.matched;
   }
   EXPECT_GE(total_matched, 95);
+}
+
+TEST(CameraExtraction, RealFramesAsEightBitJpegStillShowTheirStars) {
+  // Another camera's kind of frame: 8 bits, a stretched sky, lossy JPEG blocks.
+  const auto references = reference_solutions();
+  if (references.size() != 8 || !fs::exists(kBsc))
+    GTEST_SKIP() << "needs " << kRealFrames << " and " << kBsc;
+  const auto catalogue = read_star_catalogue(kBsc, 7.0);
+  TempDir dir("jpeg");
+  int total_matched = 0;
+  for (const auto& reference : references) {
+    const auto image = load_image(kRealFrames / reference.file);
+    ASSERT_EQ(image.flags, 0u) << image.reason;
+    // The sky at about 20 DN, its noise about 3 DN.
+    const double background = cv::mean(image.pixels)[0];
+    cv::Mat eight;
+    image.pixels.convertTo(eight, CV_8U, 0.02, 20 - 0.02 * background);
+    ASSERT_TRUE(cv::imwrite((dir / "frame.jpg").string(), eight, {cv::IMWRITE_JPEG_QUALITY, 90}));
+    const auto jpeg = load_image(dir / "frame.jpg");
+    ASSERT_EQ(jpeg.flags, 0u) << jpeg.reason;
+    EXPECT_EQ(jpeg.bits, 8);
+    const auto found = extract_stars(jpeg.pixels, jpeg.bits, {});
+    EXPECT_EQ(found.flags, 0u) << found.reason;
+    const auto check = check_against_sky(found, reference, *catalogue, 10);
+    std::cout << reference.file << " as JPEG: " << found.stars.size() << " stars, " << check.matched
+              << " of the " << check.brightest << " brightest on a catalogue star, rms "
+              << check.rms_px << " px\n";
+    total_matched += check.matched;
+  }
+  EXPECT_GE(total_matched, 65);  // measured: 74 of 80
+}
+
+TEST(CameraExtraction, OddSizesAndTypesNeverCrash) {
+  std::mt19937 random(20);
+  for (const auto& size : {cv::Size(1, 1), cv::Size(5, 3), cv::Size(17, 9), cv::Size(2000, 1),
+                           cv::Size(1, 700), cv::Size(130, 70)}) {
+    for (const int type : {CV_8UC1, CV_16UC1}) {
+      cv::Mat image(size, type);
+      cv::randn(image, 100, 10);
+      if (size.area() > 20) image.at<std::uint8_t>(0) = 200;  // something to find, or not
+      const auto result = extract_stars(image, type == CV_8UC1 ? 8 : 16, {});
+      EXPECT_EQ(result.flags & ~(camera_frame_flag::blank), 0u) << size << ": " << result.reason;
+      for (const auto& s : result.stars) {
+        EXPECT_TRUE(std::isfinite(s.x_px) && std::isfinite(s.sigma_x_px)) << size;
+        EXPECT_TRUE(s.x_px >= -0.5 && s.x_px <= size.width - 0.5) << size;
+      }
+    }
+  }
+  // Not an 8- or 16-bit single-channel image: a flag, not a crash.
+  const auto colour = extract_stars(cv::Mat(10, 10, CV_8UC3, cv::Scalar(1, 2, 3)), 8, {});
+  EXPECT_EQ(colour.flags, camera_frame_flag::unreadable);
+  EXPECT_EQ(extract_stars(cv::Mat(), 16, {}).flags, camera_frame_flag::unreadable);
+}
+
+TEST(CameraImageIo, SignedFitsWithNegativePixelsIsRefused) {
+  TempDir dir("fits-signed");
+  fitsfile* fits = nullptr;
+  int status = 0;
+  const std::string name = "!" + (dir / "signed.fits").string();
+  fits_create_file(&fits, name.c_str(), &status);
+  long axes[2] = {4, 2};
+  fits_create_img(fits, SHORT_IMG, 2, axes, &status);
+  std::vector<short> values{1, 2, 3, -4, 5, 6, 7, 8};
+  long first[2] = {1, 1};
+  fits_write_pix(fits, TSHORT, first, 8, values.data(), &status);
+  fits_close_file(fits, &status);
+  ASSERT_EQ(status, 0);
+  const auto image = load_image(dir / "signed.fits");
+  EXPECT_EQ(image.flags, camera_frame_flag::unreadable);
+  EXPECT_NE(image.reason.find("signed frames are refused"), std::string::npos) << image.reason;
 }
