@@ -29,6 +29,7 @@
 #include <fmt/format.h>
 
 #include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <opencv2/imgproc.hpp>
@@ -516,6 +517,24 @@ FrameExtraction extract_stars(const cv::Mat& image, int bits, const ExtractionOp
         options.threshold_sigma, blobs - 1, result.rejected_blobs, result.hot_pixels);
   }
   return result;
+}
+
+Eigen::Vector2d smear_px(const CameraIntrinsics& camera,
+                         const Eigen::Vector3d& rate_camera_rad_s,
+                         double exposure_s,
+                         std::optional<Eigen::Vector2d> at_px) {
+  const Eigen::Vector2d centre = at_px.value_or(Eigen::Vector2d(camera.cx, camera.cy));
+  const double angle = rate_camera_rad_s.norm() * exposure_s;
+  if (!(angle > 0) || !std::isfinite(angle)) return Eigen::Vector2d::Zero();
+  // The camera turns by R(omega t): a fixed star's direction in the camera frame turns by the
+  // inverse, v_C(t) = R(omega t)^T v_C(0), with t = 0 at mid-exposure.
+  const Eigen::Vector3d axis = rate_camera_rad_s.normalized();
+  const Eigen::Vector3d v = camera_vector(camera, centre.x(), centre.y());
+  const Eigen::Vector3d start = Eigen::AngleAxisd(angle / 2, axis) * v;
+  const Eigen::Vector3d end = Eigen::AngleAxisd(-angle / 2, axis) * v;
+  const auto p0 = pixel_of(camera, start), p1 = pixel_of(camera, end);
+  if (!p0 || !p1) return Eigen::Vector2d::Zero();
+  return *p1 - *p0;
 }
 
 }  // namespace larmor::starcamera

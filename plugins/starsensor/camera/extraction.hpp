@@ -9,8 +9,11 @@
 #include <Eigen/Core>
 #include <cstdint>
 #include <opencv2/core.hpp>
+#include <optional>
 #include <string>
 #include <vector>
+
+#include "camera_model.hpp"
 
 namespace larmor::starcamera {
 
@@ -56,5 +59,17 @@ struct FrameExtraction {
 
 // image: CV_8UC1 or CV_16UC1; bits its full scale (8 or 16).
 FrameExtraction extract_stars(const cv::Mat& image, int bits, const ExtractionOptions& options);
+
+// The streak a star draws over an exposure while the camera turns at a constant rate: the
+// pixel at the end of the exposure minus the pixel at its start (so mid-exposure is the
+// streak's midpoint). rate_camera_rad_s is the camera's angular velocity relative to the
+// stars, in the camera frame (e.g. the previous frame's solved rate). Extraction takes one
+// smear per frame; at_px defaults to the image centre (a roll rate, about +z_C, adds a
+// rotation about the centre that grows toward the edges: 0.5 deg/s over 50 ms moves a star
+// 640 px from the centre by 0.3 px).
+Eigen::Vector2d smear_px(const CameraIntrinsics& camera,
+                         const Eigen::Vector3d& rate_camera_rad_s,
+                         double exposure_s,
+                         std::optional<Eigen::Vector2d> at_px = std::nullopt);
 
 }  // namespace larmor::starcamera

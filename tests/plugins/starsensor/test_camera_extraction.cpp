@@ -737,3 +737,23 @@ TEST(CameraImageIo, SignedFitsWithNegativePixelsIsRefused) {
   EXPECT_EQ(image.flags, camera_frame_flag::unreadable);
   EXPECT_NE(image.reason.find("signed frames are refused"), std::string::npos) << image.reason;
 }
+
+TEST(CameraExtraction, SmearOfARateIsTheStarsMotionOverTheExposure) {
+  const auto camera = CameraIntrinsics::from_fov(1024, 768, 12);
+  const double rate = 0.4 * M_PI / 180, exposure = 0.05;
+  // A cross-axis rate about +y_C: d v_C / dt = -omega x v_C, at the boresight (-omega_y, 0, 0),
+  // so the centre's star moves by -f omega_y T along x (to first order; tan for the rest).
+  const auto about_y = smear_px(camera, {0, rate, 0}, exposure);
+  EXPECT_NEAR(about_y.x(), -2 * camera.focal_px * std::tan(rate * exposure / 2), 1e-9);
+  EXPECT_NEAR(about_y.y(), 0, 1e-9);
+  const auto about_x = smear_px(camera, {rate, 0, 0}, exposure);
+  EXPECT_NEAR(about_x.y(), 2 * camera.focal_px * std::tan(rate * exposure / 2), 1e-9);
+  // A roll rate leaves the centre still and turns a corner about it.
+  EXPECT_LT(smear_px(camera, {0, 0, rate}, exposure).norm(), 1e-9);
+  const Eigen::Vector2d corner(1023, 767);
+  const auto roll = smear_px(camera, {0, 0, rate}, exposure, corner);
+  const Eigen::Vector2d radius = corner - Eigen::Vector2d(camera.cx, camera.cy);
+  EXPECT_NEAR(roll.norm(), radius.norm() * rate * exposure, 1e-3);
+  EXPECT_NEAR(roll.dot(radius), 0, 1e-6);
+  EXPECT_EQ(smear_px(camera, {0, 0, 0}, exposure), Eigen::Vector2d::Zero());
+}
