@@ -503,6 +503,12 @@ FrameExtraction extract_stars(const cv::Mat& image, int bits, const ExtractionOp
     star.snr = flux / std::sqrt(variance_sum);
     star.pixels = area;
     star.on_edge = !inside_frame;
+    // The matched filter's noise tail (shot noise is skewed) leaves about one blob in five
+    // pure-noise frames just over the threshold; its sum has a signal-to-noise ratio of 4-5.
+    if (star.snr < options.min_snr) {
+      ++result.rejected_blobs;
+      continue;
+    }
     result.stars.push_back(star);
   }
 

@@ -36,6 +36,7 @@ struct ExtractionOptions {
   // 0 = unknown: only the measured background noise (read noise + sky shot noise) is used,
   // which underestimates the sigmas of stars much brighter than the sky.
   double gain_e_per_dn = 0;
+  double min_snr = 5;  // a blob whose background-subtracted sum has a lower SNR is noise
 };
 
 struct ExtractedStar {
@@ -54,7 +55,7 @@ struct FrameExtraction {
   std::uint32_t flags = 0;           // camera_frame_flag::saturated / blank
   std::string reason;                // empty when the frame is usable
   int hot_pixels = 0;                // single-pixel spikes rejected
-  int rejected_blobs = 0;            // too small (a noise spike), too large or too elongated
+  int rejected_blobs = 0;  // too small (a noise spike), too faint (min_snr), large or elongated
 };
 
 // image: CV_8UC1 or CV_16UC1; bits its full scale (8 or 16).

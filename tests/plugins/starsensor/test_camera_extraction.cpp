@@ -326,12 +326,17 @@ TEST(CameraExtraction, BlankFrames) {
   EXPECT_NE(constant.reason.find("no signal"), std::string::npos) << constant.reason;
   EXPECT_TRUE(constant.stars.empty());
 
-  std::mt19937 random(16);
-  Scene scene;  // sky and noise only
-  const auto noise = extract_stars(scene.render(random), 16, {});
-  EXPECT_EQ(noise.flags, camera_frame_flag::blank) << noise.stars.size() << " stars";
-  EXPECT_NE(noise.reason.find("blank"), std::string::npos) << noise.reason;
-  EXPECT_NEAR(noise.noise_sigma, 15, 0.75);
+  // Sky and noise only, several noise draws (before min_snr, one frame in five kept a
+  // blob of the noise's skewed tail; 60 of 60 were blank with it).
+  for (int seed = 16; seed < 22; ++seed) {
+    std::mt19937 random(seed);
+    Scene scene;
+    const auto noise = extract_stars(scene.render(random), 16, {});
+    EXPECT_EQ(noise.flags, camera_frame_flag::blank)
+        << seed << ": " << noise.stars.size() << " stars";
+    EXPECT_NE(noise.reason.find("blank"), std::string::npos) << noise.reason;
+    EXPECT_NEAR(noise.noise_sigma, 15, 0.75);
+  }
 }
 
 TEST(CameraExtraction, SaturatedEightBitFrame) {
