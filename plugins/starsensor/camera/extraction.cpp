@@ -4,21 +4,23 @@
 //     all equal is blank; neither is searched.
 //  2. Background: the median of each cell of a coarse grid (stars fill a small part of a cell,
 //     so they do not move its median), a 3x3 median over the grid against a cell covered by a
-//     bright object, interpolated back bilinearly, and subtracted.
+//     bright object, bilinear between cell centres and extrapolated along the slope of the
+//     last two cells to the edges; subtracted.
 //  3. Noise: the robust per-pixel sigma of each cell, 1.4826 times the median absolute
-//     deviation of its pixels, on the same grid (the sky's shot noise varies with the sky).
+//     deviation of its pixels, on the same grid (the sky's shot noise varies with the sky);
+//     the frame is divided by it, so the detection statistic is in noise units everywhere.
 //  4. Hot pixels: a pixel above the threshold with at most one neighbour above a small
 //     fraction of it is a spike (a star spreads over its neighbours; a line or a blob has at
 //     least two on it); it is replaced by its neighbours' median, so it neither makes a blob
 //     nor biases a neighbouring star.
-//  5. Detection: the frame, in units of its local noise, smoothed by the point-spread function (a
-//  Gaussian), or by the streak
-//     a star draws when the smear is known (the Gaussian swept along the smear), thresholded
-//     at threshold_sigma times the smoothed frame's own robust sigma; connected components.
+//  5. Detection: the normalised frame smoothed by the point-spread function (a Gaussian), or,
+//     when the smear is known, by the streak a star draws (that Gaussian swept along the
+//     smear), thresholded at threshold_sigma times the smoothed frame's own robust sigma;
+//     8-connected components.
 //  6. Each blob: intensity-weighted centroid of the background-subtracted pixels in a window
 //     centred on it (re-centred twice, pixels of other blobs left out), sigmas propagated from
 //     the noise model; rejected when too few pixels (a spike), too large, too wide or too
-//     elongated for a star once the smear is taken out.
+//     elongated for a star once the smear is taken out, or too faint in its sum (min_snr).
 //
 // The centroid of a streak: a star moving at a constant rate across the exposure lays down
 // equal light per unit length, so its intensity-weighted centre is the streak's midpoint,

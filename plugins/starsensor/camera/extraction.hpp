@@ -52,13 +52,15 @@ struct FrameExtraction {
   std::vector<ExtractedStar> stars;  // brightest first
   double background = 0;             // median background, DN
   double noise_sigma = 0;            // robust per-pixel noise, DN (median over the frame)
-  std::uint32_t flags = 0;           // camera_frame_flag::saturated / blank
+  std::uint32_t flags = 0;           // camera_frame_flag::saturated / blank (/ unreadable)
   std::string reason;                // empty when the frame is usable
   int hot_pixels = 0;                // single-pixel spikes rejected
   int rejected_blobs = 0;  // too small (a noise spike), too faint (min_snr), large or elongated
 };
 
-// image: CV_8UC1 or CV_16UC1; bits its full scale (8 or 16).
+// image: CV_8UC1 or CV_16UC1 (another type is flagged unreadable); bits its full scale, 2^bits - 1
+// (8 or 16, or e.g. 12 for a 12-bit sensor in a 16-bit container). Never throws. The buffers
+// are kept per thread between calls (thread-safe; a frame's float images are megabytes).
 FrameExtraction extract_stars(const cv::Mat& image, int bits, const ExtractionOptions& options);
 
 // The streak a star draws over an exposure while the camera turns at a constant rate: the
