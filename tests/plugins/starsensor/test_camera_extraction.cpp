@@ -762,3 +762,26 @@ TEST(CameraExtraction, SmearOfARateIsTheStarsMotionOverTheExposure) {
   EXPECT_NEAR(roll.dot(radius), 0, 1e-6);
   EXPECT_EQ(smear_px(camera, {0, 0, 0}, exposure), Eigen::Vector2d::Zero());
 }
+
+TEST(CameraExtraction, SharpAndWidePointSpreadFunctions) {
+  // Other cameras: a nearly undersampled PSF (0.5 px sigma: the hot-pixel test must leave it
+  // alone) and a soft one (2.5 px, wider than the matched filter).
+  for (const double psf : {0.5, 2.5}) {
+    std::mt19937 random(21);
+    Scene scene;
+    scene.psf_sigma_px = psf;
+    const auto stars = grid_stars(random, 8, 6, scene);
+    for (const auto& s : stars) scene.add_star(s.x, s.y, 3 * s.electrons);
+    const auto result = extract_stars(scene.render(random), 16, {});
+    ASSERT_EQ(result.flags, 0u) << result.reason;
+    EXPECT_EQ(result.stars.size(), stars.size()) << "psf " << psf;
+    EXPECT_EQ(result.hot_pixels, 0) << "psf " << psf;
+    std::vector<double> error;
+    for (const auto& s : stars)
+      if (const auto* match = nearest(result, s.x, s.y, 2))
+        error.push_back(std::hypot(match->x_px - s.x, match->y_px - s.y));
+    ASSERT_EQ(error.size(), stars.size()) << "psf " << psf;
+    std::sort(error.begin(), error.end());
+    EXPECT_LT(error[error.size() / 2], 0.1) << "psf " << psf;
+  }
+}
