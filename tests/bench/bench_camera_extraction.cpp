@@ -100,6 +100,10 @@ void BM_LoadTiff(benchmark::State& state) {
   }
   for (auto _ : state) {
     auto image = load_image(f.files.front());
+    if (image.flags != 0 || image.pixels.cols != 1024) {
+      state.SkipWithError(image.reason.c_str());
+      return;
+    }
     benchmark::DoNotOptimize(image);
   }
 }

@@ -49,16 +49,17 @@ std::string lower_extension(const fs::path& file) {
   return extension;
 }
 
-// The whole file in one read (a frame is megabytes).
-std::vector<unsigned char> read_bytes(const fs::path& file) {
+// The whole file in one read into `bytes` (a frame is megabytes; the buffer is the caller's,
+// kept between frames, so its pages are not faulted in again for every frame).
+void read_bytes(const fs::path& file, std::vector<unsigned char>& bytes) {
+  bytes.clear();
   std::ifstream in(file, std::ios::binary | std::ios::ate);
-  if (!in) return {};
+  if (!in) return;
   const auto size = static_cast<std::size_t>(std::max<std::streamoff>(in.tellg(), 0));
-  std::vector<unsigned char> bytes(size);
+  bytes.resize(size);
   in.seekg(0);
   in.read(reinterpret_cast<char*>(bytes.data()), static_cast<std::streamsize>(size));
   bytes.resize(static_cast<std::size_t>(std::max<std::streamsize>(in.gcount(), 0)));
-  return bytes;
 }
 
 // ---- container checks against truncation (empty string: the file is whole)
@@ -145,9 +146,9 @@ std::string describe_type(int type) {
 // ---- OpenCV: TIFF, PNG, JPEG (and whatever else imread knows)
 
 LoadedImage load_with_opencv(const fs::path& file, const std::string& extension) {
-  std::vector<unsigned char> bytes;
+  thread_local std::vector<unsigned char> bytes;
   try {
-    bytes = read_bytes(file);
+    read_bytes(file, bytes);
   } catch (const std::exception& error) {
     return unreadable(file, error.what());
   }
