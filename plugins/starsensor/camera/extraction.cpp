@@ -16,7 +16,7 @@
 //  5. Detection: the normalised frame smoothed by the point-spread function (a Gaussian), or,
 //     when the smear is known, by the streak a star draws (that Gaussian swept along the
 //     smear), thresholded at threshold_sigma times the smoothed frame's own robust sigma;
-//     8-connected components.
+//     8-connected components (cv::connectedComponents).
 //  6. Each blob: intensity-weighted centroid of the background-subtracted pixels in a window
 //     centred on it (re-centred twice, pixels of other blobs left out), sigmas propagated from
 //     the noise model; rejected when too few pixels (a spike), too large, too wide or too
@@ -34,6 +34,7 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <opencv2/imgproc.hpp>
 
 #include "larmor/flight/star_camera.hpp"
@@ -201,9 +202,9 @@ double sky_sigma_at(const SkyGrid& grid, int x, int y) {
 // Buffers kept between calls on a thread: a frame's float images are megabytes, and fresh
 // allocations of that size cost more in page faults than the arithmetic on them.
 struct Workspace {
-  cv::Mat level_rows, sigma_rows, residual, normalised, smooth, mask, labels, stats, centroids;
+  cv::Mat level_rows, sigma_rows, residual, normalised, smooth, mask, labels;
   std::vector<float> samples;
-  std::vector<cv::Point> candidates;
+  std::vector<cv::Point> candidates, above;
 };
 
 // One pass: the background-subtracted frame, the same in units of the local sigma, and the
@@ -257,6 +258,12 @@ cv::Mat streak_kernel(const Eigen::Vector2d& smear, double psf_sigma) {
   kernel /= cv::sum(kernel)[0];
   return kernel;
 }
+
+struct BlobBox {
+  int area = 0;
+  int left = std::numeric_limits<int>::max(), top = std::numeric_limits<int>::max();
+  int right = -1, bottom = -1;
+};
 
 struct Moments {
   double flux = 0, x = 0, y = 0, xx = 0, yy = 0, xy = 0;
@@ -361,10 +368,21 @@ FrameExtraction extract_stars(const cv::Mat& image, int bits, const ExtractionOp
   const double smooth_sigma = std::max(kMadToSigma * smooth_level.mad, 1e-3);
   const double detection_threshold = smooth_level.median + options.threshold_sigma * smooth_sigma;
   cv::compare(smooth, cv::Scalar(detection_threshold), w.mask, cv::CMP_GT);
+  // The labels from OpenCV; each blob's area and bounding box from the sparse list of pixels
+  // above the threshold (connectedComponentsWithStats would spend ten times the labelling's
+  // time on the statistics of the background, label 0, which is every other pixel).
   const cv::Mat& labels = w.labels;
-  const cv::Mat& stats = w.stats;
-  const int blobs =
-      cv::connectedComponentsWithStats(w.mask, w.labels, w.stats, w.centroids, 8, CV_32S);
+  const int blobs = cv::connectedComponents(w.mask, w.labels, 8, CV_32S);
+  cv::findNonZero(w.mask, w.above);
+  std::vector<BlobBox> boxes(static_cast<std::size_t>(std::max(blobs, 1)));
+  for (const auto& p : w.above) {
+    auto& box = boxes[static_cast<std::size_t>(labels.at<int>(p))];
+    ++box.area;
+    box.left = std::min(box.left, p.x);
+    box.top = std::min(box.top, p.y);
+    box.right = std::max(box.right, p.x);
+    box.bottom = std::max(box.bottom, p.y);
+  }
   if (blobs <= 1) {
     result.flags = camera_frame_flag::blank;
     result.reason = fmt::format(
@@ -382,11 +400,9 @@ FrameExtraction extract_stars(const cv::Mat& image, int bits, const ExtractionOp
       options.max_pixels + smear_length * 2 * std::sqrt(options.max_pixels / M_PI);
   const double variance_floor = 1.0 / 12;  // a point on one pixel
   for (int label = 1; label < blobs; ++label) {
-    const int area = stats.at<int>(label, cv::CC_STAT_AREA);
-    const int left = stats.at<int>(label, cv::CC_STAT_LEFT);
-    const int top = stats.at<int>(label, cv::CC_STAT_TOP);
-    const int width = stats.at<int>(label, cv::CC_STAT_WIDTH);
-    const int height = stats.at<int>(label, cv::CC_STAT_HEIGHT);
+    const auto& box = boxes[static_cast<std::size_t>(label)];
+    const int area = box.area, left = box.left, top = box.top;
+    const int width = box.right - box.left + 1, height = box.bottom - box.top + 1;
     if (area < options.min_pixels) {  // a noise spike
       ++result.rejected_blobs;
       continue;
