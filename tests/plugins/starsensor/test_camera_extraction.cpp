@@ -383,7 +383,9 @@ TEST(CameraExtraction, RealFramesGiveAtLeastTenStars) {
     EXPECT_EQ(image.bits, 16);
     EXPECT_EQ(image.pixels.cols, 1024);
     EXPECT_EQ(image.pixels.rows, 768);
-    const auto result = extract_stars(image.pixels, image.bits, {});
+    ExtractionOptions all;
+    all.max_stars = 100000;
+    const auto result = extract_stars(image.pixels, image.bits, all);
     EXPECT_EQ(result.flags, 0u) << result.reason;
     EXPECT_GE(result.stars.size(), 10u) << file.filename();
     std::cout << file.filename().string() << ": " << result.stars.size() << " stars, background "
