@@ -787,3 +787,25 @@ TEST(CameraExtraction, SharpAndWidePointSpreadFunctions) {
     EXPECT_LT(error[error.size() / 2], 0.1) << "psf " << psf;
   }
 }
+
+TEST(CameraExtraction, NoiselessFrameOnABlackSky) {
+  // A simulator without noise, or a camera whose sky is clipped at zero: the MAD is 0 and the
+  // noise floor is one DN's quantisation; the stars are still found where they are.
+  Scene scene;
+  scene.background_e = 0;
+  const std::vector<TrueStar> stars{
+      {200.3, 300.7, 20000}, {800.6, 150.2, 8000}, {512.5, 600.5, 3000}};
+  for (const auto& s : stars) scene.add_star(s.x, s.y, s.electrons);
+  cv::Mat image;
+  scene.expected.convertTo(image, CV_16U);
+  const auto result = extract_stars(image, 16, {});
+  ASSERT_EQ(result.flags, 0u) << result.reason;
+  ASSERT_EQ(result.stars.size(), stars.size());
+  for (const auto& s : stars) {
+    const auto* match = nearest(result, s.x, s.y, 0.05);
+    EXPECT_NE(match, nullptr) << s.x << ", " << s.y;
+    if (match != nullptr) {
+      EXPECT_NEAR(match->flux, s.electrons, 0.02 * s.electrons);
+    }
+  }
+}
