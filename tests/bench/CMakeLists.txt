@@ -57,3 +57,10 @@ add_executable(bench_report bench_report.cpp ${PROJECT_SOURCE_DIR}/plugins/repor
 target_include_directories(bench_report PRIVATE ${PROJECT_SOURCE_DIR}/plugins/report)
 target_link_libraries(bench_report PRIVATE
   PkgConfig::PLPLOT fmt::fmt benchmark::benchmark benchmark::benchmark_main)
+
+# The star-camera frame simulator: one 1024x768 frame of BSC to V 6.5 with noise, false stars
+# and smear (target: well under 50 ms)
+add_executable(bench_camera_simulator bench_camera_simulator.cpp)
+target_include_directories(bench_camera_simulator PRIVATE ${PROJECT_SOURCE_DIR}/plugins/starsensor)
+target_link_libraries(bench_camera_simulator PRIVATE
+  larmor_star_camera benchmark::benchmark benchmark::benchmark_main)

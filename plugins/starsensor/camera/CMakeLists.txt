@@ -2,7 +2,8 @@
 # plugins and into the tests and benchmarks: camera model, frame reading, extraction (OpenCV),
 # pattern identification and attitude (Ceres), and the frame simulator.
 add_library(larmor_star_camera STATIC
-  camera_model.cpp)
+  camera_model.cpp
+  frame_simulator.cpp)
 set_target_properties(larmor_star_camera PROPERTIES
   POSITION_INDEPENDENT_CODE ON CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
 target_include_directories(larmor_star_camera PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
