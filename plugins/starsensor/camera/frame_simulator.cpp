@@ -62,7 +62,8 @@ void check_options(const FrameSimulationOptions& o) {
 // Poisson variates of one fixed mean by Walker's alias method: the background of every pixel
 // without a star has the same mean, and a table drawn once makes a variate two integer
 // operations on one 64-bit draw (std::poisson_distribution costs ten times more, and the
-// frame has 786,432 pixels).
+// frame has 786,432 pixels). The draws come from OpenCV's multiply-with-carry generator,
+// seeded from the frame's engine: four times cheaper than the Mersenne twister.
 class PoissonTable {
  public:
   explicit PoissonTable(double mean) {
@@ -105,8 +106,8 @@ class PoissonTable {
     }
   }
 
-  std::uint32_t operator()(std::mt19937_64& random) const {
-    const std::uint64_t u = random();
+  // u: 64 uniform random bits.
+  [[nodiscard]] std::uint32_t operator()(std::uint64_t u) const {
     const auto column = static_cast<std::uint32_t>(((u >> 32) * threshold_.size()) >> 32);
     return (u & 0xffffffffu) < threshold_[column] ? column : alias_[column];
   }
@@ -268,6 +269,7 @@ SimulatedFrame simulate_frame(const StarCatalogue& catalogue,
   const PoissonTable background_counts(background_e);
   cv::Mat read_noise(height, width, CV_32F);
   cv::RNG opencv_random(random());
+  cv::RNG background_random(random());
   opencv_random.fill(read_noise, cv::RNG::NORMAL, 0.0, options.read_noise_e);
   const double full_scale = std::ldexp(1.0, options.bits) - 1;
   const auto& expected = signal.pixels();
@@ -284,10 +286,13 @@ SimulatedFrame simulate_frame(const StarCatalogue& catalogue,
       std::poisson_distribution<std::int64_t> counts(background_e + expected[p]);
       electrons = static_cast<double>(counts(random));
     } else {
-      electrons = background_counts(random);
+      const std::uint64_t high = background_random.next();
+      const std::uint64_t bits = high << 32 | background_random.next();
+      electrons = background_counts(bits);
     }
-    const double dn = std::round((electrons + noise[p]) * per_DN + options.bias_DN);
-    image.pixels[p] = static_cast<std::uint16_t>(std::clamp(dn, 0.0, full_scale));
+    const double dn =
+        std::clamp((electrons + noise[p]) * per_DN + options.bias_DN, 0.0, full_scale);
+    image.pixels[p] = static_cast<std::uint16_t>(dn + 0.5);  // rounded (std::round is a call)
   }
 
   // Hot pixels: the sensor's own, from their fixed seed.
