@@ -24,6 +24,13 @@ namespace larmor::starcamera {
 struct PatternDatabaseOptions {
   double fov_min_deg = 5, fov_max_deg = 20;  // the fields of view the patterns must serve
   double faintest_V_mag = 6.5;               // stars taken into patterns and verification
+  // Pattern stars per field: at each scale F (fov_max_deg down to fov_min_deg in steps of
+  // sqrt 2), the brightest stars are kept while fewer than this many kept stars lie within F/2.
+  int pattern_stars_per_fov = 8;
+  int ratio_bins = 50;  // quantisation of each edge ratio in [0, 1] (at most 63)
+  // A pattern's widest edge is at most this fraction of its scale (0.75: the short side of a
+  // 4:3 field of that size).
+  double max_edge_fraction = 0.75;
 };
 
 class PatternDatabase {
@@ -59,6 +66,13 @@ struct SolveOptions {
   std::optional<double> distortion_k1;  // known distortion (held unless fitted)
   double false_match_limit = 1e-9;      // a match more likely chance than this is refused
   std::optional<AttitudePrior> prior;   // tracking: tried first, lost in space if it fails
+  std::size_t pattern_stars = 10;       // the brightest image stars combined into patterns
+  std::size_t verification_stars = 50;  // the brightest image stars matched in verification
+  double ratio_tolerance = 0.004;       // edge-ratio error allowed besides the centroid noise
+  // Match radii as fractions of the image width: the coarse one checks a pattern's attitude,
+  // the fine one (after the fit) gives the matches and their false-match probability.
+  double coarse_match_fraction = 0.01;
+  double fine_match_fraction = 0.003;
 };
 
 struct StarMatch {
