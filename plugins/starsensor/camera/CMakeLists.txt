@@ -6,7 +6,9 @@ add_library(larmor_star_camera STATIC
   frame_simulator.cpp
   pattern_database.cpp
   pattern_solver.cpp
-  camera_attitude_fit.cpp)
+  camera_attitude_fit.cpp
+  image_io.cpp
+  extraction.cpp)
 set_target_properties(larmor_star_camera PROPERTIES
   POSITION_INDEPENDENT_CODE ON CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
 target_include_directories(larmor_star_camera PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
