@@ -265,5 +265,95 @@ TEST(CameraMonteCarlo, TheSmearGivenToExtractionRescuesFramesSmearedByFiveDegree
   EXPECT_LE(untold.wrong, 0.001 * untold.frames);
 }
 
+// Extraction on the same frames, against the simulator's truth: the fraction of isolated
+// stars found per magnitude, their centroid errors against their sigmas, and the false stars'
+// and hot pixels' share of the detections.
+TEST(CameraMonteCarlo, ExtractionFindsTheRenderedStarsWithHonestSigmas) {
+  REQUIRE_CATALOGUE();
+  const int frames = std::max(1, frames_to_run(1000) / 20);
+  FrameSimulationOptions simulation;
+  simulation.false_stars = 20;
+  ExtractionOptions extraction;
+  extraction.gain_e_per_dn = simulation.gain_e_per_DN;
+  extraction.max_stars = 1000;  // all of them
+  constexpr double match_px = 1.5;
+  std::vector<int> found(8, 0), present(8, 0);  // per magnitude V 0-1 ... 6-7
+  std::vector<double> pulls, errors_px;
+  int detections = 0, on_hot_pixels = 0, unmatched = 0;
+  for (int index = 0; index < frames; ++index) {
+    std::mt19937_64 random(3000017ull * index + 5);
+    const auto frame =
+        simulate_frame(*catalogue(), attitude_of(random_pointing(random)), simulation, random);
+    const auto result = extract_stars(image_view(frame.image), frame.image.bits, extraction);
+    detections += static_cast<int>(result.stars.size());
+    std::vector<bool> used(result.stars.size(), false);
+    for (const auto& truth : frame.stars) {
+      // Isolated: no other source within 8 px (extraction rejects a blended pair 6-7 px apart
+      // as too elongated), no hot pixel within 3, 6 px inside the edges.
+      bool alone = inside(simulation.camera, {truth.x_px, truth.y_px}, 6);
+      for (const auto& other : frame.stars)
+        if (&other != &truth && std::hypot(other.x_px - truth.x_px, other.y_px - truth.y_px) < 8)
+          alone = false;
+      for (const auto& hot : frame.hot_pixels)
+        if (std::hypot(hot.x() - truth.x_px, hot.y() - truth.y_px) < 3) alone = false;
+      std::size_t nearest = result.stars.size();
+      double nearest_px = match_px;
+      for (std::size_t k = 0; k < result.stars.size(); ++k) {
+        const double d =
+            std::hypot(result.stars[k].x_px - truth.x_px, result.stars[k].y_px - truth.y_px);
+        if (d < nearest_px) {
+          nearest_px = d;
+          nearest = k;
+        }
+      }
+      if (nearest < result.stars.size()) used[nearest] = true;
+      if (!alone) continue;
+      const auto bin = static_cast<std::size_t>(std::clamp(std::floor(truth.V_mag), 0.0, 7.0));
+      ++present[bin];
+      if (nearest == result.stars.size()) {
+        double closest = 1e9;
+        for (const auto& star : result.stars)
+          closest = std::min(closest, std::hypot(star.x_px - truth.x_px, star.y_px - truth.y_px));
+        std::printf("frame %d: missed %s V %.2f at (%.1f, %.1f); nearest detection %.1f px\n",
+                    index, truth.bsn == 0 ? "false star" : "star", truth.V_mag, truth.x_px,
+                    truth.y_px, closest);
+        continue;
+      }
+      ++found[bin];
+      const auto& star = result.stars[nearest];
+      errors_px.push_back(nearest_px);
+      pulls.push_back((star.x_px - truth.x_px) / star.sigma_x_px);
+      pulls.push_back((star.y_px - truth.y_px) / star.sigma_y_px);
+    }
+    for (std::size_t k = 0; k < result.stars.size(); ++k) {
+      if (used[k]) continue;
+      bool hot = false;
+      for (const auto& h : frame.hot_pixels)
+        if (std::hypot(h.x() - result.stars[k].x_px, h.y() - result.stars[k].y_px) < 2) hot = true;
+      ++(hot ? on_hot_pixels : unmatched);
+    }
+  }
+  for (std::size_t bin = 0; bin < found.size(); ++bin)
+    if (present[bin] > 0)
+      std::printf("V %zu-%zu: %d of %d isolated sources found (%.1f %%)\n", bin, bin + 1,
+                  found[bin], present[bin], 100.0 * found[bin] / present[bin]);
+  std::vector<double> abs_pulls;
+  for (const double p : pulls) abs_pulls.push_back(std::abs(p));
+  // For a Gaussian the median of |pull| is 0.674.
+  std::printf(
+      "%d detections in %d frames: %d on no source, %d on hot pixels; centroid error median "
+      "%.3f px; median |pull| %.3f (0.674 for honest sigmas)\n",
+      detections, frames, unmatched, on_hot_pixels, median(errors_px), median(abs_pulls));
+  for (std::size_t bin = 0; bin <= 5; ++bin) {
+    if (present[bin] > 0) {
+      EXPECT_GE(found[bin], 0.99 * present[bin]) << "V " << bin;
+    }
+  }
+  EXPECT_GE(found[6], 0.9 * present[6]);  // V 6-6.5: 7-9 sigma peaks
+  EXPECT_EQ(on_hot_pixels, 0);
+  EXPECT_LE(unmatched, 0.01 * detections);
+  EXPECT_NEAR(median(abs_pulls), 0.674, 0.674 * 0.25);
+}
+
 }  // namespace
 }  // namespace larmor::starcamera
