@@ -3,6 +3,8 @@
 # pattern identification and attitude (Ceres), and the frame simulator.
 add_library(larmor_star_camera STATIC
   camera_model.cpp
+  image_io.cpp
+  extraction.cpp
   pattern_database.cpp
   pattern_solver.cpp
   camera_attitude_fit.cpp)
