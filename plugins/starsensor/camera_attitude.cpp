@@ -140,6 +140,7 @@ struct SolvedFrame {
   double t_s;
   Eigen::Quaterniond q;
   double focal_px;
+  bool tracked;  // solved from the previous solved frame's prediction
 };
 
 }  // namespace
@@ -229,9 +230,11 @@ void CameraAttitude::run(StageContext& context) {
     std::size_t star_count = 0;
     double smear_length = 0;
 
-    // The rate of the two last solved frames, in the camera frame (R(t) = R1 Exp(w (t - t1))).
+    // The rate of the two last solved frames, in the camera frame (R(t) = R1 Exp(w (t - t1))),
+    // trusted only when the later one tracked from the earlier: two frames solved lost in
+    // space may be of unrelated pointings (a slew, a spin, a gap) and give a rate that is not.
     std::optional<Eigen::Vector3d> rate;
-    if (last && before_last && last->t_s > before_last->t_s &&
+    if (last && before_last && last->tracked && last->t_s > before_last->t_s &&
         last->t_s - before_last->t_s <= prior_gap())
       rate = rotation_vector(before_last->q.toRotationMatrix().transpose() *
                              last->q.toRotationMatrix()) /
@@ -266,13 +269,8 @@ void CameraAttitude::run(StageContext& context) {
         extraction.smear_px = Eigen::Vector2d(-rate->y(), rate->x()) * last->focal_px * exposure;
         smear_length = extraction.smear_px.norm();
       }
-      const starcamera::FrameExtraction extracted =
-          starcamera::extract_stars(pixels, bits, extraction);
-      star_count = extracted.stars.size();
-      if (extracted.flags != 0) {
-        flags |= extracted.flags;
-        reason = extracted.reason;
-      } else {
+      starcamera::FrameExtraction extracted = starcamera::extract_stars(pixels, bits, extraction);
+      if (extracted.flags == 0) {
         starcamera::SolveOptions options;
         options.fov_min_deg = database_options.fov_min_deg;
         options.fov_max_deg = database_options.fov_max_deg;
@@ -297,11 +295,30 @@ void CameraAttitude::run(StageContext& context) {
         }
         solution = starcamera::solve_frame(extracted.stars, pixels.cols, pixels.rows,
                                            catalogue.get(), *database, options);
+        // The predicted smear may be wrong (the rate changed): once more without it.
+        if (!solution.solved && smear_length > 0) {
+          extraction.smear_px.setZero();
+          starcamera::FrameExtraction unsmeared =
+              starcamera::extract_stars(pixels, bits, extraction);
+          if (unsmeared.flags == 0) {
+            CameraSolution retry = starcamera::solve_frame(
+                unsmeared.stars, pixels.cols, pixels.rows, catalogue.get(), *database, options);
+            if (retry.solved) {
+              extracted = std::move(unsmeared);
+              solution = std::move(retry);
+              smear_length = 0;
+            }
+          }
+        }
         if (!solution.solved) {
           flags |= solution.flags;
           reason = solution.reason;
         }
+      } else {
+        flags |= extracted.flags;
+        reason = extracted.reason;
       }
+      star_count = extracted.stars.size();
       std::vector<std::int64_t> bsn_of(extracted.stars.size(), 0);
       std::vector<double> residual_of(extracted.stars.size(), nan);
       for (const auto& m : solution.matches) {
@@ -357,7 +374,7 @@ void CameraAttitude::run(StageContext& context) {
       fov_values.push_back(solution.camera.fov_deg());
       if (std::isfinite(t)) {
         before_last = last;
-        last = SolvedFrame{t, q, solution.camera.focal_px};
+        last = SolvedFrame{t, q, solution.camera.focal_px, solution.mode == "tracking"};
       }
     } else {
       a_solved.push_back(0);

@@ -64,3 +64,11 @@ target_compile_definitions(bench_camera_extraction PRIVATE
   LARMOR_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
 target_link_libraries(bench_camera_extraction PRIVATE
   larmor_star_camera benchmark::benchmark benchmark::benchmark_main)
+
+# The star camera's identification on the stars extracted from the 8 real tetra3 frames: lost
+# in space and tracking per frame, and the pattern database loaded from its cache
+add_executable(bench_camera_solve bench_camera_solve.cpp)
+target_compile_definitions(bench_camera_solve PRIVATE
+  LARMOR_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
+target_link_libraries(bench_camera_solve PRIVATE
+  larmor_star_camera benchmark::benchmark benchmark::benchmark_main)
