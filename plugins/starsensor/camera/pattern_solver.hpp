@@ -66,7 +66,7 @@ struct SolveOptions {
   std::optional<double> distortion_k1;  // known distortion (held unless fitted)
   double false_match_limit = 1e-9;      // a match more likely chance than this is refused
   std::optional<AttitudePrior> prior;   // tracking: tried first, lost in space if it fails
-  std::size_t pattern_stars = 10;       // the brightest image stars combined into patterns
+  std::size_t pattern_stars = 30;       // the brightest image stars combined into patterns
   std::size_t verification_stars = 50;  // the brightest image stars matched in verification
   double ratio_tolerance = 0.004;       // edge-ratio error allowed besides the centroid noise
   // Match radii as fractions of the image width: the coarse one checks a pattern's attitude,

@@ -16,6 +16,7 @@
 
 #include "camera_model.hpp"
 #include "extraction.hpp"
+#include "frame_simulator.hpp"
 #include "harness.hpp"
 #include "image_io.hpp"
 #include "larmor/flight/quantities.hpp"
@@ -490,6 +491,74 @@ TEST(CameraAttitudeStage, SolvesTheRealFramesAndFlagsAMissingAndAGarbageFrame) {
       std::find(names.begin(), names.end(), "camera_frames_solved") - names.begin());
   ASSERT_LT(row, quantities.rows());
   EXPECT_EQ(quantities.value(Quantities::number, row), 8);
+}
+
+TEST(CameraAttitudeStage, TracksASimulatedDespunSequenceWithItsRateAndSmear) {
+  if (!fs::exists(debian_bsc5_path)) GTEST_SKIP() << "xplanet is not installed";
+  // 20 frames at 10 frames/s, 50 ms exposures, turning at 0.4 deg/s about a fixed camera axis:
+  // the first is solved lost in space, the others track from the previous frame propagated by
+  // the rate of the two before it, and their smear is that rate over the exposure.
+  const Eigen::Vector3d rate = Eigen::Vector3d(0.3, -0.25, 0.1).normalized() * 0.4 * deg;
+  const Eigen::Quaterniond q0 = attitude_of({83.8, -5.4, 30});  // Orion
+  FrameSimulationOptions simulation;
+  simulation.exposure_s = 0.05;
+  simulation.rate_rad_per_s = rate;
+  simulation.false_stars = 5;
+  std::mt19937_64 random(8);
+  auto images = std::make_shared<CameraImages>();
+  auto frames = std::make_shared<CameraFrames>();
+  std::vector<std::int64_t> numbers;
+  std::vector<double> times, exposures;
+  std::vector<std::string> files;
+  std::vector<Eigen::Quaterniond> truth;
+  for (int k = 0; k < 20; ++k) {
+    const double t = 100 + 0.1 * k;
+    const Eigen::Quaterniond q =
+        q0 * Eigen::Quaterniond(Eigen::AngleAxisd(rate.norm() * (t - 100), rate.normalized()));
+    truth.push_back(q);
+    images->images.push_back(simulate_frame(bsc5(), q, simulation, random).image);
+    numbers.push_back(k);
+    times.push_back(t);
+    exposures.push_back(0.05);
+    files.push_back(fmt::format("frame_{:03d}.tiff", k));
+  }
+  frames->set(CameraFrames::frame, numbers);
+  frames->set(CameraFrames::t_rx_s, times);
+  frames->set(CameraFrames::file, files);
+  frames->set(CameraFrames::exposure_s, exposures);
+  const std::shared_ptr<const StarCatalogue> catalogue = read_star_catalogue(debian_bsc5_path, 6.5);
+  harness::RecordingContext context;
+  const auto outputs = harness::run_stage(
+      "starsensor.camera_attitude", {{"cache_dir", kSharedCache.string()}},
+      {{"catalogue", catalogue}, {"frames", frames}, {"images", images}}, context);
+  const auto& attitudes = harness::product<CameraAttitudes>(outputs, "attitudes");
+  const auto modes = attitudes[CameraAttitudes::mode];
+  const auto smear = attitudes[CameraAttitudes::smear_px];
+  const double expected_smear =
+      (Eigen::Vector2d(-rate.y(), rate.x()) * simulation.camera.focal_px * simulation.exposure_s)
+          .norm();
+  for (std::size_t k = 0; k < truth.size(); ++k) {
+    ASSERT_EQ(attitudes[CameraAttitudes::solved][k], 1) << attitudes[CameraAttitudes::reason][k];
+    const Eigen::Quaterniond q(
+        attitudes[CameraAttitudes::q_w][k], attitudes[CameraAttitudes::q_x][k],
+        attitudes[CameraAttitudes::q_y][k], attitudes[CameraAttitudes::q_z][k]);
+    const double boresight =
+        angle_between(q * Eigen::Vector3d::UnitZ(), truth[k] * Eigen::Vector3d::UnitZ()) / deg *
+        3600;
+    EXPECT_LT(boresight, 20) << k;
+    EXPECT_EQ(modes[k], k == 0 ? "lost_in_space" : "tracking") << k;
+    // The rate is known from the third frame on (two solved frames, the later one tracked).
+    // Two attitudes 0.1 s apart, each good to a few arcsec across the boresight, give the
+    // rate to about 0.02 deg/s: 5 % of 0.4 deg/s; 15 % is three of those.
+    if (k >= 3) {
+      EXPECT_NEAR(smear[k], expected_smear, 0.15 * expected_smear) << k;
+    }
+    if (k < 2) {
+      EXPECT_EQ(smear[k], 0) << k;
+    }
+  }
+  EXPECT_NE(context.text().find("20 of 20 camera frames solved (19 tracking"), std::string::npos)
+      << context.text();
 }
 
 }  // namespace
