@@ -147,15 +147,14 @@ void expect_targets(const Scores& scores) {
   EXPECT_LE(scores.wrong, 0.001 * scores.frames) << scores.name;
 }
 
-// Lost in space with the field-of-view range of 5-20 deg. Twenty false stars as bright as V 3
-// outnumber the real stars brighter than V 5 about three to one (a 12 deg field holds about
-// four), so the patterns must be drawn from the 30 brightest image stars rather than the
-// solver's default 10 (with 10, 15 % of these frames solve).
+// Lost in space with the field-of-view range of 5-20 deg, the solver's defaults otherwise.
+// Twenty false stars as bright as V 3 outnumber the real stars brighter than V 5 (about four in
+// a 12 deg field) three to one: the patterns must come from the 30 brightest image stars or
+// more (the solver's default since it met these frames; with 10, 15 % of them solve).
 SolveOptions solve_options_for_false_stars() {
   SolveOptions options;
   options.fov_min_deg = 5;
   options.fov_max_deg = 20;
-  options.pattern_stars = std::max<std::size_t>(options.pattern_stars, 30);
   return options;
 }
 
@@ -203,39 +202,6 @@ TEST(CameraMonteCarlo, RandomPointingsWithFalseStarsSolveLostInSpace) {
   expect_targets(with_exact);
   // The field of view found from the range: within 0.1 % in the median.
   EXPECT_LT(median(with_range.fov_ppm), 1000);
-}
-
-// The same frames (the first tenth) with the solver's own defaults, printed to follow them: with
-// its default 10 pattern stars most of these frames do not solve, but none may be wrong.
-TEST(CameraMonteCarlo, AtTheSolversDefaultsNoFrameIsWrong) {
-  REQUIRE_CATALOGUE();
-  const int frames = std::max(1, frames_to_run(1000) / 10);
-  FrameSimulationOptions simulation;
-  simulation.false_stars = 20;
-  ExtractionOptions extraction;
-  extraction.gain_e_per_dn = simulation.gain_e_per_DN;
-  SolveOptions defaults;
-  defaults.fov_min_deg = 5;
-  defaults.fov_max_deg = 20;
-  Scores scores{fmt::format("solver defaults ({} pattern stars), fov range 5-20 deg",
-                            defaults.pattern_stars)};
-  for (int index = 0; index < frames; ++index) {
-    std::mt19937_64 random(1000003ull * index + 7);  // the frames of the first test
-    const Pointing truth = random_pointing(random);
-    const auto frame = simulate_frame(*catalogue(), attitude_of(truth), simulation, random);
-    const auto stars = extract_stars(image_view(frame.image), frame.image.bits, extraction);
-    const auto start = std::chrono::steady_clock::now();
-    const auto solution = solve_frame(stars.stars, frame.image.width, frame.image.height,
-                                      *catalogue(), *database(), defaults);
-    scores.seconds_solve.push_back(seconds_since(start));
-    scores.seconds_extract.push_back(0);
-    score(scores, index, truth, simulation, stars.stars.size(), solution);
-  }
-  // Most frames are unsolved, not worth a line each; a wrong one is.
-  std::erase_if(scores.failures,
-                [](const std::string& line) { return line.find("WRONG") == std::string::npos; });
-  scores.print();
-  EXPECT_LE(scores.wrong, 0.001 * scores.frames);
 }
 
 // Frames smeared by a residual rate of rate_deg_per_s about a random axis (after despin, under
