@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <fstream>
 #include <numbers>
+#include <random>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -91,6 +92,26 @@ void Tracking(benchmark::State& state) {
   }
 }
 
+// A field of 50 random dots: no pattern is credible, so every 4-set of the 30 brightest is
+// tried (the cost of a frame that does not solve).
+void RandomDotsNeverSolve(benchmark::State& state) {
+  const Setup& s = setup();
+  std::mt19937_64 random(1);
+  std::uniform_real_distribution<double> x(0, 1023), y(0, 767), flux(0.01, 1);
+  std::vector<ExtractedStar> dots(50);
+  for (auto& dot : dots) {
+    dot.x_px = x(random);
+    dot.y_px = y(random);
+    dot.sigma_x_px = dot.sigma_y_px = 0.2;
+    dot.flux = flux(random);
+  }
+  for (auto _ : state) {
+    CameraSolution solution = solve_frame(dots, 1024, 768, *s.catalogue, *s.database, {});
+    benchmark::DoNotOptimize(solution);
+    if (solution.solved) state.SkipWithError("random dots solved");
+  }
+}
+
 void LoadDatabaseFromCache(benchmark::State& state) {
   const Setup& s = setup();
   for (auto _ : state) {
@@ -102,6 +123,7 @@ void LoadDatabaseFromCache(benchmark::State& state) {
 
 BENCHMARK(LostInSpace)->DenseRange(0, 7)->Unit(benchmark::kMillisecond);
 BENCHMARK(Tracking)->DenseRange(0, 7)->Unit(benchmark::kMillisecond);
+BENCHMARK(RandomDotsNeverSolve)->Unit(benchmark::kMillisecond);
 BENCHMARK(LoadDatabaseFromCache)->Unit(benchmark::kMillisecond);
 
 }  // namespace

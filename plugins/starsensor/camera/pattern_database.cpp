@@ -25,7 +25,7 @@ namespace larmor::starcamera {
 namespace {
 
 constexpr double deg = std::numbers::pi / 180;
-constexpr std::string_view cache_magic = "larmor-star-patterns 1";
+constexpr std::string_view cache_magic = "larmor-star-patterns 3";
 // Pattern stars are stored as 16-bit indices: a catalogue is cut to its brightest this many.
 constexpr std::size_t max_database_stars = 65535;
 
@@ -136,7 +136,8 @@ void fill_stars(detail::PatternTable& table,
 
 struct Pattern {
   std::uint32_t key;
-  std::array<std::uint16_t, 4> stars;
+  detail::PatternStars stars;
+  detail::PatternRatios ratios;
 };
 
 void build_patterns(detail::PatternTable& table) {
@@ -200,22 +201,40 @@ void build_patterns(detail::PatternTable& table) {
             std::sort(edges.begin(), edges.end());
             if (!(edges[5] > 0)) continue;
             std::array<int, 5> bins;
-            for (int e = 0; e < 5; ++e) bins[e] = table.bin_of(edges[e] / edges[5]);
-            patterns.push_back({table.key_of(bins), stars});
+            detail::PatternRatios ratios;
+            for (int e = 0; e < 5; ++e) {
+              bins[e] = table.bin_of(edges[e] / edges[5]);
+              ratios[e] =
+                  static_cast<std::uint16_t>(std::lround(edges[e] / edges[5] * detail::ratio_unit));
+            }
+            patterns.push_back({table.key_of(bins), stars, ratios});
             for (const auto s : stars) is_pattern_star[s] = 1;
           }
         }
     }
   }
-  std::size_t slots = 1;
-  while (slots < 2 * patterns.size() + 2) slots *= 2;
-  table.slots.assign(slots, detail::PatternSlot{});
-  const std::size_t mask = slots - 1;
+  std::sort(patterns.begin(), patterns.end(),
+            [](const Pattern& a, const Pattern& b) { return a.key < b.key; });
+  table.patterns_by_key.clear();
+  table.patterns_by_key.reserve(patterns.size());
+  table.ratios_by_key.clear();
+  table.ratios_by_key.reserve(patterns.size());
+  std::vector<detail::KeySlot> keys;
   for (const Pattern& p : patterns) {
-    std::size_t slot = table.home_slot(p.key);
-    while (table.slots[slot].key != detail::PatternSlot::empty_key) slot = (slot + 1) & mask;
-    table.slots[slot].key = p.key;
-    table.slots[slot].stars = p.stars;
+    if (keys.empty() || keys.back().key != p.key)
+      keys.push_back({p.key, static_cast<std::uint32_t>(table.patterns_by_key.size()), 0});
+    ++keys.back().count;
+    table.patterns_by_key.push_back(p.stars);
+    table.ratios_by_key.push_back(p.ratios);
+  }
+  std::size_t slots = 1;
+  while (slots < 2 * keys.size() + 2) slots *= 2;
+  table.slots.assign(slots, detail::KeySlot{});
+  const std::size_t mask = slots - 1;
+  for (const detail::KeySlot& k : keys) {
+    std::size_t slot = table.home_slot(k.key);
+    while (table.slots[slot].key != detail::KeySlot::empty_key) slot = (slot + 1) & mask;
+    table.slots[slot] = k;
   }
   table.pattern_count_ = patterns.size();
   table.pattern_stars.clear();
@@ -227,15 +246,21 @@ void build_patterns(detail::PatternTable& table) {
 
 std::string payload_of(const detail::PatternTable& table) {
   std::string payload;
-  payload.reserve(table.star_rows.size() * 4 + table.slots.size() * 12);
+  payload.reserve(table.star_rows.size() * 4 + table.slots.size() * 12 +
+                  table.patterns_by_key.size() * 18);
   const auto append = [&payload](const auto& value) {
     payload.append(reinterpret_cast<const char*>(&value), sizeof value);
   };
   for (const std::uint32_t row : table.star_rows) append(row);
   for (const auto& slot : table.slots) {
     append(slot.key);
-    for (const auto s : slot.stars) append(s);
+    append(slot.first);
+    append(slot.count);
   }
+  for (const auto& stars : table.patterns_by_key)
+    for (const auto s : stars) append(s);
+  for (const auto& ratios : table.ratios_by_key)
+    for (const auto r : ratios) append(r);
   return payload;
 }
 
@@ -256,7 +281,9 @@ std::string load_cache(const std::filesystem::path& file,
                        detail::PatternTable& table) {
   std::ifstream in(file, std::ios::binary);
   if (!in) return "cannot be opened";
-  std::string content((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::string content(static_cast<std::size_t>(std::filesystem::file_size(file)), '\0');
+  in.read(content.data(), static_cast<std::streamsize>(content.size()));
+  if (in.gcount() != static_cast<std::streamsize>(content.size())) return "cannot be read";
   const std::size_t header_end = content.find("\n\n");
   if (header_end == std::string::npos) return "has no header";
   std::istringstream header(content.substr(0, header_end));
@@ -283,32 +310,41 @@ std::string load_cache(const std::filesystem::path& file,
   if (options != options_text(table.options_)) return "was built with other options";
   const std::string_view payload = std::string_view(content).substr(header_end + 2);
   if (stars != expected_rows.size() || slots == 0 || (slots & (slots - 1)) != 0 ||
-      payload.size() != stars * 4 + slots * 12 || patterns > slots)
+      payload.size() != stars * 4 + slots * 12 + patterns * 18)
     return "is truncated or has inconsistent sizes";
   if (sha256_hex(payload.data(), payload.size()) != payload_hash)
     return "is corrupt (payload hash mismatch)";
   const char* p = payload.data();
-  for (std::size_t i = 0; i < stars; ++i, p += 4) {
+  const auto read = [&p](auto& value) {
+    std::memcpy(&value, p, sizeof value);
+    p += sizeof value;
+  };
+  for (std::size_t i = 0; i < stars; ++i) {
     std::uint32_t row;
-    std::memcpy(&row, p, 4);
+    read(row);
     if (row != expected_rows[i]) return "indexes other catalogue rows";
   }
   table.slots.resize(slots);
-  std::size_t filled = 0;
+  std::size_t counted = 0;
   for (auto& slot : table.slots) {
-    std::memcpy(&slot.key, p, 4);
-    p += 4;
-    for (auto& s : slot.stars) {
-      std::memcpy(&s, p, 2);
-      p += 2;
-    }
-    if (slot.key != detail::PatternSlot::empty_key) {
-      ++filled;
-      for (const auto s : slot.stars)
-        if (s >= stars) return "is corrupt (a star index out of range)";
-    }
+    read(slot.key);
+    read(slot.first);
+    read(slot.count);
+    if (slot.key == detail::KeySlot::empty_key) continue;
+    if (std::size_t{slot.first} + slot.count > patterns)
+      return "is corrupt (a key's patterns out of range)";
+    counted += slot.count;
   }
-  if (filled != patterns) return "is corrupt (pattern count)";
+  if (counted != patterns) return "is corrupt (pattern count)";
+  table.patterns_by_key.resize(patterns);
+  for (auto& pattern : table.patterns_by_key)
+    for (auto& s : pattern) {
+      read(s);
+      if (s >= stars) return "is corrupt (a star index out of range)";
+    }
+  table.ratios_by_key.resize(patterns);
+  for (auto& ratios : table.ratios_by_key)
+    for (auto& r : ratios) read(r);
   table.pattern_count_ = patterns;
   return {};
 }

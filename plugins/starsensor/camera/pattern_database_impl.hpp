@@ -35,12 +35,21 @@ class SphereGrid {
   std::vector<std::uint32_t> members_;  // vector indices, cell by cell
 };
 
-// One slot of the open-addressing table: the quantised edge ratios and the four pattern stars
-// (indices into PatternTable::pattern_rows). An empty slot has key == empty_key.
-struct PatternSlot {
+// The four stars of a pattern (indices into PatternTable::star_vectors).
+using PatternStars = std::array<std::uint16_t, 4>;
+// Its five sorted edge ratios in units of 1/65535: a candidate is checked against the image's
+// ratios without touching its stars (98 % of the candidates a key gives fail this check).
+using PatternRatios = std::array<std::uint16_t, 5>;
+inline constexpr double ratio_unit = 65535;
+
+// One slot of the open-addressing table: a key (the quantised edge ratios) and where its
+// patterns lie in PatternTable::patterns_by_key. An empty slot has key == empty_key. Patterns
+// of one key are contiguous, so a lookup probes distinct keys only (many patterns share a key
+// where the sky's ratios cluster; slots of their own would make long probe runs).
+struct KeySlot {
   static constexpr std::uint32_t empty_key = 0xFFFFFFFFu;
   std::uint32_t key = empty_key;
-  std::array<std::uint16_t, 4> stars{};
+  std::uint32_t first = 0, count = 0;
 };
 
 class PatternTable final : public PatternDatabase {
@@ -58,7 +67,7 @@ class PatternTable final : public PatternDatabase {
     h ^= h >> 29;
     return h & (slots.size() - 1);
   }
-  // Calls visit(slot) for every stored pattern whose key is `key`.
+  // Calls visit(stars, ratios) for every stored pattern whose key is `key`.
   template <class Visit>
   void for_each_pattern(std::uint32_t key, Visit&& visit) const;
 
@@ -75,7 +84,9 @@ class PatternTable final : public PatternDatabase {
   // The pattern stars (a subset of the above, the union over all scales), by index into
   // star_rows.
   std::vector<std::uint32_t> pattern_stars;
-  std::vector<PatternSlot> slots;  // size a power of two
+  std::vector<KeySlot> slots;                 // size a power of two
+  std::vector<PatternStars> patterns_by_key;  // grouped by key
+  std::vector<PatternRatios> ratios_by_key;   // the same order
 };
 
 // ---- templates ----
@@ -103,9 +114,13 @@ template <class Visit>
 void PatternTable::for_each_pattern(std::uint32_t key, Visit&& visit) const {
   const std::size_t mask = slots.size() - 1;
   for (std::size_t slot = home_slot(key);; slot = (slot + 1) & mask) {
-    const PatternSlot& s = slots[slot];
-    if (s.key == PatternSlot::empty_key) return;
-    if (s.key == key) visit(s);
+    const KeySlot& s = slots[slot];
+    if (s.key == KeySlot::empty_key) return;
+    if (s.key == key) {
+      for (std::uint32_t p = s.first; p < s.first + s.count; ++p)
+        visit(patterns_by_key[p], ratios_by_key[p]);
+      return;
+    }
   }
 }
 

@@ -215,11 +215,14 @@ class Solver {
     const double tolerance =
         options_.ratio_tolerance + 3 * std::numbers::sqrt2 * max_sigma / max_pixel_edge;
     std::array<int, 5> bin_lo, bin_hi;
+    std::array<double, 5> ratio_lo, ratio_hi;  // in the stored units, rounding allowed for
     for (int e = 0; e < 5; ++e) {
       lo[e] -= tolerance;
       hi[e] += tolerance;
       bin_lo[e] = table_.bin_of(lo[e]);
       bin_hi[e] = table_.bin_of(hi[e]);
+      ratio_lo[e] = lo[e] * detail::ratio_unit - 1;
+      ratio_hi[e] = hi[e] * detail::ratio_unit + 1;
     }
     const double max_mid = *std::max_element(image_edges_mid.begin(), image_edges_mid.end());
     for (auto& e : image_edges_mid) e /= max_mid;
@@ -230,8 +233,11 @@ class Solver {
     const auto visit_keys = [&](auto&& self, int dimension) -> bool {
       if (dimension == 5) {
         bool accepted = false;
-        table_.for_each_pattern(table_.key_of(bins), [&](const detail::PatternSlot& slot) {
+        table_.for_each_pattern(table_.key_of(bins), [&](const detail::PatternStars& slot,
+                                                         const detail::PatternRatios& ratios) {
           if (accepted) return;
+          for (int e = 0; e < 5; ++e)
+            if (ratios[e] < ratio_lo[e] || ratios[e] > ratio_hi[e]) return;
           Verified v = try_candidate(members, slot, lo, hi, image_edges_mid, tolerance);
           if (v.accepted) {
             accepted = true;
@@ -252,13 +258,13 @@ class Solver {
   }
 
   Verified try_candidate(const std::array<std::size_t, 4>& members,
-                         const detail::PatternSlot& slot,
+                         const detail::PatternStars& slot,
                          const std::array<double, 5>& lo,
                          const std::array<double, 5>& hi,
                          const std::array<double, 6>& image_edges,
                          double tolerance) {
     std::array<Eigen::Vector3d, 4> sky;
-    for (int a = 0; a < 4; ++a) sky[a] = table_.star_vectors[slot.stars[a]];
+    for (int a = 0; a < 4; ++a) sky[a] = table_.star_vectors[slot[a]];
     std::array<double, 6> sky_edges;
     for (int e = 0; e < 6; ++e)
       sky_edges[e] = angle_between(sky[edge_pairs[e][0]], sky[edge_pairs[e][1]]);
@@ -288,8 +294,9 @@ class Solver {
     } while (std::next_permutation(permutation.begin(), permutation.end()));
     if (std::sqrt(best_cost / 6) > 3 * tolerance) return {};
 
-    // The focal length that makes the widest image edge as wide as its catalogue edge
-    // (the angle falls monotonically with the focal length), by bisection.
+    // The focal length that makes the widest image edge as wide as its catalogue edge. The
+    // angle is nearly inversely proportional to the focal length, so f <- f angle(f) / target
+    // converges in a few steps (to 1e-9 in four over a 20 deg field).
     int widest = 0;
     for (int e = 1; e < 6; ++e)
       if (image_edges[e] > image_edges[widest]) widest = e;
@@ -302,14 +309,10 @@ class Solver {
       return angle_between(camera_vector(c, s0.pixel.x(), s0.pixel.y()),
                            camera_vector(c, s1.pixel.x(), s1.pixel.y()));
     };
+    double focal = std::sqrt(focal_lo_ * focal_hi_);
+    for (int iteration = 0; iteration < 6; ++iteration) focal *= angle_at(focal) / target;
     const double slack = 1.005;
-    double f_short = focal_lo_ / slack, f_long = focal_hi_ * slack;
-    if (angle_at(f_short) < target || angle_at(f_long) > target) return {};
-    for (int iteration = 0; iteration < 40; ++iteration) {
-      const double mid = 0.5 * (f_short + f_long);
-      (angle_at(mid) > target ? f_short : f_long) = mid;
-    }
-    const double focal = 0.5 * (f_short + f_long);
+    if (!(focal >= focal_lo_ / slack && focal <= focal_hi_ * slack)) return {};
 
     const CameraIntrinsics c = camera(focal);
     std::vector<Eigen::Vector3d> in_camera, in_sky;

@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <fstream>
 #include <numbers>
+#include <opencv2/imgcodecs.hpp>
 #include <random>
 #include <sstream>
 
@@ -413,19 +414,24 @@ TEST(CameraAttitudeStage, SolvesTheRealFramesAndFlagsAMissingAndAGarbageFrame) {
   const fs::path folder = fresh_cache("stage");
   fs::create_directories(folder);
   std::ofstream(folder / "garbage.tiff") << "II*\0 this is not an image";
+  // An 8-bit frame at full scale and a blank 16-bit one: flags from extraction.
+  cv::imwrite((folder / "saturated.png").string(), cv::Mat(768, 1024, CV_8UC1, cv::Scalar(255)));
+  cv::imwrite((folder / "blank.png").string(), cv::Mat(768, 1024, CV_16UC1, cv::Scalar(1000)));
   const auto references = reference_solutions();
   // The real frames by absolute path, a garbage file and a missing one relative to the
   // frames' folder; one second apart, so each frame has the previous one as a (wrong) prior.
   std::vector<std::int64_t> numbers;
   std::vector<double> times, exposures;
   std::vector<std::string> files;
-  for (std::size_t i = 0; i < references.size() + 2; ++i) {
+  for (std::size_t i = 0; i < references.size() + 4; ++i) {
     numbers.push_back(static_cast<std::int64_t>(i));
     times.push_back(static_cast<double>(i));
     exposures.push_back(0.05);
-    files.push_back(i < references.size()    ? (kRealFrames / references[i].file).string()
-                    : i == references.size() ? "garbage.tiff"
-                                             : "missing.tiff");
+    files.push_back(i < references.size()        ? (kRealFrames / references[i].file).string()
+                    : i == references.size()     ? "garbage.tiff"
+                    : i == references.size() + 1 ? "missing.tiff"
+                    : i == references.size() + 2 ? "saturated.png"
+                                                 : "blank.png");
   }
   auto frames = std::make_shared<CameraFrames>();
   frames->set(CameraFrames::frame, numbers);
@@ -440,7 +446,7 @@ TEST(CameraAttitudeStage, SolvesTheRealFramesAndFlagsAMissingAndAGarbageFrame) {
       harness::run_stage("starsensor.camera_attitude", {{"cache_dir", kSharedCache.string()}},
                          {{"catalogue", catalogue}, {"frames", frames}}, context);
   const auto& attitudes = harness::product<CameraAttitudes>(outputs, "attitudes");
-  ASSERT_EQ(attitudes.rows(), references.size() + 2);
+  ASSERT_EQ(attitudes.rows(), references.size() + 4);
   const auto solved = attitudes[CameraAttitudes::solved];
   const auto ra = attitudes[CameraAttitudes::ra_deg];
   const auto dec = attitudes[CameraAttitudes::dec_deg];
@@ -466,9 +472,14 @@ TEST(CameraAttitudeStage, SolvesTheRealFramesAndFlagsAMissingAndAGarbageFrame) {
   EXPECT_TRUE(attitudes.flags()[missing] & camera_frame_flag::missing) << reasons[missing];
   EXPECT_NE(reasons[missing].find("missing.tiff"), std::string::npos) << reasons[missing];
   EXPECT_TRUE(std::isnan(ra[missing]));
+  const std::size_t saturated = missing + 1, blank = missing + 2;
+  EXPECT_EQ(solved[saturated], 0);
+  EXPECT_TRUE(attitudes.flags()[saturated] & camera_frame_flag::saturated) << reasons[saturated];
+  EXPECT_EQ(solved[blank], 0);
+  EXPECT_TRUE(attitudes.flags()[blank] & camera_frame_flag::blank) << reasons[blank];
   const std::string log = context.text();
-  EXPECT_NE(log.find("8 of 10 camera frames solved"), std::string::npos) << log;
-  EXPECT_NE(log.find("2 camera frames flagged"), std::string::npos) << log;
+  EXPECT_NE(log.find("8 of 12 camera frames solved"), std::string::npos) << log;
+  EXPECT_NE(log.find("4 camera frames flagged"), std::string::npos) << log;
   EXPECT_NE(log.find("t_s is the receiver time"), std::string::npos) << log;
 
   // Each matched star has its BSC number and a residual; the stars table covers the frames.
