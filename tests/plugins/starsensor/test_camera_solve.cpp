@@ -17,6 +17,7 @@
 
 #include "camera_model.hpp"
 #include "extraction.hpp"
+#include "flight_fixtures.hpp"
 #include "frame_simulator.hpp"
 #include "harness.hpp"
 #include "image_io.hpp"
@@ -538,10 +539,21 @@ TEST(CameraAttitudeStage, TracksASimulatedDespunSequenceWithItsRateAndSmear) {
   frames->set(CameraFrames::file, files);
   frames->set(CameraFrames::exposure_s, exposures);
   const std::shared_ptr<const StarCatalogue> catalogue = read_star_catalogue(debian_bsc5_path, 6.5);
+  // The flight's star_camera block gives the field of view; with the trajectory and the
+  // station, t_s is the payload time (receiver time minus the light time, about 1 ms here).
+  auto flight = test_fixtures::flight_1978();
+  flight->star_camera = FlightMeta::StarCamera{};
+  flight->star_camera->fov_deg = 12;
+  const auto trajectory = test_fixtures::trajectory_of(test_fixtures::smooth_1978_position, 0, 400);
   harness::RecordingContext context;
-  const auto outputs = harness::run_stage(
-      "starsensor.camera_attitude", {{"cache_dir", kSharedCache.string()}},
-      {{"catalogue", catalogue}, {"frames", frames}, {"images", images}}, context);
+  const auto outputs =
+      harness::run_stage("starsensor.camera_attitude", {{"cache_dir", kSharedCache.string()}},
+                         {{"catalogue", catalogue},
+                          {"frames", frames},
+                          {"images", images},
+                          {"flight", flight},
+                          {"trajectory", trajectory}},
+                         context);
   const auto& attitudes = harness::product<CameraAttitudes>(outputs, "attitudes");
   const auto modes = attitudes[CameraAttitudes::mode];
   const auto smear = attitudes[CameraAttitudes::smear_px];
@@ -557,6 +569,10 @@ TEST(CameraAttitudeStage, TracksASimulatedDespunSequenceWithItsRateAndSmear) {
         angle_between(q * Eigen::Vector3d::UnitZ(), truth[k] * Eigen::Vector3d::UnitZ()) / deg *
         3600;
     EXPECT_LT(boresight, 20) << k;
+    const double light_time = times[k] - attitudes[CameraAttitudes::t_s][k];
+    EXPECT_GT(light_time, 1e-4) << k;
+    EXPECT_LT(light_time, 3e-3) << k;
+    EXPECT_NEAR(attitudes[CameraAttitudes::fov_deg][k], 12, 0.012) << k;
     EXPECT_EQ(modes[k], k == 0 ? "lost_in_space" : "tracking") << k;
     // The rate is known from the third frame on (two solved frames, the later one tracked).
     // Two attitudes 0.1 s apart, each good to a few arcsec across the boresight, give the
@@ -570,6 +586,7 @@ TEST(CameraAttitudeStage, TracksASimulatedDespunSequenceWithItsRateAndSmear) {
   }
   EXPECT_NE(context.text().find("20 of 20 camera frames solved (19 tracking"), std::string::npos)
       << context.text();
+  EXPECT_EQ(context.text().find("t_s is the receiver time"), std::string::npos);
 }
 
 }  // namespace
