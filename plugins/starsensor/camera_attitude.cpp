@@ -28,8 +28,11 @@ namespace larmor::starsensor {
 class CameraAttitude final : public Stage {
  public:
   Input<StarCatalogue> catalogue{this, "catalogue", "star catalogue (BSC5 to V 6.5)"};
-  Input<CameraFrames> frames{this, "frames",
-                             "star_camera.csv: frame, t_rx_s, file, exposure_s (+ fov_deg)"};
+  Input<CameraFrames> frames{this,
+                             "frames",
+                             "star_camera.csv: frame, t_rx_s, file, exposure_s (+ fov_deg)",
+                             {CameraFrames::frame, CameraFrames::t_rx_s, CameraFrames::file,
+                              CameraFrames::exposure_s, CameraFrames::fov_deg.optional()}};
   OptionalInput<CameraImages> images{
       this, "images",
       "frames in memory (the simulator's), one per frames row; else each row's file is read "
