@@ -11,11 +11,13 @@
 #include <filesystem>
 #include <fstream>
 #include <numbers>
+#include <opencv2/imgcodecs.hpp>
 #include <random>
 #include <sstream>
 
 #include "camera_model.hpp"
 #include "extraction.hpp"
+#include "flight_fixtures.hpp"
 #include "frame_simulator.hpp"
 #include "harness.hpp"
 #include "image_io.hpp"
@@ -413,19 +415,24 @@ TEST(CameraAttitudeStage, SolvesTheRealFramesAndFlagsAMissingAndAGarbageFrame) {
   const fs::path folder = fresh_cache("stage");
   fs::create_directories(folder);
   std::ofstream(folder / "garbage.tiff") << "II*\0 this is not an image";
+  // An 8-bit frame at full scale and a blank 16-bit one: flags from extraction.
+  cv::imwrite((folder / "saturated.png").string(), cv::Mat(768, 1024, CV_8UC1, cv::Scalar(255)));
+  cv::imwrite((folder / "blank.png").string(), cv::Mat(768, 1024, CV_16UC1, cv::Scalar(1000)));
   const auto references = reference_solutions();
   // The real frames by absolute path, a garbage file and a missing one relative to the
   // frames' folder; one second apart, so each frame has the previous one as a (wrong) prior.
   std::vector<std::int64_t> numbers;
   std::vector<double> times, exposures;
   std::vector<std::string> files;
-  for (std::size_t i = 0; i < references.size() + 2; ++i) {
+  for (std::size_t i = 0; i < references.size() + 4; ++i) {
     numbers.push_back(static_cast<std::int64_t>(i));
     times.push_back(static_cast<double>(i));
     exposures.push_back(0.05);
-    files.push_back(i < references.size()    ? (kRealFrames / references[i].file).string()
-                    : i == references.size() ? "garbage.tiff"
-                                             : "missing.tiff");
+    files.push_back(i < references.size()        ? (kRealFrames / references[i].file).string()
+                    : i == references.size()     ? "garbage.tiff"
+                    : i == references.size() + 1 ? "missing.tiff"
+                    : i == references.size() + 2 ? "saturated.png"
+                                                 : "blank.png");
   }
   auto frames = std::make_shared<CameraFrames>();
   frames->set(CameraFrames::frame, numbers);
@@ -440,7 +447,7 @@ TEST(CameraAttitudeStage, SolvesTheRealFramesAndFlagsAMissingAndAGarbageFrame) {
       harness::run_stage("starsensor.camera_attitude", {{"cache_dir", kSharedCache.string()}},
                          {{"catalogue", catalogue}, {"frames", frames}}, context);
   const auto& attitudes = harness::product<CameraAttitudes>(outputs, "attitudes");
-  ASSERT_EQ(attitudes.rows(), references.size() + 2);
+  ASSERT_EQ(attitudes.rows(), references.size() + 4);
   const auto solved = attitudes[CameraAttitudes::solved];
   const auto ra = attitudes[CameraAttitudes::ra_deg];
   const auto dec = attitudes[CameraAttitudes::dec_deg];
@@ -466,9 +473,14 @@ TEST(CameraAttitudeStage, SolvesTheRealFramesAndFlagsAMissingAndAGarbageFrame) {
   EXPECT_TRUE(attitudes.flags()[missing] & camera_frame_flag::missing) << reasons[missing];
   EXPECT_NE(reasons[missing].find("missing.tiff"), std::string::npos) << reasons[missing];
   EXPECT_TRUE(std::isnan(ra[missing]));
+  const std::size_t saturated = missing + 1, blank = missing + 2;
+  EXPECT_EQ(solved[saturated], 0);
+  EXPECT_TRUE(attitudes.flags()[saturated] & camera_frame_flag::saturated) << reasons[saturated];
+  EXPECT_EQ(solved[blank], 0);
+  EXPECT_TRUE(attitudes.flags()[blank] & camera_frame_flag::blank) << reasons[blank];
   const std::string log = context.text();
-  EXPECT_NE(log.find("8 of 10 camera frames solved"), std::string::npos) << log;
-  EXPECT_NE(log.find("2 camera frames flagged"), std::string::npos) << log;
+  EXPECT_NE(log.find("8 of 12 camera frames solved"), std::string::npos) << log;
+  EXPECT_NE(log.find("4 camera frames flagged"), std::string::npos) << log;
   EXPECT_NE(log.find("t_s is the receiver time"), std::string::npos) << log;
 
   // Each matched star has its BSC number and a residual; the stars table covers the frames.
@@ -527,10 +539,21 @@ TEST(CameraAttitudeStage, TracksASimulatedDespunSequenceWithItsRateAndSmear) {
   frames->set(CameraFrames::file, files);
   frames->set(CameraFrames::exposure_s, exposures);
   const std::shared_ptr<const StarCatalogue> catalogue = read_star_catalogue(debian_bsc5_path, 6.5);
+  // The flight's star_camera block gives the field of view; with the trajectory and the
+  // station, t_s is the payload time (receiver time minus the light time, about 1 ms here).
+  auto flight = test_fixtures::flight_1978();
+  flight->star_camera = FlightMeta::StarCamera{};
+  flight->star_camera->fov_deg = 12;
+  const auto trajectory = test_fixtures::trajectory_of(test_fixtures::smooth_1978_position, 0, 400);
   harness::RecordingContext context;
-  const auto outputs = harness::run_stage(
-      "starsensor.camera_attitude", {{"cache_dir", kSharedCache.string()}},
-      {{"catalogue", catalogue}, {"frames", frames}, {"images", images}}, context);
+  const auto outputs =
+      harness::run_stage("starsensor.camera_attitude", {{"cache_dir", kSharedCache.string()}},
+                         {{"catalogue", catalogue},
+                          {"frames", frames},
+                          {"images", images},
+                          {"flight", flight},
+                          {"trajectory", trajectory}},
+                         context);
   const auto& attitudes = harness::product<CameraAttitudes>(outputs, "attitudes");
   const auto modes = attitudes[CameraAttitudes::mode];
   const auto smear = attitudes[CameraAttitudes::smear_px];
@@ -546,6 +569,10 @@ TEST(CameraAttitudeStage, TracksASimulatedDespunSequenceWithItsRateAndSmear) {
         angle_between(q * Eigen::Vector3d::UnitZ(), truth[k] * Eigen::Vector3d::UnitZ()) / deg *
         3600;
     EXPECT_LT(boresight, 20) << k;
+    const double light_time = times[k] - attitudes[CameraAttitudes::t_s][k];
+    EXPECT_GT(light_time, 1e-4) << k;
+    EXPECT_LT(light_time, 3e-3) << k;
+    EXPECT_NEAR(attitudes[CameraAttitudes::fov_deg][k], 12, 0.012) << k;
     EXPECT_EQ(modes[k], k == 0 ? "lost_in_space" : "tracking") << k;
     // The rate is known from the third frame on (two solved frames, the later one tracked).
     // Two attitudes 0.1 s apart, each good to a few arcsec across the boresight, give the
@@ -559,6 +586,7 @@ TEST(CameraAttitudeStage, TracksASimulatedDespunSequenceWithItsRateAndSmear) {
   }
   EXPECT_NE(context.text().find("20 of 20 camera frames solved (19 tracking"), std::string::npos)
       << context.text();
+  EXPECT_EQ(context.text().find("t_s is the receiver time"), std::string::npos);
 }
 
 }  // namespace
