@@ -383,7 +383,9 @@ TEST(CameraExtraction, RealFramesGiveAtLeastTenStars) {
     EXPECT_EQ(image.bits, 16);
     EXPECT_EQ(image.pixels.cols, 1024);
     EXPECT_EQ(image.pixels.rows, 768);
-    const auto result = extract_stars(image.pixels, image.bits, {});
+    ExtractionOptions all;
+    all.max_stars = 100000;
+    const auto result = extract_stars(image.pixels, image.bits, all);
     EXPECT_EQ(result.flags, 0u) << result.reason;
     EXPECT_GE(result.stars.size(), 10u) << file.filename();
     std::cout << file.filename().string() << ": " << result.stars.size() << " stars, background "
@@ -761,4 +763,49 @@ TEST(CameraExtraction, SmearOfARateIsTheStarsMotionOverTheExposure) {
   EXPECT_NEAR(roll.norm(), radius.norm() * rate * exposure, 1e-3);
   EXPECT_NEAR(roll.dot(radius), 0, 1e-6);
   EXPECT_EQ(smear_px(camera, {0, 0, 0}, exposure), Eigen::Vector2d::Zero());
+}
+
+TEST(CameraExtraction, SharpAndWidePointSpreadFunctions) {
+  // Other cameras: a nearly undersampled PSF (0.5 px sigma: the hot-pixel test must leave it
+  // alone) and a soft one (2.5 px, wider than the matched filter).
+  for (const double psf : {0.5, 2.5}) {
+    std::mt19937 random(21);
+    Scene scene;
+    scene.psf_sigma_px = psf;
+    const auto stars = grid_stars(random, 8, 6, scene);
+    for (const auto& s : stars) scene.add_star(s.x, s.y, 3 * s.electrons);
+    const auto result = extract_stars(scene.render(random), 16, {});
+    ASSERT_EQ(result.flags, 0u) << result.reason;
+    EXPECT_EQ(result.stars.size(), stars.size()) << "psf " << psf;
+    EXPECT_EQ(result.hot_pixels, 0) << "psf " << psf;
+    std::vector<double> error;
+    for (const auto& s : stars)
+      if (const auto* match = nearest(result, s.x, s.y, 2))
+        error.push_back(std::hypot(match->x_px - s.x, match->y_px - s.y));
+    ASSERT_EQ(error.size(), stars.size()) << "psf " << psf;
+    std::sort(error.begin(), error.end());
+    EXPECT_LT(error[error.size() / 2], 0.1) << "psf " << psf;
+  }
+}
+
+TEST(CameraExtraction, NoiselessFrameOnABlackSky) {
+  // A simulator without noise, or a camera whose sky is clipped at zero: the MAD is 0 and the
+  // noise floor is one DN's quantisation; the stars are still found where they are.
+  Scene scene;
+  scene.background_e = 0;
+  const std::vector<TrueStar> stars{
+      {200.3, 300.7, 20000}, {800.6, 150.2, 8000}, {512.5, 600.5, 3000}};
+  for (const auto& s : stars) scene.add_star(s.x, s.y, s.electrons);
+  cv::Mat image;
+  scene.expected.convertTo(image, CV_16U);
+  const auto result = extract_stars(image, 16, {});
+  ASSERT_EQ(result.flags, 0u) << result.reason;
+  ASSERT_EQ(result.stars.size(), stars.size());
+  for (const auto& s : stars) {
+    const auto* match = nearest(result, s.x, s.y, 0.05);
+    EXPECT_NE(match, nullptr) << s.x << ", " << s.y;
+    if (match != nullptr) {
+      EXPECT_NEAR(match->flux, s.electrons, 0.02 * s.electrons);
+    }
+  }
 }
