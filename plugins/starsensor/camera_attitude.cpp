@@ -348,7 +348,10 @@ void CameraAttitude::run(StageContext& context) {
     a_t.push_back(t);
     a_stars.push_back(static_cast<std::int64_t>(star_count));
     a_smear.push_back(smear_length);
-    a_probability.push_back(solution.false_match_probability);
+    // A frame that never reached identification has no false-match probability.
+    a_probability.push_back(solution.solved || (solution.flags & camera_frame_flag::no_match)
+                                ? solution.false_match_probability
+                                : nan);
     if (solution.solved && flags == 0) {
       const Eigen::Quaterniond q = solution.q_inertial_from_camera.normalized();
       const starcamera::Pointing pointing = starcamera::pointing_of(q);

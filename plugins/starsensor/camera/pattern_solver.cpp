@@ -503,6 +503,11 @@ class Solver {
     solution.covariance_rad2 = found.fit.covariance_rad2;
     const double a = width_ / 2.0, f = found.fit.camera.focal_px;
     solution.sigma_fov_deg = 2 * a / (f * f + a * a) * found.fit.sigma_focal_px / deg;
+    // A singular fit (too few stars for the parameters) leaves the errors undetermined.
+    if (!found.fit.covariance_known) {
+      solution.covariance_rad2.setConstant(std::numeric_limits<double>::quiet_NaN());
+      solution.sigma_fov_deg = std::numeric_limits<double>::quiet_NaN();
+    }
     solution.false_match_probability = found.probability;
     const Eigen::Matrix3d R = found.fit.q_inertial_from_camera.toRotationMatrix();
     double sum_square = 0;

@@ -88,8 +88,9 @@ struct CameraSolution {
   std::string mode;         // "lost_in_space" or "tracking"
   Eigen::Quaterniond q_inertial_from_camera = Eigen::Quaterniond::Identity();
   CameraIntrinsics camera;  // with the fitted focal length (and k1)
-  Eigen::Matrix3d covariance_rad2 = Eigen::Matrix3d::Zero();  // small rotations about x_C, y_C, z_C
-  double sigma_fov_deg = 0;
+  // Small rotations about x_C, y_C, z_C (v_I = q Exp(delta) v_C); NaN when the fit is singular.
+  Eigen::Matrix3d covariance_rad2 = Eigen::Matrix3d::Zero();
+  double sigma_fov_deg = 0;  // NaN when the fit is singular
   double false_match_probability = 1;
   double rms_residual_arcsec = 0;
   std::vector<StarMatch> matches;
