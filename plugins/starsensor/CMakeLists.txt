@@ -14,5 +14,7 @@ larmor_add_plugin(starsensor
           identification_scores.cpp
           attitude.cpp
           attitude_fit.cpp
+          camera_history.cpp
+          camera_scores.cpp
   LIBRARIES Larmor::physics Ceres::ceres larmor_plugin_parameters larmor_star_camera)
 install(TARGETS starsensor LIBRARY DESTINATION ${LARMOR_INSTALL_PLUGIN_DIR})

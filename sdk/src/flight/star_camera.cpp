@@ -86,8 +86,37 @@ const Schema& TruthCamera::kind_schema() {
   static const Schema schema{
       .name = "TruthCamera",
       .doc = "a simulated flight's true camera attitude per frame",
-      .columns = {frame, t_s, ra_deg, dec_deg, roll_deg, q_w, q_x, q_y, q_z, rate_deg_per_s},
+      .columns = {frame, t_s, ra_deg, dec_deg, roll_deg, q_w, q_x, q_y, q_z, rate_deg_per_s,
+                  body_q_w.optional(), body_q_x.optional(), body_q_y.optional(),
+                  body_q_z.optional(), omega_x_deg_per_s.optional(), omega_y_deg_per_s.optional(),
+                  omega_z_deg_per_s.optional()},
       .flags = {},
+      .pass_through = true};
+  return schema;
+}
+
+const Schema& CameraBodyAttitudes::kind_schema() {
+  static const Schema schema{
+      .name = "CameraBodyAttitudes",
+      .doc =
+          "the body attitude per camera frame (q: body to J2000), z_B's RA/Dec and the body "
+          "rates of a local fit, with sigmas",
+      .columns = {frame, t_s, solved, q_w, q_x, q_y, q_z, ra_z_deg, dec_z_deg, sigma_z_arcsec,
+                  sigma_about_z_arcsec, omega_x_deg_per_s, omega_y_deg_per_s, omega_z_deg_per_s,
+                  sigma_omega_x_deg_per_s, sigma_omega_y_deg_per_s, sigma_omega_z_deg_per_s,
+                  rate_frames},
+      .flags = camera_frame_flags(),
+      .pass_through = true};
+  return schema;
+}
+
+const Schema& CameraScores::kind_schema() {
+  static const Schema schema{
+      .name = "CameraScores",
+      .doc = "camera attitudes against a simulated flight's truth, per frame",
+      .columns = {frame, t_s, solved, wrong, boresight_error_arcsec, roll_error_arcsec, pull_x,
+                  pull_y, pull_roll},
+      .flags = camera_frame_flags(),
       .pass_through = true};
   return schema;
 }

@@ -152,9 +152,90 @@ class TruthCamera : public Table {
   static constexpr RealColumn q_y{"q_y", "", "true camera-to-J2000 quaternion, y"};
   static constexpr RealColumn q_z{"q_z", "", "true camera-to-J2000 quaternion, z"};
   static constexpr RealColumn rate_deg_per_s{"rate_deg_per_s", "deg/s", "true body rate"};
+  // Optional (issue 11, despun flight): the true body-to-J2000 quaternion from the attitude
+  // model itself, and the true body rate vector in body components.
+  static constexpr RealColumn body_q_w{"body_q_w", "", "true body-to-J2000 quaternion, scalar"};
+  static constexpr RealColumn body_q_x{"body_q_x", "", "true body-to-J2000 quaternion, x"};
+  static constexpr RealColumn body_q_y{"body_q_y", "", "true body-to-J2000 quaternion, y"};
+  static constexpr RealColumn body_q_z{"body_q_z", "", "true body-to-J2000 quaternion, z"};
+  static constexpr RealColumn omega_x_deg_per_s{"omega_x_deg_per_s", "deg/s",
+                                                "true body rate about x_B"};
+  static constexpr RealColumn omega_y_deg_per_s{"omega_y_deg_per_s", "deg/s",
+                                                "true body rate about y_B"};
+  static constexpr RealColumn omega_z_deg_per_s{"omega_z_deg_per_s", "deg/s",
+                                                "true body rate about z_B"};
   static const Schema& kind_schema();
 
   TruthCamera() : Table(kind_schema()) {}
+  using Table::Table;
+  [[nodiscard]] std::string_view product_kind() const override { return kind; }
+};
+
+// The body attitude per camera frame (starsensor.camera_history): the camera attitude turned
+// into the body frame through flight.yaml's star_camera.q_body_from_camera, with the body
+// rates of a local fit over neighbouring frames. q_* maps body to J2000 (v_I = q v_B). A frame
+// that did not solve keeps its row with solved = 0, its flag bits and empty attitude cells.
+class CameraBodyAttitudes : public Table {
+ public:
+  using Base = Table;
+  static constexpr std::string_view kind = "CameraBodyAttitudes";
+  static constexpr IntegerColumn frame{"frame", "", "frame number"};
+  static constexpr RealColumn t_s{"t_s", "s", "payload time of mid-exposure"};
+  static constexpr IntegerColumn solved{"solved", "", "1 when the frame gave an attitude"};
+  static constexpr RealColumn q_w{"q_w", "", "body-to-J2000 quaternion, scalar"};
+  static constexpr RealColumn q_x{"q_x", "", "body-to-J2000 quaternion, x"};
+  static constexpr RealColumn q_y{"q_y", "", "body-to-J2000 quaternion, y"};
+  static constexpr RealColumn q_z{"q_z", "", "body-to-J2000 quaternion, z"};
+  static constexpr RealColumn ra_z_deg{"ra_z_deg", "deg", "J2000 RA of the body axis z_B"};
+  static constexpr RealColumn dec_z_deg{"dec_z_deg", "deg", "J2000 Dec of the body axis z_B"};
+  static constexpr RealColumn sigma_z_arcsec{"sigma_z_arcsec", "arcsec",
+                                             "one-sigma error of z_B's direction, per axis"};
+  static constexpr RealColumn sigma_about_z_arcsec{"sigma_about_z_arcsec", "arcsec",
+                                                   "one-sigma error of the rotation about z_B"};
+  static constexpr RealColumn omega_x_deg_per_s{"omega_x_deg_per_s", "deg/s",
+                                                "body rate about x_B (local fit)"};
+  static constexpr RealColumn omega_y_deg_per_s{"omega_y_deg_per_s", "deg/s",
+                                                "body rate about y_B (local fit)"};
+  static constexpr RealColumn omega_z_deg_per_s{"omega_z_deg_per_s", "deg/s",
+                                                "body rate about z_B (local fit)"};
+  static constexpr RealColumn sigma_omega_x_deg_per_s{"sigma_omega_x_deg_per_s", "deg/s",
+                                                      "one-sigma error of omega_x"};
+  static constexpr RealColumn sigma_omega_y_deg_per_s{"sigma_omega_y_deg_per_s", "deg/s",
+                                                      "one-sigma error of omega_y"};
+  static constexpr RealColumn sigma_omega_z_deg_per_s{"sigma_omega_z_deg_per_s", "deg/s",
+                                                      "one-sigma error of omega_z"};
+  static constexpr IntegerColumn rate_frames{"rate_frames", "",
+                                             "solved frames in the rate fit (0: no rate)"};
+  static const Schema& kind_schema();
+
+  CameraBodyAttitudes() : Table(kind_schema()) {}
+  using Table::Table;
+  [[nodiscard]] std::string_view product_kind() const override { return kind; }
+};
+
+// A simulated flight's camera attitudes against the truth (starsensor.camera_scores), one row
+// per frame: the boresight's angular error, the roll error (signed, about the boresight), and
+// the errors over the stated sigmas (pulls) along x_C, y_C and about z_C. Unsolved frames have
+// solved = 0 and empty errors.
+class CameraScores : public Table {
+ public:
+  using Base = Table;
+  static constexpr std::string_view kind = "CameraScores";
+  static constexpr IntegerColumn frame{"frame", "", "frame number"};
+  static constexpr RealColumn t_s{"t_s", "s", "payload time of mid-exposure"};
+  static constexpr IntegerColumn solved{"solved", "", "1 when the frame gave an attitude"};
+  static constexpr IntegerColumn wrong{"wrong", "",
+                                       "1 when the boresight is further off than the limit"};
+  static constexpr RealColumn boresight_error_arcsec{"boresight_error_arcsec", "arcsec",
+                                                     "angle between solved and true boresight"};
+  static constexpr RealColumn roll_error_arcsec{"roll_error_arcsec", "arcsec",
+                                                "solved minus true rotation about the boresight"};
+  static constexpr RealColumn pull_x{"pull_x", "", "error about x_C over sigma_cross"};
+  static constexpr RealColumn pull_y{"pull_y", "", "error about y_C over sigma_cross"};
+  static constexpr RealColumn pull_roll{"pull_roll", "", "error about z_C over sigma_roll"};
+  static const Schema& kind_schema();
+
+  CameraScores() : Table(kind_schema()) {}
   using Table::Table;
   [[nodiscard]] std::string_view product_kind() const override { return kind; }
 };

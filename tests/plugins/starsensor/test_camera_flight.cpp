@@ -1,0 +1,371 @@
+// The star camera of a despun payload (issue 11): starsensor.camera_history and
+// starsensor.camera_scores on attitudes made here from an exact rotation model (independent of
+// the simulator and the solver), then the despun 1978 flight simulated and reduced through
+// pipelines/star-camera-1978.yaml, its flight folder reduced again, and the report's figure.
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <numbers>
+#include <random>
+#include <sstream>
+
+#include "flight_fixtures.hpp"
+#include "harness.hpp"
+#include "larmor/flight/quantities.hpp"
+#include "larmor/flight/star_attitude.hpp"
+#include "larmor/flight/star_camera.hpp"
+
+namespace larmor {
+namespace {
+
+namespace fs = std::filesystem;
+constexpr double deg = std::numbers::pi / 180;
+constexpr double arcsec = deg / 3600;
+
+// A camera 30 deg off the body's z axis, turned about it (any rotation would do).
+Eigen::Quaterniond camera_to_body() {
+  return Eigen::Quaterniond(Eigen::AngleAxisd(0.7, Eigen::Vector3d::UnitZ()) *
+                            Eigen::AngleAxisd(30 * deg, Eigen::Vector3d::UnitX()))
+      .normalized();
+}
+
+std::shared_ptr<FlightMeta> flight_with_camera() {
+  auto meta = test_fixtures::flight_1978();
+  FlightMeta::StarCamera camera;
+  const auto q = camera_to_body();
+  camera.q_body_from_camera = {q.w(), q.x(), q.y(), q.z()};
+  camera.fov_deg = 12;
+  meta->star_camera = camera;
+  return meta;
+}
+
+// A despun body: R_IB(t) = R0 Exp([omega_B] t), omega_B constant in body components.
+struct RotatingBody {
+  Eigen::Matrix3d R0 =
+      (Eigen::AngleAxisd(1.1, Eigen::Vector3d(0.3, -0.5, 0.8).normalized())).toRotationMatrix();
+  Eigen::Vector3d omega_B = Eigen::Vector3d(0.21, -0.33, 0.12) * deg;
+  [[nodiscard]] Eigen::Matrix3d R_IB(double t) const {
+    return R0 * Eigen::AngleAxisd(omega_B.norm() * t, omega_B.normalized()).toRotationMatrix();
+  }
+};
+
+// CameraAttitudes of frames at 10 Hz from the rotating body, each turned by `error(k)` (small
+// rotation in camera components), with the stated sigmas; frames in `unsolved` are not solved.
+std::shared_ptr<CameraAttitudes> camera_attitudes(
+    const RotatingBody& body,
+    std::size_t frames,
+    double sigma_cross_arcsec,
+    double sigma_roll_arcsec,
+    const std::function<Eigen::Vector3d(std::size_t)>& error,
+    const std::vector<std::size_t>& unsolved = {}) {
+  using A = CameraAttitudes;
+  const Eigen::Matrix3d R_BC = camera_to_body().toRotationMatrix();
+  std::vector<std::int64_t> frame, solved, stars, matched;
+  std::vector<double> t, ra, dec, roll, sc, sr, qw, qx, qy, qz, fov, sfov, k1, fap, rms, smear;
+  std::vector<std::string> mode, reason;
+  std::vector<std::uint32_t> flags;
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  for (std::size_t k = 0; k < frames; ++k) {
+    const double tk = 400 + 0.1 * static_cast<double>(k);
+    frame.push_back(static_cast<std::int64_t>(k));
+    t.push_back(tk);
+    const bool ok = std::find(unsolved.begin(), unsolved.end(), k) == unsolved.end();
+    solved.push_back(ok ? 1 : 0);
+    mode.push_back(ok ? "tracking" : "");
+    reason.push_back(ok ? "" : "nothing credible matched");
+    flags.push_back(ok ? 0u : camera_frame_flag::no_match);
+    const Eigen::Vector3d e = error(k);
+    Eigen::Matrix3d R_IC = body.R_IB(tk) * R_BC;
+    if (e.norm() > 0) R_IC = R_IC * Eigen::AngleAxisd(e.norm(), e.normalized()).toRotationMatrix();
+    const Eigen::Quaterniond q(R_IC);
+    qw.push_back(ok ? q.w() : nan);
+    qx.push_back(ok ? q.x() : nan);
+    qy.push_back(ok ? q.y() : nan);
+    qz.push_back(ok ? q.z() : nan);
+    for (auto* c : {&ra, &dec, &roll}) c->push_back(nan);  // not read by the stages
+    sc.push_back(ok ? sigma_cross_arcsec : nan);
+    sr.push_back(ok ? sigma_roll_arcsec : nan);
+    fov.push_back(12);
+    sfov.push_back(0.001);
+    k1.push_back(0);
+    stars.push_back(30);
+    matched.push_back(ok ? 20 : 0);
+    fap.push_back(1e-20);
+    rms.push_back(3);
+    smear.push_back(1);
+  }
+  auto table = std::make_shared<A>();
+  table->set(A::frame, frame);
+  table->set(A::t_rx_s, t);
+  table->set(A::t_s, t);
+  table->set(A::solved, solved);
+  table->set(A::mode, mode);
+  table->set(A::reason, reason);
+  table->set(A::ra_deg, ra);
+  table->set(A::dec_deg, dec);
+  table->set(A::roll_deg, roll);
+  table->set(A::sigma_cross_arcsec, sc);
+  table->set(A::sigma_roll_arcsec, sr);
+  table->set(A::q_w, qw);
+  table->set(A::q_x, qx);
+  table->set(A::q_y, qy);
+  table->set(A::q_z, qz);
+  table->set(A::fov_deg, fov);
+  table->set(A::sigma_fov_deg, sfov);
+  table->set(A::k1, k1);
+  table->set(A::stars, stars);
+  table->set(A::matched, matched);
+  table->set(A::false_match_probability, fap);
+  table->set(A::rms_residual_arcsec, rms);
+  table->set(A::smear_px, smear);
+  table->set_flags(flags);
+  return table;
+}
+
+// The truth of the same frames (TruthCamera with the body quaternion and rates).
+std::shared_ptr<TruthCamera> truth_of(const RotatingBody& body, std::size_t frames) {
+  using T = TruthCamera;
+  const Eigen::Matrix3d R_BC = camera_to_body().toRotationMatrix();
+  std::vector<std::int64_t> frame;
+  std::vector<double> t, ra, dec, roll, qw, qx, qy, qz, rate, bw, bx, by, bz, wx, wy, wz;
+  for (std::size_t k = 0; k < frames; ++k) {
+    const double tk = 400 + 0.1 * static_cast<double>(k);
+    frame.push_back(static_cast<std::int64_t>(k));
+    t.push_back(tk);
+    const Eigen::Quaterniond q(body.R_IB(tk) * R_BC), b(body.R_IB(tk));
+    qw.push_back(q.w());
+    qx.push_back(q.x());
+    qy.push_back(q.y());
+    qz.push_back(q.z());
+    bw.push_back(b.w());
+    bx.push_back(b.x());
+    by.push_back(b.y());
+    bz.push_back(b.z());
+    ra.push_back(0);
+    dec.push_back(0);
+    roll.push_back(0);
+    rate.push_back(body.omega_B.norm() / deg);
+    wx.push_back(body.omega_B.x() / deg);
+    wy.push_back(body.omega_B.y() / deg);
+    wz.push_back(body.omega_B.z() / deg);
+  }
+  auto table = std::make_shared<T>();
+  table->set(T::frame, frame);
+  table->set(T::t_s, t);
+  table->set(T::ra_deg, ra);
+  table->set(T::dec_deg, dec);
+  table->set(T::roll_deg, roll);
+  table->set(T::q_w, qw);
+  table->set(T::q_x, qx);
+  table->set(T::q_y, qy);
+  table->set(T::q_z, qz);
+  table->set(T::rate_deg_per_s, rate);
+  table->set(T::body_q_w, bw);
+  table->set(T::body_q_x, bx);
+  table->set(T::body_q_y, by);
+  table->set(T::body_q_z, bz);
+  table->set(T::omega_x_deg_per_s, wx);
+  table->set(T::omega_y_deg_per_s, wy);
+  table->set(T::omega_z_deg_per_s, wz);
+  return table;
+}
+
+double quantity(const Quantities& q, const std::string& name) {
+  const auto names = q[Quantities::quantity];
+  const auto values = q[Quantities::number];
+  for (std::size_t i = 0; i < q.rows(); ++i)
+    if (names[i] == name) return values[i];
+  ADD_FAILURE() << "no quantity " << name;
+  return std::numeric_limits<double>::quiet_NaN();
+}
+
+// The body attitude of exact camera attitudes is the true body attitude, the rates of the local
+// fit are the true rates (a constant body rate is a rotation about a fixed axis: the fit's model
+// is exact), and the history table holds z_B's direction and CRA + SRA about it.
+TEST(CameraHistory, ExactCameraAttitudesGiveTheTrueBodyAttitudeAndRates) {
+  const RotatingBody body;
+  const std::size_t n = 40;
+  harness::RecordingContext context;
+  const auto out = harness::run_stage(
+      "starsensor.camera_history", {},
+      {{"attitudes",
+        camera_attitudes(body, n, 2, 20, [](std::size_t) { return Eigen::Vector3d::Zero(); }, {7})},
+       {"flight", flight_with_camera()}},
+      context);
+  const auto& table = harness::product<CameraBodyAttitudes>(out, "body");
+  using B = CameraBodyAttitudes;
+  ASSERT_EQ(table.rows(), n);
+  for (std::size_t k = 0; k < n; ++k) {
+    if (k == 7) {
+      EXPECT_EQ(table[B::solved][k], 0);
+      EXPECT_TRUE(std::isnan(table[B::q_w][k]));
+      EXPECT_EQ(table.flags()[k], camera_frame_flag::no_match);
+      continue;
+    }
+    const Eigen::Matrix3d R_true = body.R_IB(400 + 0.1 * static_cast<double>(k));
+    const Eigen::Quaterniond q(table[B::q_w][k], table[B::q_x][k], table[B::q_y][k],
+                               table[B::q_z][k]);
+    EXPECT_LT(Eigen::AngleAxisd(q.toRotationMatrix().transpose() * R_true).angle(), 1e-12) << k;
+    const Eigen::Vector3d z = R_true.col(2);
+    EXPECT_NEAR(table[B::dec_z_deg][k], std::asin(z.z()) / deg, 1e-9);
+    EXPECT_NEAR(table[B::omega_x_deg_per_s][k], body.omega_B.x() / deg, 1e-9) << k;
+    EXPECT_NEAR(table[B::omega_y_deg_per_s][k], body.omega_B.y() / deg, 1e-9) << k;
+    EXPECT_NEAR(table[B::omega_z_deg_per_s][k], body.omega_B.z() / deg, 1e-9) << k;
+    EXPECT_GE(table[B::rate_frames][k], 3);
+  }
+  // History: C = z_B, rho = 0, CRA + SRA the rotation about z_B (R_KB = Rz(CRA + SRA - 180)).
+  const auto& history = harness::product<StarAttitudeHistory>(out, "history");
+  using H = StarAttitudeHistory;
+  ASSERT_EQ(history.rows(), n - 1);
+  for (std::size_t r = 0; r < history.rows(); ++r) {
+    const Eigen::Matrix3d R_IB = body.R_IB(history[H::t_s][r]);
+    const double ra = history[H::RA_C_deg][r] * deg, de = history[H::DE_C_deg][r] * deg;
+    const Eigen::Vector3d C(std::cos(de) * std::cos(ra), std::cos(de) * std::sin(ra), std::sin(de));
+    EXPECT_LT((C - R_IB.col(2)).norm(), 1e-12);
+    EXPECT_EQ(history[H::rho_deg][r], 0);
+    EXPECT_TRUE(std::isnan(history[H::CRA_deg][r]));
+    // Rebuild R_IB from the row: R_IK(C) Rz(CRA + SRA - 180).
+    const Eigen::Vector3d y_K = (Eigen::Vector3d::UnitZ() - C.z() * C).normalized();
+    Eigen::Matrix3d R_IK;
+    R_IK << y_K.cross(C), y_K, C;
+    const Eigen::Matrix3d rebuilt =
+        R_IK *
+        Eigen::AngleAxisd((history[H::CRA_plus_SRA_deg][r] - 180) * deg, Eigen::Vector3d::UnitZ())
+            .toRotationMatrix();
+    EXPECT_LT(Eigen::AngleAxisd(rebuilt.transpose() * R_IB).angle(), 1e-9);
+    EXPECT_NEAR(history[H::omega_s_deg_per_s][r], body.omega_B.z() / deg, 1e-9);
+  }
+}
+
+// The frame's rotation about z_B from the coning frame of C = z_B, computed here on its own.
+double cra_plus_sra_deg(const Eigen::Matrix3d& R_IB) {
+  const Eigen::Vector3d C = R_IB.col(2);
+  const Eigen::Vector3d y_K = (Eigen::Vector3d::UnitZ() - C.z() * C).normalized();
+  Eigen::Matrix3d R_IK;
+  R_IK << y_K.cross(C), y_K, C;
+  const Eigen::Matrix3d R_KB = R_IK.transpose() * R_IB;
+  return std::atan2(R_KB(1, 0), R_KB(0, 0)) / deg + 180;
+}
+
+// sigma_CRA_plus_SRA against a Monte Carlo of the frame's stated errors (2 arcsec across the
+// boresight, 20 about it, for a camera 30 deg off z_B).
+TEST(CameraHistory, CraPlusSraSigmaMatchesAMonteCarloOfTheFrameErrors) {
+  const RotatingBody body;
+  harness::RecordingContext context;
+  const auto out = harness::run_stage(
+      "starsensor.camera_history", {},
+      {{"attitudes",
+        camera_attitudes(body, 5, 2, 20, [](std::size_t) { return Eigen::Vector3d::Zero(); })},
+       {"flight", flight_with_camera()}},
+      context);
+  const auto& history = harness::product<StarAttitudeHistory>(out, "history");
+  const Eigen::Matrix3d R_BC = camera_to_body().toRotationMatrix();
+  const Eigen::Matrix3d R_IC = body.R_IB(history[StarAttitudeHistory::t_s][0]) * R_BC;
+  const double centre = cra_plus_sra_deg(R_IC * R_BC.transpose());
+  std::mt19937_64 random(5);
+  std::normal_distribution<double> gauss;
+  double sum2 = 0;
+  const int samples = 20000;
+  for (int i = 0; i < samples; ++i) {
+    const Eigen::Vector3d e =
+        Eigen::Vector3d(2 * gauss(random), 2 * gauss(random), 20 * gauss(random)) * arcsec;
+    const Eigen::Matrix3d turned =
+        R_IC * Eigen::AngleAxisd(e.norm(), e.normalized()).toRotationMatrix() * R_BC.transpose();
+    sum2 += std::pow(std::remainder(cra_plus_sra_deg(turned) - centre, 360.0), 2);
+  }
+  const double monte_carlo = std::sqrt(sum2 / samples);
+  EXPECT_NEAR(history.doubles("sigma_CRA_plus_SRA_deg")[0] / monte_carlo, 1.0, 0.03)
+      << monte_carlo * 3600 << " arcsec";
+}
+
+// The rate sigmas of the local fit: frames with Gaussian errors of the stated sigmas give body
+// rates whose errors over their sigmas have unit width.
+TEST(CameraHistory, RateSigmasMatchTheScatter) {
+  const RotatingBody body;
+  std::mt19937_64 random(11);
+  std::normal_distribution<double> gauss;
+  const double sigma_cross = 3, sigma_roll = 30;
+  const auto error = [&](std::size_t) -> Eigen::Vector3d {
+    return Eigen::Vector3d(sigma_cross * gauss(random), sigma_cross * gauss(random),
+                           sigma_roll * gauss(random)) *
+           arcsec;
+  };
+  const std::size_t n = 2000;
+  harness::RecordingContext context;
+  const auto out =
+      harness::run_stage("starsensor.camera_history", {{"rate_window_s", "1.0"}},
+                         {{"attitudes", camera_attitudes(body, n, sigma_cross, sigma_roll, error)},
+                          {"flight", flight_with_camera()}},
+                         context);
+  const auto& table = harness::product<CameraBodyAttitudes>(out, "body");
+  using B = CameraBodyAttitudes;
+  // Every 11th frame: windows of 11 frames do not overlap, so the pulls are independent.
+  double sum2[3] = {0, 0, 0};
+  std::size_t count = 0;
+  for (std::size_t k = 5; k + 5 < n; k += 11) {
+    const double pulls[3] = {(table[B::omega_x_deg_per_s][k] - body.omega_B.x() / deg) /
+                                 table[B::sigma_omega_x_deg_per_s][k],
+                             (table[B::omega_y_deg_per_s][k] - body.omega_B.y() / deg) /
+                                 table[B::sigma_omega_y_deg_per_s][k],
+                             (table[B::omega_z_deg_per_s][k] - body.omega_B.z() / deg) /
+                                 table[B::sigma_omega_z_deg_per_s][k]};
+    for (int a = 0; a < 3; ++a) sum2[a] += pulls[a] * pulls[a];
+    ++count;
+  }
+  for (int a = 0; a < 3; ++a) {
+    const double width = std::sqrt(sum2[a] / static_cast<double>(count));
+    EXPECT_NEAR(width, 1.0, 0.15) << "axis " << a << " over " << count << " windows";
+  }
+}
+
+// Scores: a known error in camera components comes back as the boresight and roll errors and
+// the pulls; a frame off by more than the limit is wrong; unsolved frames count against the
+// solved fraction.
+TEST(CameraScores, KnownErrorsComeBack) {
+  const RotatingBody body;
+  const std::size_t n = 20;
+  const auto error = [](std::size_t k) -> Eigen::Vector3d {
+    if (k == 3) return Eigen::Vector3d(0.5 * deg, 0, 0);  // wrong
+    return Eigen::Vector3d(6, -8, 40) * arcsec;           // 10 arcsec off the boresight
+  };
+  harness::RecordingContext context;
+  const auto attitudes = camera_attitudes(body, n, 5, 20, error, {4, 9});
+  const auto truth = truth_of(body, n);
+  const auto history =
+      harness::run_stage("starsensor.camera_history", {},
+                         {{"attitudes", attitudes}, {"flight", flight_with_camera()}}, context);
+  const auto out = harness::run_stage(
+      "starsensor.camera_scores", {},
+      {{"attitudes", attitudes}, {"truth_camera", truth}, {"body", history.at("body")}}, context);
+  const auto& scores = harness::product<larmor::CameraScores>(out, "scores");
+  using S = larmor::CameraScores;
+  ASSERT_EQ(scores.rows(), n);
+  for (std::size_t k = 0; k < n; ++k) {
+    if (k == 4 || k == 9) {
+      EXPECT_EQ(scores[S::solved][k], 0);
+      continue;
+    }
+    if (k == 3) {
+      EXPECT_EQ(scores[S::wrong][k], 1);
+      EXPECT_NEAR(scores[S::boresight_error_arcsec][k], 1800, 1e-6);
+      continue;
+    }
+    EXPECT_EQ(scores[S::wrong][k], 0);
+    EXPECT_NEAR(scores[S::boresight_error_arcsec][k], 10, 1e-3);
+    EXPECT_NEAR(scores[S::roll_error_arcsec][k], 40, 1e-3);
+    EXPECT_NEAR(scores[S::pull_x][k], 6.0 / 5, 1e-4);
+    EXPECT_NEAR(scores[S::pull_y][k], -8.0 / 5, 1e-4);
+    EXPECT_NEAR(scores[S::pull_roll][k], 2, 1e-4);
+  }
+  const auto& q = harness::product<Quantities>(out, "quantities");
+  EXPECT_NEAR(quantity(q, "camera_solved_fraction"), 18.0 / 20, 1e-12);
+  EXPECT_NEAR(quantity(q, "camera_wrong_fraction"), 1.0 / 20, 1e-12);
+  EXPECT_NEAR(quantity(q, "camera_boresight_error_median"), 10, 1e-3);
+}
+
+}  // namespace
+}  // namespace larmor
