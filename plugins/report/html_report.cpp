@@ -27,6 +27,7 @@
 #include "larmor/flight/flight.hpp"
 #include "larmor/flight/spin.hpp"
 #include "larmor/flight/star_attitude.hpp"
+#include "larmor/flight/star_camera.hpp"
 #include "larmor/geo/fieldmodel.hpp"
 #include "larmor/physics/polynomial.hpp"
 #include "larmor/sdk.hpp"
@@ -141,6 +142,15 @@ class HtmlReport final : public Stage {
       "detection_bins",
       "star completeness per magnitude (starsensor.detection_scores)",
       {columns::V_min, columns::V_max, columns::completeness, columns::transits}};
+
+  // Not connected: no camera figure and no line about it (a flight without a camera).
+  OptionalInput<CameraScores> camera_scores{
+      this,
+      "camera_scores",
+      "the star camera's attitude errors against truth per frame (starsensor.camera_scores): "
+      "a figure and a table",
+      {CameraScores::frame, CameraScores::t_s, CameraScores::solved, CameraScores::wrong,
+       CameraScores::boresight_error_arcsec, CameraScores::roll_error_arcsec}};
 
   Output<Document> page{this, "page",
                         "the report: one self-contained HTML page, written as STAGE.html, with "
@@ -803,6 +813,83 @@ Built completeness_figure(const Table* bins) {
   return {std::move(f), {}, {}};
 }
 
+// The star camera's attitude errors against truth over time (starsensor.camera_scores).
+Built camera_errors_figure(const CameraScores& scores) {
+  if (scores.rows() == 0)
+    return left_out("star camera errors against truth: no frame with truth (input camera_scores)");
+  const auto t = scores[CameraScores::t_s];
+  const auto solved = scores[CameraScores::solved];
+  const auto wrong = scores[CameraScores::wrong];
+  const auto boresight = scores[CameraScores::boresight_error_arcsec];
+  const auto roll = scores[CameraScores::roll_error_arcsec];
+  std::vector<double> x, bore, rolls, wrong_x, wrong_bore;
+  std::size_t unsolved = 0;
+  for (std::size_t i = 0; i < scores.rows(); ++i) {
+    if (solved[i] != 1) {
+      ++unsolved;
+      continue;
+    }
+    if (wrong[i] == 1) {  // drawn apart: a wrong match would squash the scale of the others
+      wrong_x.push_back(t[i]);
+      wrong_bore.push_back(boresight[i]);
+      continue;
+    }
+    x.push_back(t[i]);
+    bore.push_back(boresight[i]);
+    rolls.push_back(roll[i]);
+  }
+  if (x.empty())
+    return left_out(
+        "star camera errors against truth: no frame solved right (input camera_scores)");
+  Figure f{.id = "camera_errors",
+           .title = "Star camera attitude against the simulator's truth",
+           .caption = fmt::format(
+               "Per frame: the angle between the solved and the true boresight, and the solved "
+               "minus the true rotation about it, {} frames solved right, {} wrong (not drawn), "
+               "{} not solved.",
+               x.size(), wrong_x.size(), unsolved),
+           .x_label = kTime,
+           .panels = {}};
+  f.panels.push_back(
+      {.y_label = "boresight error (arcsec)", .series = {series("", x, bore, 1, Mark::points)}});
+  f.panels.push_back(
+      {.y_label = "roll error (arcsec)", .series = {series("", x, rolls, 2, Mark::points)}});
+  return {std::move(f), {}, {}};
+}
+
+// The camera's scores in one small table: frames, solved and wrong, the error quantiles.
+std::string camera_table_html(const CameraScores& scores) {
+  const auto solved = scores[CameraScores::solved];
+  const auto wrong = scores[CameraScores::wrong];
+  const auto boresight = scores[CameraScores::boresight_error_arcsec];
+  const auto roll = scores[CameraScores::roll_error_arcsec];
+  std::vector<double> bore, rolls;
+  std::size_t solved_count = 0, wrong_count = 0;
+  for (std::size_t i = 0; i < scores.rows(); ++i) {
+    if (solved[i] != 1) continue;
+    ++solved_count;
+    if (wrong[i] == 1) {
+      ++wrong_count;
+      continue;
+    }
+    bore.push_back(boresight[i]);
+    rolls.push_back(std::abs(roll[i]));
+  }
+  const auto quantile = [](std::vector<double> v, double p) {
+    if (v.empty()) return std::string("—");
+    std::sort(v.begin(), v.end());
+    return fmt::format("{:.2f}",
+                       v[static_cast<std::size_t>(p * static_cast<double>(v.size() - 1))]);
+  };
+  return fmt::format(
+      "<table class=\"camera\">\n<tr><th>frames</th><th>solved</th><th>wrong</th><th>boresight "
+      "error, median (arcsec)</th><th>boresight error, 95 % (arcsec)</th><th>|roll error|, "
+      "median (arcsec)</th><th>|roll error|, 95 % (arcsec)</th></tr>\n<tr><td>{}</td><td>{}</td>"
+      "<td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>\n</table>\n",
+      scores.rows(), solved_count, wrong_count, quantile(bore, 0.5), quantile(bore, 0.95),
+      quantile(rolls, 0.5), quantile(rolls, 0.95));
+}
+
 // A series without one finite point would draw nothing, silently: it is dropped and named; a
 // figure with a panel left empty is left out.
 void drop_empty_series(Built& built) {
@@ -882,6 +969,7 @@ void HtmlReport::run(StageContext& context) {
   built.push_back(approximation_figure(approximation.get()));
   built.push_back(truth_errors_figure(per_spin.get(), truth_spins.get()));
   built.push_back(completeness_figure(detection_bins.get()));
+  if (const auto* scores = camera_scores.get()) built.push_back(camera_errors_figure(*scores));
 
   auto document = std::make_shared<Document>("html");
   std::vector<std::string> missing;  // every figure or part left out, and why
@@ -963,6 +1051,10 @@ void HtmlReport::run(StageContext& context) {
   }
   if (const auto* truth = truth_sheets.get(); truth != nullptr && truth->rows() > 0)
     html += "<h3>Truth (simulator)</h3>\n" + html_table(*truth, plain_precision());
+  if (const auto* scores = camera_scores.get())
+    html += "</section>\n<section id=\"camera\">\n<h2>Star camera</h2>\n" +
+            (scores->rows() > 0 ? camera_table_html(*scores)
+                                : std::string("<p>No camera frame with truth.</p>\n"));
   html +=
       "</section>\n<section id=\"figures\">\n<h2>Figures</h2>\n" + figures_html + "</section>\n";
   html += "<section id=\"left-out\">\n<h2>Left out</h2>\n";
