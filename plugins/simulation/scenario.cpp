@@ -243,10 +243,139 @@ StarSensorScenario read_star_sensor(const Reader& r, const YAML::Node& root, con
   return star;
 }
 
+// A list of exactly `size` numbers, each within [min, max].
+std::vector<double> fixed_list(const Reader& r,
+                               const YAML::Node& parent,
+                               const std::string& key,
+                               const std::string& path,
+                               std::size_t size,
+                               double min,
+                               double max) {
+  const YAML::Node node = parent[key];
+  if (!node)
+    r.fail(parent,
+           fmt::format("missing required '{}{}': expected a list of {} numbers", path, key, size));
+  if (!node.IsSequence() || node.size() != size)
+    r.fail(node, fmt::format("'{}{}' must be a list of {} numbers", path, key, size));
+  std::vector<double> values;
+  for (std::size_t i = 0; i < size; ++i) {
+    const double v = r.scalar_number(node[i], fmt::format("{}{}[{}]", path, key, i));
+    if (!(v >= min && v <= max))
+      r.fail(node[i], fmt::format("'{}{}[{}]' = {} is out of range: expected [{}, {}]", path, key,
+                                  i, v, min, max));
+    values.push_back(v);
+  }
+  return values;
+}
+
+// The star camera's block (issue 11): the despin, the residual rates, the frames, the lens
+// and the image model. Optional keys have the defaults of StarCameraScenario.
+StarCameraScenario read_star_camera(const Reader& r, const YAML::Node& root, const Scenario& s) {
+  const std::string p = "star_camera.";
+  const auto node =
+      r.map(root, "star_camera", "",
+            {"despin_t_s", "residual_rate_deg_per_s", "rate_drift_deg_per_s2", "frames_s",
+             "frame_rate_Hz", "exposure_s", "q_body_from_camera", "width_px", "height_px",
+             "fov_deg", "distortion_k1", "stated_fov_range_deg", "seed", "image"});
+  StarCameraScenario camera;
+  camera.despin_t_s = r.bounded(node, "despin_t_s", p, 0, 1e5, true);
+  const auto rate = fixed_list(r, node, "residual_rate_deg_per_s", p, 3, -360, 360);
+  camera.rate_rad_per_s = Eigen::Vector3d(rate[0], rate[1], rate[2]) * degree;
+  if (node["rate_drift_deg_per_s2"]) {
+    const auto drift = fixed_list(r, node, "rate_drift_deg_per_s2", p, 3, -10, 10);
+    camera.rate_drift_rad_per_s2 = Eigen::Vector3d(drift[0], drift[1], drift[2]) * degree;
+  }
+  const auto [begin, end] = r.range(node, "frames_s", p, 0, 1e5);
+  if (!(begin >= camera.despin_t_s))
+    r.fail(node["frames_s"],
+           fmt::format("'star_camera.frames_s' begins at {} s, before the despin at {} s: the "
+                       "camera takes frames of the despun payload only",
+                       begin, camera.despin_t_s));
+  if (end + s.margin_s >= 2 * s.apogee_time_s)
+    r.fail(node["frames_s"],
+           fmt::format("'star_camera.frames_s' ends at {} s: the trajectory (with margin_s {} s) "
+                       "must end before the payload falls back to the site height at {} s",
+                       end, s.margin_s, 2 * s.apogee_time_s));
+  camera.frames_begin_s = begin;
+  camera.frames_end_s = end;
+  camera.frame_rate_Hz = r.bounded(node, "frame_rate_Hz", p, 0, 1000, true);
+  camera.exposure_s = r.bounded(node, "exposure_s", p, 0, 10, true);
+  if (camera.exposure_s * camera.frame_rate_Hz > 1)
+    r.fail(node["exposure_s"],
+           fmt::format("'star_camera.exposure_s' = {} s is longer than the frame interval {} s",
+                       camera.exposure_s, 1 / camera.frame_rate_Hz));
+  if ((end - begin) * camera.frame_rate_Hz > 1e5)
+    r.fail(node["frames_s"], fmt::format("'star_camera.frames_s' = [{}, {}] at {} Hz is more "
+                                         "than 100,000 frames",
+                                         begin, end, camera.frame_rate_Hz));
+  const auto q = fixed_list(r, node, "q_body_from_camera", p, 4, -1, 1);
+  const double norm = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+  if (std::abs(norm - 1) > 1e-6)
+    r.fail(node["q_body_from_camera"],
+           fmt::format("'star_camera.q_body_from_camera' has norm {}: expected a unit "
+                       "quaternion [w, x, y, z]",
+                       norm));
+  for (std::size_t i = 0; i < 4; ++i) camera.q_body_from_camera[i] = q[i] / norm;
+  camera.width_px = static_cast<int>(r.bounded(node, "width_px", p, 16, 16384, false, 1024.0));
+  camera.height_px = static_cast<int>(r.bounded(node, "height_px", p, 16, 16384, false, 768.0));
+  camera.fov_deg = r.bounded(node, "fov_deg", p, 0, 120, true);
+  camera.distortion_k1 = r.bounded(node, "distortion_k1", p, -1, 1, false, 0.0);
+  if (node["stated_fov_range_deg"]) {
+    camera.stated_fov_range_deg = r.range(node, "stated_fov_range_deg", p, 0.1, 120);
+    const auto [low, high] = *camera.stated_fov_range_deg;
+    if (!(camera.fov_deg >= low && camera.fov_deg <= high))
+      r.fail(node["stated_fov_range_deg"],
+             fmt::format("'star_camera.stated_fov_range_deg' = [{}, {}] does not hold the "
+                         "camera's fov_deg {}",
+                         low, high, camera.fov_deg));
+  }
+  camera.seed = r.seed(node, "seed", p);
+  const std::string ip = p + "image.";
+  if (const auto image = r.map(node, "image", p,
+                               {"faintest_V_mag", "psf_sigma_px", "electrons_per_s_at_V0",
+                                "background_e_per_s", "read_noise_e", "gain_e_per_DN", "bits",
+                                "hot_pixels", "false_stars", "false_star_brightest_V", "smear"},
+                               false)) {
+    const auto optional = [&](const std::string& key, double low, double high, bool open_low,
+                              std::optional<double>& value) {
+      if (image[key]) value = r.bounded(image, key, ip, low, high, open_low);
+    };
+    optional("faintest_V_mag", -2, 20, false, camera.faintest_V_mag);
+    optional("psf_sigma_px", 0.1, 50, false, camera.psf_sigma_px);
+    optional("electrons_per_s_at_V0", 0, 1e15, true, camera.electrons_per_s_at_V0);
+    optional("background_e_per_s", 0, 1e12, false, camera.background_e_per_s);
+    optional("read_noise_e", 0, 1e6, false, camera.read_noise_e);
+    optional("gain_e_per_DN", 0, 1e6, true, camera.gain_e_per_DN);
+    optional("bias_DN", 0, 65535, false, camera.bias_DN);
+    optional("false_star_brightest_V", -5, 20, false, camera.false_star_brightest_V);
+    std::optional<double> count;
+    optional("hot_pixels", 0, 1e6, false, count);
+    if (count) camera.hot_pixels = static_cast<int>(*count);
+    count.reset();
+    optional("false_stars", 0, 1e4, false, count);
+    if (count) camera.false_stars = static_cast<int>(*count);
+    if (image["bits"]) {
+      camera.bits = static_cast<int>(r.bounded(image, "bits", ip, 8, 16));
+      if (camera.bits != 8 && camera.bits != 16)
+        r.fail(image["bits"], "'star_camera.image.bits' must be 8 or 16");
+    }
+    if (image["smear"]) camera.smear = r.boolean(image, "smear", ip);
+  }
+  return camera;
+}
 }  // namespace
 
 double StarSensorScenario::truth_faintest_V_mag() const {
   return raw_stream ? std::max(raw_faintest_V_mag, limiting_magnitude) : limiting_magnitude + 0.5;
+}
+
+std::vector<double> StarCameraScenario::frame_times_s() const {
+  std::vector<double> times;
+  const auto frames =
+      static_cast<std::size_t>(std::floor((frames_end_s - frames_begin_s) * frame_rate_Hz + 1e-9));
+  for (std::size_t k = 0; k <= frames; ++k)
+    times.push_back(frames_begin_s + static_cast<double>(k) / frame_rate_Hz);
+  return times;
 }
 
 double Scenario::trajectory_first_s() const {
@@ -257,6 +386,7 @@ double Scenario::trajectory_first_s() const {
 double Scenario::trajectory_last_s() const {
   double last = data_end_rx_s;
   if (star_window_s) last = std::max(last, star_window_s->second);
+  if (star_camera) last = std::max(last, star_camera->frames_end_s);
   return std::ceil(last + margin_s);
 }
 
@@ -280,6 +410,7 @@ void apply_overrides(Scenario& s, const ScenarioOverrides& overrides) {
           fmt::format("parameter seed = {}: expected a non-negative integer", *overrides.seed));
     s.seed = static_cast<std::uint64_t>(*overrides.seed);
     if (s.star_sensor) s.star_sensor->seed = s.seed;
+    if (s.star_camera) s.star_camera->seed = s.seed;
   }
   if (overrides.launch_utc && *overrides.launch_utc != s.launch_utc) {
     const geo::FlightClock old_clock(s.launch_utc);
@@ -333,7 +464,7 @@ Scenario read_scenario(const std::filesystem::path& file) {
            "(pipelines/simulate-1978.yaml)");
   r.check_keys(root, "",
                {"name", "launch_utc", "site", "station", "trajectory", "attitude", "magnetometer",
-                "telemetry", "seed", "star_sensor", "numerics"});
+                "telemetry", "seed", "star_sensor", "star_camera", "numerics"});
 
   s.name = r.text(root, "name");
   s.launch_utc = r.text(root, "launch_utc");
@@ -456,6 +587,24 @@ Scenario read_scenario(const std::filesystem::path& file) {
   if (root["star_sensor"]) {
     s.star_sensor = read_star_sensor(r, root, s);
     s.star_window_s = {s.star_sensor->window_begin_s, s.star_sensor->window_end_s};
+  }
+
+  if (root["star_camera"]) {
+    s.star_camera = read_star_camera(r, root, s);
+    // The spin counts and the slit sensor's transits belong to the spinning phase: their
+    // windows end at the despin (the light time is milliseconds; receiver time is later).
+    const double despin = s.star_camera->despin_t_s;
+    if (s.data_end_rx_s > despin)
+      r.fail(root["telemetry"]["data_window_rx_s"],
+             fmt::format("'telemetry.data_window_rx_s' ends at {} s, after the despin at "
+                         "star_camera.despin_t_s = {} s: the magnetometer's spin counts belong "
+                         "to the spinning phase, so end the data window by then",
+                         s.data_end_rx_s, despin));
+    if (s.star_sensor && s.star_sensor->window_end_s > despin)
+      r.fail(root["star_sensor"]["window_s"],
+             fmt::format("'star_sensor.window_s' ends at {} s, after the despin at "
+                         "star_camera.despin_t_s = {} s: the slit sensor needs the spin",
+                         s.star_sensor->window_end_s, despin));
   }
 
   if (const auto num =

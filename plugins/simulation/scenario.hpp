@@ -6,6 +6,8 @@
 // Units in the file: degrees, seconds, metres, nT, Hz (each key carries its unit). Units in
 // this struct: SI and radians, except fields in nT and frequencies in Hz (the project's rule).
 
+#include <Eigen/Core>
+#include <array>
 #include <cstdint>
 #include <filesystem>
 #include <optional>
@@ -49,6 +51,36 @@ struct StarSensorScenario {
   // truth_stars.csv lists every transit to this magnitude (sec. 5.1): the raw stream's stars
   // when it is written (and at least the pulse list's), else limiting_magnitude + 0.5.
   [[nodiscard]] double truth_faintest_V_mag() const;
+};
+
+// The star camera of a despun phase (issue 11; keys documented in
+// pipelines/scenarios/poker-flat-1978-despun.yaml). Before despin_t_s the payload flies the
+// scenario's spinning, coning attitude; at despin_t_s it is despun at once and from then on
+// turns at the residual body rates (despun_attitude.hpp). The camera takes frames only after
+// despin, and the magnetometer's and slit sensor's windows must end by then.
+struct StarCameraScenario {
+  double despin_t_s = 0;                           // payload flight time
+  Eigen::Vector3d rate_rad_per_s{0, 0, 0};         // body components, at despin_t_s
+  Eigen::Vector3d rate_drift_rad_per_s2{0, 0, 0};  // d(rate)/dt, body components
+  double frames_begin_s = 0, frames_end_s = 0;     // mid-exposure of the first and last frame
+  double frame_rate_Hz = 10;
+  double exposure_s = 0.05;
+  std::array<double, 4> q_body_from_camera{1, 0, 0, 0};  // v_B = q v_C, (w, x, y, z)
+  int width_px = 1024, height_px = 768;
+  double fov_deg = 12;
+  double distortion_k1 = 0;
+  // What flight.yaml states of the lens: the exact field of view, or only a range.
+  std::optional<std::pair<double, double>> stated_fov_range_deg;
+  std::uint64_t seed = 0;
+  // The frames' sensor and sky: each key given replaces frame_simulator.hpp's default.
+  std::optional<double> faintest_V_mag, psf_sigma_px, electrons_per_s_at_V0, background_e_per_s,
+      read_noise_e, gain_e_per_DN, bias_DN, false_star_brightest_V;
+  std::optional<int> hot_pixels, false_stars;
+  int bits = 16;
+  bool smear = true;  // streaks from the body rate over the exposure
+
+  // Mid-exposure payload times of the frames.
+  [[nodiscard]] std::vector<double> frame_times_s() const;
 };
 
 struct Scenario {
@@ -95,6 +127,7 @@ struct Scenario {
   // star_sensor.window_s, which the trajectory rows cover too (kept when a stage leaves the
   // star sensor out, so its trajectory stays the scenario's).
   std::optional<std::pair<double, double>> star_window_s;
+  std::optional<StarCameraScenario> star_camera;  // no `star_camera:` block: no camera
 
   // Numerics: the field model is evaluated on a grid of this step and interpolated (cubic
   // Lagrange) in between; 0 evaluates it at every sample (slow, for checking the grid).

@@ -115,6 +115,7 @@ std::shared_ptr<FlightMeta> make_meta(const Scenario& s, std::optional<double> f
                                                .t0_s = star.window_begin_s,
                                                .limiting_magnitude = star.limiting_magnitude};
   }
+  if (s.star_camera) meta->star_camera = flight_star_camera(*s.star_camera);
   meta->metadata["scenario"] = s.file.string();
   meta->metadata["seed"] = std::to_string(s.seed);
   return meta;
@@ -340,6 +341,11 @@ SimulatedFlight simulate(const Scenario& s,
   if (s.star_sensor && catalogue == nullptr)
     throw DataError(fmt::format(
         "{}: the scenario has a star_sensor block, but no star catalogue is connected: connect "
+        "a starsensor.catalogue stage's catalogue to simulation.flight's input 'catalogue'",
+        s.file.string()));
+  if (s.star_camera && catalogue == nullptr)
+    throw DataError(fmt::format(
+        "{}: the scenario has a star_camera block, but no star catalogue is connected: connect "
         "a starsensor.catalogue stage's catalogue to simulation.flight's input 'catalogue'",
         s.file.string()));
   auto meta = make_meta(s, std::nullopt);  // f_ref_Hz once it is known
@@ -571,6 +577,9 @@ SimulatedFlight simulate(const Scenario& s,
 
   // The star sensor (started at the top).
   out.stars = star_simulation.result(context);
+  // The star camera of the despun phase.
+  out.camera = s.star_camera ? simulate_camera(s, *catalogue, light_time_s, threads, context)
+                             : no_camera_data();
 
   // The field model's perturbations as truth: every sheet as a row, each perturbation's
   // description and parameters in truth_params.yaml (what telemetry.flight_folder reads back).
@@ -614,7 +623,7 @@ SimulatedFlight simulate(const Scenario& s,
       "dropped_spins: [{}]\n"
       "numerics:\n  field_step_s: {}\n  field_interpolation_max_error_nT: {:.3e}\n"
       "  search_step_s: {}\n"
-      "{}"
+      "{}{}"
       "scenario: |\n{}",
       s.file.string(), s.seed, s.launch_utc, s.attitude.coning_center_ra_ref / degree,
       settings.larmor_phase_cycles, settings.reference_phase_cycles, s.magnetometer.bias.B0_nT,
@@ -622,7 +631,7 @@ SimulatedFlight simulate(const Scenario& s,
       yaml_quoted(model.info().source), perturbations_text.empty() ? " []" : "", perturbations_text,
       f_ref, highest_min, lowest_max, out.spins_counted, windows_text, dropped_text, s.field_step_s,
       out.field_interpolation_error_nT, settings.search_step_s, out.stars.truth_params_yaml,
-      scenario_block);
+      out.camera.truth_params_yaml, scenario_block);
 
   // A count is one Larmor cycle in a half spin: the field error's worth is K dB T/2.
   const double error_cycles = K * out.field_interpolation_error_nT * 0.5 * shortest_period_s;
@@ -691,6 +700,7 @@ void write_flight_folder(const SimulatedFlight& flight, const fs::path& target) 
     write_csv(building / "truth_spins.csv", *flight.truth, header);
     write_file_atomically(building / "truth_params.yaml", flight.truth_params_yaml);
     if (flight.stars.simulated) write_star_files(flight.stars, building, header);
+    if (flight.camera.simulated) write_camera_files(flight.camera, building, header);
     if (fs::exists(folder)) fs::rename(folder, previous);
     fs::rename(building, folder);
     fs::remove_all(previous);

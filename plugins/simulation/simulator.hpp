@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "camera_simulation.hpp"
 #include "larmor/flight/currents.hpp"
 #include "larmor/flight/flight.hpp"
 #include "larmor/geo/fieldmodel.hpp"
@@ -51,7 +52,8 @@ struct SimulatedFlight {
   double f_ref_low_Hz = 0, f_ref_high_Hz = 0;  // the allowed range (exclusive)
   double field_interpolation_error_nT = 0;     // max at every grid interval's midpoint
   std::size_t spins_counted = 0, spins_dropped = 0;
-  StarSimulation stars;  // empty products when the scenario has no star sensor
+  StarSimulation stars;     // empty products when the scenario has no star sensor
+  CameraSimulation camera;  // empty products when the scenario has no star camera
 };
 
 // The flight metadata of a scenario (f_ref_Hz when known) and its trajectory rows, sampled

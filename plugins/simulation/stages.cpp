@@ -16,6 +16,7 @@
 
 #include "larmor/flight/flight.hpp"
 #include "larmor/flight/quantities.hpp"
+#include "larmor/flight/star_camera.hpp"
 #include "larmor/flight/stars.hpp"
 #include "larmor/flight/truth.hpp"
 #include "larmor/geo/fieldmodel.hpp"
@@ -118,7 +119,7 @@ class SimulatedFlightStage final : public Stage {
   OptionalInput<StarCatalogue> catalogue{
       this, "catalogue",
       "the stars to simulate (starsensor.catalogue; needed when the scenario has a "
-      "star_sensor block)"};
+      "star_sensor or star_camera block)"};
   Output<FlightMeta> meta{this, "meta", "flight.yaml of the simulated flight (with f_ref_Hz)"};
   Output<Trajectory> trajectory{this, "trajectory", "trajectory.csv of the simulated flight"};
   Output<SpinCounts> spins{this, "spins",
@@ -137,6 +138,18 @@ class SimulatedFlightStage final : public Stage {
       this, "truth_sheets",
       "the current sheets of the field model (its sheet_current perturbations), as "
       "truth_params.yaml's perturbations record them; no row without sheets"};
+  Output<CameraFrames> camera_frames{
+      this, "camera_frames",
+      "star_camera.csv of the despun phase: frame, t_rx_s, file (frames/NNNNNN.png in the "
+      "flight folder), exposure_s; no rows without a star_camera block"};
+  Output<CameraImages> camera_images{
+      this, "camera_images",
+      "the camera's frames in memory, one per camera_frames row (a run folder gets a short "
+      "YAML, never the pixels)"};
+  Output<TruthCamera> truth_camera{
+      this, "truth_camera",
+      "truth per camera frame: camera-to-J2000 quaternion, RA/Dec/roll, the body-to-J2000 "
+      "quaternion and the body rates"};
   Output<Quantities> quantities{this, "quantities",
                                 "the scenario's true quantities (source truth): omega_c, "
                                 "omega_theta, rho_0, rho_rate, theta_c_0, theta_c_rate, and RA_C, "
@@ -202,6 +215,7 @@ class SimulatedFlightStage final : public Stage {
       const auto folder = output_folder().value;
       result.spins->metadata["source"] = (folder / "magnetometer_spins.csv").string();
       result.trajectory->metadata["source"] = (folder / "trajectory.csv").string();
+      if (result.camera.simulated) result.camera.frames->metadata["folder"] = folder.string();
       write_flight_folder(result, folder);
       context.info("wrote flight folder {}", folder.string());
     }
@@ -216,6 +230,9 @@ class SimulatedFlightStage final : public Stage {
     detector.put(result.stars.detector);
     truth_stars.put(result.stars.truth);
     truth_sheets.put(result.truth_sheets);
+    camera_frames.put(result.camera.frames);
+    camera_images.put(result.camera.images);
+    truth_camera.put(result.camera.truth);
   }
 
  private:

@@ -18,6 +18,7 @@
 #include "larmor/flight/quantities.hpp"
 #include "larmor/flight/star_attitude.hpp"
 #include "larmor/flight/star_camera.hpp"
+#include "larmor/flight/stars.hpp"
 
 namespace larmor {
 namespace {
@@ -365,6 +366,123 @@ TEST(CameraScores, KnownErrorsComeBack) {
   EXPECT_NEAR(quantity(q, "camera_solved_fraction"), 18.0 / 20, 1e-12);
   EXPECT_NEAR(quantity(q, "camera_wrong_fraction"), 1.0 / 20, 1e-12);
   EXPECT_NEAR(quantity(q, "camera_boresight_error_median"), 10, 1e-3);
+}
+
+// --- The despun 1978 flight -------------------------------------------------------------------
+
+const fs::path kPipelines = fs::path(LARMOR_SOURCE_DIR) / "pipelines";
+const fs::path kDespunScenario = kPipelines / "scenarios" / "poker-flat-1978-despun.yaml";
+
+// simulation.flight on the despun scenario (IGRF-12, no sheets), once per test program.
+const harness::Products& despun_flight() {
+  static const harness::Products products = [] {
+    harness::RecordingContext context;
+    const auto igrf = harness::run_stage("fieldmodels.igrf", {}, {}, context);
+    const auto stars = harness::run_stage("starsensor.catalogue", {}, {}, context);
+    return harness::run_stage("simulation.flight", {{"scenario", kDespunScenario.string()}},
+                              {{"field", igrf.at("model")}, {"catalogue", stars.at("catalogue")}},
+                              context);
+  }();
+  return products;
+}
+
+// CameraAttitudes that a perfect solver would give: the truth's quaternions, stated sigmas.
+std::shared_ptr<CameraAttitudes> attitudes_from_truth(const TruthCamera& truth) {
+  using A = CameraAttitudes;
+  using T = TruthCamera;
+  const std::size_t n = truth.rows();
+  auto table = std::make_shared<A>();
+  const auto copy = [](auto span) { return std::vector(span.begin(), span.end()); };
+  table->set(A::frame, copy(truth[T::frame]));
+  table->set(A::t_rx_s, copy(truth[T::t_s]));
+  table->set(A::t_s, copy(truth[T::t_s]));
+  table->set(A::solved, std::vector<std::int64_t>(n, 1));
+  table->set(A::mode, std::vector<std::string>(n, "tracking"));
+  table->set(A::reason, std::vector<std::string>(n, ""));
+  table->set(A::ra_deg, copy(truth[T::ra_deg]));
+  table->set(A::dec_deg, copy(truth[T::dec_deg]));
+  table->set(A::roll_deg, copy(truth[T::roll_deg]));
+  table->set(A::sigma_cross_arcsec, std::vector<double>(n, 1.0));
+  table->set(A::sigma_roll_arcsec, std::vector<double>(n, 10.0));
+  table->set(A::q_w, copy(truth[T::q_w]));
+  table->set(A::q_x, copy(truth[T::q_x]));
+  table->set(A::q_y, copy(truth[T::q_y]));
+  table->set(A::q_z, copy(truth[T::q_z]));
+  table->set(A::fov_deg, std::vector<double>(n, 12.0));
+  table->set(A::sigma_fov_deg, std::vector<double>(n, 0.0));
+  table->set(A::k1, std::vector<double>(n, 0.0));
+  table->set(A::stars, std::vector<std::int64_t>(n, 0));
+  table->set(A::matched, std::vector<std::int64_t>(n, 0));
+  table->set(A::false_match_probability, std::vector<double>(n, 0.0));
+  table->set(A::rms_residual_arcsec, std::vector<double>(n, 0.0));
+  table->set(A::smear_px, std::vector<double>(n, 0.0));
+  table->set_flags(std::vector<std::uint32_t>(n, 0));
+  return table;
+}
+
+// The simulated despun phase: frames at 10 Hz with 50 ms exposures, residual rates in
+// 0.1-0.5 deg/s, flight.yaml's camera block; the history of truth-fed camera attitudes is the
+// simulator's own body attitude (computed there from R_IB(t), here through flight.yaml's
+// camera-to-body rotation) and its rates are the true body rates.
+TEST(DespunFlight, TruthFedHistoryIsTheTrueBodyAttitude) {
+  if (!fs::exists(debian_bsc5_path)) GTEST_SKIP() << "xplanet is not installed";
+  const auto& flight = despun_flight();
+  const auto& frames = harness::product<CameraFrames>(flight, "camera_frames");
+  const auto& images = harness::product<CameraImages>(flight, "camera_images");
+  const auto& truth = harness::product<TruthCamera>(flight, "truth_camera");
+  const auto& meta = harness::product<FlightMeta>(flight, "meta");
+  ASSERT_EQ(frames.rows(), 240u);
+  ASSERT_EQ(images.images.size(), frames.rows());
+  ASSERT_EQ(truth.rows(), frames.rows());
+  EXPECT_EQ(images.images.front().width, 1024);
+  EXPECT_EQ(images.images.front().height, 768);
+  ASSERT_TRUE(meta.star_camera.has_value());
+  const auto t = truth[TruthCamera::t_s];
+  const auto exposure = frames[CameraFrames::exposure_s];
+  for (std::size_t k = 1; k < t.size(); ++k) {
+    EXPECT_NEAR(t[k] - t[k - 1], 0.1, 1e-9);
+    EXPECT_EQ(exposure[k], 0.05);
+  }
+  for (double rate : truth[TruthCamera::rate_deg_per_s]) {
+    EXPECT_GE(rate, 0.1);
+    EXPECT_LE(rate, 0.5);
+  }
+  // Receiver time is payload time plus the light time (about 1 ms at 300 km).
+  const auto t_rx = frames[CameraFrames::t_rx_s];
+  for (std::size_t k = 0; k < t.size(); ++k) {
+    EXPECT_GT(t_rx[k] - t[k], 2e-4);
+    EXPECT_LT(t_rx[k] - t[k], 3e-3);
+  }
+
+  harness::RecordingContext context;
+  const auto out = harness::run_stage(
+      "starsensor.camera_history", {},
+      {{"attitudes", attitudes_from_truth(truth)}, {"flight", flight.at("meta")}}, context);
+  const auto& body = harness::product<CameraBodyAttitudes>(out, "body");
+  using B = CameraBodyAttitudes;
+  using T = TruthCamera;
+  ASSERT_EQ(body.rows(), truth.rows());
+  double worst_angle = 0, worst_rate_centred = 0, worst_rate_edge = 0;
+  for (std::size_t k = 0; k < body.rows(); ++k) {
+    const Eigen::Quaterniond solved(body[B::q_w][k], body[B::q_x][k], body[B::q_y][k],
+                                    body[B::q_z][k]);
+    const Eigen::Quaterniond true_body(truth[T::body_q_w][k], truth[T::body_q_x][k],
+                                       truth[T::body_q_y][k], truth[T::body_q_z][k]);
+    worst_angle = std::max(worst_angle, solved.angularDistance(true_body));
+    const double rate_error =
+        std::max({std::abs(body[B::omega_x_deg_per_s][k] - truth[T::omega_x_deg_per_s][k]),
+                  std::abs(body[B::omega_y_deg_per_s][k] - truth[T::omega_y_deg_per_s][k]),
+                  std::abs(body[B::omega_z_deg_per_s][k] - truth[T::omega_z_deg_per_s][k])});
+    const bool centred = k >= 2 && k + 2 < body.rows();
+    (centred ? worst_rate_centred : worst_rate_edge) =
+        std::max(centred ? worst_rate_centred : worst_rate_edge, rate_error);
+  }
+  EXPECT_LT(worst_angle, 1e-12);
+  // The local fit takes the rate constant over its 0.5 s (5 frames). Centred on the frame, the
+  // drift's linear change cancels; at the first and last two frames the window is one-sided
+  // and the fit gives the rate up to 0.25 s away: 2e-3 deg/s^2 x 0.125 s ~ 2.5e-4 deg/s.
+  EXPECT_LT(worst_rate_centred, 1e-5) << "deg/s";
+  EXPECT_LT(worst_rate_edge, 3e-4) << "deg/s";
 }
 
 }  // namespace
