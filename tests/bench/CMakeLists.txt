@@ -64,3 +64,10 @@ add_executable(bench_camera_simulator bench_camera_simulator.cpp)
 target_include_directories(bench_camera_simulator PRIVATE ${PROJECT_SOURCE_DIR}/plugins/starsensor)
 target_link_libraries(bench_camera_simulator PRIVATE
   larmor_star_camera benchmark::benchmark benchmark::benchmark_main)
+
+# Star extraction on the 8 real tetra3 frames, one core (target: median under 20 ms per frame)
+add_executable(bench_camera_extraction bench_camera_extraction.cpp)
+target_compile_definitions(bench_camera_extraction PRIVATE
+  LARMOR_SHARED_DATA_DIR="${PROJECT_SOURCE_DIR}/../shared/data")
+target_link_libraries(bench_camera_extraction PRIVATE
+  larmor_star_camera benchmark::benchmark benchmark::benchmark_main)
