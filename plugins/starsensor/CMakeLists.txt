@@ -16,5 +16,6 @@ larmor_add_plugin(starsensor
           attitude_fit.cpp
           camera_history.cpp
           camera_scores.cpp
+          camera_attitude.cpp
   LIBRARIES Larmor::physics Ceres::ceres larmor_plugin_parameters larmor_star_camera)
 install(TARGETS starsensor LIBRARY DESTINATION ${LARMOR_INSTALL_PLUGIN_DIR})
