@@ -193,6 +193,7 @@ class CameraScores final : public Stage {
 
     // Body rates against the truth's, where both are there.
     double rate_rms = nan;
+    std::vector<double> rate_pulls;  // neighbouring frames share frames: correlated pulls
     if (const auto* table = body.get(); table != nullptr && truth_table.has(T::omega_x_deg_per_s) &&
                                         truth_table.has(T::omega_y_deg_per_s) &&
                                         truth_table.has(T::omega_z_deg_per_s)) {
@@ -203,6 +204,9 @@ class CameraScores final : public Stage {
       const auto tx_rate = truth_table[T::omega_x_deg_per_s],
                  ty_rate = truth_table[T::omega_y_deg_per_s],
                  tz_rate = truth_table[T::omega_z_deg_per_s];
+      const auto swx = (*table)[B::sigma_omega_x_deg_per_s],
+                 swy = (*table)[B::sigma_omega_y_deg_per_s],
+                 swz = (*table)[B::sigma_omega_z_deg_per_s];
       double sum = 0;
       std::size_t count = 0;
       for (std::size_t i = 0; i < table->rows(); ++i) {
@@ -212,10 +216,14 @@ class CameraScores final : public Stage {
         sum += std::pow(wx[i] - tx_rate[j], 2) + std::pow(wy[i] - ty_rate[j], 2) +
                std::pow(wz[i] - tz_rate[j], 2);
         ++count;
+        for (const double pull : {(wx[i] - tx_rate[j]) / swx[i], (wy[i] - ty_rate[j]) / swy[i],
+                                  (wz[i] - tz_rate[j]) / swz[i]})
+          if (std::isfinite(pull)) rate_pulls.push_back(pull);
       }
       if (count > 0) rate_rms = std::sqrt(sum / static_cast<double>(3 * count));
     }
     measured_or_not("camera_rate_error_rms", rate_rms, "deg/s");
+    measured_or_not("camera_rate_pull_width", robust_width(rate_pulls), "");
     context.info(
         "camera scores: {} frames with truth, {} solved, {} wrong (> {} deg); boresight error "
         "median {:.2f} arcsec, 95% {:.2f} arcsec; pull widths {:.2f} (cross), {:.2f} (roll)",
