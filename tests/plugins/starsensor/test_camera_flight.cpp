@@ -4,6 +4,7 @@
 // pipelines/star-camera-1978.yaml, its flight folder reduced again, and the report's figure.
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <Eigen/Geometry>
 #include <cmath>
@@ -373,14 +374,50 @@ TEST(CameraScores, KnownErrorsComeBack) {
 const fs::path kPipelines = fs::path(LARMOR_SOURCE_DIR) / "pipelines";
 const fs::path kDespunScenario = kPipelines / "scenarios" / "poker-flat-1978-despun.yaml";
 
-// simulation.flight on the despun scenario (IGRF-12, no sheets), once per test program.
+// The flight folder the simulation writes (removed at the end of the test program).
+const fs::path& despun_folder() {
+  static const fs::path folder =
+      fs::temp_directory_path() / ("larmor-despun-flight-" + std::to_string(::getpid()));
+  return folder;
+}
+struct RemoveFolder : ::testing::Environment {
+  void TearDown() override { fs::remove_all(despun_folder()); }
+};
+const auto* const remove_folder = ::testing::AddGlobalTestEnvironment(new RemoveFolder);
+
+const harness::Products& catalogue() {
+  static const harness::Products products = [] {
+    harness::RecordingContext context;
+    return harness::run_stage("starsensor.catalogue", {}, {}, context);
+  }();
+  return products;
+}
+
+// simulation.flight on the despun scenario (IGRF-12, no sheets), once per test program; it
+// also writes the flight folder.
 const harness::Products& despun_flight() {
   static const harness::Products products = [] {
     harness::RecordingContext context;
     const auto igrf = harness::run_stage("fieldmodels.igrf", {}, {}, context);
-    const auto stars = harness::run_stage("starsensor.catalogue", {}, {}, context);
-    return harness::run_stage("simulation.flight", {{"scenario", kDespunScenario.string()}},
-                              {{"field", igrf.at("model")}, {"catalogue", stars.at("catalogue")}},
+    return harness::run_stage(
+        "simulation.flight",
+        {{"scenario", kDespunScenario.string()}, {"output_folder", despun_folder().string()}},
+        {{"field", igrf.at("model")}, {"catalogue", catalogue().at("catalogue")}}, context);
+  }();
+  return products;
+}
+
+// starsensor.camera_attitude on the simulated frames in memory, once per test program.
+const harness::Products& camera_from_memory() {
+  static const harness::Products products = [] {
+    const auto& flight = despun_flight();
+    harness::RecordingContext context;
+    return harness::run_stage("starsensor.camera_attitude", {},
+                              {{"catalogue", catalogue().at("catalogue")},
+                               {"frames", flight.at("camera_frames")},
+                               {"images", flight.at("camera_images")},
+                               {"flight", flight.at("meta")},
+                               {"trajectory", flight.at("trajectory")}},
                               context);
   }();
   return products;
@@ -483,6 +520,141 @@ TEST(DespunFlight, TruthFedHistoryIsTheTrueBodyAttitude) {
   // and the fit gives the rate up to 0.25 s away: 2e-3 deg/s^2 x 0.125 s ~ 2.5e-4 deg/s.
   EXPECT_LT(worst_rate_centred, 1e-5) << "deg/s";
   EXPECT_LT(worst_rate_edge, 3e-4) << "deg/s";
+}
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? std::numeric_limits<double>::quiet_NaN() : v[v.size() / 2];
+}
+
+// The despun flight reduced from its frames: every frame solved (or unsolved with a reason),
+// none wrong; the boresight errors against the frames' own sigmas (pulls of width near 1), the
+// median and 95th percentile of the boresight error in arcsec; the history's body rates against
+// the true rates within their sigmas.
+TEST(DespunFlight, ReducedFramesMeetTheirSigmasAndTheRatesTheTruth) {
+  if (!fs::exists(debian_bsc5_path)) GTEST_SKIP() << "xplanet is not installed";
+  const auto& flight = despun_flight();
+  const auto& camera = camera_from_memory();
+  const auto& attitudes = harness::product<CameraAttitudes>(camera, "attitudes");
+  ASSERT_EQ(attitudes.rows(), 240u);
+  for (std::size_t k = 0; k < attitudes.rows(); ++k) {
+    if (attitudes[CameraAttitudes::solved][k] != 1) {
+      EXPECT_FALSE(attitudes[CameraAttitudes::reason][k].empty()) << "frame " << k;
+    }
+  }
+
+  harness::RecordingContext context;
+  const auto history = harness::run_stage(
+      "starsensor.camera_history", {},
+      {{"attitudes", camera.at("attitudes")}, {"flight", flight.at("meta")}}, context);
+  const auto scored = harness::run_stage("starsensor.camera_scores", {},
+                                         {{"attitudes", camera.at("attitudes")},
+                                          {"truth_camera", flight.at("truth_camera")},
+                                          {"body", history.at("body")}},
+                                         context);
+  const auto& q = harness::product<Quantities>(scored, "quantities");
+  const double solved = quantity(q, "camera_solved_fraction");
+  const double wrong = quantity(q, "camera_wrong_fraction");
+  const double bore_median = quantity(q, "camera_boresight_error_median");
+  const double bore_p95 = quantity(q, "camera_boresight_error_p95");
+  const double pull_cross = quantity(q, "camera_pull_width_cross");
+  const double pull_roll = quantity(q, "camera_pull_width_roll");
+  const double rate_pull = quantity(q, "camera_rate_pull_width");
+  std::cout << "despun flight: solved " << solved << ", wrong " << wrong
+            << ", boresight error median " << bore_median << " arcsec, 95% " << bore_p95
+            << " arcsec, pull widths " << pull_cross << " (cross) " << pull_roll
+            << " (roll), rate pull width " << rate_pull << ", rate error RMS "
+            << quantity(q, "camera_rate_error_rms") << " deg/s\n";
+  EXPECT_GE(solved, 0.99);
+  EXPECT_EQ(wrong, 0);
+  // The boresight error of a frame is the length of a 2-D error of sigma_cross per axis: its
+  // median is 1.18 sigma and its 95th percentile 2.45 sigma when the sigmas are right.
+  const auto sigma = attitudes[CameraAttitudes::sigma_cross_arcsec];
+  const double sigma_median = median({sigma.begin(), sigma.end()});
+  EXPECT_NEAR(bore_median / sigma_median, 1.18, 0.25);
+  EXPECT_NEAR(bore_p95 / sigma_median, 2.45, 0.6);
+  EXPECT_LT(bore_median, 10) << "arcsec";
+  EXPECT_NEAR(pull_cross, 1.0, 0.25);
+  EXPECT_NEAR(pull_roll, 1.0, 0.25);
+  EXPECT_NEAR(rate_pull, 1.0, 0.3);
+
+  // The history's rates against the true body rates.
+  const auto& body = harness::product<CameraBodyAttitudes>(history, "body");
+  const auto& truth = harness::product<TruthCamera>(flight, "truth_camera");
+  using B = CameraBodyAttitudes;
+  using T = TruthCamera;
+  std::size_t within = 0, rated = 0;
+  for (std::size_t k = 0; k < body.rows(); ++k) {
+    if (!std::isfinite(body[B::omega_x_deg_per_s][k])) continue;
+    ++rated;
+    const bool ok = std::abs(body[B::omega_x_deg_per_s][k] - truth[T::omega_x_deg_per_s][k]) <
+                        3 * body[B::sigma_omega_x_deg_per_s][k] &&
+                    std::abs(body[B::omega_y_deg_per_s][k] - truth[T::omega_y_deg_per_s][k]) <
+                        3 * body[B::sigma_omega_y_deg_per_s][k] &&
+                    std::abs(body[B::omega_z_deg_per_s][k] - truth[T::omega_z_deg_per_s][k]) <
+                        3 * body[B::sigma_omega_z_deg_per_s][k];
+    within += ok ? 1 : 0;
+  }
+  EXPECT_GE(rated, 235u);
+  EXPECT_GE(static_cast<double>(within) / static_cast<double>(rated), 0.97);
+}
+
+// The flight folder the simulation wrote (16-bit PNG frames, star_camera.csv, flight.yaml's
+// star_camera block), read by telemetry.flight_folder and reduced from the files: the same
+// attitudes as from the frames in memory.
+TEST(DespunFlight, FlightFolderReducesToTheSameAttitudes) {
+  if (!fs::exists(debian_bsc5_path)) GTEST_SKIP() << "xplanet is not installed";
+  (void)despun_flight();
+  ASSERT_TRUE(fs::exists(despun_folder() / "star_camera.csv"));
+  ASSERT_TRUE(fs::exists(despun_folder() / "truth_camera.csv"));
+  ASSERT_TRUE(fs::exists(despun_folder() / "frames" / "000239.png"));
+  harness::RecordingContext context;
+  const auto folder = harness::run_stage("telemetry.flight_folder",
+                                         {{"path", despun_folder().string()}}, {}, context);
+  const auto& meta = harness::product<FlightMeta>(folder, "meta");
+  ASSERT_TRUE(meta.star_camera.has_value());
+  const auto from_files = harness::run_stage("starsensor.camera_attitude", {},
+                                             {{"catalogue", catalogue().at("catalogue")},
+                                              {"frames", folder.at("camera_frames")},
+                                              {"flight", folder.at("meta")},
+                                              {"trajectory", folder.at("trajectory")}},
+                                             context);
+  const auto& a = harness::product<CameraAttitudes>(camera_from_memory(), "attitudes");
+  const auto& b = harness::product<CameraAttitudes>(from_files, "attitudes");
+  using A = CameraAttitudes;
+  ASSERT_EQ(a.rows(), b.rows());
+  double worst = 0;
+  for (std::size_t k = 0; k < a.rows(); ++k) {
+    ASSERT_EQ(a[A::solved][k], b[A::solved][k]) << k;
+    if (a[A::solved][k] != 1) continue;
+    const Eigen::Quaterniond qa(a[A::q_w][k], a[A::q_x][k], a[A::q_y][k], a[A::q_z][k]);
+    const Eigen::Quaterniond qb(b[A::q_w][k], b[A::q_x][k], b[A::q_y][k], b[A::q_z][k]);
+    worst = std::max(worst, qa.angularDistance(qb));
+    EXPECT_NEAR(a[A::t_s][k], b[A::t_s][k], 1e-6);
+  }
+  EXPECT_LT(worst / arcsec, 0.01);
+}
+
+// The pipeline star-camera-1978.yaml end to end: the report has the camera's figure (its files
+// beside the page, the page names it and its axes) and the camera's table.
+TEST(DespunFlight, PipelineReportHasTheCameraFigure) {
+  if (!fs::exists(debian_bsc5_path)) GTEST_SKIP() << "xplanet is not installed";
+  const auto run =
+      harness::run_pipeline_file(kPipelines / "star-camera-1978.yaml", {}, "star-camera-1978", 2);
+  ASSERT_TRUE(run.result.ok) << run.result.failed_stage << ": " << run.result.message;
+  EXPECT_TRUE(fs::exists(run.folder / "report.camera_errors.svg"));
+  EXPECT_TRUE(fs::exists(run.folder / "report.camera_errors.pdf"));
+  std::ifstream in(run.folder / "report.html");
+  std::stringstream page;
+  page << in.rdbuf();
+  const std::string html = page.str();
+  EXPECT_NE(html.find("id=\"fig-camera_errors\""), std::string::npos);
+  EXPECT_NE(html.find("Star camera attitude against the simulator"), std::string::npos);
+  EXPECT_NE(html.find("boresight error (arcsec)|roll error (arcsec)"), std::string::npos);
+  EXPECT_NE(html.find("<section id=\"camera\">"), std::string::npos);
+  EXPECT_NE(html.find("<table class=\"camera\">"), std::string::npos);
+  EXPECT_TRUE(fs::exists(run.folder / "camera_history.history.csv"));
+  fs::remove_all(run.folder);
 }
 
 }  // namespace
