@@ -9,8 +9,8 @@
 # report with the camera's errors against truth over time (plugins/starsensor/README.md, "Star
 # camera: the despun phase and the attitude history").
 #   larmor run pipelines/star-camera-1978.yaml --print camera_scores.quantities
-#   larmor simulate scenarios/poker-flat-1978-despun.yaml --out /data/despun   # the folder, then
-#   larmor run pipelines/reduce-camera-flight.yaml --set flight.path=/data/despun
+#   larmor simulate scenarios/poker-flat-1978-despun.yaml --out /data/despun   # the folder, and
+#   larmor run pipelines/reduce-camera-flight.yaml --set flight.path=/data/despun   # its reduction
 larmor: 1
 name: star-camera-1978
 stages:

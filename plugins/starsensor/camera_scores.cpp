@@ -224,11 +224,17 @@ class CameraScores final : public Stage {
     }
     measured_or_not("camera_rate_error_rms", rate_rms, "deg/s");
     measured_or_not("camera_rate_pull_width", robust_width(rate_pulls), "");
-    context.info(
-        "camera scores: {} frames with truth, {} solved, {} wrong (> {} deg); boresight error "
-        "median {:.2f} arcsec, 95% {:.2f} arcsec; pull widths {:.2f} (cross), {:.2f} (roll)",
-        scored, solved_count, wrong_count, wrong_limit(), quantile(bore, 0.5), quantile(bore, 0.95),
-        robust_width(pulls_cross), robust_width(pulls_roll));
+    if (bore.empty())
+      context.info(
+          "camera scores: {} frames with truth, {} solved, {} wrong (> {} deg): no "
+          "frame solved right, the errors are undetermined",
+          scored, solved_count, wrong_count, wrong_limit());
+    else
+      context.info(
+          "camera scores: {} frames with truth, {} solved, {} wrong (> {} deg); boresight error "
+          "median {:.2f} arcsec, 95% {:.2f} arcsec; pull widths {:.2f} (cross), {:.2f} (roll)",
+          scored, solved_count, wrong_count, wrong_limit(), quantile(bore, 0.5),
+          quantile(bore, 0.95), robust_width(pulls_cross), robust_width(pulls_roll));
     scores.put(std::move(out));
     quantities.put(q.build());
   }

@@ -46,6 +46,10 @@ class FlightFolder final : public Stage {
       this, "camera_frames",
       "star_camera.csv: frame, t_rx_s, file, exposure_s (+ fov_deg and the file's other "
       "columns), flag; metadata folder; no row and metadata camera: none without the file"};
+  Output<TruthCamera> truth_camera{
+      this, "truth_camera",
+      "truth_camera.csv of a simulated flight with a star camera (one row per frame); the "
+      "columns with no row and truth: none without it"};
 
   Param<Path> path{this,
                    {.name = "path",
@@ -113,6 +117,9 @@ class FlightFolder final : public Stage {
           (folder / "flight.yaml").string(), camera_file.filename().string()));
     camera_frames.put(fs::exists(camera_file) ? read_camera_frames(camera_file, folder, context)
                                               : no_camera_frames());
+    const auto camera_truth_file = folder / "truth_camera.csv";
+    truth_camera.put(fs::exists(camera_truth_file) ? read_truth_camera(camera_truth_file, context)
+                                                   : no_truth_camera());
     star_pulses.put(std::move(pulses));
     detector.put(std::move(stream));
     truth_stars.put(std::move(transits));

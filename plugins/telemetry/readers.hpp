@@ -103,4 +103,10 @@ std::shared_ptr<CameraFrames> read_camera_frames(const std::filesystem::path& fi
 // A folder without a camera: the columns with no row, metadata `camera: none`.
 std::shared_ptr<CameraFrames> no_camera_frames();
 
+// truth_camera.csv of a simulated flight (camera_truth_reader.cpp); the columns with no row and
+// metadata truth: none without the file.
+std::shared_ptr<TruthCamera> read_truth_camera(const std::filesystem::path& file,
+                                               StageContext& context);
+std::shared_ptr<TruthCamera> no_truth_camera();
+
 }  // namespace larmor::telemetry

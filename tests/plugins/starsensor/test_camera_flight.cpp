@@ -633,6 +633,15 @@ TEST(DespunFlight, FlightFolderReducesToTheSameAttitudes) {
     EXPECT_NEAR(a[A::t_s][k], b[A::t_s][k], 1e-6);
   }
   EXPECT_LT(worst / arcsec, 0.01);
+  // The folder's truth_camera.csv is the simulator's truth, to the digits CSV keeps.
+  const auto& truth_read = harness::product<TruthCamera>(folder, "truth_camera");
+  const auto& truth = harness::product<TruthCamera>(despun_flight(), "truth_camera");
+  ASSERT_EQ(truth_read.rows(), truth.rows());
+  for (std::size_t k = 0; k < truth.rows(); ++k) {
+    EXPECT_EQ(truth_read[TruthCamera::q_w][k], truth[TruthCamera::q_w][k]);
+    EXPECT_EQ(truth_read[TruthCamera::omega_z_deg_per_s][k],
+              truth[TruthCamera::omega_z_deg_per_s][k]);
+  }
 }
 
 // The pipeline star-camera-1978.yaml end to end: the report has the camera's figure (its files
