@@ -12,6 +12,7 @@
 #include <fstream>
 #include <numbers>
 #include <random>
+#include <regex>
 #include <sstream>
 
 #include "flight_fixtures.hpp"
@@ -664,6 +665,75 @@ TEST(DespunFlight, PipelineReportHasTheCameraFigure) {
   EXPECT_NE(html.find("<table class=\"camera\">"), std::string::npos);
   EXPECT_TRUE(fs::exists(run.folder / "camera_history.history.csv"));
   fs::remove_all(run.folder);
+}
+
+// A scenario whose spin counts or slit sensor would run past the despin is refused, naming the
+// line; so is a camera that takes frames before it.
+TEST(DespunFlight, ScenarioKeepsTheSpinningInstrumentsBeforeTheDespin) {
+  std::ifstream in(kDespunScenario);
+  std::stringstream buffer;
+  buffer << in.rdbuf();
+  const std::string text = buffer.str();
+  const auto with = [&](const std::string& from, const std::string& to) {
+    std::string changed = text;
+    const auto at = changed.find(from);
+    EXPECT_NE(at, std::string::npos) << from;
+    if (at != std::string::npos) changed.replace(at, from.size(), to);
+    const auto file = fs::temp_directory_path() /
+                      ("larmor-despun-scenario-" + std::to_string(::getpid()) + ".yaml");
+    std::ofstream(file) << changed;
+    return file;
+  };
+  const auto message = [](const fs::path& file) {
+    harness::RecordingContext context;
+    try {
+      (void)harness::run_stage("simulation.trajectory", {{"scenario", file.string()}}, {}, context);
+    } catch (const std::exception& e) {
+      fs::remove(file);
+      return std::string(e.what());
+    }
+    fs::remove(file);
+    return std::string();
+  };
+  const auto late = message(with("data_window_rx_s: [70, 400]", "data_window_rx_s: [70, 450]"));
+  EXPECT_NE(late.find("after the despin"), std::string::npos) << late;
+  EXPECT_TRUE(std::regex_search(late, std::regex(R"(larmor-despun-scenario-\d+\.yaml:\d+:\d+: )")))
+      << "file:line:column: " << late;
+  const auto early = message(with("frames_s: [401, 424.9]", "frames_s: [399, 424.9]"));
+  EXPECT_NE(early.find("before the despin"), std::string::npos) << early;
+  const auto slow = message(with("frame_rate_Hz: 10", "frame_rate_Hz: 30"));
+  EXPECT_NE(slow.find("longer than the frame interval"), std::string::npos) << slow;
+}
+
+// Attitudes without flight.yaml's camera block are an error naming the flight; no frame at all
+// gives empty tables and an undetermined rate, and the run goes on.
+TEST(CameraHistory, NeedsTheCameraBlockAndCopesWithNoFrames) {
+  const RotatingBody body;
+  harness::RecordingContext context;
+  const auto attitudes =
+      camera_attitudes(body, 5, 2, 20, [](std::size_t) { return Eigen::Vector3d::Zero(); });
+  try {
+    (void)harness::run_stage("starsensor.camera_history", {},
+                             {{"attitudes", attitudes}, {"flight", test_fixtures::flight_1978()}},
+                             context);
+    ADD_FAILURE() << "no error";
+  } catch (const std::exception& e) {
+    EXPECT_NE(std::string(e.what()).find("no star_camera block"), std::string::npos) << e.what();
+  }
+  const auto none =
+      camera_attitudes(body, 0, 2, 20, [](std::size_t) { return Eigen::Vector3d::Zero(); });
+  const auto out =
+      harness::run_stage("starsensor.camera_history", {},
+                         {{"attitudes", none}, {"flight", test_fixtures::flight_1978()}}, context);
+  EXPECT_EQ(harness::product<CameraBodyAttitudes>(out, "body").rows(), 0u);
+  EXPECT_EQ(harness::product<StarAttitudeHistory>(out, "history").rows(), 0u);
+  const auto& q = harness::product<Quantities>(out, "quantities");
+  const auto names = q[Quantities::quantity];
+  const auto status = q[Quantities::status];
+  for (std::size_t i = 0; i < q.rows(); ++i)
+    if (names[i] == "camera_rate_median") {
+      EXPECT_EQ(status[i], "undetermined");
+    }
 }
 
 }  // namespace
