@@ -9,8 +9,11 @@
 #include <Eigen/Core>
 #include <cstdint>
 #include <opencv2/core.hpp>
+#include <optional>
 #include <string>
 #include <vector>
+
+#include "camera_model.hpp"
 
 namespace larmor::starcamera {
 
@@ -33,6 +36,7 @@ struct ExtractionOptions {
   // 0 = unknown: only the measured background noise (read noise + sky shot noise) is used,
   // which underestimates the sigmas of stars much brighter than the sky.
   double gain_e_per_dn = 0;
+  double min_snr = 5;  // a blob whose background-subtracted sum has a lower SNR is noise
 };
 
 struct ExtractedStar {
@@ -51,10 +55,22 @@ struct FrameExtraction {
   std::uint32_t flags = 0;           // camera_frame_flag::saturated / blank
   std::string reason;                // empty when the frame is usable
   int hot_pixels = 0;                // single-pixel spikes rejected
-  int rejected_blobs = 0;            // too small (a noise spike), too large or too elongated
+  int rejected_blobs = 0;  // too small (a noise spike), too faint (min_snr), large or elongated
 };
 
 // image: CV_8UC1 or CV_16UC1; bits its full scale (8 or 16).
 FrameExtraction extract_stars(const cv::Mat& image, int bits, const ExtractionOptions& options);
+
+// The streak a star draws over an exposure while the camera turns at a constant rate: the
+// pixel at the end of the exposure minus the pixel at its start (so mid-exposure is the
+// streak's midpoint). rate_camera_rad_s is the camera's angular velocity relative to the
+// stars, in the camera frame (e.g. the previous frame's solved rate). Extraction takes one
+// smear per frame; at_px defaults to the image centre (a roll rate, about +z_C, adds a
+// rotation about the centre that grows toward the edges: 0.5 deg/s over 50 ms moves a star
+// 640 px from the centre by 0.3 px).
+Eigen::Vector2d smear_px(const CameraIntrinsics& camera,
+                         const Eigen::Vector3d& rate_camera_rad_s,
+                         double exposure_s,
+                         std::optional<Eigen::Vector2d> at_px = std::nullopt);
 
 }  // namespace larmor::starcamera
