@@ -703,6 +703,23 @@ TEST(DespunFlight, ScenarioKeepsTheSpinningInstrumentsBeforeTheDespin) {
   EXPECT_NE(early.find("before the despin"), std::string::npos) << early;
   const auto slow = message(with("frame_rate_Hz: 10", "frame_rate_Hz: 30"));
   EXPECT_NE(slow.find("longer than the frame interval"), std::string::npos) << slow;
+
+  // flight.yaml states the exact field of view, or only a range when the scenario says so.
+  harness::RecordingContext context;
+  const auto exact = harness::run_stage("simulation.trajectory",
+                                        {{"scenario", kDespunScenario.string()}}, {}, context);
+  const auto& exact_camera = harness::product<FlightMeta>(exact, "meta").star_camera;
+  ASSERT_TRUE(exact_camera.has_value());
+  EXPECT_EQ(exact_camera->fov_deg, 12.0);
+  const auto ranged = with("  fov_deg: 12\n", "  fov_deg: 12\n  stated_fov_range_deg: [10, 14]\n");
+  const auto range_run =
+      harness::run_stage("simulation.trajectory", {{"scenario", ranged.string()}}, {}, context);
+  fs::remove(ranged);
+  const auto& range_camera = harness::product<FlightMeta>(range_run, "meta").star_camera;
+  ASSERT_TRUE(range_camera.has_value());
+  EXPECT_FALSE(range_camera->fov_deg.has_value());
+  EXPECT_EQ(range_camera->fov_min_deg, 10.0);
+  EXPECT_EQ(range_camera->fov_max_deg, 14.0);
 }
 
 // Attitudes without flight.yaml's camera block are an error naming the flight; no frame at all
