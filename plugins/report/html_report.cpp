@@ -1021,8 +1021,9 @@ void HtmlReport::run(StageContext& context) {
           "</p>\n";
   html +=
       "<nav><ul><li><a href=\"#summary\">Summary</a></li><li><a href=\"#comparison\">The two "
-      "instruments</a></li><li><a href=\"#sheets\">Current sheets</a></li><li><a "
-      "href=\"#figures\">Figures</a></li><li><a href=\"#left-out\">Left out</a></li><li><a "
+      "instruments</a></li><li><a href=\"#sheets\">Current sheets</a></li>" +
+      std::string(camera_scores.get() ? "<li><a href=\"#camera\">Star camera</a></li>" : "") +
+      "<li><a href=\"#figures\">Figures</a></li><li><a href=\"#left-out\">Left out</a></li><li><a "
       "href=\"#provenance\">Provenance</a></li></ul></nav>\n";
   html +=
       "<p>Numbers are printed to the digits their sigma supports: the sigma to two "

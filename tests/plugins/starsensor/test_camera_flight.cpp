@@ -663,6 +663,7 @@ TEST(DespunFlight, PipelineReportHasTheCameraFigure) {
   EXPECT_NE(html.find("boresight error (arcsec)|roll error (arcsec)"), std::string::npos);
   EXPECT_NE(html.find("<section id=\"camera\">"), std::string::npos);
   EXPECT_NE(html.find("<table class=\"camera\">"), std::string::npos);
+  EXPECT_NE(html.find("<a href=\"#camera\">Star camera</a>"), std::string::npos);
   EXPECT_TRUE(fs::exists(run.folder / "camera_history.history.csv"));
   fs::remove_all(run.folder);
 }
