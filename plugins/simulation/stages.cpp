@@ -169,13 +169,14 @@ class SimulatedFlightStage final : public Stage {
        .doc = "simulate the scenario's star sensor; false leaves it out (empty star products, "
               "no catalogue needed), for magnetometer-only runs and benchmarks",
        .default_value = true}};
-  Param<std::int64_t> threads{this,
-                              {.name = "threads",
-                               .doc = "threads of the star simulation (the results do not depend "
-                                      "on it)",
-                               .default_value = 2,
-                               .min = 1,
-                               .max = 64}};
+  Param<std::int64_t> threads{
+      this,
+      {.name = "threads",
+       .doc = "threads of the star simulation and of the camera frames (the results do not depend "
+              "on it)",
+       .default_value = 2,
+       .min = 1,
+       .max = 64}};
   Param<std::string> truth_times{
       this,
       {.name = "truth_times_s",

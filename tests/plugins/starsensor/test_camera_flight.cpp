@@ -754,5 +754,37 @@ TEST(CameraHistory, NeedsTheCameraBlockAndCopesWithNoFrames) {
     }
 }
 
+// The frames do not depend on the number of threads (each frame draws from its own stream).
+TEST(DespunFlight, FramesDoNotDependOnTheThreads) {
+  if (!fs::exists(debian_bsc5_path)) GTEST_SKIP() << "xplanet is not installed";
+  std::ifstream in(kDespunScenario);
+  std::stringstream buffer;
+  buffer << in.rdbuf();
+  std::string text = buffer.str();
+  const std::string from = "frames_s: [401, 424.9]";
+  ASSERT_NE(text.find(from), std::string::npos);
+  text.replace(text.find(from), from.size(), "frames_s: [401, 401.6]");
+  const auto file =
+      fs::temp_directory_path() / ("larmor-despun-short-" + std::to_string(::getpid()) + ".yaml");
+  std::ofstream(file) << text;
+  harness::RecordingContext context;
+  const auto igrf = harness::run_stage("fieldmodels.igrf", {}, {}, context);
+  const auto simulate = [&](const std::string& threads) {
+    return harness::run_stage(
+        "simulation.flight", {{"scenario", file.string()}, {"threads", threads}},
+        {{"field", igrf.at("model")}, {"catalogue", catalogue().at("catalogue")}}, context);
+  };
+  const auto one = simulate("1"), three = simulate("3");
+  fs::remove(file);
+  const auto& a = harness::product<CameraImages>(one, "camera_images");
+  const auto& b = harness::product<CameraImages>(three, "camera_images");
+  ASSERT_EQ(a.images.size(), 7u);
+  ASSERT_EQ(b.images.size(), a.images.size());
+  for (std::size_t k = 0; k < a.images.size(); ++k)
+    EXPECT_TRUE(a.images[k].pixels == b.images[k].pixels) << k;
+  // Frames differ from one another (their own noise), so the comparison above means something.
+  EXPECT_FALSE(a.images[0].pixels == a.images[1].pixels);
+}
+
 }  // namespace
 }  // namespace larmor
