@@ -16,6 +16,7 @@
 #include "camera_model.hpp"
 #include "frame_simulator.hpp"
 #include "larmor/atomic_file.hpp"
+#include "simulator.hpp"
 
 namespace larmor::simulation {
 
@@ -272,20 +273,6 @@ CameraSimulation simulate_camera(const Scenario& s,
   return out;
 }
 
-namespace {
-
-void write_table(const fs::path& file, const Table& table, const std::string& comment) {
-  Table bare = table;
-  bare.metadata.clear();
-  bare.always_write_flags = false;
-  write_file_atomically(file, [&](std::ostream& out) {
-    out << comment;
-    bare.write(out);
-  });
-}
-
-}  // namespace
-
 void write_camera_files(const CameraSimulation& camera,
                         const fs::path& folder,
                         const std::string& header) {
@@ -301,8 +288,8 @@ void write_camera_files(const CameraSimulation& camera,
     if (!cv::imwrite(path.string(), pixels))
       throw DataError(fmt::format("could not write camera frame {}", path.string()));
   }
-  write_table(folder / "star_camera.csv", *camera.frames, header);
-  write_table(folder / "truth_camera.csv", *camera.truth, header);
+  write_flight_csv(folder / "star_camera.csv", *camera.frames, header);
+  write_flight_csv(folder / "truth_camera.csv", *camera.truth, header);
 }
 
 }  // namespace larmor::simulation

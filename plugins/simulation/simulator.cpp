@@ -653,12 +653,7 @@ SimulatedFlight simulate(const Scenario& s,
 // ---------------------------------------------------------------------------------------
 // Flight folder
 
-namespace {
-
-// A table as the flight folder holds it (formats.md): the comment lines, then Table::write's
-// header and rows without the product's own metadata and, since none of the simulated spins
-// is flagged, without a flag column.
-void write_csv(const fs::path& file, const Table& table, const std::string& comment) {
+void write_flight_csv(const fs::path& file, const Table& table, const std::string& comment) {
   Table bare = table;
   bare.metadata.clear();
   bare.always_write_flags = false;
@@ -667,8 +662,6 @@ void write_csv(const fs::path& file, const Table& table, const std::string& comm
     bare.write(out);
   });
 }
-
-}  // namespace
 
 void write_flight_folder(const SimulatedFlight& flight, const fs::path& target) {
   const fs::path folder = target.has_filename() ? target : target.parent_path();
@@ -695,9 +688,9 @@ void write_flight_folder(const SimulatedFlight& flight, const fs::path& target) 
     std::ostringstream meta;
     flight.meta->write(meta);
     write_file_atomically(building / "flight.yaml", header + meta.str());
-    write_csv(building / "trajectory.csv", *flight.trajectory, header);
-    write_csv(building / "magnetometer_spins.csv", *flight.spins, header);
-    write_csv(building / "truth_spins.csv", *flight.truth, header);
+    write_flight_csv(building / "trajectory.csv", *flight.trajectory, header);
+    write_flight_csv(building / "magnetometer_spins.csv", *flight.spins, header);
+    write_flight_csv(building / "truth_spins.csv", *flight.truth, header);
     write_file_atomically(building / "truth_params.yaml", flight.truth_params_yaml);
     if (flight.stars.simulated) write_star_files(flight.stars, building, header);
     if (flight.camera.simulated) write_camera_files(flight.camera, building, header);

@@ -87,4 +87,11 @@ SimulatedFlight simulate(const Scenario& scenario,
 // folder there is replaced; any other existing content is refused).
 void write_flight_folder(const SimulatedFlight& flight, const std::filesystem::path& folder);
 
+// A table as the flight folder holds it (formats.md): the comment lines, then Table::write's
+// header and rows without the product's own metadata and, since no simulated row is flagged,
+// without a flag column; written atomically.
+void write_flight_csv(const std::filesystem::path& file,
+                      const Table& table,
+                      const std::string& comment);
+
 }  // namespace larmor::simulation

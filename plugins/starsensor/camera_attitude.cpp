@@ -228,7 +228,8 @@ void CameraAttitude::run(StageContext& context) {
     double t = t_rx;
     if (light_time && std::isfinite(t_rx)) t = light_time->solve(t_rx).t_s;
     std::uint32_t flags = list.flags().empty() ? 0 : list.flags()[i];
-    std::string reason = flags != 0 ? flag_names(flags) : std::string();
+    std::string reason =
+        flags != 0 ? fmt::format("{}: {}", files[i], flag_names(flags)) : std::string();
     CameraSolution solution;
     std::size_t star_count = 0;
     double smear_length = 0;

@@ -5,7 +5,8 @@ foreach(name catalogue light_time detection identification attitude starsensor_p
              camera_solve
              camera_simulator
              camera_montecarlo
-             camera_flight)
+             camera_flight
+             camera_pipeline)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test_${name}.cpp)
     add_executable(test_star_${name} test_${name}.cpp)
     target_link_libraries(test_star_${name} PRIVATE larmor_test_support Larmor::physics
