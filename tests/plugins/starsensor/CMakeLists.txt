@@ -15,6 +15,9 @@ foreach(name catalogue light_time detection identification attitude starsensor_p
     target_compile_definitions(test_star_${name} PRIVATE
                                LARMOR_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
     add_dependencies(test_star_${name} starsensor telemetry simulation fieldmodels report)
-    gtest_discover_tests(test_star_${name} DISCOVERY_TIMEOUT 60)
+    # The camera stage caches its pattern database in the user's cache folder by default;
+    # the tests keep theirs in the build tree.
+    gtest_discover_tests(test_star_${name} DISCOVERY_TIMEOUT 60
+                         PROPERTIES ENVIRONMENT "XDG_CACHE_HOME=${CMAKE_BINARY_DIR}/test-cache")
   endif()
 endforeach()
