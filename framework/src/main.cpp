@@ -19,6 +19,7 @@
 #include "pipeline.hpp"
 #include "plugin_loader.hpp"
 #include "runner.hpp"
+#include "sanitizer_suppressions.hpp"
 
 namespace fs = std::filesystem;
 using namespace larmor::host;

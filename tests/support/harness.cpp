@@ -9,6 +9,7 @@
 #include "commands.hpp"
 #include "pipeline.hpp"
 #include "runner.hpp"
+#include "sanitizer_suppressions.hpp"
 
 namespace larmor::harness {
 

@@ -1,0 +1,13 @@
+#pragma once
+// LeakSanitizer's suppressions for sanitizer builds (LARMOR_SANITIZE), included once by each
+// executable that runs pipelines: the host (main.cpp) and the test harness. PLplot's drivers
+// are loaded through libltdl and draw text through fontconfig; both keep process-lifetime
+// caches that are never freed, which LeakSanitizer reports at exit. Nothing of ours is
+// suppressed: a leak in Larmor's code still fails the run.
+
+#if defined(__SANITIZE_ADDRESS__)
+extern "C" const char* __lsan_default_suppressions() {
+  return "leak:libltdl.so\n"
+         "leak:libfontconfig.so\n";
+}
+#endif
