@@ -142,8 +142,8 @@ Eigen::Vector3d rotation_vector(const Eigen::Matrix3d& R) {
 struct SolvedFrame {
   double t_s;
   Eigen::Quaterniond q;
-  double focal_px;
-  bool tracked;  // solved from the previous solved frame's prediction
+  starcamera::CameraIntrinsics camera;  // as fitted
+  bool tracked;                         // solved from the previous solved frame's prediction
 };
 
 }  // namespace
@@ -267,10 +267,9 @@ void CameraAttitude::run(StageContext& context) {
       starcamera::ExtractionOptions extraction;
       extraction.threshold_sigma = threshold_sigma();
       extraction.max_stars = static_cast<std::size_t>(max_stars());
-      // A star at the image centre moves at f (-w_y, w_x) pixels per second.
       if (rate && last) {
         const double exposure = std::isfinite(exposures[i]) ? exposures[i] : 0;
-        extraction.smear_px = Eigen::Vector2d(-rate->y(), rate->x()) * last->focal_px * exposure;
+        extraction.smear_px = starcamera::smear_px(last->camera, *rate, exposure);
         smear_length = extraction.smear_px.norm();
       }
       starcamera::FrameExtraction extracted = starcamera::extract_stars(pixels, bits, extraction);
@@ -294,7 +293,7 @@ void CameraAttitude::run(StageContext& context) {
           if (rate) R = R * Eigen::AngleAxisd(rate->norm() * dt, rate->normalized()).matrix();
           prior.q_inertial_from_camera = Eigen::Quaterniond(R);
           prior.sigma_deg = prior_sigma() + (rate ? 0.2 * rate->norm() * std::abs(dt) / deg : 0);
-          prior.focal_px = last->focal_px;
+          prior.focal_px = last->camera.focal_px;
           options.prior = prior;
         }
         solution = starcamera::solve_frame(extracted.stars, pixels.cols, pixels.rows,
@@ -381,7 +380,7 @@ void CameraAttitude::run(StageContext& context) {
       fov_values.push_back(solution.camera.fov_deg());
       if (std::isfinite(t)) {
         before_last = last;
-        last = SolvedFrame{t, q, solution.camera.focal_px, solution.mode == "tracking"};
+        last = SolvedFrame{t, q, solution.camera, solution.mode == "tracking"};
       }
     } else {
       a_solved.push_back(0);

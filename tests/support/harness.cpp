@@ -7,6 +7,7 @@
 #include <stdexcept>
 
 #include "commands.hpp"
+#include "larmor/csv.hpp"
 #include "pipeline.hpp"
 #include "runner.hpp"
 #include "sanitizer_suppressions.hpp"
@@ -125,6 +126,18 @@ PipelineRun run_pipeline_file(const std::filesystem::path& pipeline,
   std::filesystem::remove_all(options.run_folder);
   auto result = host::run_pipeline(*resolved, options);
   return {options.run_folder, std::move(result)};
+}
+
+std::vector<std::map<std::string, std::string>> csv_rows(const std::filesystem::path& file) {
+  const auto doc = read_csv(file);
+  std::vector<std::map<std::string, std::string>> rows;
+  for (const auto& row : doc.rows) {
+    std::map<std::string, std::string> fields;
+    for (std::size_t c = 0; c < doc.header.size() && c < row.fields.size(); ++c)
+      fields[doc.header[c]] = row.fields[c];
+    rows.push_back(std::move(fields));
+  }
+  return rows;
 }
 
 }  // namespace larmor::harness

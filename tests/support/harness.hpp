@@ -66,6 +66,9 @@ PipelineRun run_pipeline_file(const std::filesystem::path& pipeline,
                               const std::string& name,
                               std::size_t jobs = 1);
 
+// The rows of a CSV file (a product in a run folder) as maps of column -> text.
+std::vector<std::map<std::string, std::string>> csv_rows(const std::filesystem::path& file);
+
 template <class T>
 const T& product(const Products& products, const std::string& name) {
   return dynamic_cast<const T&>(*products.at(name));

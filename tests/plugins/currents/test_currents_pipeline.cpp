@@ -31,19 +31,6 @@ fs::path run(const std::string& pipeline, const std::string& name) {
   return run.folder;
 }
 
-// The rows of a CSV product as maps of column -> text.
-std::vector<std::map<std::string, std::string>> rows_of(const fs::path& file) {
-  const auto doc = read_csv(file);
-  std::vector<std::map<std::string, std::string>> rows;
-  for (const auto& row : doc.rows) {
-    std::map<std::string, std::string> fields;
-    for (std::size_t c = 0; c < doc.header.size() && c < row.fields.size(); ++c)
-      fields[doc.header[c]] = row.fields[c];
-    rows.push_back(fields);
-  }
-  return rows;
-}
-
 double number(const std::map<std::string, std::string>& row, const std::string& column) {
   const auto& text = row.at(column);
   return text.empty() ? std::nan("") : std::stod(text);
@@ -53,7 +40,7 @@ double number(const std::map<std::string, std::string>& row, const std::string& 
 std::map<std::string, std::string> score(const fs::path& folder,
                                          const std::string& source,
                                          int truth_row) {
-  for (const auto& row : rows_of(folder / "sheet_scores.scores.csv"))
+  for (const auto& row : harness::csv_rows(folder / "sheet_scores.scores.csv"))
     if (row.at("source") == source && std::stoi(row.at("truth_row")) == truth_row) return row;
   ADD_FAILURE() << "no score of " << source << " for true sheet " << truth_row;
   return {};
@@ -99,7 +86,7 @@ TEST(CurrentsPipeline, TheLargeScaleSheetIsSeenWithTheStarSensorAndLostWithoutIt
   EXPECT_LT(std::abs(number(magnetometer, "J_ratio")), 0.25);
   // ... into omega_s: the star sensor's omega_s minus the magnetometer fit's has the sign of the
   // sheet's dphi_c/dt early in the flight, where the sheet turns phi_c fastest.
-  for (const auto& row : rows_of(folder / "sheet_scores.spin_absorption.csv")) {
+  for (const auto& row : harness::csv_rows(folder / "sheet_scores.spin_absorption.csv")) {
     std::cout << "t " << row.at("t_s") << " s: absorbed " << row.at("omega_s_absorbed_deg_per_s")
               << " deg/s, the sheet's dphi_c/dt " << row.at("sheet_dphi_c_dt_deg_per_s")
               << " deg/s\n";

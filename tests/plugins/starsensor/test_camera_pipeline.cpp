@@ -22,18 +22,6 @@ namespace fs = std::filesystem;
 constexpr double deg = std::numbers::pi / 180;
 const fs::path kFrames = fs::path(LARMOR_SHARED_DATA_DIR) / "real" / "tetra3_esa_images";
 
-std::vector<std::map<std::string, std::string>> rows_of(const fs::path& file) {
-  const auto doc = read_csv(file);
-  std::vector<std::map<std::string, std::string>> rows;
-  for (const auto& row : doc.rows) {
-    std::map<std::string, std::string> fields;
-    for (std::size_t c = 0; c < doc.header.size() && c < row.fields.size(); ++c)
-      fields[doc.header[c]] = row.fields[c];
-    rows.push_back(fields);
-  }
-  return rows;
-}
-
 double separation_arcsec(double ra1, double de1, double ra2, double de2) {
   const double c = std::sin(de1 * deg) * std::sin(de2 * deg) +
                    std::cos(de1 * deg) * std::cos(de2 * deg) * std::cos((ra1 - ra2) * deg);
@@ -44,7 +32,7 @@ TEST(SolveStarFramesPipeline, TheRealFramesSolveAndAMissingFrameGetsItsReason) {
   if (!fs::exists(debian_bsc5_path)) GTEST_SKIP() << "xplanet is not installed";
   const auto references = kFrames / "reference_solutions_tetra3.csv";
   if (!fs::exists(references)) GTEST_SKIP() << "the real frames are not in " << kFrames;
-  const auto reference = rows_of(references);
+  const auto reference = harness::csv_rows(references);
   ASSERT_EQ(reference.size(), 8u);
 
   const fs::path folder =
@@ -62,7 +50,7 @@ TEST(SolveStarFramesPipeline, TheRealFramesSolveAndAMissingFrameGetsItsReason) {
       {"frames.path=" + (folder / "star_camera.csv").string()}, "esa-frames");
   ASSERT_TRUE(run.result.ok) << run.result.failed_stage << ": " << run.result.message;
 
-  const auto attitudes = rows_of(run.folder / "camera.attitudes.csv");
+  const auto attitudes = harness::csv_rows(run.folder / "camera.attitudes.csv");
   ASSERT_EQ(attitudes.size(), 9u);
   for (std::size_t i = 0; i < reference.size(); ++i) {
     const auto& row = attitudes[i];
