@@ -9,5 +9,6 @@ set(LARMOR_SDK_CORE_SOURCES
   src/core/parameter.cpp
   src/core/schema.cpp
   src/core/stage.cpp
+  src/core/stats.cpp
   src/core/table.cpp
   src/core/version.cpp)

@@ -126,3 +126,33 @@ Eigen::Vector3d ecef_direction(const Geodetic& site, const LocalDirection& direc
 }
 
 }  // namespace larmor::geo
+
+namespace larmor::geo {
+
+Eigen::Vector3d geocentric_to_ecef(double latitude_rad, double longitude_rad, double radius_m) {
+  if (!std::isfinite(latitude_rad) || !std::isfinite(longitude_rad) || !std::isfinite(radius_m) ||
+      std::abs(latitude_rad) > std::numbers::pi / 2 || radius_m <= 0.0) {
+    throw std::invalid_argument(
+        "geocentric_to_ecef: expected a finite latitude within +-pi/2 rad, a finite longitude "
+        "and a radius > 0 m, got latitude " +
+        std::to_string(latitude_rad) + " rad, longitude " + std::to_string(longitude_rad) +
+        " rad, radius " + std::to_string(radius_m) + " m");
+  }
+  const double c = std::cos(latitude_rad);
+  return radius_m * Eigen::Vector3d(c * std::cos(longitude_rad), c * std::sin(longitude_rad),
+                                    std::sin(latitude_rad));
+}
+
+Eigen::Matrix3d nec_to_ecef(double latitude_rad, double longitude_rad) {
+  const double slat = std::sin(latitude_rad);
+  const double clat = std::cos(latitude_rad);
+  const double slon = std::sin(longitude_rad);
+  const double clon = std::cos(longitude_rad);
+  Eigen::Matrix3d nec;
+  nec.col(0) << -slat * clon, -slat * slon, clat;   // north
+  nec.col(1) << -slon, clon, 0.0;                   // east
+  nec.col(2) << -clat * clon, -clat * slon, -slat;  // centre (down, toward the centre)
+  return nec;
+}
+
+}  // namespace larmor::geo

@@ -41,6 +41,17 @@ Geodetic ecef_to_geodetic(const Eigen::Vector3d& ecef);
 /// vectors north, east, down expressed in ECEF: v_ecef = ned_to_ecef(p) * v_ned.
 Eigen::Matrix3d ned_to_ecef(const Geodetic& position);
 
+/// Geocentric spherical position (latitude and longitude in radians, radius in metres, as
+/// satellite products such as Swarm's give them) -> ECEF, metres. Throws
+/// std::invalid_argument for a non-finite value, |latitude| > pi/2 or a radius <= 0.
+Eigen::Vector3d geocentric_to_ecef(double latitude_rad, double longitude_rad, double radius_m);
+
+/// Local geocentric North-East-Centre basis (C toward the Earth's centre) at a geocentric
+/// latitude and longitude: columns N, E, C in ECEF, v_ecef = nec_to_ecef(lat, lon) * v_nec.
+/// It differs from the geodetic NED basis by a turn about East of (geodetic - geocentric
+/// latitude), up to 0.19 deg.
+Eigen::Matrix3d nec_to_ecef(double latitude_rad, double longitude_rad);
+
 /// Straight-line (chord) distance in metres between two positions, through ECEF: the
 /// light path length for the telemetry light-time correction (refraction ignored).
 double straight_line_distance(const Geodetic& a, const Geodetic& b);
