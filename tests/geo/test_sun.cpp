@@ -23,16 +23,16 @@ Eigen::Vector3d almanac_sun_of_date(double days_since_j2000) {
   const double n = days_since_j2000;
   const double mean_longitude = (280.460 + 0.9856474 * n) * degree;
   const double anomaly = (357.528 + 0.9856003 * n) * degree;
-  const double longitude = mean_longitude + (1.915 * std::sin(anomaly) +
-                                             0.020 * std::sin(2 * anomaly)) * degree;
+  const double longitude =
+      mean_longitude + (1.915 * std::sin(anomaly) + 0.020 * std::sin(2 * anomaly)) * degree;
   const double obliquity = (23.439 - 0.0000004 * n) * degree;
   return {std::cos(longitude), std::cos(obliquity) * std::sin(longitude),
           std::sin(obliquity) * std::sin(longitude)};
 }
 
 TEST(Sun, DirectionOfDateAgreesWithTheAlmanacFormula) {
-  for (const char* epoch : {"2022-01-12T14:00:00Z", "1978-03-09T08:00:00Z",
-                            "2016-06-21T00:00:00Z"}) {
+  for (const char* epoch :
+       {"2022-01-12T14:00:00Z", "1978-03-09T08:00:00Z", "2016-06-21T00:00:00Z"}) {
     const FlightClock clock(epoch);
     const EarthRotation rotation(clock, 0.0, 100.0);
     const Eigen::Vector3d of_date =

@@ -12,8 +12,7 @@ void check(const std::vector<double>& values, const char* caller) {
   if (values.empty()) throw std::invalid_argument(std::string(caller) + ": no values");
   for (const double v : values) {
     if (!std::isfinite(v)) {
-      throw std::invalid_argument(std::string(caller) + ": non-finite value " +
-                                  std::to_string(v));
+      throw std::invalid_argument(std::string(caller) + ": non-finite value " + std::to_string(v));
     }
   }
 }
@@ -36,7 +35,9 @@ double quantile(std::vector<double> values, double q) {
   return below + (position - static_cast<double>(lower)) * (above - below);
 }
 
-double median(std::vector<double> values) { return quantile(std::move(values), 0.5); }
+double median(std::vector<double> values) {
+  return quantile(std::move(values), 0.5);
+}
 
 double robust_sigma(std::vector<double> values) {
   check(values, "stats::robust_sigma");

@@ -22,7 +22,8 @@ Eigen::Vector3d sun_direction_inertial(const FlightClock& clock, double t) {
   return -earth_from_sun.normalized();
 }
 
-bool in_cylindrical_shadow(const Eigen::Vector3d& position_m, const Eigen::Vector3d& sun_direction,
+bool in_cylindrical_shadow(const Eigen::Vector3d& position_m,
+                           const Eigen::Vector3d& sun_direction,
                            double earth_radius_m) {
   const Eigen::Vector3d sun = sun_direction.normalized();
   const double along_sun = position_m.dot(sun);
