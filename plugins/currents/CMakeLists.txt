@@ -8,5 +8,6 @@ larmor_add_plugin(currents
           vector_field.cpp
           vector_sheets.cpp
           vector_fit.cpp
+          single_satellite_fac.cpp
   LIBRARIES Larmor::physics Ceres::ceres larmor_plugin_parameters)
 install(TARGETS currents LIBRARY DESTINATION ${LARMOR_INSTALL_PLUGIN_DIR})

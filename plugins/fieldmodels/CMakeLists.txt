@@ -26,6 +26,7 @@ larmor_add_plugin(fieldmodels
     uniform_perturbation.cpp
     composite.cpp
     compare.cpp
+    satellite_residual.cpp
     field_command.cpp
   LIBRARIES Larmor::physics Larmor::flight fieldmodels_casacore_igrf)
 target_include_directories(fieldmodels PRIVATE ${GeographicLib_INCLUDE_DIRS})

@@ -9,4 +9,5 @@ set(LARMOR_SDK_FLIGHT_SOURCES
     src/flight/star_attitude.cpp
     src/flight/light_time.cpp
     src/flight/currents.cpp
-    src/flight/star_camera.cpp)
+    src/flight/star_camera.cpp
+    src/flight/satellite.cpp)
