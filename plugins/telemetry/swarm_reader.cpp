@@ -189,7 +189,8 @@ class SwarmCsv final : public Stage {
     for (std::size_t i = 0; i < n; ++i) {
       const auto& s = samples[i];
       t_utc[i] = geo::format_utc_iso8601(s.utc, 3);
-      t[i] = clock.flight_time(s.utc);
+      // To the microsecond: the two-part Julian dates leave 1e-13 s of noise in a difference.
+      t[i] = std::round(clock.flight_time(s.utc) * 1e6) / 1e6;
       lat[i] = s.lat;
       lon[i] = s.lon;
       radius[i] = s.radius;

@@ -1,5 +1,5 @@
 # Tests of the current-sheet family; one executable per test file present.
-foreach(name sheet_inversion vector_sheets currents_pipeline)
+foreach(name sheet_inversion vector_sheets currents_pipeline swarm_fac)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test_${name}.cpp)
     add_executable(test_currents_${name} test_${name}.cpp)
     target_link_libraries(test_currents_${name} PRIVATE larmor_test_support Larmor::physics
