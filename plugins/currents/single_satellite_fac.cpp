@@ -92,9 +92,14 @@ Eigen::Matrix3d turn_about_axis(double angle_rad) {
 
 class SingleSatelliteFac final : public Stage {
  public:
-  Input<SatelliteResidual> residuals{this, "residuals",
-                                     "B_NEC - model along the track, with the model "
-                                     "(fieldmodels.satellite_residual)"};
+  Input<SatelliteResidual> residuals{
+      this,
+      "residuals",
+      "B_NEC - model along the track, with the model (fieldmodels.satellite_residual)",
+      {SatelliteTrack::t_s, SatelliteTrack::lat_gc_deg, SatelliteTrack::lon_deg,
+       SatelliteTrack::radius_m, SatelliteResidual::model_N_nT, SatelliteResidual::model_E_nT,
+       SatelliteResidual::model_C_nT, SatelliteResidual::dN_nT, SatelliteResidual::dE_nT,
+       SatelliteResidual::dC_nT}};
   Output<FieldAlignedCurrents> fac{this, "fac",
                                    "irc and fac at the midpoints of consecutive samples"};
   Output<Table> crossings{this, "crossings",

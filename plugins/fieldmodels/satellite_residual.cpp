@@ -88,7 +88,13 @@ std::vector<double> parse_edges(const std::string& text) {
 
 class SatelliteResidualStage final : public Stage {
  public:
-  Input<SatelliteTrack> track{this, "track", "the satellite's samples (NEC, geocentric)"};
+  Input<SatelliteTrack> track{
+      this,
+      "track",
+      "the satellite's samples (NEC, geocentric)",
+      {SatelliteTrack::t_utc, SatelliteTrack::t_s, SatelliteTrack::lat_gc_deg,
+       SatelliteTrack::lon_deg, SatelliteTrack::radius_m, SatelliteTrack::F_nT,
+       SatelliteTrack::B_N_nT, SatelliteTrack::B_E_nT, SatelliteTrack::B_C_nT}};
   Input<FieldModel> model{this, "model", "the main-field model (e.g. fieldmodels.file)"};
   Output<SatelliteResidual> residuals{
       this, "residuals", "the track with the model and B - model in NEC, |B_NEC| - F, inclination"};
