@@ -187,6 +187,8 @@ class SingleSatelliteFac final : public Stage {
     if (left_out > 0)
       context.warn("{} of {} samples left out (flagged or without a residual)", left_out,
                    input.rows());
+    if (samples.size() < 2)
+      context.warn("{} usable samples: no pair to difference, no current", samples.size());
     auto profile = std::make_shared<FieldAlignedCurrents>();
     const std::size_t pairs = samples.size() < 2 ? 0 : samples.size() - 1;
     std::vector<double> steps;

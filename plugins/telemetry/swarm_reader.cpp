@@ -17,6 +17,7 @@
 #include <array>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <limits>
 #include <optional>
 #include <string>
@@ -62,6 +63,28 @@ std::optional<std::array<double, 3>> parse_vector(std::string_view text) {
   return values;
 }
 
+// True for a NASA CDF file: its first four bytes are the magic number of CDF 3 (CD F3 00 01),
+// of CDF 2.6 to 2.7 (CD F2 60 02) or of CDF 2.5 and earlier (00 00 FF FF).
+bool is_cdf_file(const fs::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  unsigned char magic[4] = {};
+  if (!in.read(reinterpret_cast<char*>(magic), 4)) return false;
+  const auto is = [&](unsigned char a, unsigned char b, unsigned char c, unsigned char d) {
+    return magic[0] == a && magic[1] == b && magic[2] == c && magic[3] == d;
+  };
+  return is(0xCD, 0xF3, 0x00, 0x01) || is(0xCD, 0xF2, 0x60, 0x02) || is(0x00, 0x00, 0xFF, 0xFF);
+}
+
+// VirES and pandas write the instant as "2016-01-01T00:28:00Z", "2016-01-01 00:28:00" or with
+// "+00:00": all UTC. The ISO form parse_utc_iso8601 takes has the T and at most a Z.
+std::string iso_utc(std::string text) {
+  if (text.size() > 10 && text[10] == ' ') text[10] = 'T';
+  for (const std::string_view utc_offset : {"+00:00", "+0000"})
+    if (text.size() > utc_offset.size() && text.ends_with(utc_offset))
+      text.resize(text.size() - utc_offset.size());
+  return text;
+}
+
 }  // namespace
 
 class SwarmCsv final : public Stage {
@@ -87,6 +110,11 @@ class SwarmCsv final : public Stage {
       throw DataError(fmt::format(
           "{}: no such file (expected a VirES CSV: Timestamp, Latitude, Longitude, Radius, F, "
           "B_NEC)",
+          file.string()));
+    if (is_cdf_file(file))
+      throw DataError(fmt::format(
+          "{}: a NASA CDF file; Debian has no library that reads CDF, so give the CSV that VirES "
+          "writes of the same product (Timestamp, Latitude, Longitude, Radius, F, B_NEC)",
           file.string()));
     context.record_input_file(file);
     const CsvDocument csv = read_csv(file);
@@ -130,7 +158,7 @@ class SwarmCsv final : public Stage {
       Sample sample{};
       sample.row = &row;
       try {
-        sample.utc = geo::parse_utc_iso8601(row.fields[time_column]);
+        sample.utc = geo::parse_utc_iso8601(iso_utc(row.fields[time_column]));
       } catch (const std::invalid_argument& error) {
         exclude(row, fmt::format("Timestamp: {}", error.what()));
         continue;

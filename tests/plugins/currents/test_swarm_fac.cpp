@@ -200,6 +200,23 @@ TEST(SwarmReader, BadRowsAreFlaggedOrExcludedAndNamed) {
   EXPECT_NE(log.find("3 of 7 rows excluded"), std::string::npos) << log;
   EXPECT_NE(log.find("1 samples flagged out_of_order"), std::string::npos) << log;
 
+  // pandas' forms of the same instants: a blank for the T, a +00:00 offset.
+  {
+    std::ofstream out(file);
+    out << "Timestamp,Latitude,Longitude,Radius,F,B_NEC\n"
+        << "2016-01-01 "
+           "00:28:00,0.1976098,-102.681841,6828390.61,24630.6298,{23432.0698;2929.1195;7001.0706}\n"
+        << "2016-01-01T00:28:10+00:00,0.8381574,-102.693946,6828288.87,24808.1068,{23450.9161;2900."
+           "0733;7554.7711}\n";
+  }
+  const auto pandas =
+      harness::run_stage("telemetry.swarm_csv", {{"path", file.string()}}, {}, context);
+  const auto& two = harness::product<SatelliteTrack>(pandas, "track");
+  ASSERT_EQ(two.rows(), 2u);
+  EXPECT_EQ(two.value(SatelliteTrack::t_utc, 1), "2016-01-01T00:28:10.000Z");
+  EXPECT_DOUBLE_EQ(two.value(SatelliteTrack::t_s, 1), 10.0);
+  EXPECT_EQ(two.metadata.count("spacecraft"), 0u);  // no Spacecraft column: none stated
+
   {
     std::ofstream out(file);
     out << "Spacecraft,Timestamp,Latitude,Longitude,F,B_NEC\n";
@@ -214,6 +231,16 @@ TEST(SwarmReader, BadRowsAreFlaggedOrExcludedAndNamed) {
         << error.what();
   }
   fs::remove(file);
+
+  // The CDF beside the CSV is recognised and refused with the reason.
+  const fs::path cdf = kData / "real" / "swarm" / "swarmA_MAG_LR_1B_20160101T0028_0100_10s.cdf";
+  if (!fs::exists(cdf)) GTEST_SKIP() << "needs " << cdf;
+  try {
+    harness::run_stage("telemetry.swarm_csv", {{"path", cdf.string()}}, {}, context);
+    ADD_FAILURE() << "the CDF was read as CSV";
+  } catch (const DataError& error) {
+    EXPECT_NE(std::string(error.what()).find("a NASA CDF file"), std::string::npos) << error.what();
+  }
 }
 
 // At 60 deg the geodetic and geocentric verticals differ by 0.17 deg; the stage's model in NEC
