@@ -388,11 +388,26 @@ class SyntheticSheets : public ::testing::Test {
   };
 
   // The residuals and the fac of the model plus the sheets along the real track.
+  // `south`: the track mirrored to the southern hemisphere (latitudes negated), where the
+  // field points up and fac > 0 is an upward current.
   harness::Products run(const std::vector<Sheet>& sheets,
                         std::vector<physics::SheetCurrent>& made,
-                        harness::RecordingContext& context) {
+                        harness::RecordingContext& context,
+                        bool south = false) {
     model_ = igrf14(context);
-    const auto real = real_track(context);
+    std::shared_ptr<const SatelliteTrack> real = real_track(context);
+    if (south) {
+      std::vector<double> lat(real->rows());
+      for (std::size_t i = 0; i < lat.size(); ++i)
+        lat[i] = -real->value(SatelliteTrack::lat_gc_deg, i);
+      auto copy = std::make_shared<SatelliteTrack>();
+      for (const auto& column : real->columns())
+        if (column.name != SatelliteTrack::lat_gc_deg.name) copy->add_column(column);
+      copy->set(SatelliteTrack::lat_gc_deg, lat);
+      copy->set_flags(std::vector<std::uint32_t>(lat.size(), 0));
+      copy->metadata = real->metadata;
+      real = copy;
+    }
     geometry_ = real;
     std::vector<Eigen::Vector3d> B;
     for (const auto& s : sheets) {
@@ -516,6 +531,31 @@ TEST_F(SyntheticSheets, AnObliqueSheetReadsAsCosineSquaredOfItsTilt) {
   EXPECT_NEAR(mean / 2.0, 0.75, 0.02);
 }
 
+// The same on a southern pass (the real track mirrored): the field points up there, so an
+// upward current (J > 0) is along B and fac = +J.
+TEST_F(SyntheticSheets, InTheSouthAnUpwardCurrentIsPositive) {
+  SKIP_WITHOUT_DATA();
+  harness::RecordingContext context;
+  std::vector<physics::SheetCurrent> made;
+  const auto real = [&] {
+    harness::RecordingContext quiet;
+    return real_track(quiet);
+  }();
+  const std::size_t entry = index_of(*real, "2016-01-01T00:55:00.000Z");
+  const std::size_t exit = index_of(*real, "2016-01-01T00:55:50.000Z");
+  const auto products = run({{entry, exit, 2.5e-6}}, made, context, /*south=*/true);
+  const auto& fac = harness::product<FieldAlignedCurrents>(products, "fac");
+  for (std::size_t k = entry; k < exit; ++k) {
+    EXPECT_LT(fac[FieldAlignedCurrents::inclination_deg][k], -30.0);
+    EXPECT_NEAR(fac[FieldAlignedCurrents::fac_uA_per_m2][k], 2.5, 0.025) << k;
+    EXPECT_GT(fac[FieldAlignedCurrents::irc_uA_per_m2][k], 0.0) << k;
+  }
+  const auto& crossings = harness::product<Table>(products, "crossings");
+  ASSERT_EQ(crossings.rows(), 1u);
+  EXPECT_EQ(crossings.strings("positive_is")[0], "upward");
+  EXPECT_NEAR(crossings.doubles("fac_max_uA_per_m2")[0], 2.5, 0.025);
+}
+
 TEST(SingleSatelliteFac, TheInclinationGuardAndGapsLeaveTheFacUndetermined) {
   SKIP_WITHOUT_DATA();
   harness::RecordingContext context;
@@ -556,6 +596,63 @@ TEST(SingleSatelliteFac, TheInclinationGuardAndGapsLeaveTheFacUndetermined) {
   EXPECT_TRUE(std::isnan(with_gap[FieldAlignedCurrents::irc_uA_per_m2][99]));
   EXPECT_TRUE(std::isnan(with_gap[FieldAlignedCurrents::fac_uA_per_m2][99]));
   EXPECT_NE(context.text().find("1 of 192 samples left out"), std::string::npos);
+}
+
+// The published formulation (SwarmPAL's fac_single_sat_algo, written out here from its equations,
+// not its code): velocity from spherical position differences with the longitude advanced by
+// 360 deg per day, the NEC residuals differenced as they are (no turn to a common basis), the
+// inclination from the mean of the two model vectors. The stage differs only in doing those
+// steps exactly; on the real pass the two agree to 0.05 uA/m^2 below 80 deg.
+TEST(SingleSatelliteFac, AgreesWithThePublishedApproximationOnTheRealPass) {
+  SKIP_WITHOUT_DATA();
+  harness::RecordingContext context;
+  const auto residual = residual_of(real_track(context), igrf14(context), context);
+  const auto products = fac_of(residual, {}, context);
+  const auto& fac = harness::product<FieldAlignedCurrents>(products, "fac");
+  const auto& r = *residual;
+  const auto t = r[SatelliteTrack::t_s];
+  const auto lat = r[SatelliteTrack::lat_gc_deg];
+  const auto lon = r[SatelliteTrack::lon_deg];
+  const auto radius = r[SatelliteTrack::radius_m];
+  const auto dN = r[SatelliteResidual::dN_nT];
+  const auto dE = r[SatelliteResidual::dE_nT];
+  const auto mN = r[SatelliteResidual::model_N_nT];
+  const auto mE = r[SatelliteResidual::model_E_nT];
+  const auto mC = r[SatelliteResidual::model_C_nT];
+  const double mu0 = 4e-7 * std::numbers::pi;
+  double worst = 0, peak = 0, worst_lat = 0, worst_below_80 = 0;
+  for (std::size_t k = 0; k + 1 < r.rows(); ++k) {
+    const double dt = t[k + 1] - t[k];
+    const double lon_a = lon[k] + t[k] / 86400.0 * 360.0;
+    const double lon_b = lon[k + 1] + t[k + 1] / 86400.0 * 360.0;
+    const double r_mean = 0.5 * (radius[k] + radius[k + 1]);
+    const double v_N = r_mean * std::sin((lat[k + 1] - lat[k]) * deg) / dt;
+    const double v_E =
+        r_mean * std::sin((lon_b - lon_a) * deg) * std::cos(0.5 * (lat[k] + lat[k + 1]) * deg) / dt;
+    const double speed = std::hypot(v_N, v_E);
+    const double change_N = dN[k + 1] - dN[k], change_E = dE[k + 1] - dE[k];
+    const double irc =
+        -(change_E * v_N / speed - change_N * v_E / speed) * 1e-9 / (mu0 * speed * dt) * 1e6;
+    const double B_N = 0.5 * (mN[k] + mN[k + 1]), B_E = 0.5 * (mE[k] + mE[k + 1]),
+                 B_C = 0.5 * (mC[k] + mC[k + 1]);
+    const double inclination = std::atan2(B_C, std::hypot(B_N, B_E));
+    if (std::abs(inclination) < 30 * deg) continue;
+    const double expected = -irc / std::sin(inclination);
+    const double got = fac[FieldAlignedCurrents::fac_uA_per_m2][k];
+    if (std::abs(got - expected) > worst) worst_lat = lat[k];
+    worst = std::max(worst, std::abs(got - expected));
+    peak = std::max(peak, std::abs(expected));
+    if (std::abs(lat[k]) < 80) worst_below_80 = std::max(worst_below_80, std::abs(got - expected));
+  }
+  std::cout << "against the published approximation: largest difference " << worst << " uA/m^2 at "
+            << worst_lat << " deg, " << worst_below_80 << " below 80 deg (peak |fac| " << peak
+            << ")\n";
+  // Near the pole the NEC bases of two samples differ by up to 10 deg about the vertical and
+  // the raw difference of the approximation mixes the components: 0.13 uA/m^2 at 87.3 deg;
+  // below 80 deg 0.05 (1.6 % of the peak).
+  EXPECT_GT(peak, 3.0);
+  EXPECT_LT(worst_below_80, 0.025 * peak);
+  EXPECT_LT(worst, 0.05 * peak);
 }
 
 // The real pass: the two auroral crossings of the README (00:40:30-00:42:30 dusk, 00:54-00:58
