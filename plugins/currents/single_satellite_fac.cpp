@@ -143,16 +143,7 @@ class SingleSatelliteFac final : public Stage {
 
   void run(StageContext& context) override {
     const auto& input = residuals.get();
-    const auto epoch = input.metadata.find("epoch_utc");
-    if (epoch == input.metadata.end())
-      throw DataError("residuals: no metadata epoch_utc (the UTC instant of t_s = 0)");
-    const geo::FlightClock clock = [&] {
-      try {
-        return geo::FlightClock(epoch->second);
-      } catch (const std::invalid_argument& error) {
-        throw DataError(fmt::format("residuals: metadata epoch_utc: {}", error.what()));
-      }
-    }();
+    const geo::FlightClock clock = input.clock();
     const bool local_time = velocity_frame() == "local_time";
 
     // The unflagged samples: ECEF position, residual and model in ECEF.

@@ -117,16 +117,7 @@ class SatelliteResidualStage final : public Stage {
     const auto& input = track.get();
     const auto& field_model = model.get();
     const auto edges = parse_edges(band_edges());
-    const auto epoch = input.metadata.find("epoch_utc");
-    if (epoch == input.metadata.end())
-      throw DataError("track: no metadata epoch_utc (the UTC instant of t_s = 0)");
-    geo::FlightClock clock = [&] {
-      try {
-        return geo::FlightClock(epoch->second);
-      } catch (const std::invalid_argument& error) {
-        throw DataError(fmt::format("track: metadata epoch_utc: {}", error.what()));
-      }
-    }();
+    const geo::FlightClock clock = input.clock();
 
     const auto t = input[SatelliteTrack::t_s];
     const auto lat = input[SatelliteTrack::lat_gc_deg];

@@ -97,12 +97,12 @@ class SwarmCsv final : public Stage {
                    {.name = "path",
                     .doc = "VirES CSV of a Swarm magnetic product (Timestamp, Latitude, "
                            "Longitude, Radius, F, B_NEC as {N;E;C})"}};
-  Param<std::int64_t> named_rows{this,
-                                 {.name = "named_bad_rows",
-                                  .doc = "excluded rows named one by one in the log; the rest "
-                                         "are counted",
-                                  .default_value = 5,
-                                  .min = 0.0}};
+  Param<std::int64_t> named_bad_rows{this,
+                                     {.name = "named_bad_rows",
+                                      .doc = "excluded rows named one by one in the log; the rest "
+                                             "are counted",
+                                      .default_value = 5,
+                                      .min = 0.0}};
 
   void run(StageContext& context) override {
     const fs::path file = path().value;
@@ -145,7 +145,7 @@ class SwarmCsv final : public Stage {
     std::string spacecraft;
     bool several_spacecraft = false;
     auto exclude = [&](const CsvRow& row, const std::string& why) {
-      if (excluded < static_cast<std::size_t>(named_rows()))
+      if (excluded < static_cast<std::size_t>(named_bad_rows()))
         context.warn("{}:{}: {}; row excluded", file.string(), row.line, why);
       ++excluded;
     };

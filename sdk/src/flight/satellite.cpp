@@ -1,5 +1,11 @@
 #include "larmor/flight/satellite.hpp"
 
+#include <fmt/format.h>
+
+#include <stdexcept>
+
+#include "larmor/context.hpp"
+
 namespace larmor {
 
 namespace {
@@ -25,6 +31,17 @@ const Schema& SatelliteTrack::kind_schema() {
       .flags = track_flags(),
       .pass_through = true};
   return schema;
+}
+
+geo::FlightClock SatelliteTrack::clock() const {
+  const auto epoch = metadata.find("epoch_utc");
+  if (epoch == metadata.end())
+    throw DataError(fmt::format("{}: no metadata epoch_utc (the UTC instant of t_s = 0)", kind));
+  try {
+    return geo::FlightClock(epoch->second);
+  } catch (const std::invalid_argument& error) {
+    throw DataError(fmt::format("{}: metadata epoch_utc: {}", kind, error.what()));
+  }
 }
 
 const Schema& SatelliteResidual::kind_schema() {

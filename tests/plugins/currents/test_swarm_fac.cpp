@@ -332,6 +332,27 @@ TEST(SatelliteResidual, OnTheGroundAt60DegTheTurnIsAbout150nT) {
   EXPECT_LT(skipped_nT, 180.0);
 }
 
+TEST(SatelliteResidual, ATrackWithoutItsEpochOrWithBadBandsIsANamedError) {
+  SKIP_WITHOUT_DATA();
+  harness::RecordingContext context;
+  const auto model = igrf14(context);
+  auto track =
+      std::make_shared<SatelliteTrack>(*real_track(context), SatelliteTrack::kind_schema());
+  try {
+    residual_of(track, model, context);  // the real track, with its epoch: fine
+    track->metadata.erase("epoch_utc");
+    residual_of(track, model, context);
+    ADD_FAILURE() << "a track without epoch_utc was accepted";
+  } catch (const DataError& error) {
+    EXPECT_NE(std::string(error.what()).find("no metadata epoch_utc"), std::string::npos)
+        << error.what();
+  }
+  track->metadata["epoch_utc"] = "2016-01-01T00:28:00Z";
+  EXPECT_THROW(harness::run_stage("fieldmodels.satellite_residual", {{"band_edges_deg", "0,60,45"}},
+                                  {{"track", track}, {"model", model}}, context),
+               DataError);
+}
+
 TEST(SatelliteResidual, TheRealPassAgreesWithTheReadme) {
   SKIP_WITHOUT_DATA();
   harness::RecordingContext context;

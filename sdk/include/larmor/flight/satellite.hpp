@@ -14,6 +14,7 @@
 #include <cstdint>
 #include <string_view>
 
+#include "larmor/geo/time.hpp"
 #include "larmor/table.hpp"
 
 namespace larmor {
@@ -46,6 +47,9 @@ class SatelliteTrack : public Table {
   SatelliteTrack() : Table(kind_schema()) {}
   using Table::Table;
   [[nodiscard]] std::string_view product_kind() const override { return kind; }
+  // The clock whose t = 0 is metadata epoch_utc (t_s -> UTC, decimal year); DataError when the
+  // metadata is missing or not an ISO 8601 UTC instant.
+  [[nodiscard]] geo::FlightClock clock() const;
 };
 
 // The track with a field model along it and the residual, all in NEC. Metadata as the track's
