@@ -621,9 +621,10 @@ TEST(SingleSatelliteFac, TheInclinationGuardAndGapsLeaveTheFacUndetermined) {
 
 // The published formulation (SwarmPAL's fac_single_sat_algo, written out here from its equations,
 // not its code): velocity from spherical position differences with the longitude advanced by
-// 360 deg per day, the NEC residuals differenced as they are (no turn to a common basis), the
-// inclination from the mean of the two model vectors. The stage differs only in doing those
-// steps exactly; on the real pass the two agree to 0.05 uA/m^2 below 80 deg.
+// 360 deg per day, the NEC residuals differenced as they are (no turn to a common basis) in a
+// frame 45 deg from the track, the inclination from the mean of the two model vectors. The stage
+// differs only in doing those steps exactly; on the real pass the two agree to 0.05 uA/m^2 below 80
+// deg.
 TEST(SingleSatelliteFac, AgreesWithThePublishedApproximationOnTheRealPass) {
   SKIP_WITHOUT_DATA();
   harness::RecordingContext context;
@@ -650,10 +651,17 @@ TEST(SingleSatelliteFac, AgreesWithThePublishedApproximationOnTheRealPass) {
     const double v_N = r_mean * std::sin((lat[k + 1] - lat[k]) * deg) / dt;
     const double v_E =
         r_mean * std::sin((lon_b - lon_a) * deg) * std::cos(0.5 * (lat[k] + lat[k + 1]) * deg) / dt;
-    const double speed = std::hypot(v_N, v_E);
-    const double change_N = dN[k + 1] - dN[k], change_E = dE[k + 1] - dE[k];
-    const double irc =
-        -(change_E * v_N / speed - change_N * v_E / speed) * 1e-9 / (mu0 * speed * dt) * 1e6;
+    // Their frame: NEC turned about C so that both horizontal velocity components are equal
+    // (45 deg from the track), where curl_C = dB_y / (v_x dt) - dB_x / (v_y dt) counts the
+    // along-track gradient twice, hence the 1/2.
+    const double turn = -std::atan2(v_N - v_E, v_N + v_E);
+    const auto to_frame = [&](double north, double east) {
+      return Eigen::Vector2d(std::cos(turn) * north + std::sin(turn) * east,
+                             -std::sin(turn) * north + std::cos(turn) * east);
+    };
+    const Eigen::Vector2d v = to_frame(v_N, v_E);
+    const Eigen::Vector2d change = to_frame(dN[k + 1] - dN[k], dE[k + 1] - dE[k]);
+    const double irc = -1e-3 / (2 * mu0) * (change.y() / v.x() - change.x() / v.y()) / dt;
     const double B_N = 0.5 * (mN[k] + mN[k + 1]), B_E = 0.5 * (mE[k] + mE[k + 1]),
                  B_C = 0.5 * (mC[k] + mC[k + 1]);
     const double inclination = std::atan2(B_C, std::hypot(B_N, B_E));
