@@ -16,6 +16,13 @@ find_package(Ceres REQUIRED)
 larmor_add_plugin(fluxgate
   SOURCES
     src/plugin.cpp
+    src/readers.cpp
+    src/orbit.cpp
+    src/gei_evidence.cpp
+    src/orbit_field.cpp
+    src/spin.cpp
+    src/zones.cpp
+    src/calibration.cpp
     src/calibration_fit.cpp
   LIBRARIES Larmor::physics Ceres::ceres)
 target_compile_options(fluxgate PRIVATE -Wall -Wextra -Wpedantic -Werror)
