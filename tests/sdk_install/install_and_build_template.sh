@@ -1,22 +1,22 @@
 #!/bin/sh
-# install_and_build_template.sh BUILD_DIR SOURCE_DIR WORK_DIR CXX_COMPILER CMAKE
+# install_and_build_template.sh PREFIX SOURCE_DIR WORK_DIR CXX_COMPILER CMAKE
 #
-# The out-of-tree plugin path, end to end: install BUILD_DIR into WORK_DIR/prefix, build the
-# plugin template against that prefix, run the template pipeline on the example flight with the
-# installed larmor, and check that the scaled heights are 0.001 x the trajectory's height_m.
+# The out-of-tree plugin path, end to end: with the SDK installed in PREFIX (install_sdk.sh, the
+# fixture), build the plugin template against that prefix, run the template pipeline on the
+# example flight with the installed larmor, and check that the scaled heights are 0.001 x the
+# trajectory's height_m.
 set -u
 
 if [ $# -ne 5 ]; then
-  echo "usage: $0 BUILD_DIR SOURCE_DIR WORK_DIR CXX_COMPILER CMAKE" >&2
+  echo "usage: $0 PREFIX SOURCE_DIR WORK_DIR CXX_COMPILER CMAKE" >&2
   exit 2
 fi
-build_dir=$1
+prefix=$1
 source_dir=$2
 work_dir=$3
 cxx_compiler=$4
 cmake=$5
 
-prefix=$work_dir/prefix
 template_dir=$source_dir/sdk/templates/plugin
 template_build=$work_dir/template-build
 run_dir=$work_dir/run
@@ -36,29 +36,9 @@ fail() {
 rm -rf "$work_dir"
 mkdir -p "$work_dir" || fail "cannot create $work_dir"
 
-echo "== 1. cmake --install $build_dir --prefix $prefix"
-"$cmake" --install "$build_dir" --prefix "$prefix" >"$work_dir/install.log" 2>&1 ||
-  fail "installing the build tree failed (is everything built?)" "$work_dir/install.log"
-config=$(find "$prefix" -path '*/cmake/Larmor/LarmorConfig.cmake' | head -n 1)
-[ -n "$config" ] || fail "no lib*/cmake/Larmor/LarmorConfig.cmake under $prefix"
-package_dir=$(dirname "$config")
-for file in LarmorConfigVersion.cmake LarmorTargets.cmake LarmorPlugin.cmake; do
-  [ -f "$package_dir/$file" ] || fail "the installed package lacks $package_dir/$file"
-done
-[ -f "$prefix/include/larmor/sdk.hpp" ] || fail "the SDK headers were not installed"
-[ -x "$prefix/bin/larmor" ] || fail "the larmor host was not installed in $prefix/bin"
-for plugin in telemetry magnetometer; do
-  find "$prefix" -name "larmor_$plugin.so" | grep -q . ||
-    fail "the $plugin plugin was not installed under $prefix"
-done
-"$prefix/bin/larmor" plugins -v >"$work_dir/plugins.log" 2>&1 ||
-  fail "the installed larmor cannot list its plugins" "$work_dir/plugins.log"
-installed_plugin_dir=$(dirname "$(find "$prefix" -name larmor_telemetry.so | head -n 1)")
-grep -q '^telemetry\.flight_folder' "$work_dir/plugins.log" ||
-  fail "the installed larmor does not search its installed plugin folder $installed_plugin_dir" \
-    "$work_dir/plugins.log"
+[ -x "$prefix/bin/larmor" ] || fail "no installed larmor in $prefix (the sdk_install_prefix fixture)"
 
-echo "== 2. build $template_dir against $prefix"
+echo "== 1. build $template_dir against $prefix"
 "$cmake" -S "$template_dir" -B "$template_build" -DCMAKE_PREFIX_PATH="$prefix" \
   -DCMAKE_CXX_COMPILER="$cxx_compiler" -DCMAKE_FIND_USE_PACKAGE_REGISTRY=OFF \
   >"$work_dir/template-configure.log" 2>&1 ||
@@ -71,7 +51,7 @@ grep -q "$prefix" "$template_build/CMakeCache.txt" ||
 [ -f "$template_build/plugins/larmor_template.so" ] ||
   fail "the template build did not produce plugins/larmor_template.so"
 
-echo "== 3. run the template pipeline with $prefix/bin/larmor"
+echo "== 2. run the template pipeline with $prefix/bin/larmor"
 "$prefix/bin/larmor" describe template.scale_column --plugin-path "$template_build/plugins" \
   >"$work_dir/describe.log" 2>&1 ||
   fail "the installed larmor cannot describe template.scale_column" "$work_dir/describe.log"
@@ -79,7 +59,7 @@ echo "== 3. run the template pipeline with $prefix/bin/larmor"
   --set flight.path="$flight_dir" --out "$run_dir" >"$work_dir/run.log" 2>&1 ||
   fail "the template pipeline failed" "$work_dir/run.log"
 
-echo "== 4. check the scaled heights"
+echo "== 3. check the scaled heights"
 scaled=$run_dir/scale.scaled.csv
 [ -f "$scaled" ] || fail "the run wrote no $scaled" "$work_dir/run.log"
 # Both files may start with '#' comment lines; rows are matched in order and by t_s.

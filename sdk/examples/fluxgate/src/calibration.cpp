@@ -191,7 +191,7 @@ class Calibration final : public larmor::Stage {
       {.name = "auroral_dipole_latitude_deg",
        .unit = "deg",
        .doc = "samples at |dipole latitude| at or above this are the auroral part (and polar cap)",
-       .default_value = 55.0,
+       .default_value = 60.0,
        .min = 0.0,
        .max = 90.0}};
 

@@ -1,0 +1,77 @@
+#!/bin/sh
+# build_and_run_fluxgate.sh PREFIX SOURCE_DIR WORK_DIR CXX_COMPILER CMAKE SHARED_DATA [LAUNCHER]
+#
+# The fluxgate example as an outside instrument team builds it: with the SDK installed in PREFIX
+# (install_sdk.sh, the fixture), configure and build sdk/examples/fluxgate against that prefix
+# only, then run its pipeline with the installed larmor and --plugin-path on the real ELFIN-A
+# day and IGRF-14 from SHARED_DATA, into WORK_DIR/run (read by test_fluxgate_elfin). Exits 77
+# (skipped) when SHARED_DATA lacks the files. LAUNCHER (e.g. ccache) is passed to the build.
+set -u
+
+if [ $# -lt 6 ] || [ $# -gt 7 ]; then
+  echo "usage: $0 PREFIX SOURCE_DIR WORK_DIR CXX_COMPILER CMAKE SHARED_DATA [LAUNCHER]" >&2
+  exit 2
+fi
+prefix=$1
+source_dir=$2
+work_dir=$3
+cxx_compiler=$4
+cmake=$5
+shared_data=$6
+launcher=${7:-}
+
+project_dir=$source_dir/sdk/examples/fluxgate
+project_build=$work_dir/build-fluxgate
+run_dir=$work_dir/run
+elfin=$shared_data/real/elfin
+igrf14=$shared_data/fieldmodels/igrf14coeffs.txt
+unset LARMOR_PLUGIN_PATH
+
+fail() {
+  echo "FAIL: $1" >&2
+  if [ $# -ge 2 ] && [ -f "$2" ]; then
+    echo "---- $2 (last 40 lines) ----" >&2
+    tail -n 40 "$2" >&2
+  fi
+  exit 1
+}
+
+for file in "$elfin/ela_fgs_20220112_raw.csv" "$elfin/ela_state_20220112_sciencezones.csv" \
+  "$elfin/ela_att_20220112.csv" "$igrf14"; do
+  if [ ! -f "$file" ]; then
+    echo "SKIP: $file is missing (the shared test data are not beside the tree)"
+    exit 77
+  fi
+done
+[ -x "$prefix/bin/larmor" ] || fail "no installed larmor in $prefix (the sdk_install_prefix fixture)"
+
+rm -rf "$work_dir"
+mkdir -p "$work_dir" || fail "cannot create $work_dir"
+
+echo "== 1. build $project_dir against $prefix"
+launcher_option=
+[ -n "$launcher" ] && launcher_option="-DCMAKE_CXX_COMPILER_LAUNCHER=$launcher"
+"$cmake" -S "$project_dir" -B "$project_build" -DCMAKE_PREFIX_PATH="$prefix" \
+  -DCMAKE_CXX_COMPILER="$cxx_compiler" -DCMAKE_FIND_USE_PACKAGE_REGISTRY=OFF $launcher_option \
+  >"$work_dir/configure.log" 2>&1 ||
+  fail "configuring the fluxgate project against the installed SDK failed" "$work_dir/configure.log"
+grep -q "Larmor_DIR:PATH=$prefix" "$project_build/CMakeCache.txt" ||
+  fail "the fluxgate project did not find the Larmor package in $prefix" "$project_build/CMakeCache.txt"
+"$cmake" --build "$project_build" -j 2 >"$work_dir/build.log" 2>&1 ||
+  fail "building the fluxgate project failed" "$work_dir/build.log"
+[ -f "$project_build/plugins/larmor_fluxgate.so" ] ||
+  fail "the build did not produce plugins/larmor_fluxgate.so"
+
+echo "== 2. run elfin-zones.yaml with $prefix/bin/larmor"
+"$prefix/bin/larmor" run "$project_dir/elfin-zones.yaml" --plugin-path "$project_build/plugins" \
+  --set counts.path="$elfin/ela_fgs_20220112_raw.csv" \
+  --set orbit.path="$elfin/ela_state_20220112_sciencezones.csv" \
+  --set attitude.path="$elfin/ela_att_20220112.csv" \
+  --set model.path="$igrf14" \
+  --out "$run_dir" --print calibration.zones >"$work_dir/run.log" 2>&1 ||
+  fail "the fluxgate pipeline failed" "$work_dir/run.log"
+for product in calibration.zones.csv zones.zones.csv gei.evidence.csv field.field.csv; do
+  [ -f "$run_dir/$product" ] || fail "the run wrote no $run_dir/$product" "$work_dir/run.log"
+done
+cat "$work_dir/run.log"
+echo "PASS: built the fluxgate plugin against the installed SDK and reduced the ELFIN-A day"
