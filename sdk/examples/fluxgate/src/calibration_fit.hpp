@@ -32,25 +32,27 @@ namespace larmor_fluxgate {
 
 // One zone's data, in time order.
 struct ZoneSamples {
-  std::vector<double> t_s;                 // s, any origin; increasing
-  std::vector<Eigen::Vector3d> counts;     // raw sensor counts, axes 1..3
-  std::vector<Eigen::Vector3d> model_nT;   // model field at each sample, in I, nT
+  std::vector<double> t_s;                // s, any origin; increasing
+  std::vector<Eigen::Vector3d> counts;    // raw sensor counts, axes 1..3
+  std::vector<Eigen::Vector3d> model_nT;  // model field at each sample, in I, nT
 };
 
 // The field's apparent spin (relative to the field) from the zero crossings of one axis.
 struct ApparentSpin {
-  double t_ref_s = 0;         // a time inside the zone (its middle), same origin as t_s
-  double period_s = 0;        // apparent period
+  double t_ref_s = 0;   // a time inside the zone (its middle), same origin as t_s
+  double period_s = 0;  // apparent period
   double sigma_period_s = 0;
   double upward_crossing_s = 0;  // one upward zero crossing of `axis` near t_ref_s
   int axis = 2;                  // 0-based sensor axis whose crossings were timed
 };
 
 struct FitOptions {
-  double loss_scale_nT = 100;      // soft-L1 scale of the residuals (auroral currents)
-  int phase_degree = 2;            // 1: phi0 + omega dt; 2: adds alpha
-  double max_axis_sigma_deg = 0.5; // above this the axis is reported undetermined (flag)
+  double loss_scale_nT = 100;         // soft-L1 scale of the residuals (auroral currents)
+  int phase_degree = 2;               // 1: phi0 + omega dt; 2: adds alpha
+  double max_axis_sigma_deg = 0.5;    // above this the axis is reported undetermined (flag)
   bool fit_non_orthogonality = true;  // false: th_i = 90, 90, 0 deg and ph = 0, 90 deg fixed
+  int max_iterations = 100;           // per Ceres solve
+  int min_samples = 200;              // fewer usable samples: not solved
 };
 
 struct SensorCalibration {
@@ -62,39 +64,50 @@ struct SensorCalibration {
 
 struct ZoneFit {
   bool solved = false;
-  std::string reason;  // why not, when !solved; or what is undetermined
+  std::string reason;            // why not, when !solved; or what is undetermined
   bool axis_determined = false;  // sigma_spin_axis_deg <= max_axis_sigma_deg
   SensorCalibration calibration;
-  SensorCalibration sigma;               // 1-sigma of each entry (0 for the fixed ph_1)
+  SensorCalibration sigma;  // 1-sigma of each entry (0 for the fixed ph_1)
   Eigen::Vector3d spin_axis = Eigen::Vector3d::UnitZ();  // unit, in I
-  double sigma_spin_axis_deg = 0;        // sqrt of the larger eigenvalue of its 2x2 covariance
+  double sigma_spin_axis_deg = 0;  // sqrt of the larger eigenvalue of its 2x2 covariance
   double t_ref_s = 0;
-  double phase_rad = 0;                  // phi0 at t_ref_s
-  double spin_rate_rad_s = 0;            // inertial, at t_ref_s
+  double phase_rad = 0;        // phi0 at t_ref_s
+  double spin_rate_rad_s = 0;  // inertial, at t_ref_s
   double sigma_spin_rate_rad_s = 0;
-  double spin_period_s = 0;              // 2 pi / spin_rate
+  double spin_period_s = 0;  // 2 pi / spin_rate
   double sigma_spin_period_s = 0;
-  double vector_residual_rms_nT = 0;     // |counts/G - O - N B_B| over the samples
-  double magnitude_residual_rms_nT = 0;  // RMS of |B_cal| - |B_model|
+  double spin_acceleration_rad_s2 = 0;        // alpha (0 when phase_degree = 1)
+  double vector_residual_rms_nT = 0;          // |counts/G - O - N B_B| over the samples
+  double magnitude_residual_rms_nT = 0;       // RMS of |B_cal| - |B_model|
   std::vector<double> magnitude_residual_nT;  // per sample
-  double field_direction_change_deg = 0;  // largest angle between model field directions
-  double axis_field_angle_min_deg = 0;    // range of the angle between s and the model field
+  double field_direction_change_deg = 0;      // largest angle between model field directions
+  double axis_field_angle_min_deg = 0;        // range of the angle between s and the model field
   double axis_field_angle_max_deg = 0;
   std::vector<std::string> parameter_names;
-  Eigen::MatrixXd covariance;             // of the fitted parameters, in parameter_names order
+  Eigen::MatrixXd covariance;  // of the fitted parameters, in parameter_names order
   int iterations = 0;
+  // How the fit went, for the log and the zone's flag.
+  int samples_used = 0;
+  int samples_excluded = 0;                 // non-finite counts or field, zero field, time disorder
+  int start_candidates = 0;                 // spin-axis starts tried (the cone fit's minima)
+  double field_azimuth_rate_rad_s = 0;      // d(field azimuth about s)/dt: omega - apparent rate
+  double residual_sigma_nT = 0;             // robust-weighted residual standard deviation per axis
+  double residual_correlation_samples = 1;  // integrated autocorrelation time of the residual
+  double covariance_scale = 1;              // residual_sigma^2 * correlation: (J^T J)^-1 times this
 };
 
 // The fit of one zone. The start comes from the data alone: the spin axis from the cone
 // intersection of larmor/physics/cone.hpp, the phase from `apparent`. Never throws for bad
 // data: returns solved = false with the reason.
-ZoneFit fit_zone(const ZoneSamples& zone, const ApparentSpin& apparent,
+ZoneFit fit_zone(const ZoneSamples& zone,
+                 const ApparentSpin& apparent,
                  const FitOptions& options = {});
 
 // The exact forward model above (for round trips and simulations).
 Eigen::Matrix3d spin_frame(const Eigen::Vector3d& spin_axis);  // columns x, y, z of S in I
 Eigen::Vector3d predicted_counts(const SensorCalibration& calibration,
-                                 const Eigen::Vector3d& spin_axis, double phase_rad,
+                                 const Eigen::Vector3d& spin_axis,
+                                 double phase_rad,
                                  const Eigen::Vector3d& field_inertial_nT);
 // The calibrated field in B from counts (inverts the sensor model).
 Eigen::Vector3d calibrated_field_body(const SensorCalibration& calibration,
