@@ -41,3 +41,11 @@ target_link_libraries(test_fluxgate_elfin PRIVATE larmor_test_support larmor_geo
 target_compile_definitions(test_fluxgate_elfin PRIVATE
   LARMOR_FLUXGATE_RUN_DIR="${LARMOR_FLUXGATE_WORK}/run")
 gtest_discover_tests(test_fluxgate_elfin PROPERTIES FIXTURES_REQUIRED fluxgate_elfin_run)
+
+# fgfit: the fluxgate example's calibration + spin-axis fit, compiled from its source against the
+# in-tree SDK targets (a round trip through its exact forward model; no plugin, no install).
+add_executable(test_fluxgate_fit test_fluxgate_fit.cpp
+               ${PROJECT_SOURCE_DIR}/sdk/examples/fluxgate/src/calibration_fit.cpp)
+target_include_directories(test_fluxgate_fit PRIVATE ${PROJECT_SOURCE_DIR}/sdk/examples/fluxgate/src)
+target_link_libraries(test_fluxgate_fit PRIVATE larmor_physics Ceres::ceres GTest::gtest_main)
+gtest_discover_tests(test_fluxgate_fit DISCOVERY_TIMEOUT 60)
