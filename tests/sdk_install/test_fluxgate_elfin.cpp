@@ -141,8 +141,9 @@ TEST(FluxgateElfin, ApparentPeriodPerZoneIsTheReadmesZeroCrossingFit) {
       EXPECT_GE(period, 2.8453 - 1e-3) << "README: 2.8453-2.8558 s in the other eleven";
       EXPECT_LE(period, 2.8558 + 1e-3) << "README: 2.8453-2.8558 s in the other eleven";
     }
-    if (zones[z].at("t_start_utc").starts_with("2022-01-12T14:13"))
+    if (zones[z].at("t_start_utc").starts_with("2022-01-12T14:13")) {
       EXPECT_NEAR(period, 2.8484, 1e-3) << "README: 2.8484 s at 14:13 UT";
+    }
   }
 }
 
