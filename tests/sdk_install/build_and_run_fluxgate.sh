@@ -74,4 +74,35 @@ for product in calibration.zones.csv zones.zones.csv gei.evidence.csv field.fiel
   [ -f "$run_dir/$product" ] || fail "the run wrote no $run_dir/$product" "$work_dir/run.log"
 done
 cat "$work_dir/run.log"
+
+echo "== 3. bad input: flagged rows, a missing column"
+# 60 s of the real file with a non-number at data row 5 (line 6) and row 10's time stamp set
+# back to row 9's (line 11).
+bad_counts=$work_dir/bad_counts.csv
+head -n 601 "$elfin/ela_fgs_20220112_raw.csv" | awk -F, -v OFS=, '
+  NR == 6 { $2 = "x" }
+  NR == 10 { previous_stamp = $1 }
+  NR == 11 { $1 = previous_stamp }
+  { print }' >"$bad_counts"
+"$prefix/bin/larmor" run "$source_dir/tests/sdk_install/fluxgate-bad-input.yaml" \
+  --plugin-path "$project_build/plugins" --set counts.path="$bad_counts" \
+  --out "$work_dir/bad-run" >"$work_dir/bad-run.log" 2>&1 ||
+  fail "the run with two bad rows failed instead of flagging them" "$work_dir/bad-run.log"
+grep -q "bad_counts.csv:6: bx_raw: not a finite number: 'x'; row flagged bad_row" \
+  "$work_dir/bad-run.log" || fail "the bad field is not named file:line:field" "$work_dir/bad-run.log"
+grep -q "bad_counts.csv:11: time_utc .* not after the previous good row's" "$work_dir/bad-run.log" ||
+  fail "the repeated time stamp is not named file:line" "$work_dir/bad-run.log"
+grep -q "600 rows, 1 flagged bad_row, 1 flagged not_increasing (excluded)" "$work_dir/bad-run.log" ||
+  fail "the bad rows are not counted in the log" "$work_dir/bad-run.log"
+grep -q "598 samples" "$work_dir/bad-run.log" ||
+  fail "the zone does not exclude the two flagged rows" "$work_dir/bad-run.log"
+no_column=$work_dir/no_bz_column.csv
+cut -d, -f1-3 "$bad_counts" >"$no_column"
+if "$prefix/bin/larmor" run "$source_dir/tests/sdk_install/fluxgate-bad-input.yaml" \
+  --plugin-path "$project_build/plugins" --set counts.path="$no_column" \
+  --out "$work_dir/no-column-run" >"$work_dir/no-column-run.log" 2>&1; then
+  fail "a file without bz_raw was accepted" "$work_dir/no-column-run.log"
+fi
+grep -q "no_bz_column.csv:1: missing required column 'bz_raw'" "$work_dir/no-column-run.log" ||
+  fail "the missing column is not named file:line:column" "$work_dir/no-column-run.log"
 echo "PASS: built the fluxgate plugin against the installed SDK and reduced the ELFIN-A day"
