@@ -75,7 +75,35 @@ for product in calibration.zones.csv zones.zones.csv gei.evidence.csv field.fiel
 done
 cat "$work_dir/run.log"
 
-echo "== 3. bad input: flagged rows, a missing column"
+echo "== 3. the same fit without the mission's attitude"
+"$prefix/bin/larmor" run "$source_dir/tests/sdk_install/fluxgate-no-mission.yaml" \
+  --plugin-path "$project_build/plugins" \
+  --set counts.path="$elfin/ela_fgs_20220112_raw.csv" \
+  --set orbit.path="$elfin/ela_state_20220112_sciencezones.csv" \
+  --set model.path="$igrf14" \
+  --out "$work_dir/no-mission-run" >"$work_dir/no-mission-run.log" 2>&1 ||
+  fail "the pipeline without the mission's attitude failed" "$work_dir/no-mission-run.log"
+# The fitted columns of calibration.zones, in both runs, by name (quoted text, which may hold
+# commas, replaced first).
+fitted_columns() {
+  sed 's/"[^"]*"/text/g' "$1" | awk -F, '
+    /^#/ { next }
+    !header {
+      header = 1
+      for (c = 1; c <= NF; ++c)
+        if ($c ~ /^(spin_axis_gei_[xyz]|sigma_spin_axis_deg|spin_period_s|B_residual_rms_nT|G[123]_counts_per_nT|O[123]_nT|th[123]_deg|ph[123]_deg)$/)
+          keep[++n] = c
+      next
+    }
+    { line = ""; for (k = 1; k <= n; ++k) line = line $(keep[k]) ","; print line }'
+}
+fitted_columns "$run_dir/calibration.zones.csv" >"$work_dir/fit-with-mission.txt"
+fitted_columns "$work_dir/no-mission-run/calibration.zones.csv" >"$work_dir/fit-without-mission.txt"
+[ -s "$work_dir/fit-with-mission.txt" ] || fail "no fitted columns in $run_dir/calibration.zones.csv"
+cmp -s "$work_dir/fit-with-mission.txt" "$work_dir/fit-without-mission.txt" ||
+  fail "the fit changes when the mission's attitude is connected" "$work_dir/fit-without-mission.txt"
+
+echo "== 4. bad input: flagged rows, a missing column"
 # 60 s of the real file with a non-number at data row 5 (line 6) and row 10's time stamp set
 # back to row 9's (line 11).
 bad_counts=$work_dir/bad_counts.csv
