@@ -4,6 +4,7 @@
 // - the apparent spin period per zone within 1 ms of a zero-crossing fit written here from the
 //   README's description (and the README's 2.8851 s and 2.8453-2.8558 s);
 // - the data's GEI is J2000, by a margin (the mission's spin-Sun angles and eclipse times);
+// - the model field along the orbit explains axis 3's spin amplitude (no fit involved);
 // - the inertial period and its correction, against the rate of the model field's azimuth
 //   about the fitted axis;
 // - |B| against IGRF-14: reported per zone, below 100 nT outside the auroral part;
@@ -221,6 +222,70 @@ TEST(FluxgateElfin, InertialPeriodDiffersFromTheApparentByTheFieldsTurn) {
     EXPECT_GT(number(zone, "sigma_spin_period_s"), 0);
   }
   EXPECT_EQ(solved, static_cast<int>(zones.size())) << "every zone should have a fit";
+}
+
+// The mission's spin axis at t (for checking only), linearly interpolated in its 1 min file.
+Eigen::Vector3d mission_axis_at(double t) {
+  static const auto rows = larmor::harness::csv_rows(elfin_folder / "ela_att_20220112.csv");
+  for (std::size_t i = 1; i < rows.size(); ++i) {
+    const double t0 = seconds_of_day(rows[i - 1].at("time_utc"));
+    const double t1 = seconds_of_day(rows[i].at("time_utc"));
+    if (t < t0 || t > t1) continue;
+    auto axis = [&](const Row& row) {
+      return Eigen::Vector3d(number(row, "spin_axis_gei_x"), number(row, "spin_axis_gei_y"),
+                             number(row, "spin_axis_gei_z"));
+    };
+    const double s = (t - t0) / (t1 - t0);
+    return ((1 - s) * axis(rows[i - 1]) + s * axis(rows[i])).normalized();
+  }
+  return Eigen::Vector3d::Constant(std::nan(""));
+}
+
+// The data path without the fit: axis 3 lies near the spin plane, so its spin amplitude per
+// spin (sqrt 2 x its standard deviation) is G3 sin th3 times the model field's component
+// perpendicular to the spin axis. With the model along the orbit in the right GEI and the
+// mission's axis, the ratio stays constant through each zone (to the 1 % a wrong |B| or a
+// field misplaced along the orbit would break) and near the README's G3.
+TEST(FluxgateElfin, ModelFieldAlongTheOrbitExplainsTheSpinAmplitude) {
+  REQUIRE_INPUTS();
+  const auto samples = read_raw_bz();
+  const auto field = product("field.field.csv");
+  ASSERT_EQ(field.size(), samples.size());
+  for (const auto& zone : product("zones.zones.csv")) {
+    const double t_start = number(zone, "t_start_s"), t_end = number(zone, "t_end_s");
+    const double period = number(zone, "apparent_period_s");
+    const Eigen::Vector3d axis = mission_axis_at(0.5 * (t_start + t_end));
+    std::vector<double> ratios;
+    double perpendicular_min = 1e9, perpendicular_max = 0;
+    std::size_t i = 0;
+    while (i < samples.size() && samples[i].t < t_start) ++i;
+    for (double spin_start = t_start; spin_start + period <= t_end; spin_start += period) {
+      double sum = 0, sum2 = 0, perpendicular = 0;
+      int n = 0;
+      for (; i < samples.size() && samples[i].t < spin_start + period; ++i) {
+        const Eigen::Vector3d b(number(field[i], "model_gei_x_nT"),
+                                number(field[i], "model_gei_y_nT"),
+                                number(field[i], "model_gei_z_nT"));
+        sum += samples[i].bz, sum2 += samples[i].bz * samples[i].bz;
+        perpendicular += (b - b.dot(axis) * axis).norm();
+        ++n;
+      }
+      if (n < 27) continue;  // a spin with a gap in it
+      const double mean = sum / n;
+      perpendicular /= n;
+      ratios.push_back(std::sqrt(2 * (sum2 / n - mean * mean)) / perpendicular);
+      perpendicular_min = std::min(perpendicular_min, perpendicular);
+      perpendicular_max = std::max(perpendicular_max, perpendicular);
+    }
+    ASSERT_GE(ratios.size(), 50u) << "zone " << zone.at("zone");
+    double mean = 0, sd = 0;
+    for (const double r : ratios) mean += r / ratios.size();
+    for (const double r : ratios) sd += (r - mean) * (r - mean) / ratios.size();
+    sd = std::sqrt(sd);
+    EXPECT_LT(sd / mean, 0.015) << "zone " << zone.at("zone") << ": B_perp " << perpendicular_min
+                                << ".." << perpendicular_max << " nT";
+    EXPECT_NEAR(mean, 113.3, 0.1 * 113.3) << "README's G3 (2022-01-14) times sin th3 ~ 1";
+  }
 }
 
 TEST(FluxgateElfin, CalibratedFieldMagnitudeAgainstIgrf14) {
