@@ -52,7 +52,8 @@ echo "== 1. build $project_dir against $prefix"
 launcher_option=
 [ -n "$launcher" ] && launcher_option="-DCMAKE_CXX_COMPILER_LAUNCHER=$launcher"
 "$cmake" -S "$project_dir" -B "$project_build" -DCMAKE_PREFIX_PATH="$prefix" \
-  -DCMAKE_CXX_COMPILER="$cxx_compiler" -DCMAKE_FIND_USE_PACKAGE_REGISTRY=OFF $launcher_option \
+  -DCMAKE_CXX_COMPILER="$cxx_compiler" -DCMAKE_BUILD_TYPE=Release \
+  -DCMAKE_FIND_USE_PACKAGE_REGISTRY=OFF $launcher_option \
   >"$work_dir/configure.log" 2>&1 ||
   fail "configuring the fluxgate project against the installed SDK failed" "$work_dir/configure.log"
 grep -q "Larmor_DIR:PATH=$prefix" "$project_build/CMakeCache.txt" ||
