@@ -284,3 +284,31 @@ TEST(FluxgateFit, BadInputIsReportedNotThrown) {
 }
 
 }  // namespace
+
+namespace {
+
+// ELFIN-A's raw axes as the mission-axis-held fit of its 2022-01-12 17:30 UT zone has them:
+// axes 1 and 2 in a plane through the spin axis, 19 and 131 deg from it (112 deg apart, not
+// 90), axis 3 nearly in the spin plane. Here the axis is 10 deg from the orbit normal, so that
+// the field along it changes by thousands of nT in the zone and the spin-axis sensitivity of
+// axes 1 and 2 is measurable.
+TEST(FluxgateFit, RecoversATiltedNonOrthogonalSensor) {
+  const Orbit orbit;
+  Truth truth = elfin_like_truth(orbit, 4);
+  truth.calibration.gain_counts_per_nT = {112.4, 98.7, 113.6};
+  truth.calibration.offset_nT = {-614, -68, -614};
+  truth.calibration.polar_deg = {18.6, 130.7, 88.6};
+  truth.calibration.azimuth_deg = {0, 5.2, 80.4};
+  truth.spin_axis = (Eigen::AngleAxisd(10 * kDeg, orbit.p) * -orbit.normal).normalized();
+  const ZoneSamples zone =
+      simulate(truth, 3.0, 4, [&](double t) { return dipole_field(orbit.position(t)); });
+  const ZoneFit fit = larmor_fluxgate::fit_zone(zone, time_zero_crossings(zone, 2));
+  ASSERT_TRUE(fit.solved) << fit.reason;
+  EXPECT_TRUE(fit.axis_determined) << fit.reason;
+  EXPECT_LT(angle_deg(fit.spin_axis, truth.spin_axis), 3 * fit.sigma_spin_axis_deg + 1e-9);
+  const auto p = pulls(fit, truth);
+  for (std::size_t j = 0; j < p.size(); ++j)
+    EXPECT_LT(std::abs(p[j]), 3.5) << fit.parameter_names[j];
+}
+
+}  // namespace

@@ -565,7 +565,8 @@ void add_residuals(ceres::Problem& problem,
                    const std::vector<Sample>& samples,
                    std::size_t stride,
                    double loss_scale,
-                   const FitOptions& options) {
+                   const FitOptions& options,
+                   bool hold_axis = false) {
   for (std::size_t k = 0; k < samples.size(); k += stride) {
     auto* cost = new AnalyticSampleResidual(samples[k], shared, p.reference_gains);
     problem.AddResidualBlock(cost, loss_scale > 0 ? new ceres::SoftLOneLoss(loss_scale) : nullptr,
@@ -576,6 +577,7 @@ void add_residuals(ceres::Problem& problem,
     problem.SetParameterBlockConstant(p.polar.data());
     problem.SetParameterBlockConstant(p.azimuth.data());
   }
+  if (hold_axis) problem.SetParameterBlockConstant(p.tangent.data());
   if (options.phase_degree < 2)
     problem.SetManifold(p.phase.data(), new ceres::SubsetManifold(3, {2}));
   for (int i = 0; i < 3; ++i) problem.SetParameterLowerBound(p.gains.data(), i, 1e-12);
@@ -585,13 +587,14 @@ SolveResult solve(Parameters& p,
                   const std::vector<Sample>& samples,
                   std::size_t stride,
                   double loss_scale,
-                  const FitOptions& options) {
+                  const FitOptions& options,
+                  bool hold_axis = false) {
   p.reference_gains = p.gains;
   SharedTerms shared(p);
   ceres::Problem::Options problem_options;
   problem_options.evaluation_callback = &shared;
   ceres::Problem problem(problem_options);
-  add_residuals(problem, p, shared, samples, stride, loss_scale, options);
+  add_residuals(problem, p, shared, samples, stride, loss_scale, options, hold_axis);
   ceres::Solver::Options solver;
   solver.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
   solver.max_num_iterations = options.max_iterations;
@@ -725,13 +728,20 @@ ZoneFit fit_zone(const ZoneSamples& zone, const ApparentSpin& apparent, const Fi
     const std::size_t stride = std::max<std::size_t>(1, samples.size() / 1200);
     std::optional<Parameters> best;
     SolveResult best_result;
+    std::vector<std::pair<double, Eigen::Vector3d>> minima;  // cost, axis of every usable fit
     for (const auto& candidate : candidates) {
       Parameters p = start_parameters(samples, *sensor, candidate, apparent, time_scale);
-      const SolveResult rough = solve(p, samples, stride, 0, options);
+      // The calibration and the phase first, with the axis held at the candidate: from the
+      // rough start, a free axis walks into a worse minimum (seen on ELFIN-A's real zones).
+      const SolveResult held = solve(p, samples, stride, 0, options, true);
+      if (!held.usable) continue;
+      SolveResult rough = solve(p, samples, stride, 0, options);
       if (!rough.usable) continue;
+      rough.iterations += held.iterations;
       SolveResult fine = solve(p, samples, 1, options.loss_scale_nT, options);
       fine.iterations += rough.iterations;
       fit.iterations += fine.iterations;
+      if (fine.usable) minima.emplace_back(fine.cost, p.spin_axis());
       if (fine.usable && (!best || fine.cost < best_result.cost)) {
         best = p;
         best_result = fine;
@@ -742,7 +752,14 @@ ZoneFit fit_zone(const ZoneSamples& zone, const ApparentSpin& apparent, const Fi
       return fit;
     }
     Parameters& p = *best;
-    // A negative rate is the same motion about -s: report the axis of the positive rate.
+    // The runner-up: the lowest cost among the minima more than 2 deg from the best axis.
+    for (const auto& [cost, axis] : minima)
+      if (angle_between(axis, p.spin_axis()) > 2 * kRadPerDeg &&
+          (fit.second_minimum_cost_ratio == 0 ||
+           cost / best_result.cost < fit.second_minimum_cost_ratio)) {
+        fit.second_minimum_cost_ratio = cost / best_result.cost;
+        fit.second_minimum_angle_deg = angle_between(axis, p.spin_axis()) / kRadPerDeg;
+      }
     fit.solved = true;
     fit.calibration = p.calibration();
     fit.spin_axis = p.spin_axis();
@@ -873,7 +890,17 @@ ZoneFit fit_zone(const ZoneSamples& zone, const ApparentSpin& apparent, const Fi
     fit.sigma_spin_period_s =
         2 * kPi * fit.sigma_spin_rate_rad_s / (fit.spin_rate_rad_s * fit.spin_rate_rad_s);
     fit.axis_determined = fit.sigma_spin_axis_deg <= options.max_axis_sigma_deg;
-    if (!fit.axis_determined)
+    const bool ambiguous = fit.second_minimum_cost_ratio > 0 &&
+                           fit.second_minimum_cost_ratio < 1 + options.ambiguity_cost_margin;
+    if (fit.axis_determined && ambiguous) {
+      fit.axis_determined = false;
+      fit.reason = fmt::format(
+          "the spin axis is ambiguous: a second minimum {:.1f} deg away costs only {:.1f} % more "
+          "(the field along the axis changes too little, axis-field angle {:.1f}..{:.1f} deg, to "
+          "tell it from the offsets)",
+          fit.second_minimum_angle_deg, 100 * (fit.second_minimum_cost_ratio - 1),
+          fit.axis_field_angle_min_deg, fit.axis_field_angle_max_deg);
+    } else if (!fit.axis_determined)
       fit.reason = fmt::format(
           "the spin axis is undetermined: sigma {:.3g} deg > {:.3g} deg (the model field turns "
           "{:.2f} deg in the zone, axis-field angle {:.1f}..{:.1f} deg)",

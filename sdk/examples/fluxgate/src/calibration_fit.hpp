@@ -53,6 +53,10 @@ struct FitOptions {
   bool fit_non_orthogonality = true;  // false: th_i = 90, 90, 0 deg and ph = 0, 90 deg fixed
   int max_iterations = 100;           // per Ceres solve
   int min_samples = 200;              // fewer usable samples: not solved
+  // Two distinct minima (axes > 2 deg apart) whose costs differ by less than this fraction are
+  // not told apart: the residuals are dominated by model error (external fields), not noise,
+  // so a smaller margin is no evidence. The axis is then reported undetermined.
+  double ambiguity_cost_margin = 0.05;
 };
 
 struct SensorCalibration {
@@ -93,6 +97,8 @@ struct ZoneFit {
   double field_azimuth_rate_rad_s = 0;      // d(field azimuth about s)/dt: omega - apparent rate
   double residual_sigma_nT = 0;             // robust-weighted residual standard deviation per axis
   double residual_correlation_samples = 1;  // integrated autocorrelation time of the residual
+  double second_minimum_cost_ratio = 0;     // cost of the best other minimum / the best's (0: none)
+  double second_minimum_angle_deg = 0;      // its axis from the best one
   double covariance_scale = 1;              // residual_sigma^2 * correlation: (J^T J)^-1 times this
 };
 
