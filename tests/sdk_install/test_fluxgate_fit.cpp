@@ -199,7 +199,8 @@ TEST(FluxgateFit, RecoversTheCalibrationAndTheSpinAxisOnAPolarArc) {
   std::cout << "axis error " << angle_deg(fit.spin_axis, truth.spin_axis) << " deg, sigma "
             << fit.sigma_spin_axis_deg << " deg; " << fit.start_candidates << " starts, "
             << fit.iterations << " iterations, field turns " << fit.field_direction_change_deg
-            << " deg, tau " << fit.residual_correlation_samples << "\n";
+            << " deg, tau " << fit.residual_correlation_samples << ", second minimum cost x"
+            << fit.second_minimum_cost_ratio << "\n";
   EXPECT_TRUE(fit.axis_determined) << fit.reason;
   EXPECT_GT(fit.field_direction_change_deg, 15);
   EXPECT_LT(angle_deg(fit.spin_axis, truth.spin_axis), 3 * fit.sigma_spin_axis_deg + 1e-9);

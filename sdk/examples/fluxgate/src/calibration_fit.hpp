@@ -54,9 +54,11 @@ struct FitOptions {
   int max_iterations = 100;           // per Ceres solve
   int min_samples = 200;              // fewer usable samples: not solved
   // Two distinct minima (axes > 2 deg apart) whose costs differ by less than this fraction are
-  // not told apart: the residuals are dominated by model error (external fields), not noise,
-  // so a smaller margin is no evidence. The axis is then reported undetermined.
-  double ambiguity_cost_margin = 0.05;
+  // not told apart, and the axis is reported undetermined: on real data the cost is dominated
+  // by model error (external fields, hundreds of nT), not noise, so a small margin is no
+  // evidence. ELFIN-A's 2022-01-12 zones have mirror minima within 1-14 % of the best (and the
+  // wrong one wins in three zones); a noise-limited synthetic zone's mirror costs 40 times more.
+  double ambiguity_cost_margin = 0.5;
 };
 
 struct SensorCalibration {
