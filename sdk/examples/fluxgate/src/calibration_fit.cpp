@@ -18,10 +18,14 @@
 //      is ph_k + 90 deg, so phi = beta - ph_k - 90 deg (beta: the field's azimuth about s in
 //      S); the inertial rate omega = 2 pi / apparent period + d beta / dt (the apparent phase
 //      is phi - beta; omega > 0 is a right-handed turn about s).
-// 3. Ceres, residuals counts_i/G_i - O_i - n_i.B_B in nT per sample: a first solve on every
-//    few samples without a loss (to walk in from the rough start), then all samples with the
-//    soft-L1 loss (the auroral currents). The spin axis is two tangent-plane angles about the
-//    current estimate, re-centred after each solve.
+// 3. Ceres, residuals counts_i/G_i - O_i - n_i.B_B in nT per sample (weighted by G_i / G_ref,i,
+//    see SampleResidual), analytic derivatives. Per start: the calibration and the phase with
+//    the axis held, then everything, both on every few samples without a loss (to walk in from
+//    the rough start), then all samples with the soft-L1 loss (the auroral currents). The spin
+//    axis is two tangent-plane angles about the current estimate, re-centred after each solve.
+//    The lowest cost wins; a second minimum (axis > 2 deg away) within ambiguity_cost_margin
+//    of it leaves the axis undetermined (the mirror solution the field along the axis cannot
+//    exclude when it changes too little against the offsets and the unmodelled fields).
 // 4. The covariance: Ceres' (J^T J)^-1 of the robust problem with the gauge fixed by ph_1 = 0,
 //    times the robust-weighted residual variance s^2 and times the residual's integrated
 //    autocorrelation time tau (in samples, of the residual despun into S, where the model
