@@ -313,3 +313,43 @@ TEST(FluxgateFit, RecoversATiltedNonOrthogonalSensor) {
 }
 
 }  // namespace
+
+namespace {
+
+// ELFIN-A's real geometry: the same sensor, the axis 2 deg from the orbit normal, so the
+// field stays within ~3 deg of the spin plane and its component along the axis changes little.
+// Clean, the fit recovers the axis; an unmodelled field along the axis (an 80 s wide bump, as
+// a field-aligned current's east-west field is along ELFIN's axis) is absorbed by the axis
+// sensitivities and offsets of axes 1 and 2, and the axis moves by degrees or flips to its
+// mirror: the fit must then say the axis is undetermined (the pattern of the real zones).
+TEST(FluxgateFit, AnUnmodelledFieldAlongTheAxisLeavesItUndetermined) {
+  const Orbit orbit;
+  for (const double bump_nT : {0.0, 100.0, 300.0}) {
+    Truth truth = elfin_like_truth(orbit, 5);
+    truth.calibration.gain_counts_per_nT = {112.4, 98.7, 113.6};
+    truth.calibration.offset_nT = {-614, -68, -614};
+    truth.calibration.polar_deg = {18.6, 130.7, 88.6};
+    truth.calibration.azimuth_deg = {0, 5.2, 80.4};
+    const Eigen::Vector3d axis = truth.spin_axis;
+    ZoneSamples zone = simulate(truth, 3.0, 5, [&](double t) -> Eigen::Vector3d {
+      return dipole_field(orbit.position(t)) +
+             axis * bump_nT * std::exp(-0.5 * std::pow((t - 220) / 40, 2));
+    });
+    for (std::size_t k = 0; k < zone.t_s.size(); ++k)
+      zone.model_nT[k] = dipole_field(orbit.position(zone.t_s[k]));  // the model lacks the bump
+    const ZoneFit fit = larmor_fluxgate::fit_zone(zone, time_zero_crossings(zone, 2));
+    ASSERT_TRUE(fit.solved) << fit.reason;
+    const double error_deg = angle_deg(fit.spin_axis, truth.spin_axis);
+    std::cout << "bump " << bump_nT << " nT: axis error " << error_deg << " deg, sigma "
+              << fit.sigma_spin_axis_deg << " deg, G1 " << fit.calibration.gain_counts_per_nT[0]
+              << "; " << fit.reason << "\n";
+    if (bump_nT == 0) {
+      EXPECT_TRUE(fit.axis_determined) << fit.reason;
+      EXPECT_LT(error_deg, 3 * fit.sigma_spin_axis_deg);
+    } else {
+      EXPECT_FALSE(fit.axis_determined) << "axis error " << error_deg << " deg";
+    }
+  }
+}
+
+}  // namespace
