@@ -312,8 +312,11 @@ TEST(FluxgateElfin, SpinAxisWithinHalfADegreeOfTheMissionsWhereDetermined) {
                                number(zone, "spin_axis_gei_z"));
     EXPECT_NEAR(axis.norm(), 1.0, 1e-9);
     if (flag & axis_undetermined) {
-      // Said undetermined: its own sigma says so.
-      EXPECT_GT(number(zone, "sigma_spin_axis_deg"), 0.5) << "zone " << zone.at("zone");
+      // Said undetermined, with the number that shows why: its own sigma, or a second minimum
+      // of the cost (the mirror solution) within the fit's ambiguity margin (50 %).
+      const double ratio = number(zone, "second_minimum_cost_ratio");
+      EXPECT_TRUE(number(zone, "sigma_spin_axis_deg") > 0.5 || (ratio > 0 && ratio < 1.5))
+          << "zone " << zone.at("zone") << ": " << zone.at("reason");
       continue;
     }
     ++determined;

@@ -61,6 +61,10 @@ inline constexpr RealColumn dipole_latitude_min_deg{"dipole_latitude_min_deg", "
                                                     "lowest dipole latitude in the zone"};
 inline constexpr RealColumn dipole_latitude_max_deg{"dipole_latitude_max_deg", "deg",
                                                     "highest dipole latitude in the zone"};
+inline constexpr RealColumn second_minimum_cost_ratio{
+    "second_minimum_cost_ratio", "", "cost of the best other minimum over the best's (0: none)"};
+inline constexpr RealColumn second_minimum_angle_deg{"second_minimum_angle_deg", "deg",
+                                                     "its spin axis from the best one"};
 inline constexpr IntegerColumn iterations{"iterations", "", "solver iterations"};
 inline constexpr TextColumn reason{"reason", "", "why not solved, or what is undetermined"};
 
@@ -322,6 +326,8 @@ class Calibration final : public larmor::Stage {
       put(field_direction_change_deg, solved * fit.field_direction_change_deg);
       put(axis_field_angle_min_deg, solved * fit.axis_field_angle_min_deg);
       put(axis_field_angle_max_deg, solved * fit.axis_field_angle_max_deg);
+      put(second_minimum_cost_ratio, solved * fit.second_minimum_cost_ratio);
+      put(second_minimum_angle_deg, solved * fit.second_minimum_angle_deg);
       put(dipole_latitude_min_deg,
           zone_mlat.empty() ? nan : *std::min_element(zone_mlat.begin(), zone_mlat.end()));
       put(dipole_latitude_max_deg,
