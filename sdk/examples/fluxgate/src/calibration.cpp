@@ -16,6 +16,7 @@
 #include <cmath>
 #include <limits>
 #include <numbers>
+#include <stdexcept>
 #include <vector>
 
 #include "calibration_fit.hpp"
@@ -128,6 +129,8 @@ larmor::Schema zones_schema() {
                                           axis_field_angle_max_deg,
                                           dipole_latitude_min_deg,
                                           dipole_latitude_max_deg,
+                                          second_minimum_cost_ratio,
+                                          second_minimum_angle_deg,
                                           iterations,
                                           reason};
   for (const auto* keys : {gain_keys, offset_keys, polar_keys, azimuth_keys})
@@ -228,6 +231,8 @@ class Calibration final : public larmor::Stage {
     auto put = [&](const RealColumn& key, double value) {
       for (std::size_t k = 0; k < schema.columns.size(); ++k)
         if (schema.columns[k].name == key.name) return reals[k].push_back(value);
+      throw std::logic_error("fluxgate.calibration: column " + std::string(key.name) +
+                             " is not in the zones schema");
     };
     std::vector<std::int64_t> numbers, n_samples, n_gaps, n_nonauroral, n_iterations;
     std::vector<std::string> starts, ends, reasons;
