@@ -25,16 +25,8 @@ project_build=$work_dir/build-fluxgate
 run_dir=$work_dir/run
 elfin=$shared_data/real/elfin
 igrf14=$shared_data/fieldmodels/igrf14coeffs.txt
-unset LARMOR_PLUGIN_PATH
 
-fail() {
-  echo "FAIL: $1" >&2
-  if [ $# -ge 2 ] && [ -f "$2" ]; then
-    echo "---- $2 (last 40 lines) ----" >&2
-    tail -n 40 "$2" >&2
-  fi
-  exit 1
-}
+. "$(dirname "$0")/common.sh"
 
 for file in "$elfin/ela_fgs_20220112_raw.csv" "$elfin/ela_state_20220112_sciencezones.csv" \
   "$elfin/ela_att_20220112.csv" "$igrf14"; do

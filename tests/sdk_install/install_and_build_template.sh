@@ -21,17 +21,8 @@ template_dir=$source_dir/sdk/templates/plugin
 template_build=$work_dir/template-build
 run_dir=$work_dir/run
 flight_dir=$source_dir/tests/data/example-flight
-# Only the installed plugin folder and --plugin-path may count, not the caller's environment.
-unset LARMOR_PLUGIN_PATH
 
-fail() {
-  echo "FAIL: $1" >&2
-  if [ $# -ge 2 ] && [ -f "$2" ]; then
-    echo "---- $2 (last 40 lines) ----" >&2
-    tail -n 40 "$2" >&2
-  fi
-  exit 1
-}
+. "$(dirname "$0")/common.sh"
 
 rm -rf "$work_dir"
 mkdir -p "$work_dir" || fail "cannot create $work_dir"

@@ -14,17 +14,8 @@ build_dir=$1
 prefix=$2
 cmake=$3
 log_dir=$(dirname "$prefix")
-# Only the installed plugin folder may count, not the caller's environment.
-unset LARMOR_PLUGIN_PATH
 
-fail() {
-  echo "FAIL: $1" >&2
-  if [ $# -ge 2 ] && [ -f "$2" ]; then
-    echo "---- $2 (last 40 lines) ----" >&2
-    tail -n 40 "$2" >&2
-  fi
-  exit 1
-}
+. "$(dirname "$0")/common.sh"
 
 rm -rf "$prefix"
 mkdir -p "$log_dir" || fail "cannot create $log_dir"
