@@ -12,6 +12,8 @@ endif()
 
 option(LARMOR_BUILD_TESTS "Build the test suite and benchmarks" ON)
 option(LARMOR_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(LARMOR_FUZZ "Build the libFuzzer targets in tests/fuzz (clang only; every file is \
+compiled with coverage for the fuzzer)" OFF)
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(GNUInstallDirs)
@@ -24,6 +26,16 @@ if(LARMOR_SANITIZE)
   # the sanitizers' instrumentation (false positives); the normal build keeps the warning.
   add_compile_options($<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)
   add_link_options(-fsanitize=address,undefined)
+endif()
+if(LARMOR_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "LARMOR_FUZZ needs clang (libFuzzer): configure with "
+                        "-DCMAKE_CXX_COMPILER=clang++, or use scripts/build-sanitize.sh")
+  endif()
+  # Coverage for the fuzzer in every library and plugin the targets reach; only the fuzz
+  # targets link libFuzzer itself (-fsanitize=fuzzer).
+  add_compile_options(-fsanitize=fuzzer-no-link)
+  add_link_options(-fsanitize=fuzzer-no-link)
 endif()
 
 # Built plugins land in one folder: the host's default plugin path.
@@ -39,5 +51,9 @@ add_subdirectory(tools)
 if(LARMOR_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+if(LARMOR_FUZZ)
+  enable_testing()
+  add_subdirectory(tests/fuzz)
 endif()
 include(LarmorInstall)
