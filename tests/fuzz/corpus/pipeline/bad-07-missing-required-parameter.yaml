@@ -1,0 +1,6 @@
+# Bad pipeline for the validation tests: see the .expected file.
+larmor: 1
+name: bad
+stages:
+  flight:
+    use: telemetry.flight_folder

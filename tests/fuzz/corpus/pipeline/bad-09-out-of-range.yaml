@@ -1,0 +1,14 @@
+# Bad pipeline for the validation tests: see the .expected file.
+larmor: 1
+name: bad
+stages:
+  flight:
+    use: telemetry.flight_folder
+    with: { path: ../../data/example-flight }
+  timing:
+    use: magnetometer.light_time
+    in: { spins: flight.spins, flight: flight.meta, trajectory: flight.trajectory }
+  field:
+    use: magnetometer.per_spin_elliptic
+    in: { spins: timing.spins, flight: flight.meta }
+    with: { gamma_deg: 95 }
