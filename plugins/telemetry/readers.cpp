@@ -534,10 +534,14 @@ std::shared_ptr<SpinCounts> read_spin_counts(const fs::path& file,
     if (has_quality && counts[5].values[i] != 0) flag |= spin_flag::ground_quality;
     if (R1[i] < 0 || R2[i] < 0 || C1[i] < 0 || C2[i] < 0 || spin[i] < 0 || t1[i] < 0)
       flag |= spin_flag::negative;
-    const double period_s = static_cast<double>(R1[i] + R2[i]) / f_R_Hz;
+    // The sums in double: a damaged row's counts can be near the int64 limits, where their
+    // sum would overflow.
+    const double period_s = (static_cast<double>(R1[i]) + static_cast<double>(R2[i])) / f_R_Hz;
     if (!(period_s >= 0.05 && period_s <= 10)) flag |= spin_flag::period_range;
     const double field_nT =
-        period_s > 0 ? static_cast<double>(C1[i] + C2[i]) / period_s / K_Hz_per_nT : 0;
+        period_s > 0
+            ? (static_cast<double>(C1[i]) + static_cast<double>(C2[i])) / period_s / K_Hz_per_nT
+            : 0;
     if (!(field_nT >= 1e3 && field_nT <= 1e5)) flag |= spin_flag::field_range;
     if (last_good) {
       if (spin[i] == spin[*last_good])
@@ -550,8 +554,8 @@ std::shared_ptr<SpinCounts> read_spin_counts(const fs::path& file,
   std::vector<double> cycles(n), oscillator(n), spin_number(n);
   for (std::size_t i = 0; i < n; ++i) {
     spin_number[i] = static_cast<double>(spin[i]);
-    cycles[i] = static_cast<double>(C1[i] + C2[i]);
-    oscillator[i] = static_cast<double>(R1[i] + R2[i]);
+    cycles[i] = static_cast<double>(C1[i]) + static_cast<double>(C2[i]);
+    oscillator[i] = static_cast<double>(R1[i]) + static_cast<double>(R2[i]);
   }
   // Judge both sums against the same set of good rows.
   auto outlier_flags = flags;

@@ -66,6 +66,14 @@ class FastCsv {
       if (line_text_.empty() || line_text_.front() == '#') continue;
       header_ = split_csv_fields(line_text_);
       header_line_ = line_;
+      // As read_csv: a column named twice would be read from one place, passed on from the other.
+      for (std::size_t i = 0; i < header_.size(); ++i)
+        for (std::size_t j = 0; j < i; ++j)
+          if (header_[i] == header_[j])
+            throw DataError(fmt::format(
+                "{}:{}: column '{}' appears twice in the header (columns {} and {}): expected "
+                "each column name once",
+                file.string(), line_, header_[i], j + 1, i + 1));
       return;
     }
     throw DataError(

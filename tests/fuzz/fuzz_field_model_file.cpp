@@ -42,7 +42,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
                     info.first_year <= info.last_year,
                 "a model whose validity is not an ordered pair of finite years");
   const geo::Geodetic poker_flat{65.1 * units::degree, -147.5 * units::degree, 100e3};
-  const double year = 0.5 * (info.first_year + info.last_year);
+  const double year = info.first_year + 0.5 * (info.last_year - info.first_year);
   const auto field = model.field_with_rate(year, poker_flat);
   for (int k = 0; k < 3; ++k)
     fuzz::require(std::isfinite(field.field.ned_nT[k]) && std::isfinite(field.rate.ned_nT[k]),

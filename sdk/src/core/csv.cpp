@@ -70,6 +70,14 @@ CsvDocument read_csv(const std::filesystem::path& file) {
     if (doc.header.empty()) {
       doc.header = split_csv_fields(content);
       doc.header_line = number;
+      // A column named twice would be read from one place and passed on from the other.
+      for (std::size_t i = 0; i < doc.header.size(); ++i)
+        for (std::size_t j = 0; j < i; ++j)
+          if (doc.header[i] == doc.header[j])
+            throw DataError(fmt::format(
+                "{}:{}: column '{}' appears twice in the header (columns {} and {}): expected "
+                "each column name once",
+                file.string(), number, doc.header[i], j + 1, i + 1));
       continue;
     }
     doc.rows.push_back({number, split_csv_fields(content)});

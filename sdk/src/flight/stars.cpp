@@ -109,7 +109,8 @@ std::shared_ptr<StarCatalogue> read_star_catalogue(const std::filesystem::path& 
     std::string name(rest.substr(open + 1, close - open - 1));
     rest.remove_prefix(close + 1);
     const double number = catalogue_number(rest, file, line, "BSN", "a positive integer");
-    if (number < 1 || number != std::floor(number))
+    // Beyond 2^53 a double holds no exact integer (and the cast to int64 would overflow).
+    if (number < 1 || number != std::floor(number) || number > 9007199254740992.0)
       throw DataError(fmt::format("{}:{}: field BSN is {}: expected a positive integer",
                                   file.string(), line, number));
     if (mag > faintest_V_mag) continue;
