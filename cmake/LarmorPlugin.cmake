@@ -15,7 +15,11 @@ function(larmor_add_plugin name)
   # Larmor::physics) come in LIBRARIES when the plugin uses them.
   target_link_libraries(${name} PRIVATE Larmor::core ${ARG_LIBRARIES})
   # A symbol from a library the plugin does not link is an error here, not at dlopen time.
-  target_link_options(${name} PRIVATE -Wl,--no-undefined)
+  # Not in clang's sanitizer and fuzzer builds: clang puts the sanitizer and coverage runtimes
+  # in the executable only, so a plugin's references to them stay undefined until dlopen.
+  if(NOT (CMAKE_CXX_COMPILER_ID STREQUAL "Clang" AND (LARMOR_SANITIZE OR LARMOR_FUZZ)))
+    target_link_options(${name} PRIVATE -Wl,--no-undefined)
+  endif()
   # Hidden visibility keeps each plugin's stage list its own; only the C entry point is exported.
   set_target_properties(${name} PROPERTIES
     PREFIX "" OUTPUT_NAME "larmor_${name}"
