@@ -69,7 +69,9 @@ std::shared_ptr<FieldModel> read_iaga_table(const std::filesystem::path& file, b
     if (words[0].starts_with('#')) {
       std::smatch match;
       if (!header_degree && std::regex_search(line.text, match, degree_comment)) {
-        header_degree = std::stoi(match[1].str());
+        const std::string degree_text = match[1].str();
+        header_degree = parse_integer(degree_text, file, line.number,
+                                      "the degree N of the comment 'degree n=1,N'", 1, 999);
         header_degree_line = line.number;
       }
       continue;
@@ -94,6 +96,12 @@ std::shared_ptr<FieldModel> read_iaga_table(const std::filesystem::path& file, b
         epochs.push_back(epoch);
         epoch_labels.emplace_back(words[i]);
       }
+      if (epochs.empty())
+        fail(file, line.number, "expected at least one epoch in the header line before the SV");
+      if (sv_end_year && !(*sv_end_year > epochs.back()))
+        fail(file, line.number,
+             fmt::format("expected the SV interval to end after the last epoch {}, found {}",
+                         epoch_labels.back(), words.back()));
       epoch_header_line = line.number;
       columns = 3 + epochs.size() + (sv_end_year ? 1 : 0);
       continue;
