@@ -66,6 +66,13 @@ std::shared_ptr<FieldModel> read_geographiclib_model(const std::filesystem::path
     throw DataError(fmt::format(
         "{}/{}.wmm:1: expected a GeographicLib magnetic model ({}.wmm and {}.wmm.cof): {}",
         directory, name, name, name, error.what()));
+  } catch (const std::exception& error) {
+    // A damaged NAME.wmm.cof (a negative or huge degree) fails inside GeographicLib's
+    // containers (std::length_error), not with a GeographicErr.
+    throw DataError(fmt::format(
+        "{}/{}.wmm.cof: expected the binary coefficients {}.wmm describes (an 8-byte ID, then "
+        "per set int32 N, int32 M and the coefficients): {}",
+        directory, name, name, error.what()));
   }
   FieldModelInfo info;
   info.name = model->MagneticModelName();
