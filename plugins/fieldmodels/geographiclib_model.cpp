@@ -6,6 +6,7 @@
 
 #include <GeographicLib/Constants.hpp>
 #include <GeographicLib/MagneticModel.hpp>
+#include <cmath>
 #include <memory>
 #include <numbers>
 
@@ -74,6 +75,13 @@ std::shared_ptr<FieldModel> read_geographiclib_model(const std::filesystem::path
         "per set int32 N, int32 M and the coefficients): {}",
         directory, name, name, error.what()));
   }
+  // Without MinTime or MaxTime GeographicLib gives NaN: the validity must be stated.
+  if (!(std::isfinite(model->MinTime()) && std::isfinite(model->MaxTime()) &&
+        model->MinTime() <= model->MaxTime()))
+    throw DataError(fmt::format(
+        "{}/{}.wmm:1: expected MinTime <= MaxTime, both decimal years, in the metadata; found "
+        "MinTime {} and MaxTime {}",
+        directory, name, model->MinTime(), model->MaxTime()));
   FieldModelInfo info;
   info.name = model->MagneticModelName();
   info.source = model->MagneticFile();
