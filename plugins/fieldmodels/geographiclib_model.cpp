@@ -7,6 +7,9 @@
 #include <GeographicLib/Constants.hpp>
 #include <GeographicLib/MagneticModel.hpp>
 #include <cmath>
+#include <cstdint>
+#include <fstream>
+#include <iterator>
 #include <memory>
 #include <numbers>
 
@@ -54,11 +57,46 @@ class GeographicLibMagneticModel final : public FieldModel {
   std::unique_ptr<const GeographicLib::MagneticModel> model_;
 };
 
+// GeographicLib sizes each coefficient set's vectors from its int32 N and M before reading
+// the set, so a damaged header asks for gigabytes: every set must fit in the file first.
+void check_coefficient_sets(const std::filesystem::path& metadata) {
+  const auto cof = std::filesystem::path(metadata.string() + ".cof");
+  std::ifstream in(cof, std::ios::binary);
+  if (!in) return;  // GeographicLib says it cannot open it
+  bool big_endian = false;
+  {
+    std::ifstream meta(metadata);
+    for (std::string line; std::getline(meta, line);)
+      if (line.starts_with("ByteOrder") && line.find("big") != std::string::npos) big_endian = true;
+  }
+  const std::vector<char> bytes((std::istreambuf_iterator<char>(in)), {});
+  auto int32_at = [&](std::size_t at) {
+    std::uint32_t value = 0;
+    for (std::size_t k = 0; k < 4; ++k)
+      value |= std::uint32_t(static_cast<unsigned char>(bytes[at + (big_endian ? 3 - k : k)]))
+               << (8 * k);
+    return static_cast<std::int32_t>(value);
+  };
+  for (std::size_t at = 8; at + 8 <= bytes.size();) {
+    const std::int64_t N = int32_at(at), M = int32_at(at + 4);
+    const std::int64_t cosines = (M + 1) * (2 * N - M + 2) / 2;
+    const std::int64_t values = 2 * cosines - (N + 1);
+    if (!(N >= -1 && M >= -1 && M <= N) || values < 0 ||
+        values > static_cast<std::int64_t>((bytes.size() - at - 8) / 8))
+      throw DataError(fmt::format(
+          "{}: a coefficient set at byte {} says N = {}, M = {}: expected -1 <= M <= N and its "
+          "coefficients within the file's {} bytes",
+          cof.string(), at, N, M, bytes.size()));
+    at += 8 + static_cast<std::size_t>(values) * 8;
+  }
+}
+
 // NAME.wmm (with NAME.wmm.cof beside it).
 std::shared_ptr<FieldModel> read_geographiclib_model(const std::filesystem::path& metadata,
                                                      const FieldModelReadOptions& options) {
   const auto name = metadata.stem().string();
   const auto directory = metadata.parent_path().string();
+  check_coefficient_sets(metadata);
   std::unique_ptr<const GeographicLib::MagneticModel> model;
   try {
     model = std::make_unique<const GeographicLib::MagneticModel>(name, directory);
