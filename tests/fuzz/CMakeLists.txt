@@ -6,6 +6,9 @@
 
 set(LARMOR_FUZZ_SMOKE_SECONDS 20 CACHE STRING "Seconds each fuzz target fuzzes in its ctest smoke")
 
+# Every fuzz target, for scripts/test-sanitize.sh (cmake --build ... --target larmor_fuzz_targets).
+add_custom_target(larmor_fuzz_targets)
+
 add_library(larmor_fuzz_support STATIC fuzz_support.cpp)
 target_include_directories(larmor_fuzz_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(larmor_fuzz_support PUBLIC larmor_core fmt::fmt)
@@ -20,6 +23,7 @@ function(larmor_add_fuzz_target name)
   target_link_libraries(${target} PRIVATE larmor_fuzz_support ${ARG_LIBRARIES})
   target_link_options(${target} PRIVATE -fsanitize=fuzzer)
   set_target_properties(${target} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/fuzz)
+  add_dependencies(larmor_fuzz_targets ${target})
   if(ARG_DEPENDS)
     add_dependencies(${target} ${ARG_DEPENDS})
   endif()
