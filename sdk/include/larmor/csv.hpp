@@ -28,8 +28,16 @@ struct CsvDocument {
   [[nodiscard]] std::optional<std::size_t> find_column(const std::string& name) const;
 };
 
-// Reads a whole CSV file; throws DataError for a missing file or one without a header.
+// Reads a whole CSV file (text_file.hpp: a UTF-8 byte-order mark and CRLF line ends are
+// accepted); throws DataError for a missing file, one that is not UTF-8 text (naming the line
+// and what was found) or one without a header.
 CsvDocument read_csv(const std::filesystem::path& file);
+
+// Throws DataError naming the file, the header line and both columns when a column name
+// (other than an empty one) appears twice.
+void check_unique_columns(const std::filesystem::path& file,
+                          std::size_t header_line,
+                          const std::vector<std::string>& header);
 
 // The fields of one CSV line, trimmed, with RFC 4180 quoting ("a, b" and "" inside quotes).
 std::vector<std::string> split_csv_fields(std::string_view line);

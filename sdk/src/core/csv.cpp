@@ -4,9 +4,9 @@
 
 #include <charconv>
 #include <cmath>
-#include <fstream>
 
 #include "larmor/context.hpp"
+#include "larmor/text_file.hpp"
 
 namespace larmor {
 
@@ -19,6 +19,18 @@ std::string trim(std::string_view s) {
 }
 
 }  // namespace
+
+void check_unique_columns(const std::filesystem::path& file,
+                          std::size_t header_line,
+                          const std::vector<std::string>& header) {
+  for (std::size_t i = 0; i < header.size(); ++i)
+    for (std::size_t j = i + 1; j < header.size(); ++j)
+      if (!header[i].empty() && header[i] == header[j])
+        throw DataError(fmt::format(
+            "{}:{}: column '{}' appears twice in the header (columns {} and {}); expected each "
+            "column name once",
+            file.string(), header_line, header[i], i + 1, j + 1));
+}
 
 std::vector<std::string> split_csv_fields(std::string_view line) {
   // RFC 4180 quotes, as Table::write produces them for text with separators or quotes.
@@ -57,22 +69,20 @@ std::size_t CsvDocument::require_column(const std::string& name) const {
 }
 
 CsvDocument read_csv(const std::filesystem::path& file) {
-  std::ifstream in(file);
-  if (!in) throw DataError(fmt::format("{}: cannot open file", file.string()));
+  TextFileLines lines(file, "a CSV file: UTF-8 text, a header row of column names, ',' separators");
   CsvDocument doc;
   doc.file = file;
   std::string line;
-  std::size_t number = 0;
-  while (std::getline(in, line)) {
-    ++number;
+  while (lines.next(line)) {
     const auto content = trim(line);
     if (content.empty() || content.front() == '#') continue;
     if (doc.header.empty()) {
       doc.header = split_csv_fields(content);
-      doc.header_line = number;
+      doc.header_line = lines.line_number();
+      check_unique_columns(file, doc.header_line, doc.header);
       continue;
     }
-    doc.rows.push_back({number, split_csv_fields(content)});
+    doc.rows.push_back({lines.line_number(), split_csv_fields(content)});
   }
   if (doc.header.empty())
     throw DataError(

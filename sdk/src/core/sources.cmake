@@ -11,4 +11,5 @@ set(LARMOR_SDK_CORE_SOURCES
   src/core/stage.cpp
   src/core/stats.cpp
   src/core/table.cpp
+  src/core/text_file.cpp
   src/core/version.cpp)
