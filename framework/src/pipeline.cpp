@@ -6,6 +6,9 @@
 #include <algorithm>
 #include <functional>
 #include <set>
+#include <system_error>
+
+#include "larmor/text_file.hpp"
 
 namespace larmor::host {
 
@@ -147,10 +150,22 @@ PipelineSpec parse_pipeline(const fs::path& file, Diagnostics& problems) {
   spec.file = file;
   const Location file_start{file.string(), 1, 1};
   YAML::Node root;
+  std::error_code not_a_file;
+  if (!fs::is_regular_file(file, not_a_file)) {
+    complain(problems, {file.string(), 0, 0},
+             not_a_file ? fmt::format("cannot open pipeline file ({})", not_a_file.message())
+                        : std::string("cannot open pipeline file"));
+    return spec;
+  }
   try {
-    root = YAML::LoadFile(file.string());
-  } catch (const YAML::BadFile&) {
-    complain(problems, {file.string(), 0, 0}, "cannot open pipeline file");
+    // Checked as UTF-8 text first: binary garbage or UTF-16 gets its line and what was found,
+    // not a parser's or the JSON writer's message about bytes.
+    root = YAML::Load(read_text_file(file, "a pipeline: UTF-8 text holding a YAML map"));
+  } catch (const TextFileError& e) {
+    complain(problems,
+             {file.string(), static_cast<int>(e.line),
+              e.line > 0 ? std::max(1, static_cast<int>(e.column)) : 0},
+             e.detail);
     return spec;
   } catch (const YAML::ParserException& e) {
     complain(problems, {file.string(), e.mark.line + 1, e.mark.column + 1},

@@ -9,6 +9,8 @@
 #include <cstring>
 #include <fstream>
 
+#include "larmor/text_file.hpp"
+
 namespace larmor::fieldmodels {
 
 void fail(const std::filesystem::path& file, std::size_t line, std::string_view message) {
@@ -16,15 +18,12 @@ void fail(const std::filesystem::path& file, std::size_t line, std::string_view 
 }
 
 std::vector<TextLine> read_lines(const std::filesystem::path& file) {
-  std::ifstream in(file);
-  if (!in) fail(file, 1, fmt::format("cannot read the file ({})", std::strerror(errno)));
+  if (!std::ifstream(file))
+    fail(file, 1, fmt::format("cannot read the file ({})", std::strerror(errno)));
+  TextFileLines in(file, "a field-model coefficient file (UTF-8 text)");
   std::vector<TextLine> lines;
   std::string text;
-  while (std::getline(in, text)) {
-    if (!text.empty() && text.back() == '\r') text.pop_back();
-    lines.push_back({lines.size() + 1, std::move(text)});
-  }
-  if (in.bad()) fail(file, lines.size() + 1, "read error");
+  while (in.next(text)) lines.push_back({in.line_number(), std::move(text)});
   return lines;
 }
 

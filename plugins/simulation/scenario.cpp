@@ -440,11 +440,11 @@ Scenario read_scenario(const std::filesystem::path& file) {
   Scenario s;
   s.file = file;
   {
-    std::ifstream in(file);
-    if (!in) throw DataError(fmt::format("{}: cannot open scenario file", file.string()));
-    std::ostringstream buffer;
-    buffer << in.rdbuf();
-    s.text = buffer.str();
+    std::error_code error;
+    if (!std::filesystem::is_regular_file(file, error))
+      throw DataError(fmt::format("{}: cannot open scenario file{}", file.string(),
+                                  error ? fmt::format(" ({})", error.message()) : ""));
+    s.text = read_text_file(file, "a scenario: UTF-8 text holding a YAML map");
   }
   YAML::Node root;
   try {

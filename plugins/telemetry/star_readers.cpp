@@ -22,6 +22,7 @@
 #include <limits>
 #include <string_view>
 
+#include "larmor/text_file.hpp"
 #include "readers.hpp"
 
 namespace larmor::telemetry {
@@ -62,14 +63,14 @@ class FastCsv {
       text_ = std::string_view(static_cast<const char*>(mapping_), bytes_);
     }
     ::close(descriptor);
-    while (next_line()) {
-      if (line_text_.empty() || line_text_.front() == '#') continue;
-      header_ = split_csv_fields(line_text_);
-      header_line_ = line_;
-      return;
+    // The mapping is released when the file turns out not to be a CSV file (a constructor
+    // that throws runs no destructor).
+    try {
+      read_header();
+    } catch (...) {
+      if (mapping_ != nullptr) ::munmap(mapping_, bytes_);
+      throw;
     }
-    throw DataError(
-        fmt::format("{}: no header row (expected column names on the first line)", file.string()));
   }
 
   ~FastCsv() {
@@ -140,6 +141,22 @@ class FastCsv {
   [[nodiscard]] const std::vector<std::string_view>& fields() const { return fields_; }
 
  private:
+  void read_header() {
+    // Text as read_csv takes it: after a UTF-8 byte-order mark, UTF-8 without NUL bytes (the
+    // first NUL of a sparse file of zeros ends the check at once).
+    position_ = check_text(file_, text_,
+                           "a CSV file: UTF-8 text, a header row of column names, ',' separators");
+    while (next_line()) {
+      if (line_text_.empty() || line_text_.front() == '#') continue;
+      header_ = split_csv_fields(line_text_);
+      header_line_ = line_;
+      check_unique_columns(file_, header_line_, header_);
+      return;
+    }
+    throw DataError(
+        fmt::format("{}: no header row (expected column names on the first line)", file_.string()));
+  }
+
   bool next_line() {
     if (position_ >= text_.size()) return false;
     const auto end = text_.find('\n', position_);

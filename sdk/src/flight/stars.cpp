@@ -17,6 +17,7 @@
 #include <ostream>
 
 #include "larmor/context.hpp"
+#include "larmor/text_file.hpp"
 
 namespace larmor {
 
@@ -71,20 +72,25 @@ double catalogue_number(std::string_view& rest,
 
 std::shared_ptr<StarCatalogue> read_star_catalogue(const std::filesystem::path& file,
                                                    double faintest_V_mag) {
-  std::ifstream in(file);
-  if (!in)
+  if (!std::ifstream(file))
     throw DataError(
         fmt::format("{}: cannot open the star catalogue (expected a file in the "
                     "xplanet BSC5 layout: Dec RA Mag \"Name\" BSN HD SAO)",
                     file.string()));
+  TextFileLines in(file,
+                   "a star catalogue in the xplanet BSC5 layout (UTF-8 text: Dec RA Mag "
+                   "\"Name\" BSN HD SAO)");
   std::vector<std::int64_t> numbers;
   std::vector<std::string> names;
   std::vector<double> magnitudes, ras, des;
   std::string text;
-  for (std::size_t line = 1; std::getline(in, text); ++line) {
+  std::size_t star_rows = 0;
+  while (in.next(text)) {
+    const std::size_t line = in.line_number();
     std::string_view rest(text);
     const auto first = rest.find_first_not_of(" \t\r");
     if (first == std::string_view::npos || rest[first] == '#') continue;
+    ++star_rows;
     const double de = catalogue_number(rest, file, line, "Dec", "degrees in [-90, 90]");
     const double ra_h = catalogue_number(rest, file, line, "RA", "hours in [0, 24)");
     const double mag = catalogue_number(rest, file, line, "Mag", "a V magnitude");
@@ -120,6 +126,11 @@ std::shared_ptr<StarCatalogue> read_star_catalogue(const std::filesystem::path& 
     ras.push_back(ra_h * 15.0);
     des.push_back(de);
   }
+  if (star_rows == 0)
+    throw DataError(fmt::format(
+        "{}: no star rows (only comments or blank lines); expected the xplanet BSC5 layout: "
+        "Dec RA Mag \"Name\" BSN HD SAO",
+        file.string()));
   auto catalogue = std::make_shared<StarCatalogue>();
   catalogue->set(StarCatalogue::bsn, std::move(numbers));
   catalogue->set(StarCatalogue::name, std::move(names));

@@ -9,6 +9,8 @@
 #include <ostream>
 #include <stdexcept>
 
+#include "larmor/text_file.hpp"
+
 namespace larmor {
 
 FieldElements field_elements(const Eigen::Vector3d& ned_nT) {
@@ -137,13 +139,19 @@ FieldModelReader field_model_reader(std::string_view name) {
 
 FieldModelReader field_model_reader_for(const std::filesystem::path& path) {
   FieldModelFileHead head{path, std::filesystem::is_directory(path), {}};
+  // A head that is not text (a binary file, UTF-16) ends where it stops being text; when no
+  // reader recognises what came before, that is the error.
+  std::optional<TextFileError> not_text;
   if (!head.is_directory) {
-    std::ifstream in(path);
-    if (!in) throw DataError(fmt::format("{}: cannot open the field-model file", path.string()));
-    std::string line;
-    while (head.lines.size() < field_model_sniff_lines && std::getline(in, line)) {
-      if (!line.empty() && line.back() == '\r') line.pop_back();
-      head.lines.push_back(line);
+    if (!std::ifstream(path))
+      throw DataError(fmt::format("{}: cannot open the field-model file", path.string()));
+    try {
+      TextFileLines in(path, "a field-model file (UTF-8 text) or folder");
+      std::string line;
+      while (head.lines.size() < field_model_sniff_lines && in.next(line))
+        head.lines.push_back(line);
+    } catch (const TextFileError& error) {
+      not_text = error;
     }
   }
   const auto readers = field_model_readers();
@@ -151,6 +159,7 @@ FieldModelReader field_model_reader_for(const std::filesystem::path& path) {
   for (const auto& reader : readers)
     if (reader.sniff(head)) matches.push_back(&reader);
   if (matches.size() == 1) return *matches.front();
+  if (matches.empty() && not_text) throw *not_text;
   if (matches.empty()) {
     std::string expected;
     for (const auto& reader : readers)
