@@ -399,6 +399,7 @@ void SheetInversion::run(StageContext& context) {
   const FlightField field(model.get(), flight->clock(), t.front() - velocity_step_s,
                           t.back() + velocity_step_s, context);
   const auto position = track.cursor();
+  track.warn_interpolation_across_gaps(context, t, "kernel samples");
   // The orientations other fits found (the vector fit's sheets), for the segments they cover.
   std::vector<OrientedSheet> oriented;
   if (const auto* fitted = orientations.get()) {

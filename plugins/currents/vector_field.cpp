@@ -184,6 +184,7 @@ void VectorField::run(StageContext& context) {
   }
   const FlightField field(model.get(), flight->clock(), t_begin, t_end, context);
   const auto position = track.cursor();
+  track.warn_interpolation_across_gaps(context, t_begin, t_end, "spin midpoints and maxima");
   const std::size_t n = spins.size();
   std::vector<std::int64_t> number(n);
   std::vector<std::vector<double>> columns(17, std::vector<double>(n));

@@ -653,6 +653,7 @@ Problem make_problem(const Table& data,
   }
   const FlightField field(main, *problem.clock, t_begin, t_end, context);
   const auto position = trajectory.cursor();
+  trajectory.warn_interpolation_across_gaps(context, t_begin, t_end, "spin midpoints and maxima");
   const auto precessing_from_ecef = [&](double t) {
     const Eigen::Matrix3d R_IP =
         attitude.coning_to_inertial(t) * physics::precessing_to_coning(attitude.angles(t));

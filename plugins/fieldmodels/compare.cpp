@@ -90,6 +90,7 @@ class Compare final : public Stage {
       positions[k] = track.geodetic_at(times[k]);
     }
 
+    track.warn_interpolation_across_gaps(context, begin_s, end_s, "comparison rows");
     std::vector<Track> tracks;
     for (std::size_t i = 0; i < models.size(); ++i) {
       const FlightField field(models[i], clock, field_begin_s, field_end_s, context);

@@ -54,6 +54,7 @@ class SheetCurrent final : public Stage {
     check_times(track);
     const double year = flight->clock().decimal_year_utc(0.5 * (t_enter() + t_exit()));
     main->check_years(year, year, context);
+    track.warn_interpolation_across_gaps(context, std::array{t_enter(), t_exit()}, "sheet faces");
     const physics::SheetCrossing crossing{
         .entry_ecef_m = geo::geodetic_to_ecef(track.geodetic_at(t_enter())),
         .exit_ecef_m = geo::geodetic_to_ecef(track.geodetic_at(t_exit())),

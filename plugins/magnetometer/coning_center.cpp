@@ -153,6 +153,7 @@ class ConingCenter final : public Stage {
     const double span_end = std::max({t1_s, t2_s, t_ref_s, times.back()});
     const FlightField field(model.get(), flight->clock(), span_begin, span_end, context);
     const auto position = track.cursor();
+    track.warn_interpolation_across_gaps(context, times, "field tails at the theta_c samples");
     auto tail_at = [&](double t) -> Eigen::Vector3d {
       const Eigen::Vector3d b = field.at(t, position.geodetic_at(t)).inertial_nT;
       if (!(b.norm() > 0) || !b.allFinite())

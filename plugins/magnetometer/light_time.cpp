@@ -38,6 +38,7 @@ class LightTime final : public Stage {
     if (outside > 0)
       context.warn("{} spins flagged and excluded: time code outside the trajectory ({} to {} s)",
                    outside, track.first_time_s(), track.last_time_s());
+    track.warn_interpolation_across_gaps(context, payload_time, "spin times");
 
     auto output = std::make_shared<TimedSpinCounts>(input, TimedSpinCounts::kind_schema());
     output->set(TimedSpinCounts::t1_s, std::move(payload_time));

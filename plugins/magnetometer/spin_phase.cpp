@@ -290,6 +290,8 @@ void SpinPhase::run(StageContext& context) {
       std::min(track.last_time_s(), std::max(spins.back().t_max, t0) + 2 * margin_s);
   const FlightField field(model.get(), flight->clock(), span_begin, span_end, context);
   const auto position = track.cursor();
+  track.warn_interpolation_across_gaps(context, spins.front().t_max, spins.back().t_max,
+                                       "the model field at the spin maxima");
   auto field_at = [&](double t) { return field.at(t, position.geodetic_at(t)).inertial_nT; };
   auto coning_to_inertial = [&](double t) {
     return physics::coning_frame(

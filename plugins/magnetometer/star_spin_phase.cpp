@@ -315,6 +315,8 @@ void StarSpinPhase::run(StageContext& context) {
                           std::max(track.first_time_s(), spins.front().t - 2 * margin_s),
                           std::min(track.last_time_s(), spins.back().t + 2 * margin_s), context);
   const auto position = track.cursor();
+  track.warn_interpolation_across_gaps(context, spins.front().t, spins.back().t,
+                                       "the model field at the spin maxima");
   auto model_field_at = [&](double t) { return field.at(t, position.geodetic_at(t)).inertial_nT; };
   // The tail direction in I from the head's azimuth lambda about z_B in P and theta (to the
   // tail) from z_B: the head is at 180 deg - theta.

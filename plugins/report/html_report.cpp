@@ -676,6 +676,8 @@ Built field_models_figure(const InputList<FieldModel>& models,
     std::vector<double> F, I, D;
   };
   std::vector<Track> tracks;
+  trajectory->warn_interpolation_across_gaps(context, first, last,
+                                             "the field-model figure's samples");
   const auto clock = flight->clock();
   for (std::size_t m = 0; m < models.size(); ++m) {
     const FlightField field(models[m], clock, first, last, context);

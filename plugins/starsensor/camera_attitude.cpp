@@ -405,6 +405,7 @@ void CameraAttitude::run(StageContext& context) {
       counts += fmt::format("{}{} {}", counts.empty() ? "" : ", ", count, name);
     context.warn("{} camera frames flagged and without attitude: {}", n - solved_count, counts);
   }
+  if (light_time) trajectory.get()->warn_interpolation_across_gaps(context, a_t, "frame times");
 
   auto table = std::make_shared<CameraAttitudes>();
   table->set(CameraAttitudes::frame, std::move(a_frame));

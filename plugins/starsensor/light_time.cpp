@@ -73,6 +73,7 @@ class LightTime final : public Stage {
       context.warn(
           "{} of {} star pulses flagged and excluded: time outside the trajectory ({} to {} s)",
           outside, n, track.first_time_s(), track.last_time_s());
+    track.warn_interpolation_across_gaps(context, payload_time, "star pulse times");
 
     const bool listed_sigma = input.has(StarPulses::sigma_t_s);
     if (!listed_sigma) {

@@ -74,10 +74,11 @@ class FlightFolder final : public Stage {
 
   void run(StageContext& context) override {
     const auto& folder = path().value;
+    require_flight_folder(folder);
     auto flight = read_flight_yaml(folder / "flight.yaml");
     context.record_input_file(folder / "flight.yaml");
     const auto& magnetometer = flight->require_magnetometer();
-    auto track = read_trajectory(folder / "trajectory.csv", context);
+    auto track = read_trajectory(folder / "trajectory.csv", context, flight->clock());
     const OutlierRule rule{.window_spins = outlier_window(), .threshold_mad = outlier_threshold()};
     auto counts = read_spin_counts(folder / "magnetometer_spins.csv", magnetometer.f_R_Hz,
                                    magnetometer.K_Hz_per_nT, rule, context);
@@ -131,6 +132,23 @@ class FlightFolder final : public Stage {
     truth_spins.put(std::move(truth));
     trajectory.put(std::move(track));
     spins.put(std::move(counts));
+  }
+
+  // A path that is no folder, or a folder without flight.yaml, says what a flight folder holds
+  // instead of naming the first file that is not there.
+  static void require_flight_folder(const fs::path& folder) {
+    const std::string expected =
+        "expected a flight folder with flight.yaml, trajectory.csv and magnetometer_spins.csv "
+        "(docs/formats.md)";
+    std::error_code error;
+    if (!fs::is_directory(folder, error))
+      throw DataError(fmt::format("{}: not a folder ({}); {}", folder.string(),
+                                  error ? error.message() : "no such folder", expected));
+    if (fs::is_empty(folder, error))
+      throw DataError(fmt::format("{}: the flight folder is empty; {}", folder.string(), expected));
+    if (!fs::exists(folder / "flight.yaml", error))
+      throw DataError(fmt::format("{}: no flight.yaml in the folder{}; {}", folder.string(),
+                                  error ? fmt::format(" ({})", error.message()) : "", expected));
   }
 };
 

@@ -128,6 +128,11 @@ FlightMeta::StarCamera read_star_camera_block(const YamlFields& fields, const YA
 
 }  // namespace
 
+namespace {
+constexpr std::string_view kTruthParamsMap =
+    "the simulator's map of what it flew (scenario_file, seed, bias, perturbations, ...)";
+}  // namespace
+
 std::shared_ptr<TruthSheets> read_truth_sheets(const fs::path& truth_params) {
   auto sheets = std::make_shared<TruthSheets>();
   const std::array columns{TruthSheets::t_enter_s,   TruthSheets::t_exit_s,
@@ -136,8 +141,9 @@ std::shared_ptr<TruthSheets> read_truth_sheets(const fs::path& truth_params) {
   std::array<std::vector<double>, columns.size()> values;
   if (fs::exists(truth_params)) {
     const YamlFields fields(truth_params);
-    const YAML::Node root = fields.load("cannot open the simulator's truth file", "YAML syntax");
-    const YAML::Node list = root.IsMap() ? root["perturbations"] : YAML::Node();
+    const YAML::Node root =
+        fields.load_map("cannot open the simulator's truth file", "YAML syntax", kTruthParamsMap);
+    const YAML::Node list = root["perturbations"];
     if (list && !list.IsSequence())
       fields.fail(list, "'perturbations' must be a list of the field model's perturbations");
     for (std::size_t i = 0; list && i < list.size(); ++i) {
@@ -157,8 +163,9 @@ std::shared_ptr<TruthSheets> read_truth_sheets(const fs::path& truth_params) {
 void add_truth_bias(const fs::path& truth_params, Table& truth) {
   if (!fs::exists(truth_params)) return;
   const YamlFields fields(truth_params);
-  const YAML::Node root = fields.load("cannot open the simulator's truth file", "YAML syntax");
-  const YAML::Node bias = root.IsMap() ? root["bias"] : YAML::Node();
+  const YAML::Node root =
+      fields.load_map("cannot open the simulator's truth file", "YAML syntax", kTruthParamsMap);
+  const YAML::Node bias = root["bias"];
   if (!bias) return;  // written before the simulator recorded its bias
   if (!bias.IsMap()) fields.fail(bias, "'bias' must be a map of the bias the simulation flew");
   for (const char* key : {"B0_nT", "gamma_deg", "psi0_deg"})
@@ -168,13 +175,21 @@ void add_truth_bias(const fs::path& truth_params, Table& truth) {
 
 std::shared_ptr<FlightMeta> read_flight_yaml(const fs::path& file) {
   const YamlFields fields(file);
-  const YAML::Node root = fields.load("cannot open flight metadata file", "YAML syntax");
-  if (!root.IsMap())
-    throw DataError(fmt::format("{}: expected a map of flight metadata", file.string()));
+  const YAML::Node root =
+      fields.load_map("cannot open flight metadata file", "YAML syntax",
+                      "a map of flight metadata: name, launch_utc, station, magnetometer");
 
   auto meta = std::make_shared<FlightMeta>();
   meta->name = fields.text(root, "name", "");
   meta->launch_utc = fields.text(root, "launch_utc", "");
+  // Checked here, with its line, rather than by the first stage that needs the flight clock.
+  try {
+    (void)geo::FlightClock(meta->launch_utc);
+  } catch (const std::invalid_argument& error) {
+    std::string_view why = error.what();
+    if (why.starts_with("parse_utc_iso8601: ")) why.remove_prefix(19);
+    fields.fail(root["launch_utc"], fmt::format("field 'launch_utc': {}", why));
+  }
   const auto station = fields.block(root, "station", "", true);
   meta->station = {fields.number(station, "lat_deg", "station."),
                    fields.number(station, "lon_deg", "station."),
@@ -332,7 +347,36 @@ void set_fields(Table& table, std::vector<Field<T>>& fields) {
 // ---------------------------------------------------------------------------------------
 // trajectory.csv
 
-std::shared_ptr<Trajectory> read_trajectory(const fs::path& file, StageContext& context) {
+namespace {
+
+// The stretches between kept fixes longer than three median steps.
+std::vector<Trajectory::Gap> find_gaps(std::span<const double> t,
+                                       const std::optional<geo::FlightClock>& clock) {
+  if (t.size() < 3) return {};
+  std::vector<double> steps(t.size() - 1);
+  for (std::size_t i = 1; i < t.size(); ++i) steps[i - 1] = t[i] - t[i - 1];
+  auto sorted = steps;
+  const auto middle = sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2);
+  std::nth_element(sorted.begin(), middle, sorted.end());
+  const double median_step = *middle;
+  std::vector<Trajectory::Gap> gaps;
+  for (std::size_t i = 0; i < steps.size(); ++i) {
+    if (!(steps[i] > 3 * median_step)) continue;
+    Trajectory::Gap gap{.start_s = t[i], .end_s = t[i + 1], .start_utc = {}, .end_utc = {}};
+    if (clock) {
+      gap.start_utc = geo::format_utc_iso8601(clock->utc(gap.start_s));
+      gap.end_utc = geo::format_utc_iso8601(clock->utc(gap.end_s));
+    }
+    gaps.push_back(std::move(gap));
+  }
+  return gaps;
+}
+
+}  // namespace
+
+std::shared_ptr<Trajectory> read_trajectory(const fs::path& file,
+                                            StageContext& context,
+                                            const std::optional<geo::FlightClock>& clock) {
   const auto doc = read_csv(file);
   context.record_input_file(file);
   std::vector<Field<double>> fields;  // t_s, lat_deg, lon_deg, height_m, then velocities
@@ -369,10 +413,20 @@ std::shared_ptr<Trajectory> read_trajectory(const fs::path& file, StageContext& 
   if (fields[0].values.size() < 2)
     throw DataError(fmt::format("{}: fewer than two usable trajectory rows", file.string()));
 
+  auto gaps = find_gaps(fields[0].values, clock);
+  std::string declared;
+  for (const auto& gap : gaps) {
+    context.warn("{}: gap in the track {}: stages that interpolate across it say so", file.string(),
+                 Trajectory::describe(gap));
+    declared += fmt::format("{}{} s to {} s", declared.empty() ? "" : "; ", gap.start_s, gap.end_s);
+  }
+
   auto trajectory = std::make_shared<Trajectory>();
   set_fields(*trajectory, fields);
   passed_on.add_to(*trajectory);
+  trajectory->gaps = std::move(gaps);
   trajectory->metadata["source"] = file.string();
+  if (!declared.empty()) trajectory->metadata["gaps"] = declared;
   return trajectory;
 }
 

@@ -4,6 +4,7 @@
 
 #include <filesystem>
 #include <memory>
+#include <optional>
 
 #include "larmor/flight/currents.hpp"
 #include "larmor/flight/flight.hpp"
@@ -15,8 +16,14 @@ namespace larmor::telemetry {
 
 std::shared_ptr<FlightMeta> read_flight_yaml(const std::filesystem::path& file);
 
+// trajectory.csv: t_s, lat_deg, lon_deg, height_m required, the velocities optional, other
+// columns passed on. A row that does not parse, with a t_s that does not increase or a
+// latitude outside -90..90 is excluded and counted. A stretch between kept fixes longer than
+// three median steps is declared in the product's `gaps` (Trajectory::Gap, with UTC from
+// `clock`) and reported in the log with its times.
 std::shared_ptr<Trajectory> read_trajectory(const std::filesystem::path& file,
-                                            StageContext& context);
+                                            StageContext& context,
+                                            const std::optional<geo::FlightClock>& clock = {});
 
 struct OutlierRule {
   std::int64_t window_spins = 9;  // neighbours in the running median (half each side)

@@ -82,6 +82,42 @@ TEST(LightTime, DelayIsTheStationDistanceOverC) {
   EXPECT_NE(context.text().find("1 spins flagged"), std::string::npos) << context.text();
 }
 
+// A gap the trajectory declares: light time says that it interpolates the track across it,
+// with the gap's times and how many spin times fall inside; times beside it say nothing.
+TEST(LightTime, SaysWhenItInterpolatesTheTrackAcrossAGap) {
+  auto trajectory = test_fixtures::smooth_1978_trajectory(90, 200);
+  trajectory->gaps.push_back({.start_s = 120, .end_s = 132, .start_utc = {}, .end_utc = {}});
+  auto spins = std::make_shared<SpinCounts>();
+  spins->add_column("spin", "", std::vector<std::int64_t>{0, 1, 2, 3});
+  spins->add_column("t1_rx_s", "s", std::vector<double>{110, 125, 126, 140});
+  for (const auto* name : {"R1", "R2", "C1", "C2"})
+    spins->add_column(name, "", std::vector<std::int64_t>{1, 1, 1, 1});
+  harness::RecordingContext context;
+  (void)harness::run_stage("magnetometer.light_time", {},
+                           {{"spins", spins},
+                            {"flight", test_fixtures::flight_1978_with_magnetometer()},
+                            {"trajectory", trajectory}},
+                           context);
+  const auto text = context.text();
+  EXPECT_NE(text.find("the track is interpolated across its gap from 120 s to 132 s, 12 s "
+                      "without a fix: 2 spin times from 124.99"),
+            std::string::npos)
+      << text;
+
+  harness::RecordingContext beside;
+  auto clear = std::make_shared<SpinCounts>();
+  clear->add_column("spin", "", std::vector<std::int64_t>{0, 1});
+  clear->add_column("t1_rx_s", "s", std::vector<double>{110, 140});
+  for (const auto* name : {"R1", "R2", "C1", "C2"})
+    clear->add_column(name, "", std::vector<std::int64_t>{1, 1});
+  (void)harness::run_stage("magnetometer.light_time", {},
+                           {{"spins", clear},
+                            {"flight", test_fixtures::flight_1978_with_magnetometer()},
+                            {"trajectory", trajectory}},
+                           beside);
+  EXPECT_EQ(beside.text().find("interpolated across"), std::string::npos) << beside.text();
+}
+
 // --- Per-spin inversion on the example flight --------------------------------------------
 
 // The example flight read and light-time corrected once for every test that needs it.

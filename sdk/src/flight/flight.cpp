@@ -186,3 +186,50 @@ Trajectory::Point Trajectory::Cursor::at(double time_s) const {
 }
 
 }  // namespace larmor
+
+namespace larmor {
+
+std::string Trajectory::describe(const Gap& gap) {
+  const auto utc = gap.start_utc.empty()
+                       ? std::string()
+                       : fmt::format(" (UTC {} to {})", gap.start_utc, gap.end_utc);
+  return fmt::format("from {} s to {} s{}, {} s without a fix", gap.start_s, gap.end_s, utc,
+                     gap.end_s - gap.start_s);
+}
+
+std::size_t Trajectory::warn_interpolation_across_gaps(StageContext& context,
+                                                       std::span<const double> times_s,
+                                                       std::string_view what) const {
+  std::size_t crossed = 0;
+  for (const auto& gap : gaps) {
+    std::size_t inside = 0;
+    double first = 0, last = 0;
+    for (const double t : times_s)
+      if (t > gap.start_s && t < gap.end_s) {
+        if (inside++ == 0) first = last = t;
+        first = std::min(first, t);
+        last = std::max(last, t);
+      }
+    if (inside == 0) continue;
+    ++crossed;
+    context.warn("the track is interpolated across its gap {}: {} {} from {} s to {} s",
+                 describe(gap), inside, what, first, last);
+  }
+  return crossed;
+}
+
+std::size_t Trajectory::warn_interpolation_across_gaps(StageContext& context,
+                                                       double first_s,
+                                                       double last_s,
+                                                       std::string_view what) const {
+  std::size_t crossed = 0;
+  for (const auto& gap : gaps) {
+    if (!(first_s < gap.end_s && last_s > gap.start_s)) continue;
+    ++crossed;
+    context.warn("the track is interpolated across its gap {}: {} from {} s to {} s", describe(gap),
+                 what, std::max(first_s, gap.start_s), std::min(last_s, gap.end_s));
+  }
+  return crossed;
+}
+
+}  // namespace larmor

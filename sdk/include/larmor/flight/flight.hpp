@@ -8,7 +8,10 @@
 #include <optional>
 #include <span>
 #include <string>
+#include <string_view>
+#include <vector>
 
+#include "larmor/context.hpp"
 #include "larmor/geo/geodesy.hpp"
 #include "larmor/geo/time.hpp"
 #include "larmor/table.hpp"
@@ -120,6 +123,30 @@ class Trajectory : public Table {
 
   [[nodiscard]] double first_time_s() const;
   [[nodiscard]] double last_time_s() const;
+
+  // A stretch without fixes longer than three median steps, declared by the reader of the
+  // track (telemetry's trajectory.csv reader) from the fixes it kept: from the last fix before
+  // it to the first after it, flight time (s), and as UTC ("...Z") when the launch is known
+  // (empty otherwise). Interpolation inside one spans the whole gap.
+  struct Gap {
+    double start_s = 0, end_s = 0;
+    std::string start_utc, end_utc;
+  };
+  std::vector<Gap> gaps;
+  // "from 120 s to 132 s (1978-03-09T08:15:10.000Z to 08:15:22.000Z), 12 s without a fix"
+  [[nodiscard]] static std::string describe(const Gap& gap);
+  // Warns once for each declared gap that one of `times_s` falls strictly inside, naming the
+  // gap, how many of the times and `what` they are ("spin times"): the stage interpolates the
+  // track across it. Returns the number of gaps crossed. Every stage that evaluates the track
+  // calls it (or the overload for a span) with the times it evaluates.
+  std::size_t warn_interpolation_across_gaps(StageContext& context,
+                                             std::span<const double> times_s,
+                                             std::string_view what) const;
+  // The same for every time of [first_s, last_s] (a stage that samples the track densely).
+  std::size_t warn_interpolation_across_gaps(StageContext& context,
+                                             double first_s,
+                                             double last_s,
+                                             std::string_view what) const;
 };
 
 // Flag bits of per-spin count rows (SpinCounts, TimedSpinCounts). Any bit set excludes the row
