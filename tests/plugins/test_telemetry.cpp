@@ -161,7 +161,9 @@ TEST(FlightFolder, MissingFileIsNamed) {
   FlightCopy flight("missing");
   fs::remove(flight.dir() / "trajectory.csv");
   EXPECT_EQ(error_of(flight.dir()),
-            (flight.dir() / "trajectory.csv").string() + ": cannot open file");
+            (flight.dir() / "trajectory.csv").string() +
+                ": cannot open file (No such file or directory); expected a CSV file: UTF-8 "
+                "text, a header row of column names, ',' separators");
 }
 
 TEST(FlightFolder, BadMetadataFieldNamesLineAndField) {

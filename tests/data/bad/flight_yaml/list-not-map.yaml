@@ -1,0 +1,2 @@
+- name: example-flight
+- launch_utc: 1978-03-09T08:13:10Z

@@ -1,0 +1,6 @@
+﻿larmor: 1
+name: dipole-only
+stages:
+  dipole:
+    use: fieldmodels.dipole
+outputs: [dipole.model]
