@@ -89,7 +89,7 @@ TEST(Run, AFailingStageStopsTheRunAndWritesNoProduct) {
   const auto result = host::run_pipeline(pipeline, {folder, {}, false});
   EXPECT_FALSE(result.ok);
   EXPECT_EQ(result.failed_stage, "flight");
-  EXPECT_NE(result.message.find("/nonexistent/flight/flight.yaml"), std::string::npos)
+  EXPECT_NE(result.message.find("/nonexistent/flight: not a folder"), std::string::npos)
       << result.message;
   EXPECT_FALSE(fs::exists(folder / "field.per_spin.csv"));
   EXPECT_FALSE(fs::exists(folder / "timing.spins.csv"));
