@@ -10,7 +10,7 @@
 #                                      counting, inversion, cone geometry, sheet currents
 # Dependencies run one way: physics -> flight -> geo -> core.
 
-set(LARMOR_CORE_VERSION 2.0.0)
+set(LARMOR_CORE_VERSION 2.1.0)
 set(LARMOR_GEO_VERSION 1.0.0)
 set(LARMOR_FLIGHT_VERSION 1.0.0)
 set(LARMOR_PHYSICS_VERSION 1.0.0)

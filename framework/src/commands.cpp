@@ -29,8 +29,11 @@ void print_load_problems(const std::string& file,
 bool report_run(const RunResult& result, const RunOptions& options, std::ostream& err) {
   if (result.ok) return true;
   if (!options.keep_going) {
-    err << fmt::format("error: stage '{}' failed: {}\nrun folder (log only): {}\n",
-                       result.failed_stage, result.message, options.run_folder.string());
+    if (result.failed_stage.starts_with('('))  // not a stage: the run folder could not be written
+      err << fmt::format("error: {}\n", result.message);
+    else
+      err << fmt::format("error: stage '{}' failed: {}\nrun folder (log only): {}\n",
+                         result.failed_stage, result.message, options.run_folder.string());
     return false;
   }
   for (const auto& failure : result.failures)

@@ -8,6 +8,7 @@
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
+#include <csignal>
 #include <fstream>
 #include <iostream>
 #include <thread>
@@ -89,6 +90,9 @@ fs::path default_run_folder(const std::string& name) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // A file size limit (RLIMIT_FSIZE) must fail the write that passes it, naming the file, not
+  // kill the process halfway through writing the run folder.
+  std::signal(SIGXFSZ, SIG_IGN);
   CLI::App app{
       "larmor: data reduction for spinning sounding-rocket payloads.\n"
       "Runs pipelines of plugin stages declared in YAML files. The subcommands run, validate,\n"
@@ -101,7 +105,12 @@ int main(int argc, char** argv) {
   std::string pipeline_file;
   std::vector<std::string> overrides;
 
-  auto* run = app.add_subcommand("run", "validate a pipeline, then run it into a run folder");
+  auto* run = app.add_subcommand(
+      "run",
+      "validate a pipeline, then run it into a run folder. Exit codes: 0 the run succeeded; 1 a "
+      "stage failed (with --keep-going: the run is partial) or the run folder could not be "
+      "written; 2 the pipeline or the command line is invalid; 3 a stage ran past --stage-timeout "
+      "and did not stop within --stop-grace");
   std::string out_dir;
   run->add_option("pipeline", pipeline_file, "pipeline YAML file")
       ->required()
@@ -120,6 +129,19 @@ int main(int argc, char** argv) {
                   "finished; 1: one after another in pipeline order)")
       ->capture_default_str()
       ->check(CLI::Range(1, 256));
+  double stage_timeout_s = 0;
+  run->add_option("--stage-timeout", stage_timeout_s,
+                  "time limit of each stage, in s (0: none): a stage running longer is asked to "
+                  "stop and fails with its id and the limit in the message")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  double stop_grace_s = 10;
+  run->add_option("--stop-grace", stop_grace_s,
+                  "s a stage past its time limit has to stop; one that has not stopped by then "
+                  "ends the run: the log and provenance.json are written, no product of the "
+                  "unfinished stages, and larmor exits with 3")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
   bool timings = false;
   run->add_flag("--timings", timings,
                 "print each stage's wall time (s), the time spent writing products and the "
@@ -237,6 +259,9 @@ int main(int argc, char** argv) {
     options.verbose = common.verbose;
     options.keep_going = keep_going;
     options.jobs = jobs;
+    options.command_line.assign(argv, argv + argc);
+    options.stage_timeout_s = stage_timeout_s;
+    options.stop_grace_s = stop_grace_s;
     const auto result = run_pipeline(*pipeline, options);
     if (!report_run(result, options, std::cerr)) return 1;
     std::cout << fmt::format("run folder: {}\n",

@@ -1,13 +1,20 @@
 #include "runner.hpp"
 
+#include <fcntl.h>
 #include <fmt/chrono.h>
 #include <fmt/format.h>
 #include <openssl/evp.h>
+#include <sys/types.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
+#include <cerrno>
 #include <chrono>
 #include <condition_variable>
+#include <csignal>
+#include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <functional>
 #include <iostream>
@@ -140,18 +147,34 @@ class RunLog {
 
 class HostContext final : public StageContext {
  public:
-  HostContext(std::string id, RunLog& log, std::function<RunProvenance()> provenance)
-      : id_(std::move(id)), log_(log), provenance_(std::move(provenance)) {}
+  HostContext(std::string id,
+              RunLog& log,
+              std::function<RunProvenance()> provenance,
+              const std::atomic<bool>& stop,
+              std::string stop_message)
+      : id_(std::move(id)),
+        log_(log),
+        provenance_(std::move(provenance)),
+        stop_(stop),
+        stop_message_(std::move(stop_message)) {}
   [[nodiscard]] std::string_view stage_id() const override { return id_; }
   void log(LogLevel level, std::string message) override { log_.write(level, id_, message); }
   void progress(double fraction) override { log_.progress(id_, fraction); }
   void record_input_file(const fs::path& file) override { log_.record_input_file(file); }
   [[nodiscard]] RunProvenance run_provenance() const override { return provenance_(); }
+  [[nodiscard]] bool stop_requested() const override {
+    return stop_.load(std::memory_order_relaxed);
+  }
+  void throw_if_stopped() const override {
+    if (stop_requested()) throw StopRequested(stop_message_);
+  }
 
  private:
   std::string id_;
   RunLog& log_;
   std::function<RunProvenance()> provenance_;
+  const std::atomic<bool>& stop_;
+  std::string stop_message_;
 };
 
 std::map<std::string, std::string> all_library_versions() {
@@ -200,20 +223,32 @@ nlohmann::json provenance(const ResolvedPipeline& pipeline,
   doc["pipeline"] = {{"file", fs::absolute(pipeline.spec.file).string()},
                      {"name", pipeline.spec.name},
                      {"sha256", sha256_of_file(pipeline.spec.file)}};
+  doc["command_line"] = options.command_line;
   doc["overrides"] = options.overrides;
   doc["jobs"] = options.jobs;
+  doc["stage_timeout_s"] = options.stage_timeout_s;
   doc["stages"] = nlohmann::json::array();
+  // Every seed a stage takes, from the file, --set or its default: with the inputs' hashes,
+  // what a rerun needs to give the same products.
+  doc["seeds"] = nlohmann::json::object();
+  std::map<fs::path, std::string> plugin_sha256;
   std::map<std::string, double> seconds_of;
   for (const auto& timing : result.timings) seconds_of[timing.stage] = timing.seconds;
   doc["run_seconds"] = result.total_seconds;
   for (const auto& stage : pipeline.stages) {
     nlohmann::json params = nlohmann::json::object();
-    for (const auto& p : stage.params) params[p.name] = {{"value", p.value}, {"source", p.source}};
+    for (const auto& p : stage.params) {
+      params[p.name] = {{"value", p.value}, {"source", p.source}};
+      if (p.name.find("seed") != std::string::npos) doc["seeds"][stage.id + "." + p.name] = p.value;
+    }
+    auto& plugin_hash = plugin_sha256[stage.loaded->plugin_file];
+    if (plugin_hash.empty()) plugin_hash = sha256_of_file(stage.loaded->plugin_file);
     doc["stages"].push_back({{"id", stage.id},
                              {"type", stage.type},
                              {"plugin", stage.loaded->plugin_name},
                              {"plugin_version", stage.loaded->plugin_version},
                              {"plugin_file", stage.loaded->plugin_file.string()},
+                             {"plugin_sha256", plugin_hash},
                              {"parameters", params}});
     if (const auto found = seconds_of.find(stage.id); found != seconds_of.end())
       doc["stages"].back()["seconds"] = found->second;
@@ -240,18 +275,164 @@ nlohmann::json provenance(const ResolvedPipeline& pipeline,
   return doc;
 }
 
-// A rerun into the same folder must not leave the previous run's products beside its own
-// provenance: remove the products the previous provenance.json lists (and nothing else).
-void remove_previous_products(const fs::path& run_folder) {
+// --- The run folder ---------------------------------------------------------------------
+
+// The failure's "stage" when the run folder could not be written (no stage id has brackets).
+constexpr const char* kRunFolderStage = "(run folder)";
+//
+// Without --keep-going the whole run folder is committed at once: the products,
+// provenance.json and larmor.log are written into a staging folder beside the run folder (the
+// same file system), which then takes the run folder's place by one rename(2) when there is no
+// run folder yet, or by one renameat2(RENAME_EXCHANGE) when there is. Either call swaps
+// directory entries in a single step of the kernel, so a process killed at any moment leaves
+// the run folder as it was (the previous run's complete products, or none) or as the new run
+// made it, never a mixture. Files in the old folder that are not a previous run's (a user's
+// notes) are hard-linked into the staging folder first, so the exchange keeps them. What a
+// killed run leaves behind (a staging folder, an exchanged-out old folder, a .partial file) is
+// removed by the next run into the same folder. This guards against a killed process, not a
+// lost machine: nothing is fsync'ed.
+
+// The names a run's provenance.json lists as its own: its products, the files being written
+// when it was last rewritten, and the two run files.
+std::set<std::string> files_of_previous_run(const fs::path& run_folder) {
+  std::set<std::string> names{"provenance.json", "larmor.log"};
   std::ifstream in(run_folder / "provenance.json");
-  if (!in) return;
+  if (!in) return names;
   const auto previous = nlohmann::json::parse(in, nullptr, false);
-  if (previous.is_discarded() || !previous.contains("products")) return;
-  for (const auto& name : previous["products"]) {
-    const fs::path file = run_folder / fs::path(name.get<std::string>()).filename();
-    std::error_code ignored;
-    fs::remove(file, ignored);
+  if (previous.is_discarded() || !previous.is_object()) return names;
+  for (const char* key : {"products", "writing"}) {
+    const auto list = previous.find(key);
+    if (list == previous.end() || !list->is_array()) continue;
+    for (const auto& name : *list)
+      if (name.is_string()) names.insert(fs::path(name.get<std::string>()).filename().string());
   }
+  return names;
+}
+
+// A temporary file of write_file_atomically, left by a killed run.
+bool is_partial_file(const std::string& name) {
+  return name.size() > 9 && name.front() == '.' && name.ends_with(".partial");
+}
+
+// The run folder as one absolute path without a trailing separator and through symbolic links,
+// so that the exchange swaps the folder itself, never a link to it.
+fs::path real_run_folder(const fs::path& run_folder) {
+  auto folder = fs::weakly_canonical(fs::absolute(run_folder));
+  if (folder.filename().empty()) folder = folder.parent_path();
+  return folder;
+}
+
+std::string staging_prefix(const fs::path& run_folder) {
+  return "." + run_folder.filename().string() + ".larmor-staging-";
+}
+
+// Removes staging folders beside the run folder that killed runs left: those whose process is
+// gone (a live one belongs to a run still writing).
+void remove_stale_staging(const fs::path& run_folder) {
+  const auto prefix = staging_prefix(run_folder);
+  std::error_code error;
+  for (const auto& entry : fs::directory_iterator(run_folder.parent_path(), error)) {
+    const auto name = entry.path().filename().string();
+    if (!name.starts_with(prefix)) continue;
+    const auto pid_text = name.substr(prefix.size());
+    char* end = nullptr;
+    const long pid = std::strtol(pid_text.c_str(), &end, 10);
+    const bool alive = end != pid_text.c_str() && *end == '\0' && pid > 0 &&
+                       pid != static_cast<long>(::getpid()) &&
+                       (::kill(static_cast<pid_t>(pid), 0) == 0 || errno == EPERM);
+    if (alive) continue;
+    std::error_code ignored;
+    fs::remove_all(entry.path(), ignored);
+  }
+}
+
+// A fresh, empty staging folder beside the run folder.
+fs::path make_staging_folder(const fs::path& run_folder) {
+  fs::create_directories(run_folder.parent_path());
+  remove_stale_staging(run_folder);
+  const auto staging =
+      run_folder.parent_path() / (staging_prefix(run_folder) + std::to_string(::getpid()));
+  std::error_code ignored;
+  fs::remove_all(staging, ignored);
+  std::error_code error;
+  fs::create_directory(staging, error);
+  if (error)
+    throw std::runtime_error(
+        fmt::format("cannot create the staging folder {} beside the run "
+                    "folder: {}",
+                    staging.string(), error.message()));
+  return staging;
+}
+
+// Makes the staging folder the run folder in one step (see above); the staging folder is gone
+// afterwards, and so are the previous run's files.
+void publish_staging_folder(const fs::path& staging, const fs::path& run_folder) {
+  std::error_code error;
+  const auto status = fs::symlink_status(run_folder, error);
+  if (!fs::exists(status)) {
+    if (::rename(staging.c_str(), run_folder.c_str()) != 0)
+      throw std::runtime_error(
+          fmt::format("cannot make {} the run folder {}: {}", staging.string(), run_folder.string(),
+                      std::error_code(errno, std::generic_category()).message()));
+    return;
+  }
+  if (!fs::is_directory(status))
+    throw std::runtime_error(
+        fmt::format("the run folder {} exists and is not a folder", run_folder.string()));
+  // The user's files stay: linked into the new folder (a hard link shares the file, it copies
+  // nothing), unless a new product takes the name.
+  const auto previous = files_of_previous_run(run_folder);
+  for (const auto& entry : fs::directory_iterator(run_folder)) {
+    const auto name = entry.path().filename().string();
+    if (previous.count(name) || is_partial_file(name) || fs::exists(staging / name)) continue;
+    fs::copy(entry.path(), staging / name,
+             fs::copy_options::recursive | fs::copy_options::create_hard_links |
+                 fs::copy_options::copy_symlinks);
+  }
+  if (::renameat2(AT_FDCWD, staging.c_str(), AT_FDCWD, run_folder.c_str(), RENAME_EXCHANGE) != 0)
+    throw std::runtime_error(fmt::format(
+        "cannot exchange the staging folder {} with the run folder {} (renameat2 "
+        "RENAME_EXCHANGE; the run folder must be on the same file system as its parent folder, "
+        "not a mount point of its own): {}",
+        staging.string(), run_folder.string(),
+        std::error_code(errno, std::generic_category()).message()));
+  std::error_code ignored;
+  fs::remove_all(staging, ignored);  // now the previous run's folder
+}
+
+// The files a product becomes: a table or other product is STAGE.OUTPUT.EXT; a document
+// (document.hpp) is STAGE.EXT with its files beside it as STAGE.NAME.
+struct PlannedFile {
+  std::string stage;
+  std::string name;
+  std::function<void(std::ostream&)> writer;
+  bool document = false;
+};
+
+std::vector<PlannedFile> files_of_product(const std::string& stage_id,
+                                          const std::string& output_name,
+                                          const std::shared_ptr<const Product>& product) {
+  std::vector<PlannedFile> planned;
+  if (const auto document = std::dynamic_pointer_cast<const Document>(product)) {
+    planned.push_back({stage_id, fmt::format("{}.{}", stage_id, document->file_extension()),
+                       [document](std::ostream& out) { document->write(out); }, true});
+    for (const auto& attached : document->files())
+      planned.push_back({stage_id, stage_id + "." + attached.name,
+                         [document, &attached](std::ostream& out) { out << attached.content; }});
+    return planned;
+  }
+  planned.push_back({stage_id,
+                     fmt::format("{}.{}.{}", stage_id, output_name, product->file_extension()),
+                     [product](std::ostream& out) { product->write(out); }});
+  return planned;
+}
+
+// A write error names the file in the run folder, not its temporary place in the staging folder.
+std::string in_run_folder(std::string message, const fs::path& staging, const fs::path& folder) {
+  const auto from = staging.string();
+  for (auto at = message.find(from); at != std::string::npos; at = message.find(from, at))
+    message.replace(at, from.size(), folder.string());
+  return message;
 }
 
 }  // namespace
@@ -274,7 +455,11 @@ RunResult run_pipeline(ResolvedPipeline& pipeline, const RunOptions& options) {
   const auto started = utc_now();
   const auto run_begin = std::chrono::steady_clock::now();
   const std::string pipeline_sha256 = sha256_of_file(pipeline.spec.file);
+  const fs::path run_folder = real_run_folder(options.run_folder);
   std::map<std::pair<std::string, std::string>, std::shared_ptr<const Product>> store;
+  const auto seconds_since = [](std::chrono::steady_clock::time_point begin) {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - begin).count();
+  };
 
   log.write(
       LogLevel::info, "larmor",
@@ -295,10 +480,130 @@ RunResult run_pipeline(ResolvedPipeline& pipeline, const RunOptions& options) {
         sources[i].push_back(index_of.at(connection.from_stage));
   }
   std::vector<std::optional<StageTiming>> timing_of(count);
+  std::vector<std::chrono::steady_clock::time_point> started_at(count);
+  const auto stop_flags = std::make_unique<std::atomic<bool>[]>(count);
   std::mutex mutex;
   std::condition_variable changed;
   bool stopped = false;  // a stage failed without keep_going: start nothing more
+  bool run_done = false;
   std::size_t running = 0;
+
+  // Copies of what provenance.json says, taken with the lock held.
+  const auto provenance_text = [&](const RunResult& state_of_run,
+                                   const std::vector<std::string>& writing, bool in_progress) {
+    std::vector<std::string> not_finished;
+    for (std::size_t i = 0; i < count; ++i)
+      if (state[i] != State::finished) not_finished.push_back(pipeline.stages[i].id);
+    auto doc = provenance(pipeline, options, log.hashed_input_files(), started, state_of_run);
+    if (in_progress) {
+      doc["status"] = "partial";
+      doc["in_progress"] = true;
+      doc["not_finished"] = not_finished;
+      doc["writing"] = writing;
+      if (!doc.contains("failures")) {
+        doc["failures"] = nlohmann::json::array();
+        for (const auto& failure : state_of_run.failures)
+          doc["failures"].push_back({{"stage", failure.stage}, {"message", failure.message}});
+      }
+    }
+    return doc.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) + "\n";
+  };
+
+  // --keep-going: the run folder is live. It is first replaced (one exchange, as above) by a
+  // folder holding only a provenance.json that says the run is partial and in progress; then
+  // each stage's products are written as it finishes, and provenance.json is rewritten after
+  // each stage, naming the failures and the stages not finished, until the end gives the final
+  // status. A provenance.json names the files about to be written ("writing") before they are,
+  // so the next run removes them as this run's, even if it was killed halfway.
+  std::mutex write_mutex;  // one stage's files and provenance.json at a time
+  std::set<std::string> names_written;
+  const auto rewrite_provenance = [&](const std::vector<std::string>& writing, bool in_progress) {
+    RunResult snapshot;
+    std::string text;
+    {
+      const std::lock_guard lock(mutex);
+      snapshot.failures = result.failures;
+      snapshot.skipped = result.skipped;
+      snapshot.written = result.written;
+      snapshot.ok = false;
+      for (auto& timing : timing_of)
+        if (timing) snapshot.timings.push_back(*timing);
+      if (!snapshot.failures.empty()) {
+        snapshot.failed_stage = snapshot.failures.front().stage;
+        snapshot.message = snapshot.failures.front().message;
+      }
+      text = provenance_text(snapshot, writing, in_progress);
+    }
+    write_file_atomically(run_folder / "provenance.json", text);
+    write_file_atomically(run_folder / "larmor.log", log.text());
+  };
+  if (options.keep_going) {
+    const auto staging = make_staging_folder(run_folder);
+    {
+      const std::lock_guard lock(mutex);
+      write_file_atomically(staging / "provenance.json", provenance_text(result, {}, true));
+    }
+    write_file_atomically(staging / "larmor.log", log.text());
+    publish_staging_folder(staging, run_folder);
+  }
+  const auto write_products_of = [&](std::size_t i) {
+    const auto& stage_id = pipeline.stages[i].id;
+    std::vector<PlannedFile> planned;
+    {
+      const std::lock_guard lock(mutex);
+      for (const auto& [from_stage, output_name] : pipeline.outputs) {
+        if (from_stage != stage_id) continue;
+        const auto found = store.find({from_stage, output_name});
+        if (found == store.end()) continue;
+        for (auto& file : files_of_product(from_stage, output_name, found->second))
+          planned.push_back(std::move(file));
+      }
+    }
+    if (planned.empty()) return;
+    const std::lock_guard writing_lock(write_mutex);
+    std::vector<std::string> names;
+    std::string clash;
+    for (const auto& file : planned) {
+      if (names_written.count(file.name) || std::count(names.begin(), names.end(), file.name))
+        clash = file.name;
+      names.push_back(file.name);
+    }
+    std::string failure;
+    if (!clash.empty()) {
+      failure = fmt::format(
+          "its products would be written as {}, which another product of the "
+          "run already is",
+          clash);
+    } else {
+      rewrite_provenance(names, true);
+      try {
+        for (const auto& file : planned) {
+          write_file_atomically(run_folder / file.name, file.writer);
+          names_written.insert(file.name);
+          const std::lock_guard lock(mutex);
+          result.written.push_back(run_folder / file.name);
+          if (file.document) result.documents.push_back(run_folder / file.name);
+        }
+      } catch (const std::exception& e) {
+        failure = e.what();
+      }
+    }
+    if (!failure.empty()) {
+      log.write(LogLevel::error, stage_id, failure);
+      const std::lock_guard lock(mutex);
+      result.failures.push_back({stage_id, failure});
+    }
+  };
+  const auto after_stage = [&](std::size_t i) {
+    if (!options.keep_going) return;
+    write_products_of(i);
+    const std::lock_guard writing_lock(write_mutex);
+    try {
+      rewrite_provenance({}, true);
+    } catch (const std::exception& e) {  // the next rewrite may succeed; the end says it
+      log.write(LogLevel::error, "larmor", e.what());
+    }
+  };
 
   // The next stage whose sources have all finished, or none; call with the lock held.
   const auto next_ready = [&]() -> std::optional<std::size_t> {
@@ -313,12 +618,16 @@ RunResult run_pipeline(ResolvedPipeline& pipeline, const RunOptions& options) {
 
   const auto run_stage = [&](std::size_t i) {
     auto& stage = pipeline.stages[i];
-    HostContext context(stage.id, log, [&] {
-      return provenance_so_far(pipeline, options, pipeline_sha256, started, log);
-    });
+    HostContext context(
+        stage.id, log,
+        [&] { return provenance_so_far(pipeline, options, pipeline_sha256, started, log); },
+        stop_flags[i],
+        fmt::format("stage '{}' stopped: it ran past its time limit of {} s (--stage-timeout)",
+                    stage.id, options.stage_timeout_s));
     const auto begin = std::chrono::steady_clock::now();
     try {
       stage.instance->run(context);
+      context.throw_if_stopped();  // a stage that returns after the request has not finished
       std::vector<std::pair<std::string, std::shared_ptr<const Product>>> produced;
       for (auto* output : stage.instance->outputs()) {
         auto product = output->take();
@@ -328,8 +637,7 @@ RunResult run_pipeline(ResolvedPipeline& pipeline, const RunOptions& options) {
         check_output_schema(stage.type, *output, *product);
         produced.emplace_back(output->spec().name, std::move(product));
       }
-      const double seconds =
-          std::chrono::duration<double>(std::chrono::steady_clock::now() - begin).count();
+      const double seconds = seconds_since(begin);
       log.clear_progress();
       log.write(LogLevel::debug, stage.id, fmt::format("done in {:.3f} s", seconds));
       const std::lock_guard lock(mutex);
@@ -373,9 +681,11 @@ RunResult run_pipeline(ResolvedPipeline& pipeline, const RunOptions& options) {
             ->bind(store.at({connection.from_stage, connection.from_output}),
                    connection.from_stage + "." + connection.from_output);
       state[i] = State::running;
+      started_at[i] = std::chrono::steady_clock::now();
       ++running;
       lock.unlock();
       run_stage(i);
+      after_stage(i);
       lock.lock();
       state[i] = State::finished;
       --running;
@@ -384,12 +694,84 @@ RunResult run_pipeline(ResolvedPipeline& pipeline, const RunOptions& options) {
     changed.notify_all();
   };
 
+  // The watchdog: a stage past its time limit is asked to stop (StageContext::stop_requested);
+  // one that has not returned a grace period later cannot be waited for, so the run ends here:
+  // its failure is recorded, the run folder is written as for any failed run (nothing of the
+  // stuck stage, no half-written file), and larmor exits with kExitStageDidNotStop.
+  const auto watchdog = [&] {
+    if (options.stage_timeout_s <= 0) return;
+    const auto limit = std::chrono::duration<double>(options.stage_timeout_s);
+    const auto grace = std::chrono::duration<double>(std::max(0.0, options.stop_grace_s));
+    std::unique_lock lock(mutex);
+    while (!run_done) {
+      changed.wait_for(lock, std::chrono::milliseconds(50));
+      const auto now = std::chrono::steady_clock::now();
+      for (std::size_t i = 0; i < count; ++i) {
+        if (state[i] != State::running || now - started_at[i] < limit) continue;
+        const auto& id = pipeline.stages[i].id;
+        if (!stop_flags[i].exchange(true))
+          log.write(LogLevel::warning, id,
+                    fmt::format("ran past its time limit of {} s: asked to stop",
+                                options.stage_timeout_s));
+        if (now - started_at[i] < limit + grace) continue;
+        const auto message = fmt::format(
+            "stage '{}' ran past its time limit of {} s and did not stop within the grace "
+            "period of {} s: larmor ended the run (exit code {})",
+            id, options.stage_timeout_s, options.stop_grace_s, kExitStageDidNotStop);
+        log.write(LogLevel::error, id, message);
+        result.failures.push_back({id, message});
+        stopped = true;
+        RunResult snapshot;
+        snapshot.failures = result.failures;
+        snapshot.skipped = result.skipped;
+        snapshot.written = result.written;
+        for (auto& timing : timing_of)
+          if (timing) snapshot.timings.push_back(*timing);
+        snapshot.failed_stage = snapshot.failures.front().stage;
+        snapshot.message = snapshot.failures.front().message;
+        snapshot.total_seconds = seconds_since(run_begin);
+        if (!options.keep_going) snapshot.written.clear();
+        std::vector<std::string> not_finished;
+        for (std::size_t j = 0; j < count; ++j)
+          if (state[j] != State::finished) not_finished.push_back(pipeline.stages[j].id);
+        auto doc = provenance(pipeline, options, log.hashed_input_files(), started, snapshot);
+        doc["not_finished"] = not_finished;
+        const auto text = doc.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) + "\n";
+        lock.unlock();
+        try {
+          if (options.keep_going) {
+            const std::lock_guard writing_lock(write_mutex);
+            write_file_atomically(run_folder / "provenance.json", text);
+            write_file_atomically(run_folder / "larmor.log", log.text());
+          } else {
+            const auto staging = make_staging_folder(run_folder);
+            write_file_atomically(staging / "provenance.json", text);
+            write_file_atomically(staging / "larmor.log", log.text());
+            publish_staging_folder(staging, run_folder);
+          }
+        } catch (const std::exception& e) {
+          std::cerr << "error: " << e.what() << '\n';
+        }
+        std::cerr << "error: " << message << '\n';
+        std::cerr.flush();
+        std::_Exit(kExitStageDidNotStop);
+      }
+    }
+  };
+  std::thread watchdog_thread(watchdog);
+
   const std::size_t jobs =
       std::clamp<std::size_t>(options.jobs, 1, std::max<std::size_t>(count, 1));
   std::vector<std::thread> helpers;
   for (std::size_t k = 1; k < jobs; ++k) helpers.emplace_back(worker);
   worker();
   for (auto& helper : helpers) helper.join();
+  {
+    const std::lock_guard lock(mutex);
+    run_done = true;
+  }
+  changed.notify_all();
+  watchdog_thread.join();
   for (auto& timing : timing_of)
     if (timing) result.timings.push_back(std::move(*timing));
   result.ok = result.failures.empty();
@@ -398,80 +780,96 @@ RunResult run_pipeline(ResolvedPipeline& pipeline, const RunOptions& options) {
     result.message = result.failures.front().message;
   }
 
-  fs::create_directories(options.run_folder);
-  remove_previous_products(options.run_folder);
   const auto write_begin = std::chrono::steady_clock::now();
-  if (result.ok || options.keep_going) {
-    // Every file first, so that two products naming the same file stop the run before any
-    // is written. A document is named after its stage (document.hpp), its files beside it.
-    struct PlannedFile {
-      std::string stage;
-      fs::path file;
-      std::function<void(std::ostream&)> writer;
-    };
-    std::vector<PlannedFile> planned;
-    for (const auto& [stage_id, output_name] : pipeline.outputs) {
-      const auto found = store.find({stage_id, output_name});
-      if (found == store.end()) continue;  // its stage failed or was skipped (--keep-going)
-      const auto* product = found->second.get();
-      if (const auto* document = dynamic_cast<const Document*>(product)) {
-        const auto page =
-            options.run_folder / fmt::format("{}.{}", stage_id, document->file_extension());
-        planned.push_back(
-            {stage_id, page, [document](std::ostream& out) { document->write(out); }});
-        result.documents.push_back(page);
-        for (const auto& attached : document->files())
-          planned.push_back({stage_id, options.run_folder / (stage_id + "." + attached.name),
-                             [&attached](std::ostream& out) { out << attached.content; }});
-        continue;
-      }
-      planned.push_back({stage_id,
-                         options.run_folder / fmt::format("{}.{}.{}", stage_id, output_name,
-                                                          product->file_extension()),
-                         [product](std::ostream& out) { product->write(out); }});
+  if (options.keep_going) {
+    log.write(LogLevel::info, "larmor",
+              fmt::format("wrote {} products to {}", result.written.size(), run_folder.string()));
+    result.write_seconds = seconds_since(write_begin);
+    if (!result.ok) {
+      std::vector<std::string> failed;
+      for (const auto& failure : result.failures) failed.push_back(failure.stage);
+      log.write(LogLevel::error, "larmor",
+                fmt::format("run partial: {} failed, {} skipped", fmt::join(failed, ", "),
+                            result.skipped.size()));
     }
-    std::map<fs::path, std::string> writer_of;
+    result.total_seconds = seconds_since(run_begin);
+    const std::lock_guard writing_lock(write_mutex);
+    write_file_atomically(run_folder / "provenance.json",
+                          provenance(pipeline, options, log.hashed_input_files(), started, result)
+                                  .dump(2, ' ', false, nlohmann::json::error_handler_t::replace) +
+                              "\n");
+    write_file_atomically(run_folder / "larmor.log", log.text());
+    return result;
+  }
+
+  const auto staging = make_staging_folder(run_folder);
+  const auto fail_writing = [&](const std::string& stage, const std::string& message) {
+    log.write(LogLevel::error, stage, message);
+    result.failures.push_back({stage, message});
+    result.ok = false;
+    result.failed_stage = result.failures.front().stage;
+    result.message = result.failures.front().message;
+  };
+  if (result.ok) {
+    // Every file first, so that two products naming the same file stop the run before any
+    // is written.
+    std::vector<PlannedFile> planned;
+    for (const auto& [stage_id, output_name] : pipeline.outputs)
+      for (auto& file : files_of_product(stage_id, output_name, store.at({stage_id, output_name})))
+        planned.push_back(std::move(file));
+    std::map<std::string, std::string> writer_of;
     for (const auto& p : planned) {
-      const auto [existing, inserted] = writer_of.emplace(p.file.filename(), p.stage);
+      const auto [existing, inserted] = writer_of.emplace(p.name, p.stage);
       if (inserted) continue;
-      const auto message =
-          fmt::format("the products of stages '{}' and '{}' would both be written as {}",
-                      existing->second, p.stage, p.file.filename().string());
-      log.write(LogLevel::error, p.stage, message);
-      result.failures.push_back({p.stage, message});
-      result.ok = false;
-      result.failed_stage = result.failures.front().stage;
-      result.message = result.failures.front().message;
+      fail_writing(p.stage, fmt::format("the products of stages '{}' and '{}' would both be "
+                                        "written as {}",
+                                        existing->second, p.stage, p.name));
       planned.clear();
-      result.documents.clear();
       break;
     }
-    for (const auto& p : planned) {
-      write_file_atomically(p.file, p.writer);
-      result.written.push_back(p.file);
+    try {
+      for (const auto& p : planned) {
+        write_file_atomically(staging / p.name, p.writer);
+        result.written.push_back(run_folder / p.name);
+        if (p.document) result.documents.push_back(run_folder / p.name);
+      }
+      if (!planned.empty())
+        log.write(
+            LogLevel::info, "larmor",
+            fmt::format("wrote {} products to {}", result.written.size(), run_folder.string()));
+    } catch (const std::exception& e) {
+      // A full disk or a file size limit: none of this run's products is published.
+      for (const auto& file : result.written) fs::remove(staging / file.filename());
+      result.written.clear();
+      result.documents.clear();
+      fail_writing(kRunFolderStage, in_run_folder(e.what(), staging, run_folder));
     }
-    log.write(
-        LogLevel::info, "larmor",
-        fmt::format("wrote {} products to {}", result.written.size(), options.run_folder.string()));
   }
-  const auto seconds_since = [](std::chrono::steady_clock::time_point begin) {
-    return std::chrono::duration<double>(std::chrono::steady_clock::now() - begin).count();
-  };
   result.write_seconds = seconds_since(write_begin);
-  if (!result.ok) {
-    std::vector<std::string> failed;
-    for (const auto& failure : result.failures) failed.push_back(failure.stage);
-    log.write(LogLevel::error, "larmor",
-              options.keep_going ? fmt::format("run partial: {} failed, {} skipped",
-                                               fmt::join(failed, ", "), result.skipped.size())
-                                 : fmt::format("run stopped in stage '{}'; no product was written",
-                                               result.failed_stage));
-  }
+  if (!result.ok)
+    log.write(
+        LogLevel::error, "larmor",
+        fmt::format("run stopped in stage '{}'; no product was written", result.failed_stage));
   result.total_seconds = seconds_since(run_begin);
-  write_file_atomically(
-      options.run_folder / "provenance.json",
-      provenance(pipeline, options, log.hashed_input_files(), started, result).dump(2) + "\n");
-  write_file_atomically(options.run_folder / "larmor.log", log.text());
+  try {
+    write_file_atomically(staging / "provenance.json",
+                          provenance(pipeline, options, log.hashed_input_files(), started, result)
+                                  .dump(2, ' ', false, nlohmann::json::error_handler_t::replace) +
+                              "\n");
+    write_file_atomically(staging / "larmor.log", log.text());
+    publish_staging_folder(staging, run_folder);
+  } catch (const std::exception& e) {
+    // Not even provenance.json could be written: the run folder stays as it was, and nothing
+    // claims the run succeeded.
+    std::error_code ignored;
+    fs::remove_all(staging, ignored);
+    result.written.clear();
+    result.documents.clear();
+    fail_writing(kRunFolderStage, in_run_folder(e.what(), staging, run_folder) +
+                                      "; the run folder was left as it was");
+    result.failed_stage = result.failures.back().stage;
+    result.message = result.failures.back().message;
+  }
   return result;
 }
 

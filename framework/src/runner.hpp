@@ -1,10 +1,12 @@
 #pragma once
 // Running a resolved pipeline: stages in dependency order (up to RunOptions::jobs at once, each
-// as soon as the stages it reads from have finished), products owned by the store,
-// then the run folder (products, provenance.json, larmor.log), each file written to a
-// temporary name and renamed. A stage that throws stops the run and no product is written;
-// with keep_going every stage whose inputs exist still runs, their products are written, and
-// provenance.json says the run is partial and lists each failure.
+// as soon as the stages it reads from have finished), products owned by the store, then the
+// run folder (products, provenance.json, larmor.log), written into a staging folder beside it
+// and published in one atomic step (runner.cpp says how), so a killed run leaves the previous
+// run folder or the complete new one. A stage that throws stops the run and no product is
+// written; with keep_going every stage whose inputs exist still runs, its products are written
+// as it finishes, and provenance.json, rewritten after each stage, says the run is partial
+// and lists each failure and the stages not finished.
 
 #include <filesystem>
 #include <string>
@@ -22,7 +24,16 @@ struct RunOptions {
   // Stages run at once: a stage starts when every stage it reads from has finished.
   // 1 runs them one after another in pipeline order.
   std::size_t jobs = 1;
+  std::vector<std::string> command_line;  // the arguments as given, for provenance
+  // A stage running longer than this (s) is asked to stop (StageContext::stop_requested); 0:
+  // no limit. One that has not returned stop_grace_s later ends the process with
+  // kExitStageDidNotStop, after the run folder is written as for a failed run.
+  double stage_timeout_s = 0;
+  double stop_grace_s = 10;
 };
+
+// The exit code of a run that a stage did not let stop (RunOptions::stage_timeout_s).
+inline constexpr int kExitStageDidNotStop = 3;
 
 struct StageProblem {
   std::string stage;

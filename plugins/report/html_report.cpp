@@ -925,7 +925,9 @@ std::string provenance_html(const RunProvenance& p) {
   row("overrides", p.overrides.empty() ? "none" : fmt::format("{}", fmt::join(p.overrides, " ")));
   row("larmor", p.larmor_version);
   row("SDK ABI tag", p.sdk_abi_tag);
-  row("started (UTC)", p.started_utc);
+  // The page is a product: byte-identical for the same pipeline, inputs and seeds, so it names
+  // no wall-clock time; when the run started and finished is in provenance.json beside it.
+  row("when", "provenance.json in the run folder (started_utc, finished_utc)");
   out +=
       "</table>\n<h3>Stages</h3>\n<div class=\"scroll\"><table>\n<tr><th>stage</th><th>type</th>"
       "<th>plugin</th><th>version</th></tr>\n";
@@ -1013,8 +1015,9 @@ void HtmlReport::run(StageContext& context) {
   html += "<title>" + escape(heading) + "</title>\n<style>" + std::string(kStyle) + "</style>\n";
   html += "</head>\n<body>\n<h1>" + escape(heading) + "</h1>\n";
   html += "<p class=\"lead\">" +
-          escape(provenance.known ? fmt::format("Run started {} UTC; larmor {}.",
-                                                provenance.started_utc, provenance.larmor_version)
+          escape(provenance.known ? fmt::format("Made by larmor {}; when, with which command "
+                                                "line and seeds: provenance.json beside this page.",
+                                                provenance.larmor_version)
                                   : std::string("Made outside a pipeline run.")) +
           fmt::format(" {} figures, {} left out or incomplete (listed below).", number,
                       missing.size()) +

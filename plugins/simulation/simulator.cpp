@@ -262,10 +262,14 @@ double seconds_since(std::chrono::steady_clock::time_point start) {
 
 namespace {
 
-// A StageContext that keeps the messages of a worker thread for the stage's own context.
+// A StageContext that keeps the messages of a worker thread for the stage's own context, and
+// passes the host's stop request through.
 class BufferedContext final : public StageContext {
  public:
-  explicit BufferedContext(std::string id) : id_(std::move(id)) {}
+  BufferedContext(std::string id, const StageContext& stage) : id_(std::move(id)), stage_(stage) {}
+  [[nodiscard]] bool stop_requested() const override { return stage_.stop_requested(); }
+  // On the worker's own thread: what it throws, result() rethrows on the stage's.
+  void throw_if_stopped() const override { stage_.throw_if_stopped(); }
   [[nodiscard]] std::string_view stage_id() const override { return id_; }
   void log(LogLevel level, std::string message) override {
     messages_.emplace_back(level, std::move(message));
@@ -279,6 +283,7 @@ class BufferedContext final : public StageContext {
 
  private:
   std::string id_;
+  const StageContext& stage_;
   std::vector<std::pair<LogLevel, std::string>> messages_;
   std::vector<std::filesystem::path> files_;
 };
@@ -291,8 +296,9 @@ class StarSimulationThread {
   StarSimulationThread(const Scenario& s,
                        const StarCatalogue* catalogue,
                        const std::function<double(double)>& light_time_s,
-                       unsigned threads)
-      : context_("stars") {
+                       unsigned threads,
+                       const StageContext& stage)
+      : context_("stars", stage) {
     if (!s.star_sensor) {
       result_ = no_star_data();
       return;
@@ -364,7 +370,7 @@ SimulatedFlight simulate(const Scenario& s,
   // The star sensor, in the same light-time model as the counts, on threads of its own while
   // this one counts the magnetometer's spins: they share nothing but the (const) trajectory
   // model and the scenario.
-  StarSimulationThread star_simulation(s, catalogue, light_time_s, threads);
+  StarSimulationThread star_simulation(s, catalogue, light_time_s, threads, context);
 
   // Payload-time span: the receiver window moved back by the light time (plus 1 ms, so no
   // spin of the window is lost; spins are then selected on their receiver times).

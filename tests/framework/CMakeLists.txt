@@ -4,7 +4,7 @@ larmor_add_plugin(test_stages SOURCES test_stages/test_stages.cpp
                   OUTPUT_DIRECTORY ${LARMOR_TEST_STAGE_DIR})
 
 add_executable(test_framework test_bad_pipelines.cpp test_run.cpp test_field_command.cpp
-               test_documents.cpp)
+               test_documents.cpp test_faults.cpp)
 target_link_libraries(test_framework PRIVATE larmor_test_support GTest::gtest_main)
 target_compile_definitions(test_framework PRIVATE
   LARMOR_BAD_PIPELINE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/bad_pipelines"
@@ -48,3 +48,30 @@ add_test(NAME cli_command_host_runs_pipelines
   COMMAND sh -c "rm -rf \"$4\"; \"$1\" test-run-through-host \"$2\" --out \"$4\" --plugin-path \"$3\" 2>\"$4.err\"; test $? -eq 1 && grep -q \"error: stage 'broken' failed: the writer was told to fail\" \"$4.err\" && test ! -e \"$4/good.table.csv\" && \"$1\" test-run-through-host \"$2\" --set broken.fail=false --out \"$4\" --plugin-path \"$3\" | grep -q 'run_pipeline returned 0' && test -f \"$4/after_broken.copy.csv\""
           _ $<TARGET_FILE:larmor> ${CMAKE_CURRENT_SOURCE_DIR}/pipelines/keep-going.yaml
           ${LARMOR_TEST_STAGE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/cli-command-host)
+
+# A stage past --stage-timeout that ignores the request to stop: the watchdog ends the run after
+# --stop-grace with exit code 3, the log and a failed provenance.json written, no product;
+# with --keep-going the finished stages' products stay and provenance.json is partial and names
+# the stages not finished.
+add_test(NAME cli_watchdog_ends_a_stage_that_does_not_stop
+  COMMAND sh -c "rm -rf \"$4\"; \"$1\" run \"$2\" --plugin-path \"$3\" --out \"$4\" --set sleep.cooperates=false --stage-timeout 0.2 --stop-grace 0.3 2>\"$4.err\"; test $? -eq 3 && grep -q '\"status\": \"failed\"' \"$4/provenance.json\" && grep -q \"stage 'sleep' ran past its time limit of 0.2 s and did not stop within the grace period of 0.3 s: larmor ended the run (exit code 3)\" \"$4.err\" \"$4/provenance.json\" && test -s \"$4/larmor.log\" && test ! -e \"$4/good.table.csv\""
+          _ $<TARGET_FILE:larmor> ${CMAKE_CURRENT_SOURCE_DIR}/pipelines/sleeper.yaml
+          ${LARMOR_TEST_STAGE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/cli-watchdog)
+add_test(NAME cli_watchdog_keep_going_keeps_what_finished
+  COMMAND sh -c "rm -rf \"$4\"; \"$1\" run \"$2\" --keep-going --jobs 1 --plugin-path \"$3\" --out \"$4\" --set sleep.cooperates=false --stage-timeout 0.2 --stop-grace 0.3 2>/dev/null; test $? -eq 3 && grep -q '\"status\": \"partial\"' \"$4/provenance.json\" && sed -n '/\"not_finished\"/,/]/p' \"$4/provenance.json\" | grep -q '\"after_sleep\"' && test -f \"$4/good.table.csv\" && test ! -e \"$4/sleep.table.csv\""
+          _ $<TARGET_FILE:larmor> ${CMAKE_CURRENT_SOURCE_DIR}/pipelines/sleeper.yaml
+          ${LARMOR_TEST_STAGE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/cli-watchdog-keep-going)
+# SIGKILL while a --keep-going run's stage runs (kill_keep_going.sh says what it checks).
+add_test(NAME faults_kill_keep_going_run
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/kill_keep_going.sh $<TARGET_FILE:larmor>
+          ${CMAKE_CURRENT_SOURCE_DIR}/pipelines/sleeper.yaml ${LARMOR_TEST_STAGE_DIR}
+          ${CMAKE_CURRENT_BINARY_DIR}/kill-keep-going)
+# SIGKILL of the 1978 main job at random points (kill_run.sh): a few points here; the full
+# measurement (50+ points) is the same script, e.g.
+#   tests/framework/kill_run.sh build/bin/larmor pipelines/poker-flat-1978.yaml /tmp/kill 60 1978
+add_test(NAME faults_kill_main_job
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/kill_run.sh $<TARGET_FILE:larmor>
+          ${PROJECT_SOURCE_DIR}/pipelines/poker-flat-1978.yaml ${CMAKE_CURRENT_BINARY_DIR}/kill-main
+          4 13)
+set_tests_properties(faults_kill_main_job PROPERTIES
+  PASS_REGULAR_EXPRESSION "every folder held none or all of a run's products" TIMEOUT 600)

@@ -1,7 +1,12 @@
 // Stages and commands for the host's own tests (never installed, built into a folder of their
-// own): a table writer that can break its schema or fail, a reader whose inputs read columns
-// that fit or do not fit the writer's schema, a command that runs a pipeline through the
+// own): a table writer that can break its schema, fail, put no output or write many rows, a
+// stage that runs for a given time (stopping when asked, or not), a reader whose inputs read
+// columns that fit or do not fit the writer's schema, a command that runs a pipeline through the
 // CommandHost, and a command that takes the name of one of the host's own.
+#include <algorithm>
+#include <chrono>
+#include <thread>
+
 #include "larmor/plugin_entry.hpp"
 #include "larmor/sdk.hpp"
 
@@ -30,9 +35,24 @@ class Writer final : public Stage {
   Param<bool> undeclared_flag{
       this, {.name = "undeclared_flag", .doc = "also set flag bit 4", .default_value = false}};
 
+  Param<bool> no_output{
+      this,
+      {.name = "no_output", .doc = "return without putting the table", .default_value = false}};
+  Param<std::int64_t> rows{
+      this,
+      {.name = "rows", .doc = "rows to write (a large table fills a disk)", .default_value = 2}};
+
   void run(StageContext&) override {
     if (fail()) throw DataError("the writer was told to fail");
+    if (no_output()) return;
     auto out = table.make();
+    if (rows() != 2) {
+      std::vector<double> times(static_cast<std::size_t>(std::max<std::int64_t>(rows(), 0)));
+      for (std::size_t i = 0; i < times.size(); ++i) times[i] = 0.5 * static_cast<double>(i);
+      out->set(time_s, std::move(times));
+      table.put(out);
+      return;
+    }
     out->set(time_s, std::vector<double>{1.0, 2.0});
     if (undeclared_column()) out->add_column("extra", "", std::vector<double>{0.0, 0.0});
     if (undeclared_flag()) out->set_flags({0, 4});
@@ -57,6 +77,29 @@ class Reader final : public Stage {
   }
 };
 LARMOR_STAGE(Reader, "test.reader", "copies the time of a TestTable");
+
+// A stage that takes `seconds` to run (sleeping in steps of 10 ms, so it uses no CPU) and then
+// writes a table: with `cooperates` it checks the host's stop request every step, as the long
+// loops of the real stages do; without, it ignores it (for the watchdog).
+class Sleeper final : public Stage {
+ public:
+  Output<Table> table{this, "table", "the time it slept", written};
+  Param<double> seconds{this, {.name = "seconds", .doc = "how long to run", .default_value = 0.0}};
+  Param<bool> cooperates{
+      this, {.name = "cooperates", .doc = "check the stop request", .default_value = true}};
+
+  void run(StageContext& context) override {
+    const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds());
+    while (std::chrono::steady_clock::now() < end) {
+      if (cooperates()) context.throw_if_stopped();
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    auto out = table.make();
+    out->set(time_s, std::vector<double>{seconds()});
+    table.put(out);
+  }
+};
+LARMOR_STAGE(Sleeper, "test.sleeper", "runs for a while, checking the stop request or not");
 
 // Two documents (document.hpp): a page with a file beside it, and notes whose extension is a
 // parameter (set it to "html" and both name one file). The page's text is the run's pipeline
