@@ -128,8 +128,11 @@ class RunLog {
     }
     return hashed;
   }
-  // After the run (no stage running).
-  [[nodiscard]] const std::string& text() const { return text_; }
+  // A copy: with --keep-going the log is written while stages still run.
+  [[nodiscard]] std::string text() {
+    const std::lock_guard lock(mutex_);
+    return text_;
+  }
 
  private:
   void clear_progress_locked() {
@@ -276,9 +279,6 @@ nlohmann::json provenance(const ResolvedPipeline& pipeline,
 }
 
 // --- The run folder ---------------------------------------------------------------------
-
-// The failure's "stage" when the run folder could not be written (no stage id has brackets).
-constexpr const char* kRunFolderStage = "(run folder)";
 //
 // Without --keep-going the whole run folder is committed at once: the products,
 // provenance.json and larmor.log are written into a staging folder beside the run folder (the
@@ -291,6 +291,9 @@ constexpr const char* kRunFolderStage = "(run folder)";
 // killed run leaves behind (a staging folder, an exchanged-out old folder, a .partial file) is
 // removed by the next run into the same folder. This guards against a killed process, not a
 // lost machine: nothing is fsync'ed.
+
+// The failure's "stage" when the run folder could not be written (no stage id has brackets).
+constexpr const char* kRunFolderStage = "(run folder)";
 
 // The names a run's provenance.json lists as its own: its products, the files being written
 // when it was last rewritten, and the two run files.
@@ -430,7 +433,8 @@ std::vector<PlannedFile> files_of_product(const std::string& stage_id,
 // A write error names the file in the run folder, not its temporary place in the staging folder.
 std::string in_run_folder(std::string message, const fs::path& staging, const fs::path& folder) {
   const auto from = staging.string();
-  for (auto at = message.find(from); at != std::string::npos; at = message.find(from, at))
+  for (auto at = message.find(from); at != std::string::npos;
+       at = message.find(from, at + folder.string().size()))
     message.replace(at, from.size(), folder.string());
   return message;
 }
@@ -487,15 +491,19 @@ RunResult run_pipeline(ResolvedPipeline& pipeline, const RunOptions& options) {
   bool stopped = false;  // a stage failed without keep_going: start nothing more
   bool run_done = false;
   std::size_t running = 0;
+  // A stage is done once it has run (or failed, or was skipped): provenance.json's
+  // not_finished are the others. Set before its products are written (state[] just after).
+  std::vector<char> done(count, 0);
 
   // Copies of what provenance.json says, taken with the lock held.
   const auto provenance_text = [&](const RunResult& state_of_run,
                                    const std::vector<std::string>& writing, bool in_progress) {
     std::vector<std::string> not_finished;
     for (std::size_t i = 0; i < count; ++i)
-      if (state[i] != State::finished) not_finished.push_back(pipeline.stages[i].id);
+      if (!done[i]) not_finished.push_back(pipeline.stages[i].id);
     auto doc = provenance(pipeline, options, log.hashed_input_files(), started, state_of_run);
     if (in_progress) {
+      if (state_of_run.failures.empty()) doc.erase("error");
       doc["status"] = "partial";
       doc["in_progress"] = true;
       doc["not_finished"] = not_finished;
@@ -643,11 +651,13 @@ RunResult run_pipeline(ResolvedPipeline& pipeline, const RunOptions& options) {
       const std::lock_guard lock(mutex);
       for (auto& [name, product] : produced) store[{stage.id, name}] = std::move(product);
       timing_of[i] = StageTiming{stage.id, stage.type, seconds};
+      done[i] = 1;
     } catch (const std::exception& e) {
       log.clear_progress();
       log.write(LogLevel::error, stage.id, e.what());
       const std::lock_guard lock(mutex);
       result.failures.push_back({stage.id, e.what()});
+      done[i] = 1;
       if (!options.keep_going) stopped = true;
     }
   };
@@ -673,6 +683,7 @@ RunResult run_pipeline(ResolvedPipeline& pipeline, const RunOptions& options) {
         log.write(LogLevel::warning, stage.id, reason);
         result.skipped.push_back({stage.id, reason});
         state[i] = State::finished;
+        done[i] = 1;
         changed.notify_all();
         continue;
       }
@@ -733,7 +744,7 @@ RunResult run_pipeline(ResolvedPipeline& pipeline, const RunOptions& options) {
         if (!options.keep_going) snapshot.written.clear();
         std::vector<std::string> not_finished;
         for (std::size_t j = 0; j < count; ++j)
-          if (state[j] != State::finished) not_finished.push_back(pipeline.stages[j].id);
+          if (!done[j]) not_finished.push_back(pipeline.stages[j].id);
         auto doc = provenance(pipeline, options, log.hashed_input_files(), started, snapshot);
         doc["not_finished"] = not_finished;
         const auto text = doc.dump(2, ' ', false, nlohmann::json::error_handler_t::replace) + "\n";

@@ -32,6 +32,7 @@
 #include <cmath>
 
 #include "coning_model.hpp"
+#include "stop_callback.hpp"
 
 namespace larmor::magnetometer {
 
@@ -192,6 +193,7 @@ void ConingFit::run(StageContext& context) {
   std::vector<double> power(n_trials);
   std::size_t best = 0;
   for (std::size_t k = 0; k < n_trials; ++k) {
+    context.throw_if_stopped();
     power[k] = fit_sinusoid(s, w_lo + double(k) * dw, t_ref, span / 2).power;
     if (power[k] > power[best]) best = k;
   }
@@ -264,8 +266,11 @@ void ConingFit::run(StageContext& context) {
   options.gradient_tolerance = 1e-16;
   options.logging_type = ceres::SILENT;
   options.num_threads = 1;
+  plugin::StopCallback stop(context);
+  options.callbacks.push_back(&stop);
   ceres::Solver::Summary summary;
   ceres::Solve(options, &problem, &summary);
+  context.throw_if_stopped();
   if (!summary.IsSolutionUsable())
     throw DataError(fmt::format("coning fit failed: {}", summary.message));
   if (summary.termination_type == ceres::NO_CONVERGENCE)

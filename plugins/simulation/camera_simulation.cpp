@@ -162,7 +162,7 @@ CameraSimulation simulate_camera(const Scenario& s,
   std::mutex error_mutex;
   const auto render_start = std::chrono::steady_clock::now();
   const auto worker = [&] {
-    for (std::size_t k = next++; k < n; k = next++) {
+    for (std::size_t k = next++; k < n && !context.stop_requested(); k = next++) {
       try {
         auto frame_options = options;
         if (camera.smear) frame_options.rate_rad_per_s = R_BC.transpose() * rate_B[k];
@@ -182,6 +182,7 @@ CameraSimulation simulate_camera(const Scenario& s,
     worker();
   }
   if (error) std::rethrow_exception(error);
+  context.throw_if_stopped();
   const double render_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - render_start).count();
   out.seconds_per_frame = n ? render_seconds / static_cast<double>(n) : 0;

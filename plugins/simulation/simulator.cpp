@@ -445,7 +445,9 @@ SimulatedFlight simulate(const Scenario& s,
   settings.t_begin_s = t_begin;
   settings.t_end_s = t_end;
   const auto count_start = std::chrono::steady_clock::now();
+  context.throw_if_stopped();
   const auto records = physics::count_spins(frequency, settings);
+  context.throw_if_stopped();
   const double count_seconds = seconds_since(count_start);
   if (records.empty())
     throw DataError(fmt::format("{}: no complete spin in the data window", s.file.string()));

@@ -208,7 +208,8 @@ std::vector<Transit> all_transits(const std::vector<Star>& stars,
                                   const physics::SlitSensor& sensor,
                                   double t_begin,
                                   double t_end,
-                                  unsigned threads) {
+                                  unsigned threads,
+                                  const StageContext& context) {
   double fastest = 0;  // rad/s: |omega_s| + |omega_c| bounds the rate of a star's phase
   for (double t = t_begin; t <= t_end + 1; t += 1)
     fastest = std::max(fastest, std::abs(attitude.spin_rate(t)) + std::abs(attitude.coning_rate));
@@ -224,7 +225,8 @@ std::vector<Transit> all_transits(const std::vector<Star>& stars,
     reserve_big(mine, std::min<std::size_t>(
                           most_per_star * ((stars.size() + threads - 1) / threads + chunk),
                           std::size_t{1} << 25));
-    for (std::size_t first; (first = next.fetch_add(chunk)) < stars.size();)
+    for (std::size_t first;
+         (first = next.fetch_add(chunk)) < stars.size() && !context.stop_requested();)
       for (std::size_t i = first; i < std::min(stars.size(), first + chunk); ++i) {
         const auto transits =
             physics::slit_transits(attitude, sensor, stars[i].direction, t_begin, t_end);
@@ -409,7 +411,9 @@ StarSimulation simulate_stars(const Scenario& scenario,
         limit->second, scenario.file.string(), truth_limit);
 
   // Transits, in (time, star) order, then false pulses merged in.
-  auto transits = all_transits(stars, scenario.attitude, sensor.sensor, t_begin, t_end, threads);
+  auto transits =
+      all_transits(stars, scenario.attitude, sensor.sensor, t_begin, t_end, threads, context);
+  context.throw_if_stopped();
   const double transit_seconds = seconds_since(start);
   std::vector<Transit> false_pulses;
   if (sensor.false_pulses_per_s > 0) {
@@ -517,7 +521,7 @@ StarSimulation simulate_stars(const Scenario& scenario,
     const std::size_t blocks = (samples_total + block - 1) / block;
     std::atomic<std::size_t> next{0};
     in_parallel(threads, [&](unsigned) {
-      for (std::size_t b; (b = next.fetch_add(1)) < blocks;) {
+      for (std::size_t b; (b = next.fetch_add(1)) < blocks && !context.stop_requested();) {
         const std::size_t first = b * block, count = std::min(block, samples_total - first);
         const std::span<float> part(samples.data() + first, count);
         Random random(sensor.seed, Purpose::white_noise, b);
@@ -534,6 +538,7 @@ StarSimulation simulate_stars(const Scenario& scenario,
         }
       }
     });
+    context.throw_if_stopped();
     Random random(sensor.seed, Purpose::spikes);
     if (sensor.spike_rate_per_s > 0)
       for (double t = t_begin + random.exponential(sensor.spike_rate_per_s); t < t_end;

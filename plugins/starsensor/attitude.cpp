@@ -302,7 +302,9 @@ void Attitude::run(StageContext& context) {
                        : covariance() == "star_clusters" ? attitude::CovarianceModel::star_clusters
                                                          : attitude::CovarianceModel::star_offsets;
   options.threads = int(threads());
+  options.context = &context;
   const auto fit = attitude::fit_attitude(fit_transits, options);
+  context.throw_if_stopped();
   std::vector<double> residual(n_rows, no_value);
   std::vector<std::int64_t> used(n_rows, 0);
   if (fit.ok)

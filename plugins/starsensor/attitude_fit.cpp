@@ -12,6 +12,9 @@
 #include <map>
 #include <numbers>
 #include <numeric>
+#include <optional>
+
+#include "stop_callback.hpp"
 
 namespace larmor::starsensor::attitude {
 
@@ -723,7 +726,17 @@ FitResult fit_attitude(std::span<const Transit> transits, const FitOptions& opti
     if (std::find(fixed.begin(), fixed.end(), k) == fixed.end()) free.push_back(k);
   result.free.assign(std::size_t(n), false);
   for (const int k : free) result.free[std::size_t(k)] = true;
-  const auto solver = solver_options(options);
+  auto solver = solver_options(options);
+  std::optional<larmor::plugin::StopCallback> stop;
+  if (options.context != nullptr) {
+    stop.emplace(*options.context);
+    solver.callbacks.push_back(&*stop);
+  }
+  const auto stopped = [&] {
+    if (options.context == nullptr || !options.context->stop_requested()) return false;
+    result.why = "stopped at the host's request";
+    return true;
+  };
 
   // 1. Gross outliers under the coarse attitude (misidentified pulses are off by degrees,
   //    thousands of sigmas) leave before any fit.
@@ -759,6 +772,7 @@ FitResult fit_attitude(std::span<const Transit> transits, const FitOptions& opti
     coarse.initial_trust_region_radius = 1e8;
     ceres::Solver::Summary summary;
     ceres::Solve(coarse, &problem, &summary);
+    if (stopped()) return result;
     result.iterations += int(summary.iterations.size());
     if (!summary.IsSolutionUsable() || !p.allFinite()) {
       result.why = fmt::format("the attitude fit failed: {}", summary.message);
@@ -770,6 +784,7 @@ FitResult fit_attitude(std::span<const Transit> transits, const FitOptions& opti
   //    squares (the covariance's assumption), and repeat until the selection settles.
   const std::vector<char> all(transits.size(), 1);
   for (int pass = 0;; ++pass) {
+    if (stopped()) return result;
     evaluation = evaluate_all(transits, p, t_ref);
     auto previous = used;
     std::fill(used.begin(), used.end(), 1);
@@ -810,6 +825,7 @@ FitResult fit_attitude(std::span<const Transit> transits, const FitOptions& opti
     near.initial_trust_region_radius = 1e14;
     ceres::Solver::Summary summary;
     ceres::Solve(near, &problem, &summary);
+    if (stopped()) return result;
     result.iterations += int(summary.iterations.size());
     result.passes = pass + 1;
     if (!summary.IsSolutionUsable() || !p.allFinite()) {

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "attitude_model.hpp"
+#include "larmor/context.hpp"
 
 namespace larmor::starsensor::attitude {
 
@@ -44,6 +45,9 @@ struct FitOptions {
   int max_iterations = 50;   // Levenberg-Marquardt iterations per pass
   CovarianceModel covariance = CovarianceModel::star_offsets;
   int threads = 1;
+  // The host's stop request (a time limit) ends Ceres's iterations and the fit-and-reject
+  // passes; the caller then calls context->throw_if_stopped(). None: never stopped.
+  const StageContext* context = nullptr;
 };
 
 struct Bootstrap {

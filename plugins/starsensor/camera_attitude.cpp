@@ -223,6 +223,7 @@ void CameraAttitude::run(StageContext& context) {
   const double nan = std::numeric_limits<double>::quiet_NaN();
 
   for (std::size_t i = 0; i < n; ++i) {
+    context.throw_if_stopped();
     context.progress(static_cast<double>(i) / static_cast<double>(n));
     const double t_rx = receiver_time[i];
     double t = t_rx;

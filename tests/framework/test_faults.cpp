@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 #include <sys/resource.h>
+#include <unistd.h>
 
 #include <csignal>
 #include <filesystem>
@@ -68,9 +69,10 @@ std::map<std::string, std::string> product_hashes(const fs::path& folder) {
 // Nothing that a run writes on its way: no .partial file in the folder, no staging folder
 // beside it.
 void expect_no_leftovers(const fs::path& folder) {
-  if (fs::exists(folder))
+  if (fs::exists(folder)) {
     for (const auto& item : fs::directory_iterator(folder))
       EXPECT_FALSE(item.path().filename().string().ends_with(".partial")) << item.path();
+  }
   for (const auto& item : fs::directory_iterator(folder.parent_path()))
     EXPECT_EQ(item.path().filename().string().find(folder.filename().string() + ".larmor-staging"),
               std::string::npos)
