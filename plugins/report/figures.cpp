@@ -193,6 +193,20 @@ bool has_device(std::string_view name) {
   return false;
 }
 
+// Cairo stamps a PDF with the time it was made (/CreationDate, /ModDate): a product must not
+// depend on the wall clock, so each date's digits become 1970-01-01 00:00:00 in place (the
+// same length, so the cross-reference offsets stay right).
+void fix_pdf_dates(std::string& pdf) {
+  constexpr std::string_view fixed = "19700101000000";
+  for (const std::string_view key : {"/CreationDate (D:", "/ModDate (D:"}) {
+    for (auto at = pdf.find(key); at != std::string::npos; at = pdf.find(key, at)) {
+      std::size_t digit = 0;
+      for (at += key.size(); at < pdf.size() && pdf[at] != ')'; ++at)
+        if (pdf[at] >= '0' && pdf[at] <= '9') pdf[at] = digit < fixed.size() ? fixed[digit++] : '0';
+    }
+  }
+}
+
 // PLplot keeps global state: one figure at a time.
 std::mutex plplot_mutex;
 
@@ -287,6 +301,7 @@ std::string render(const Figure& figure, Format format) {
   std::string bytes(buffer, length);
   std::free(buffer);
   if (format == Format::svg) bytes = compact_svg(bytes);
+  if (format == Format::pdf) fix_pdf_dates(bytes);
   if (bytes.empty())
     throw std::runtime_error("figure " + figure.id + ": PLplot wrote nothing (driver missing?)");
   return bytes;

@@ -75,3 +75,11 @@ add_test(NAME faults_kill_main_job
           4 13)
 set_tests_properties(faults_kill_main_job PROPERTIES
   PASS_REGULAR_EXPRESSION "every folder held none or all of a run's products" TIMEOUT 600)
+# The main job three times (--jobs 1 with the simulation's and the star attitude fit's threads
+# at 1, twice --jobs 2 with them at 2): every product's SHA-256 is the same (determinism.sh).
+add_test(NAME determinism_main_job
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/determinism.sh $<TARGET_FILE:larmor>
+          ${PROJECT_SOURCE_DIR}/pipelines/poker-flat-1978.yaml
+          ${CMAKE_CURRENT_BINARY_DIR}/determinism flight.threads attitude.threads)
+set_tests_properties(determinism_main_job PROPERTIES
+  PASS_REGULAR_EXPRESSION "[0-9]+ products byte-identical" TIMEOUT 900)

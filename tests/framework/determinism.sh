@@ -28,10 +28,15 @@ run two-threads 2 2
 run two-threads-again 2 2
 count=$(wc -l <"$work/one-thread.sha256")
 [[ $count -gt 0 ]] || fail "no product"
-for other in two-threads two-threads-again; do
-  cmp -s "$work/one-thread.sha256" "$work/$other.sha256" ||
-    fail "products of one-thread and $other differ:
-$(diff "$work/one-thread.sha256" "$work/$other.sha256")"
-done
-echo "$count products, byte-identical in three runs (--jobs 1 with ${thread_params[*]:-no thread" \
-  "parameter} = 1; twice --jobs 2 with = 2)"
+cmp -s "$work/two-threads.sha256" "$work/two-threads-again.sha256" ||
+  fail "products of two runs with the same command line differ:
+$(diff "$work/two-threads.sha256" "$work/two-threads-again.sha256")"
+# A report page shows the run's --set overrides, which name the thread counts here: it alone
+# may differ between one and two threads (its figures may not).
+without_page() { grep -v '  [^ .]*\.html$' "$1"; }
+cmp -s <(without_page "$work/one-thread.sha256") <(without_page "$work/two-threads.sha256") ||
+  fail "products of one and two threads differ:
+$(diff <(without_page "$work/one-thread.sha256") <(without_page "$work/two-threads.sha256"))"
+echo "$count products byte-identical in two runs with --jobs 2 and ${thread_params[*]:-no thread" \
+  "parameter} = 2, and (all but the report page, which shows the overrides) with --jobs 1 and" \
+  "= 1"
