@@ -8,5 +8,6 @@ set_target_properties(larmor-make-example-flight PROPERTIES RUNTIME_OUTPUT_DIREC
 add_executable(larmor-star-sigma-check star_sigma_check.cpp
                ${PROJECT_SOURCE_DIR}/plugins/starsensor/attitude_fit.cpp)
 target_include_directories(larmor-star-sigma-check PRIVATE ${PROJECT_SOURCE_DIR}/plugins/starsensor)
-target_link_libraries(larmor-star-sigma-check PRIVATE larmor_physics Ceres::ceres CLI11::CLI11)
+target_link_libraries(larmor-star-sigma-check PRIVATE larmor_physics Ceres::ceres CLI11::CLI11
+                      larmor_plugin_parameters)
 set_target_properties(larmor-star-sigma-check PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
