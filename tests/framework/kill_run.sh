@@ -7,6 +7,8 @@
 # the stages (the pipeline loading), during the stages, during the writing of the run folder,
 # and after the run had ended.
 #   kill_run.sh LARMOR PIPELINE WORK POINTS SEED [larmor run options...]
+# KILL_FROM_PERCENT=90 draws the points from the last part of the run only (from 90% of the
+# clean run's time), where the run folder is written.
 set -uo pipefail
 larmor=$1 pipeline=$2 work=$3 points=$4 seed=$5
 shift 5
@@ -61,8 +63,9 @@ RANDOM=$seed
 declare -A phases=([before]=0 [stages]=0 [writing]=0 [after]=0)
 staging_pattern="$work/.run.larmor-staging-*"
 for ((k = 1; k <= points; ++k)); do
-  # Uniform over the clean run's time and 5% more.
-  delay_ms=$(((RANDOM * 32768 + RANDOM) % (run_ms * 105 / 100 + 1)))
+  # Uniform over the clean run's time (from KILL_FROM_PERCENT of it) and 5% more.
+  from_ms=$((run_ms * ${KILL_FROM_PERCENT:-0} / 100))
+  delay_ms=$((from_ms + (RANDOM * 32768 + RANDOM) % (run_ms * 105 / 100 - from_ms + 1)))
   "$larmor" run "$pipeline" --out "$folder" "${options[@]}" >/dev/null 2>"$work/run.err" &
   pid=$!
   sleep "$(printf '%d.%03d' $((delay_ms / 1000)) $((delay_ms % 1000)))"
