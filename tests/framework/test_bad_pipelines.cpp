@@ -7,6 +7,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "expected_lines.hpp"
 #include "pipeline.hpp"
 #include "test_registry.hpp"
 
@@ -14,14 +15,6 @@ namespace fs = std::filesystem;
 using namespace larmor;
 
 namespace {
-
-std::vector<std::string> lines_of(const fs::path& file) {
-  std::vector<std::string> lines;
-  std::ifstream in(file);
-  for (std::string line; std::getline(in, line);)
-    if (!line.empty()) lines.push_back(line);
-  return lines;
-}
 
 std::vector<fs::path> bad_pipelines() {
   std::vector<fs::path> files;
@@ -35,7 +28,7 @@ class BadPipeline : public ::testing::TestWithParam<fs::path> {};
 
 TEST_P(BadPipeline, ReportsExactlyTheExpectedProblems) {
   const fs::path file = GetParam();
-  auto args = lines_of(fs::path(file).replace_extension(".args"));
+  auto args = test::nonempty_lines_of(fs::path(file).replace_extension(".args"));
   std::vector<std::string> overrides;
   for (std::size_t i = 0; i + 1 < args.size(); i += 2) {
     ASSERT_EQ(args[i], "--set");
@@ -52,7 +45,7 @@ TEST_P(BadPipeline, ReportsExactlyTheExpectedProblems) {
     if (text.starts_with(file.string())) text = "@FILE@" + text.substr(file.string().size());
     actual.push_back(text);
   }
-  EXPECT_EQ(actual, lines_of(fs::path(file).replace_extension(".expected")));
+  EXPECT_EQ(actual, test::nonempty_lines_of(fs::path(file).replace_extension(".expected")));
 }
 
 INSTANTIATE_TEST_SUITE_P(Files,

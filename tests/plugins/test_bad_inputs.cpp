@@ -13,6 +13,7 @@
 #include <set>
 #include <sstream>
 
+#include "expected_lines.hpp"
 #include "harness.hpp"
 #include "image_io.hpp"
 #include "larmor/flight/flight.hpp"
@@ -44,14 +45,6 @@ std::vector<fs::path> corpus_cases() {
   }
   std::sort(cases.begin(), cases.end());
   return cases;
-}
-
-std::vector<std::string> lines_of(const fs::path& file) {
-  std::vector<std::string> lines;
-  std::ifstream in(file);
-  for (std::string line; std::getline(in, line);)
-    if (!line.empty()) lines.push_back(line);
-  return lines;
 }
 
 std::string replace_all(std::string text, const std::string& from, const std::string& to) {
@@ -91,7 +84,7 @@ fs::path scratch_folder(const fs::path& input) {
 // The input a recipe makes at test time (never committed): `sparse-zeros BYTES` a sparse file
 // of zeros, `symlink-loop` a link that points at itself, `empty-folder` a folder with nothing.
 fs::path make_from_recipe(const fs::path& recipe, const fs::path& target) {
-  std::istringstream words(lines_of(recipe).at(0));
+  std::istringstream words(test::nonempty_lines_of(recipe).at(0));
   std::string kind;
   words >> kind;
   if (kind == "sparse-zeros") {
@@ -235,7 +228,7 @@ class BadInput : public ::testing::TestWithParam<fs::path> {};
 // reason, a pipeline's problems), all with the input's path written as @FILE@.
 TEST_P(BadInput, GivesExactlyTheExpectedOutcome) {
   const fs::path input = GetParam();
-  const auto expected = lines_of(fs::path(input).replace_extension(".expected"));
+  const auto expected = test::nonempty_lines_of(fs::path(input).replace_extension(".expected"));
   ASSERT_FALSE(expected.empty()) << input << ": empty .expected file";
   const Outcome outcome = outcome_of(input);
   const std::string actual = describe(outcome);
