@@ -6,6 +6,7 @@
 
 #include <GeographicLib/Constants.hpp>
 #include <GeographicLib/MagneticModel.hpp>
+#include <bit>
 #include <cmath>
 #include <cstdint>
 #include <fstream>
@@ -57,6 +58,10 @@ class GeographicLibMagneticModel final : public FieldModel {
   std::unique_ptr<const GeographicLib::MagneticModel> model_;
 };
 
+// The largest Gauss coefficient of any real model is about 3e4 nT (g10); 1e9 nT leaves every
+// real or test model its values and keeps the field sums far from overflow.
+constexpr double kLargestCoefficient_nT = 1e9;
+
 // GeographicLib sizes each coefficient set's vectors from its int32 N and M before reading
 // the set, so a damaged header asks for gigabytes: every set must fit in the file first.
 void check_coefficient_sets(const std::filesystem::path& metadata) {
@@ -87,6 +92,20 @@ void check_coefficient_sets(const std::filesystem::path& metadata) {
           "{}: a coefficient set at byte {} says N = {}, M = {}: expected -1 <= M <= N and its "
           "coefficients within the file's {} bytes",
           cof.string(), at, N, M, bytes.size()));
+    // A coefficient that is not finite, or so large that the sum overflows, would give a
+    // model that evaluates to NaN or inf everywhere (found by fuzzing).
+    for (std::int64_t k = 0; k < values; ++k) {
+      const std::size_t offset = at + 8 + static_cast<std::size_t>(k) * 8;
+      std::uint64_t raw = 0;
+      for (std::size_t b = 0; b < 8; ++b)
+        raw |= std::uint64_t(static_cast<unsigned char>(bytes[offset + (big_endian ? 7 - b : b)]))
+               << (8 * b);
+      const double value = std::bit_cast<double>(raw);
+      if (!(std::abs(value) <= kLargestCoefficient_nT))
+        throw DataError(fmt::format(
+            "{}: the coefficient at byte {} is {}: expected a finite value within +-{:g} nT",
+            cof.string(), offset, value, kLargestCoefficient_nT));
+    }
     at += 8 + static_cast<std::size_t>(values) * 8;
   }
 }

@@ -143,7 +143,7 @@ std::string describe_type(int type) {
                      channels == 1 ? "" : "s");
 }
 
-// ---- OpenCV: TIFF, PNG, JPEG (and whatever else imread knows)
+// ---- OpenCV: TIFF, PNG, JPEG
 
 LoadedImage load_with_opencv(const fs::path& file, const std::string& extension) {
   thread_local std::vector<unsigned char> bytes;
@@ -165,6 +165,13 @@ LoadedImage load_with_opencv(const fs::path& file, const std::string& extension)
   else if (tiff)
     problem = check_tiff(bytes);
   if (!problem.empty()) return unreadable(file, problem);
+  // Only the formats a star camera writes reach OpenCV: its other decoders (DICOM through
+  // GDCM among them) abort the process on some damaged files instead of failing (found by
+  // fuzzing).
+  if (!png && !jpeg && !tiff)
+    return unreadable(file,
+                      "not a PNG, JPEG, TIFF or FITS image (no such signature in its "
+                      "first bytes)");
 
   cv::Mat decoded;
   try {
