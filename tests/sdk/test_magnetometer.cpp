@@ -12,7 +12,6 @@
 namespace larmor::physics {
 namespace {
 
-constexpr double kPi = std::numbers::pi;
 using larmor::units::degree;
 
 // Ambient field in the body whose tail is at theta from z_B and whose HEAD's transverse part has
