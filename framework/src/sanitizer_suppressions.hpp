@@ -5,7 +5,16 @@
 // caches that are never freed, which LeakSanitizer reports at exit. Nothing of ours is
 // suppressed: a leak in Larmor's code still fails the run.
 
+// gcc says __SANITIZE_ADDRESS__; clang says __has_feature(address_sanitizer).
 #if defined(__SANITIZE_ADDRESS__)
+#define LARMOR_ADDRESS_SANITIZER 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define LARMOR_ADDRESS_SANITIZER 1
+#endif
+#endif
+
+#if defined(LARMOR_ADDRESS_SANITIZER)
 extern "C" const char* __lsan_default_suppressions() {
   return "leak:libltdl.so\n"
          "leak:libfontconfig.so\n";
