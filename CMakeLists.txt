@@ -10,14 +10,13 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
 endif()
 # Line tables only (-g1) in place of CMake's full -g: backtraces and sanitizer reports keep
-# file:line, and the build takes about a third less time (the CI budget). Pass
+# file:line, and compiling is cheaper (sdk/src/physics/cone.cpp: 9.1 s of CPU against 13.9 s
+# with -g; the whole build was not timed both ways). Pass
 # -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -g -DNDEBUG" for a debugger's view of locals.
-foreach(lang C CXX)
-  if(CMAKE_${lang}_FLAGS_RELWITHDEBINFO STREQUAL "-O2 -g -DNDEBUG")
-    set(CMAKE_${lang}_FLAGS_RELWITHDEBINFO "-O2 -g1 -DNDEBUG" CACHE STRING
-        "Flags of the RelWithDebInfo build" FORCE)
-  endif()
-endforeach()
+if(CMAKE_CXX_FLAGS_RELWITHDEBINFO STREQUAL "-O2 -g -DNDEBUG")
+  set(CMAKE_CXX_FLAGS_RELWITHDEBINFO "-O2 -g1 -DNDEBUG" CACHE STRING
+      "Flags of the RelWithDebInfo build" FORCE)
+endif()
 
 option(LARMOR_BUILD_TESTS "Build the test suite and benchmarks" ON)
 option(LARMOR_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
