@@ -408,6 +408,12 @@ class SyntheticSheets : public ::testing::Test {
     double tilt_deg = 0;      // the sheet's normal turned from the track's direction
   };
 
+  // The real track, its reader's log kept out of the test's context.
+  static auto real_track_read_quietly() {
+    harness::RecordingContext quiet;
+    return real_track(quiet);
+  }
+
   // The residuals and the fac of the model plus the sheets along the real track.
   // `south`: the track mirrored to the southern hemisphere (latitudes negated), where the
   // field points up and fac > 0 is an upward current.
@@ -470,10 +476,7 @@ TEST_F(SyntheticSheets, APairCrossedAtRightAnglesIsRecovered) {
   std::vector<physics::SheetCurrent> made;
   // 00:40:30-00:41:10 downward 2 uA/m^2, 00:41:10-00:42:00 upward 3 uA/m^2 (the dusk pair's
   // sense), and 00:54:10-00:55:00 downward 4 uA/m^2 near 78 deg.
-  const auto real = [&] {
-    harness::RecordingContext quiet;
-    return real_track(quiet);
-  }();
+  const auto real = real_track_read_quietly();
   const std::vector<Sheet> sheets{{index_of(*real, "2016-01-01T00:40:30.000Z"),
                                    index_of(*real, "2016-01-01T00:41:10.000Z"), -2e-6},
                                   {index_of(*real, "2016-01-01T00:41:10.000Z"),
@@ -535,10 +538,7 @@ TEST_F(SyntheticSheets, AnObliqueSheetReadsAsCosineSquaredOfItsTilt) {
   SKIP_WITHOUT_DATA();
   harness::RecordingContext context;
   std::vector<physics::SheetCurrent> made;
-  const auto real = [&] {
-    harness::RecordingContext quiet;
-    return real_track(quiet);
-  }();
+  const auto real = real_track_read_quietly();
   const std::size_t entry = index_of(*real, "2016-01-01T00:40:30.000Z");
   const std::size_t exit = index_of(*real, "2016-01-01T00:41:30.000Z");
   const auto products = run({{entry, exit, -2e-6, 30.0}}, made, context);
@@ -558,10 +558,7 @@ TEST_F(SyntheticSheets, InTheSouthAnUpwardCurrentIsPositive) {
   SKIP_WITHOUT_DATA();
   harness::RecordingContext context;
   std::vector<physics::SheetCurrent> made;
-  const auto real = [&] {
-    harness::RecordingContext quiet;
-    return real_track(quiet);
-  }();
+  const auto real = real_track_read_quietly();
   const std::size_t entry = index_of(*real, "2016-01-01T00:55:00.000Z");
   const std::size_t exit = index_of(*real, "2016-01-01T00:55:50.000Z");
   const auto products = run({{entry, exit, 2.5e-6}}, made, context, /*south=*/true);
